@@ -1,0 +1,1 @@
+"""spectraltraj problem library."""

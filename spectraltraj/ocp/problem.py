@@ -1,0 +1,501 @@
+"""Grid-free description of an optimal-control (or periodic) problem.
+
+A :class:`Problem` holds symbols and CasADi expressions only.  It never knows
+about grids, bases or transcriptions: a transcription asks it for CasADi
+:class:`casadi.Function` objects through :meth:`Problem.functions` and lifts
+them over its nodes.
+
+Symbols
+-------
+* states ``x`` (stacked in declaration order), controls ``u``, parameters
+  ``p``, time ``t``;
+* at most one **attitude** on SO(3): the problem sees it as a 3x3 SX symbol
+  ``R`` (material frame -> inertial frame columns, paper convention) whose
+  kinematics ``R' = R skew(omega)`` are known to the library; ``omega`` is an
+  expression of states/controls given by the user.  Each transcription picks
+  its own representation (quaternion, matrix metric, velocity based) and
+  substitutes ``R``;
+* boundary symbols: :meth:`Problem.initial` / :meth:`Problem.final` return
+  symbols standing for a state at t0 / tf, usable in event constraints and
+  the Mayer cost, together with :attr:`Problem.t0` and :attr:`Problem.tf`.
+
+Examples
+--------
+>>> import casadi as ca
+>>> from spectraltraj.ocp import Problem
+>>> ocp = Problem("double-integrator")
+>>> x = ocp.state("x", 1); v = ocp.state("v", 1)
+>>> a = ocp.control("a", 1, lower=-1, upper=1)
+>>> ocp.set_time(t0=0.0, tf=None, tf_bounds=(0.1, 10.0), tf_guess=2.0)
+>>> ocp.dynamics(x, v); ocp.dynamics(v, a)
+>>> ocp.boundary(x, initial=0.0, final=1.0); ocp.boundary(v, initial=0.0, final=0.0)
+>>> ocp.minimize_mayer(ocp.tf)
+>>> ocp.nx, ocp.nu
+(2, 1)
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional, Sequence
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["Problem", "Variable", "Attitude", "ProblemFunctions"]
+
+
+def _as_bounds(value, n: int, default: float, name: str) -> np.ndarray:
+    if value is None:
+        return np.full(n, default, dtype=float)
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if arr.size == 1:
+        arr = np.full(n, float(arr[0]))
+    if arr.size != n:
+        raise ValueError(f"Expected `{name}` to have {n} entries, got {arr.size}")
+    if np.any(np.isnan(arr)):
+        raise ValueError(f"`{name}` contains NaN: {arr.tolist()}")
+    return arr
+
+
+@dataclass
+class Variable:
+    """A named block of states, controls or parameters.
+
+    Attributes
+    ----------
+    name : str
+    sym : casadi.SX, shape (n, 1)
+    lower, upper : ndarray, shape (n,)
+        Bounds (``-inf`` / ``inf`` when free).
+    guess : ndarray, shape (n,)
+        Default initial guess (constant over time).
+    offset : int
+        Position of the block inside the stacked vector.
+    """
+
+    name: str
+    sym: ca.SX
+    lower: np.ndarray
+    upper: np.ndarray
+    guess: np.ndarray
+    offset: int
+
+    @property
+    def size(self) -> int:
+        return int(self.sym.numel())
+
+    @property
+    def slice(self) -> slice:
+        return slice(self.offset, self.offset + self.size)
+
+
+@dataclass
+class Attitude:
+    """The attitude state R in SO(3) of a rigid body.
+
+    Attributes
+    ----------
+    name : str
+    R : casadi.SX, shape (3, 3)
+        Symbol standing for the rotation matrix in problem expressions.
+    omega : casadi.SX, shape (3, 1)
+        Body-frame angular velocity, an expression of states, controls,
+        parameters and time: ``R' = R skew(omega)``.
+    initial, final : ndarray, shape (3, 3) or None
+        Fixed boundary attitudes (None when free).
+    R0, Rf : casadi.SX, shape (3, 3)
+        Boundary symbols usable in event constraints and the Mayer cost.
+    """
+
+    name: str
+    R: ca.SX
+    omega: ca.SX
+    initial: Optional[np.ndarray] = None
+    final: Optional[np.ndarray] = None
+    R0: ca.SX = None
+    Rf: ca.SX = None
+
+
+@dataclass
+class ProblemFunctions:
+    """CasADi functions a transcription lifts over its nodes.
+
+    Every pointwise function has the signature ``(x, u, p, t, R)`` with
+    ``x`` (nx,1), ``u`` (nu,1), ``p`` (np,1), ``t`` scalar and ``R`` the
+    attitude flattened column-major to (9,1) (zeros(9) if no attitude).
+
+    Attributes
+    ----------
+    f : casadi.Function
+        ``xdot = f(x, u, p, t, R)``, (nx, 1).
+    omega : casadi.Function or None
+        Body angular velocity ``omega(x, u, p, t, R)``, (3, 1).
+    lagrange : casadi.Function
+        Running cost integrand, scalar.
+    path : casadi.Function
+        Path constraints ``g(x, u, p, t, R)``, (ng, 1); bounds in
+        ``path_lower`` / ``path_upper``.
+    boundary : casadi.Function
+        ``(x0, xf, t0, tf, p, R0, Rf)`` -> (ne, 1) event constraints; bounds
+        ``event_lower`` / ``event_upper``.
+    mayer : casadi.Function
+        ``(x0, xf, t0, tf, p, R0, Rf)`` -> scalar.
+    """
+
+    f: ca.Function
+    omega: Optional[ca.Function]
+    lagrange: ca.Function
+    path: ca.Function
+    path_lower: np.ndarray
+    path_upper: np.ndarray
+    boundary: ca.Function
+    event_lower: np.ndarray
+    event_upper: np.ndarray
+    mayer: ca.Function
+
+
+class Problem:
+    """An optimal-control problem, grid free.
+
+    Parameters
+    ----------
+    name : str
+        Used in reports and JSON output.
+    """
+
+    def __init__(self, name: str = "problem"):
+        self.name = str(name)
+        self._states: list[Variable] = []
+        self._controls: list[Variable] = []
+        self._params: list[Variable] = []
+        self._dyn: dict[str, ca.SX] = {}
+        self._path: list[tuple[ca.SX, np.ndarray, np.ndarray]] = []
+        self._events: list[tuple[ca.SX, np.ndarray, np.ndarray]] = []
+        self._init: dict[str, np.ndarray] = {}
+        self._final: dict[str, np.ndarray] = {}
+        self._x0_syms: dict[str, ca.SX] = {}
+        self._xf_syms: dict[str, ca.SX] = {}
+        self.attitude_state: Optional[Attitude] = None
+        self.t = ca.SX.sym("t")
+        self.t0 = ca.SX.sym("t0")
+        self.tf = ca.SX.sym("tf")
+        self.t0_value = 0.0
+        self.tf_value: Optional[float] = None
+        self.tf_bounds = (0.0, np.inf)
+        self.tf_guess = 1.0
+        self._mayer = ca.SX(0)
+        self._lagrange = ca.SX(0)
+        self.periodic = False
+        #: free-form metadata, e.g. reference values, used by reports
+        self.meta: dict = {}
+
+    # ------------------------------------------------------------------ variables
+    def _add(self, store, name, n, lower, upper, guess, default_guess=0.0):
+        if not isinstance(name, str) or not name:
+            raise ValueError(f"`name` must be a non-empty string, got {name!r}")
+        if any(v.name == name for v in self._states + self._controls + self._params):
+            raise ValueError(f"`name` {name!r} is already used")
+        n = int(n)
+        if n < 1:
+            raise ValueError(f"Expected `n` >= 1 for {name!r}, got {n}")
+        lo = _as_bounds(lower, n, -np.inf, "lower")
+        up = _as_bounds(upper, n, np.inf, "upper")
+        if np.any(lo > up):
+            raise ValueError(f"`lower` > `upper` for {name!r}: {lo.tolist()} > {up.tolist()}")
+        if guess is None:
+            g = np.clip(np.full(n, default_guess), lo, up)
+        else:
+            g = _as_bounds(guess, n, 0.0, "guess")
+        offset = sum(v.size for v in store)
+        var = Variable(name, ca.SX.sym(name, n), lo, up, g, offset)
+        store.append(var)
+        return var.sym
+
+    def state(self, name: str, n: int = 1, lower=None, upper=None, guess=None) -> ca.SX:
+        """Declare a state block; returns its SX symbol, shape (n, 1)."""
+        sym = self._add(self._states, name, n, lower, upper, guess)
+        self._x0_syms[name] = ca.SX.sym(name + "_0", int(n))
+        self._xf_syms[name] = ca.SX.sym(name + "_f", int(n))
+        return sym
+
+    def control(self, name: str, n: int = 1, lower=None, upper=None, guess=None) -> ca.SX:
+        """Declare a control block; returns its SX symbol, shape (n, 1)."""
+        return self._add(self._controls, name, n, lower, upper, guess)
+
+    def parameter(self, name: str, n: int = 1, lower=None, upper=None, guess=None) -> ca.SX:
+        """Declare a static optimisation parameter; returns its SX symbol (n, 1)."""
+        return self._add(self._params, name, n, lower, upper, guess)
+
+    def attitude(self, name: str, omega, initial=None, final=None) -> ca.SX:
+        """Declare the attitude R in SO(3) with kinematics ``R' = R skew(omega)``.
+
+        Parameters
+        ----------
+        name : str
+        omega : casadi.SX, shape (3, 1)
+            Body-frame angular velocity as an expression of declared symbols.
+        initial, final : array_like, shape (3, 3), optional
+            Fixed boundary attitudes (rotation matrices).
+
+        Returns
+        -------
+        casadi.SX, shape (3, 3)
+            The symbol R to use in dynamics, costs and constraints.
+        """
+        if self.attitude_state is not None:
+            raise ValueError("only one attitude state is supported per problem")
+        omega = ca.SX(omega)
+        if omega.shape != (3, 1):
+            raise ValueError(f"Expected `omega` to have shape (3, 1), got {omega.shape}")
+        R = ca.SX.sym(name, 3, 3)
+        self.attitude_state = Attitude(name, R, omega, R0=ca.SX.sym(name + "_0", 3, 3),
+                                       Rf=ca.SX.sym(name + "_f", 3, 3))
+        if initial is not None:
+            self.attitude_state.initial = _check_rotation(initial, "initial")
+        if final is not None:
+            self.attitude_state.final = _check_rotation(final, "final")
+        return R
+
+    def set_attitude_boundary(self, initial=None, final=None) -> None:
+        """Fix the attitude at t0 and/or tf (rotation matrices, shape (3, 3))."""
+        if self.attitude_state is None:
+            raise ValueError("no attitude declared; call `attitude()` first")
+        if initial is not None:
+            self.attitude_state.initial = _check_rotation(initial, "initial")
+        if final is not None:
+            self.attitude_state.final = _check_rotation(final, "final")
+
+    # ------------------------------------------------------------------ time
+    def set_time(self, t0: float = 0.0, tf: Optional[float] = None, tf_bounds=(0.0, np.inf),
+                 tf_guess: Optional[float] = None) -> None:
+        """Fix the horizon ``[t0, tf]`` or leave ``tf`` free within ``tf_bounds``."""
+        self.t0_value = float(t0)
+        if tf is not None:
+            tf = float(tf)
+            if not np.isfinite(tf) or tf <= self.t0_value:
+                raise ValueError(f"`tf` must be finite and > t0 = {self.t0_value}, got {tf}")
+            self.tf_value = tf
+            self.tf_guess = tf
+            self.tf_bounds = (tf, tf)
+        else:
+            lo, hi = (float(b) for b in tf_bounds)
+            if not lo < hi:
+                raise ValueError(f"`tf_bounds` must be increasing, got {tf_bounds}")
+            self.tf_value = None
+            self.tf_bounds = (lo, hi)
+            if tf_guess is None:
+                tf_guess = lo + 1.0 if np.isinf(hi) else 0.5 * (lo + hi)
+            self.tf_guess = float(tf_guess)
+
+    @property
+    def free_final_time(self) -> bool:
+        return self.tf_value is None
+
+    # ------------------------------------------------------------------ equations
+    def _find_state(self, sym) -> Variable:
+        if isinstance(sym, str):
+            for v in self._states:
+                if v.name == sym:
+                    return v
+        else:
+            for v in self._states:
+                if v.sym is sym or (isinstance(sym, ca.SX) and v.sym.shape == sym.shape
+                                    and ca.is_equal(v.sym, sym, 1)):
+                    return v
+        raise ValueError(f"`state` {sym} is not a declared state")
+
+    def dynamics(self, state, rhs) -> None:
+        """Set ``d state / dt = rhs`` (an expression of declared symbols)."""
+        var = self._find_state(state)
+        rhs = ca.SX(rhs)
+        if rhs.shape == (1, var.size) and var.size > 1:
+            rhs = rhs.T
+        if rhs.shape != (var.size, 1):
+            raise ValueError(f"Expected `rhs` for state {var.name!r} to have shape ({var.size}, 1), got {rhs.shape}")
+        self._dyn[var.name] = rhs
+
+    def path_constraint(self, expr, lower=-np.inf, upper=np.inf) -> None:
+        """Add ``lower <= expr(x, u, p, t, R) <= upper`` at every node."""
+        expr = ca.vec(ca.SX(expr))
+        n = int(expr.numel())
+        self._path.append((expr, _as_bounds(lower, n, -np.inf, "lower"), _as_bounds(upper, n, np.inf, "upper")))
+
+    def boundary(self, state, initial=None, final=None) -> None:
+        """Fix a state block at t0 and/or tf; NaN entries stay free."""
+        var = self._find_state(state)
+        if initial is not None:
+            self._init[var.name] = _as_bounds_nan(initial, var.size, "initial")
+        if final is not None:
+            self._final[var.name] = _as_bounds_nan(final, var.size, "final")
+
+    def initial(self, state) -> ca.SX:
+        """Symbol for the value of a state block at t0 (events, Mayer cost)."""
+        return self._x0_syms[self._find_state(state).name]
+
+    def final(self, state) -> ca.SX:
+        """Symbol for the value of a state block at tf (events, Mayer cost)."""
+        return self._xf_syms[self._find_state(state).name]
+
+    def event_constraint(self, expr, lower=0.0, upper=0.0) -> None:
+        """Add ``lower <= expr <= upper`` in boundary symbols (initial/final/t0/tf/p/R0/Rf)."""
+        expr = ca.vec(ca.SX(expr))
+        n = int(expr.numel())
+        self._events.append((expr, _as_bounds(lower, n, 0.0, "lower"), _as_bounds(upper, n, 0.0, "upper")))
+
+    def minimize_mayer(self, expr) -> None:
+        """Add a terminal cost in boundary symbols (e.g. ``problem.tf``)."""
+        self._mayer = self._mayer + ca.SX(expr)
+
+    def minimize_lagrange(self, expr) -> None:
+        """Add a running cost integrand ``L(x, u, p, t, R)`` (integrated over [t0, tf])."""
+        self._lagrange = self._lagrange + ca.SX(expr)
+
+    # ------------------------------------------------------------------ queries
+    @property
+    def states(self) -> list[Variable]:
+        return list(self._states)
+
+    @property
+    def controls(self) -> list[Variable]:
+        return list(self._controls)
+
+    @property
+    def parameters(self) -> list[Variable]:
+        return list(self._params)
+
+    @property
+    def nx(self) -> int:
+        return sum(v.size for v in self._states)
+
+    @property
+    def nu(self) -> int:
+        return sum(v.size for v in self._controls)
+
+    @property
+    def np(self) -> int:
+        return sum(v.size for v in self._params)
+
+    def _stack(self, store, attr):
+        if not store:
+            return np.zeros(0)
+        return np.concatenate([getattr(v, attr) for v in store])
+
+    @property
+    def x_lower(self): return self._stack(self._states, "lower")
+    @property
+    def x_upper(self): return self._stack(self._states, "upper")
+    @property
+    def x_guess(self): return self._stack(self._states, "guess")
+    @property
+    def u_lower(self): return self._stack(self._controls, "lower")
+    @property
+    def u_upper(self): return self._stack(self._controls, "upper")
+    @property
+    def u_guess(self): return self._stack(self._controls, "guess")
+    @property
+    def p_lower(self): return self._stack(self._params, "lower")
+    @property
+    def p_upper(self): return self._stack(self._params, "upper")
+    @property
+    def p_guess(self): return self._stack(self._params, "guess")
+
+    def _boundary_vector(self, store: dict) -> np.ndarray:
+        out = np.full(self.nx, np.nan)
+        for v in self._states:
+            if v.name in store:
+                out[v.slice] = store[v.name]
+        return out
+
+    @property
+    def x_initial(self) -> np.ndarray:
+        """Fixed initial state values, shape (nx,), NaN where free."""
+        return self._boundary_vector(self._init)
+
+    @property
+    def x_final(self) -> np.ndarray:
+        """Fixed final state values, shape (nx,), NaN where free."""
+        return self._boundary_vector(self._final)
+
+    def state_slice(self, name: str) -> slice:
+        for v in self._states:
+            if v.name == name:
+                return v.slice
+        raise ValueError(f"unknown state {name!r}; valid: {[v.name for v in self._states]}")
+
+    def control_slice(self, name: str) -> slice:
+        for v in self._controls:
+            if v.name == name:
+                return v.slice
+        raise ValueError(f"unknown control {name!r}; valid: {[v.name for v in self._controls]}")
+
+    def validate(self) -> None:
+        """Check that every state has dynamics; raise ValueError otherwise."""
+        if not self._states and self.attitude_state is None:
+            raise ValueError("the problem has no states")
+        missing = [v.name for v in self._states if v.name not in self._dyn]
+        if missing:
+            raise ValueError(f"no dynamics given for states {missing}")
+
+    def functions(self) -> ProblemFunctions:
+        """Build the CasADi functions a transcription needs (see :class:`ProblemFunctions`)."""
+        self.validate()
+        x = ca.vertcat(*[v.sym for v in self._states]) if self._states else ca.SX(0, 1)
+        u = ca.vertcat(*[v.sym for v in self._controls]) if self._controls else ca.SX(0, 1)
+        p = ca.vertcat(*[v.sym for v in self._params]) if self._params else ca.SX(0, 1)
+        att = self.attitude_state
+        Rsym = att.R if att is not None else ca.SX.sym("R_unused", 3, 3)
+        Rv = ca.vec(Rsym)
+        args = [x, u, p, self.t, Rv]
+        names = ["x", "u", "p", "t", "R"]
+        xdot = ca.vertcat(*[self._dyn[v.name] for v in self._states]) if self._states else ca.SX(0, 1)
+        f = ca.Function("f", args, [xdot], names, ["xdot"])
+        omega = ca.Function("omega", args, [att.omega], names, ["omega"]) if att is not None else None
+        L = ca.Function("L", args, [self._lagrange], names, ["L"])
+        if self._path:
+            g = ca.vertcat(*[e for e, _, _ in self._path])
+            glo = np.concatenate([lo for _, lo, _ in self._path])
+            gup = np.concatenate([up for _, _, up in self._path])
+        else:
+            g, glo, gup = ca.SX(0, 1), np.zeros(0), np.zeros(0)
+        path = ca.Function("path", args, [g], names, ["g"])
+        x0 = ca.vertcat(*[self._x0_syms[v.name] for v in self._states]) if self._states else ca.SX(0, 1)
+        xf = ca.vertcat(*[self._xf_syms[v.name] for v in self._states]) if self._states else ca.SX(0, 1)
+        R0 = att.R0 if att is not None else ca.SX.sym("R0_unused", 3, 3)
+        Rf = att.Rf if att is not None else ca.SX.sym("Rf_unused", 3, 3)
+        bargs = [x0, xf, self.t0, self.tf, p, ca.vec(R0), ca.vec(Rf)]
+        bnames = ["x0", "xf", "t0", "tf", "p", "R0", "Rf"]
+        if self._events:
+            e = ca.vertcat(*[e for e, _, _ in self._events])
+            elo = np.concatenate([lo for _, lo, _ in self._events])
+            eup = np.concatenate([up for _, _, up in self._events])
+        else:
+            e, elo, eup = ca.SX(0, 1), np.zeros(0), np.zeros(0)
+        boundary = ca.Function("events", bargs, [e], bnames, ["e"])
+        mayer = ca.Function("mayer", bargs, [self._mayer], bnames, ["M"])
+        return ProblemFunctions(f, omega, L, path, glo, gup, boundary, elo, eup, mayer)
+
+    def __repr__(self) -> str:
+        return (f"Problem({self.name!r}, nx={self.nx}, nu={self.nu}, np={self.np}, "
+                f"attitude={'yes' if self.attitude_state is not None else 'no'}, "
+                f"tf={'free' if self.free_final_time else self.tf_value})")
+
+
+def _as_bounds_nan(value, n, name):
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if arr.size == 1:
+        arr = np.full(n, float(arr[0]))
+    if arr.size != n:
+        raise ValueError(f"Expected `{name}` to have {n} entries, got {arr.size}")
+    return arr
+
+
+def _check_rotation(R, name, tol=1e-9) -> np.ndarray:
+    R = np.asarray(R, dtype=float)
+    if R.shape != (3, 3):
+        raise ValueError(f"Expected `{name}` attitude to have shape (3, 3), got {R.shape}")
+    dev = np.linalg.norm(R.T @ R - np.eye(3))
+    if not np.isfinite(dev) or dev > tol:
+        raise ValueError(f"`{name}` attitude is not orthogonal: ||R^T R - I|| = {dev:.1e} > {tol:.0e}")
+    if np.linalg.det(R) < 0:
+        raise ValueError(f"`{name}` attitude has det(R) = {np.linalg.det(R):.3f} < 0 (a reflection)")
+    return R
