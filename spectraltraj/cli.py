@@ -18,10 +18,24 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
+#: each sub-command lives in ``spectraltraj/_cli_<name>.py`` with ``register(subparsers)``;
+#: ``register`` adds a parser and sets ``func=handler`` (handler(args) -> exit code).
+_COMMANDS = ("slew", "periodic", "interp", "compare")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="spectraltraj",
                      description="Pseudo-spectral trajectory planning on the motion manifold.")
-    parser.add_subparsers(dest="command", parser_class=_Parser)
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
+    import importlib
+    for name in _COMMANDS:
+        try:
+            mod = importlib.import_module(f"spectraltraj._cli_{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name == f"spectraltraj._cli_{name}":
+                continue
+            raise
+        mod.register(sub)
     return parser
 
 
