@@ -1,1 +1,54 @@
-"""spectraltraj.basis"""
+"""spectraltraj.basis: grids and linear operators on them (numpy, cached, read-only).
+
+Bases (common interface, see ``docs/design.md``, section basis):
+
+* :class:`Chebyshev` ``(N, interval=(a, b))`` – Chebyshev–Gauss–Lobatto points;
+* :class:`Legendre` ``(N, interval=(a, b))`` – Legendre–Gauss–Lobatto points;
+* :class:`Fourier` ``(M, period=T)`` – M equispaced points of one period;
+* :class:`BSpline` ``(N, degree=3, interval=(a, b), periodic=False, knots=None)`` –
+  clamped or periodic splines through N + 1 points, as cardinal functions;
+
+:func:`make_basis` to build one by name, and :func:`tensor_interpolate` /
+:func:`tensor_interpolation_matrix` for several variables (paper eq. 100).
+"""
+from ._common import Basis
+from .bspline import BSpline
+from .chebyshev import Chebyshev
+from .fourier import Fourier
+from .legendre import Legendre
+from .tensor import tensor_interpolate, tensor_interpolation_matrix
+
+_KINDS = {
+    "chebyshev": Chebyshev, "cgl": Chebyshev,
+    "legendre": Legendre, "lgl": Legendre,
+    "fourier": Fourier,
+    "bspline": BSpline,
+}
+
+
+def make_basis(kind, n, **kw):
+    """Build a basis by name.
+
+    Parameters
+    ----------
+    kind : {"chebyshev", "cgl", "legendre", "lgl", "fourier", "bspline"}
+        Case-insensitive.
+    n : int
+        The constructor's size argument: the degree ``N`` (N + 1 points) for
+        chebyshev / legendre / bspline, the number of points ``M`` for fourier.
+    **kw
+        Passed to the constructor (``interval=``, ``period=``, ``degree=``, ...).
+
+    Returns
+    -------
+    Basis
+    """
+    try:
+        cls = _KINDS[str(kind).lower()]
+    except KeyError:
+        raise ValueError(f"Expected `kind` to be one of {sorted(_KINDS)}, got {kind!r}") from None
+    return cls(n, **kw)
+
+
+__all__ = ["Basis", "Chebyshev", "Legendre", "Fourier", "BSpline", "make_basis",
+           "tensor_interpolate", "tensor_interpolation_matrix"]

@@ -1,4 +1,11 @@
-"""Optimal-control layer: grid-free problems, transcriptions, solving, solutions."""
-from .problem import Problem, ProblemFunctions, Variable, Attitude
+"""Optimal-control layer: grid-free problems, transcriptions, solving, solutions.
 
-__all__ = ["Problem", "ProblemFunctions", "Variable", "Attitude"]
+>>> from spectraltraj.ocp import Problem, LagrangePS, BirkhoffPS, solve
+"""
+from .problem import Problem, ProblemFunctions, Variable, Attitude
+from .transcription import LagrangePS, BirkhoffPS, GRIDS, ATTITUDES
+from .solution import Solution
+from .solve import solve, DEFAULT_IPOPT_OPTIONS
+
+__all__ = ["Problem", "ProblemFunctions", "Variable", "Attitude", "LagrangePS", "BirkhoffPS",
+           "GRIDS", "ATTITUDES", "Solution", "solve", "DEFAULT_IPOPT_OPTIONS"]

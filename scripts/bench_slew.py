@@ -1,0 +1,242 @@
+"""Benchmark: Bilimoria-Wie minimum-time slew, pseudo-spectral transcriptions vs a Hermite-Simpson baseline.
+
+For each transcription (Lagrange, Birkhoff) x attitude representation x N, and for a
+plain Hermite-Simpson transcription with quaternion states written here with CasADi
+(the baseline, same process, same IPOPT options): t_f error against the published
+optimum 3.2430, IPOPT iterations, wall time of the solve, constraint-Jacobian
+nonzeros and the 2-norm condition number of the constraint Jacobian at the solution
+(dense SVD, small problems only).  Prints ratios against the baseline and writes
+section "slew" of docs/benchmarks.md.
+
+    /work/venv/bin/python scripts/bench_slew.py            # full sweep N = 16..512 (+1000 Birkhoff)
+    /work/venv/bin/python scripts/bench_slew.py --quick    # reduced sweep, a few minutes
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import time
+
+import casadi as ca
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(__file__))
+from _benchdoc import write_section  # noqa: E402
+
+from problems.slew import BILIMORIA_WIE_TF, bilimoria_wie, eigenaxis_guess  # noqa: E402
+from spectraltraj.kinematics import matrix_to_quat, quat_conj, quat_mul  # noqa: E402
+
+TOL_TF = 1e-4
+COND_MAX_VARS = 2500  # dense SVD only below this many decision variables
+IPOPT = {"tol": 1e-9, "max_iter": 1000}
+
+
+# ----------------------------------------------------------------------------- baseline
+def _continuous_quats(Rs):
+    q = np.asarray(matrix_to_quat(np.asarray(Rs)))
+    for k in range(1, len(q)):
+        if q[k] @ q[k - 1] < 0:
+            q[k] = -q[k]
+    return q
+
+
+def hermite_simpson(problem, intervals, guess, ipopt_options=None):
+    """Separated Hermite-Simpson transcription with quaternion attitude (the baseline).
+
+    States ``(q, w)`` at ``intervals + 1`` knots and at the midpoints, controls at knots
+    and midpoints, free ``tf``.  Quaternion norm is not constrained (it is conserved by
+    the kinematics up to the O(h^4) truncation); the target attitude is imposed sign
+    free, ``vec(conj(q_target) * q_f) = 0``.
+
+    Returns
+    -------
+    dict
+        tf, success, status, iterations, solve_time, jac_nnz, n_vars, cond (or None).
+    """
+    data = problem.meta["slew"]
+    J = np.asarray(data["inertia"])
+    umax = np.asarray(data["umax"])
+    q0 = _continuous_quats(np.asarray(data["R0"])[None])[0]
+    qt = _continuous_quats(np.asarray(data["Rf"])[None])[0]
+    w0 = np.asarray(data["initial_rate"])
+    K = int(intervals)
+
+    x, u = ca.SX.sym("x", 7), ca.SX.sym("u", 3)
+    q, w = x[:4], x[4:]
+    qdot = 0.5 * quat_mul(q, ca.vertcat(0, w))
+    wdot = ca.mtimes(ca.DM(np.linalg.inv(J)), u - ca.cross(w, ca.mtimes(ca.DM(J), w)))
+    f = ca.Function("f", [x, u], [ca.vertcat(qdot, wdot)])
+
+    X, Xm = ca.SX.sym("X", 7, K + 1), ca.SX.sym("Xm", 7, K)
+    U, Um = ca.SX.sym("U", 3, K + 1), ca.SX.sym("Um", 3, K)
+    tf = ca.SX.sym("tf")
+    h = tf / K
+    fk, fm = f.map(K + 1)(X, U), f.map(K)(Xm, Um)
+    g_mid = Xm - 0.5 * (X[:, :-1] + X[:, 1:]) - h / 8 * (fk[:, :-1] - fk[:, 1:])
+    g_col = X[:, 1:] - X[:, :-1] - h / 6 * (fk[:, :-1] + 4 * fm + fk[:, 1:])
+    qf_rel = quat_mul(quat_conj(ca.DM(qt)), X[:4, -1])
+    g = ca.vertcat(ca.vec(g_mid), ca.vec(g_col), X[:, 0] - ca.DM(np.r_[q0, w0]), X[4:, -1], qf_rel[1:])
+    z = ca.vertcat(ca.vec(X), ca.vec(Xm), ca.vec(U), ca.vec(Um), tf)
+
+    big = np.inf
+    wlo = -np.asarray(data["rate_max"]) if data["rate_max"] is not None else np.full(3, -big)
+    xlo = np.r_[np.full(4, -1.5), wlo]
+    xup = -xlo
+    lbz = np.r_[np.tile(xlo, 2 * K + 1), np.tile(-umax, 2 * K + 1), problem.tf_bounds[0]]
+    ubz = np.r_[np.tile(xup, 2 * K + 1), np.tile(umax, 2 * K + 1), problem.tf_bounds[1]]
+
+    T = guess.T
+    tk, tm = np.linspace(0, T, K + 1), (np.arange(K) + 0.5) * T / K
+    gk, gm = guess(tk), guess(tm)
+    qk = _continuous_quats(gk["R"])
+    qm = _continuous_quats(np.concatenate([gk["R"][:1], gm["R"]]))[1:]
+    if qm[0] @ qk[0] < 0:
+        qm = -qm
+    z0 = np.r_[np.c_[qk, gk["x"]].ravel(), np.c_[qm, gm["x"]].ravel(),
+               gk["u"].ravel(), gm["u"].ravel(), T]
+
+    opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes"}
+    opts.update({f"ipopt.{k}": v for k, v in (ipopt_options or IPOPT).items()})
+    nlp = {"x": z, "f": tf, "g": g}
+    solver = ca.nlpsol("hs", "ipopt", nlp, opts)
+    t0 = time.perf_counter()
+    res = solver(x0=z0, lbx=lbz, ubx=ubz, lbg=0, ubg=0)
+    wall = time.perf_counter() - t0
+    st = solver.stats()
+    jac = ca.Function("jac_g_hs", [z], [ca.jacobian(g, z)])
+    jac_sp = jac.sparsity_out(0)
+    cond = None
+    if z.numel() <= COND_MAX_VARS:
+        cond = _cond(np.asarray(jac(res["x"])))
+    return dict(tf=float(res["x"][-1]), success=bool(st["success"]), status=st["return_status"],
+                iterations=int(st["iter_count"]), solve_time=wall, jac_nnz=int(jac_sp.nnz()),
+                n_vars=int(z.numel()), cond=cond)
+
+
+def _cond(A):
+    s = np.linalg.svd(np.asarray(A, float), compute_uv=False)
+    return float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
+
+
+# ----------------------------------------------------------------------------- spectral
+def spectral(problem, cls, attitude, nodes, guess, segments=1):
+    from spectraltraj.ocp import solve
+
+    tr = cls(grid="cgl", nodes=nodes, segments=segments, attitude=attitude)
+    t0 = time.perf_counter()
+    sol = solve(problem, tr, guess=guess, ipopt_options=dict(IPOPT))
+    wall = time.perf_counter() - t0
+    stats = sol.nlp_stats or {}
+    n_vars = stats.get("n_vars", stats.get("nx"))
+    cond = None
+    if n_vars is not None and n_vars <= COND_MAX_VARS:
+        cond = float(sol.jacobian_condition())
+    return dict(tf=float(sol.tf), success=bool(sol.success), status=sol.status,
+                iterations=int(sol.iterations), solve_time=float(sol.solve_time), wall=wall,
+                jac_nnz=stats.get("jac_g_nnz", stats.get("jac_nnz")), n_vars=n_vars, cond=cond)
+
+
+# ----------------------------------------------------------------------------- report
+def _fmt(v, spec):
+    return "—" if v is None else format(v, spec)
+
+
+def _row(method, N, r):
+    err = abs(r["tf"] - BILIMORIA_WIE_TF) if r["success"] else None
+    return (f"| {method} | {N} | {r['tf']:.6f} | {_fmt(err, '.1e')} | {'yes' if r['success'] else r['status']} "
+            f"| {r['iterations']} | {r['solve_time']:.2f} | {_fmt(r['jac_nnz'], 'd')} | {_fmt(r['cond'], '.2e')} |")
+
+
+def time_to_tol(rows):
+    ok = [r["solve_time"] for r in rows if r["success"] and abs(r["tf"] - BILIMORIA_WIE_TF) <= TOL_TF]
+    return min(ok) if ok else None
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="reduced sweep")
+    ap.add_argument("--cap", type=float, default=None,
+                    help="stop a series once a solve exceeds this many seconds (default 60, quick 20)")
+    ap.add_argument("--no-doc", action="store_true", help="do not write docs/benchmarks.md")
+    args = ap.parse_args(argv)
+    from spectraltraj.ocp import BirkhoffPS, LagrangePS
+
+    cap = args.cap if args.cap is not None else (20.0 if args.quick else 60.0)
+    if args.quick:
+        Ns = [16, 32, 64]
+        Nb = {"birkhoff": Ns, "lagrange": Ns}
+        K_hs = [16, 32, 64, 128]
+        attitudes = ["quaternion", "matrix", "velocity"]
+    else:
+        Ns = [16, 32, 64, 128, 256, 512]
+        Nb = {"birkhoff": Ns + [1000], "lagrange": Ns}
+        K_hs = [16, 32, 64, 128, 256, 512, 1024]
+        attitudes = ["quaternion", "matrix", "velocity"]
+    problem = bilimoria_wie()
+    guess = eigenaxis_guess(problem)
+    cmd = "/work/venv/bin/python scripts/bench_slew.py" + (" --quick" if args.quick else "")
+
+    results = {}
+    print("baseline: Hermite-Simpson, quaternion states")
+    series = []
+    for K in K_hs:
+        r = hermite_simpson(problem, K, guess)
+        series.append((K, r))
+        print("  " + _row("HS", K, r), flush=True)
+        if r["solve_time"] > cap:
+            break
+    results[("hermite-simpson", "quaternion")] = series
+    for name, cls in (("birkhoff", BirkhoffPS), ("lagrange", LagrangePS)):
+        for att in attitudes:
+            series = []
+            for N in Nb[name]:
+                try:
+                    r = spectral(problem, cls, att, N, guess)
+                except (NotImplementedError, ValueError) as exc:
+                    print(f"  {name}/{att} N={N}: not available ({str(exc).splitlines()[0]})")
+                    break
+                series.append((N, r))
+                print("  " + _row(f"{name}/{att}", N, r), flush=True)
+                if r["wall"] > cap:
+                    break
+            if series:
+                results[(name, att)] = series
+
+    base_rows = [r for _, r in results[("hermite-simpson", "quaternion")]]
+    t_base = time_to_tol(base_rows)
+    lines = [f"Bilimoria–Wie (J = I, |u_i| ≤ 1, 180° about z), reference t_f* = {BILIMORIA_WIE_TF} "
+             f"(published, 4 decimals). Baseline: separated Hermite–Simpson with quaternion states "
+             f"(K intervals), written in the benchmark. Same IPOPT options {IPOPT}, CGL grid, one "
+             f"segment, perturbed eigenaxis guess. Time = IPOPT solve (s); cond = 2-norm condition "
+             f"number of the constraint Jacobian at the solution (dense, ≤ {COND_MAX_VARS} variables). "
+             f"A series stops after a solve longer than {cap:.0f} s.",
+             "", f"Command: `{cmd}`", "",
+             "| method | N / K | t_f | abs. error | converged | iter | time [s] | Jac nnz | cond |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for (name, att), series in results.items():
+        label = "HS baseline" if name == "hermite-simpson" else f"{name}/{att}"
+        lines += [_row(label, N, r) for N, r in series]
+    lines += ["", f"Time to reach |t_f − t_f*| ≤ {TOL_TF:g} (fastest qualifying N); ratio = baseline / method:", "",
+              "| method | time [s] | speed-up vs baseline | cond growth (largest/smallest N with cond) |",
+              "|---|---|---|---|"]
+    for (name, att), series in results.items():
+        label = "HS baseline" if name == "hermite-simpson" else f"{name}/{att}"
+        tt = time_to_tol([r for _, r in series])
+        ratio = (t_base / tt) if (tt and t_base) else None
+        conds = [(N, r["cond"]) for N, r in series if r["cond"] is not None and r["success"]]
+        growth = (f"{conds[-1][1] / conds[0][1]:.1f}× (N {conds[0][0]}→{conds[-1][0]})"
+                  if len(conds) >= 2 else "—")
+        ratio_s = "—" if ratio is None else f"{ratio:.1f}×"
+        lines.append(f"| {label} | {_fmt(tt, '.2f')} | {ratio_s if label != 'HS baseline' else '1.0×'} | {growth} |")
+    text = "\n".join(lines)
+    print()
+    print(text)
+    if not args.no_doc:
+        write_section("slew", text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

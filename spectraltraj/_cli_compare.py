@@ -1,0 +1,123 @@
+"""``spectraltraj compare``: sweep transcriptions x attitudes x N on one problem.
+
+Prints the Markdown table; ``--json`` writes ``{"runs": [...]}``, ``--table`` the table,
+``--plot-dir`` the figures.  Exit codes: 0 when at least one run converged, 1 when none
+did, 2 for a user mistake (unknown name, bad value, unreachable Dask scheduler); in
+the last two cases nothing is written.
+"""
+from __future__ import annotations
+
+import argparse
+import pathlib
+import sys
+
+from spectraltraj.cli import UsageError
+
+EXAMPLES = """examples:
+  spectraltraj compare --problem double-integrator --transcriptions lagrange:cgl,birkhoff:cgl --nodes 8,16,32
+  spectraltraj compare --problem bilimoria-wie --transcriptions birkhoff:cgl,lagrange:cgl,lagrange:lgl \\
+      --attitude quaternion,matrix,velocity --nodes 16,32,64 --jobs 2 --json runs.json --plot-dir figs
+  spectraltraj compare --problem helix --transcriptions matrix,quaternion,velocity --nodes 8,16,32,64
+  spectraltraj compare --list
+"""
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "compare", help="compare transcriptions, grids, attitude representations and N on one problem",
+        description="Run a sweep (problem x transcription x attitude x N), verify each run, and report "
+                    "accuracy, cost and conditioning.", epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--problem", help="registered problem name (see --list)")
+    p.add_argument("--param", action="append", default=[], metavar="K=V",
+                   help="builder parameter of the problem (repeatable), e.g. --param axis=x")
+    p.add_argument("--transcriptions", help="comma-separated NAME[:GRID], e.g. birkhoff:cgl,lagrange:lgl "
+                                            "(interpolation: schemes such as matrix:chebyshev; periodic: fourier)")
+    p.add_argument("--attitude", help="comma-separated attitude representations: quaternion,matrix,velocity")
+    p.add_argument("--nodes", help="comma-separated resolutions, e.g. 16,32,64")
+    p.add_argument("--segments", default="1", help="comma-separated segment counts (default 1)")
+    p.add_argument("--reference", type=float, help="reference objective (default: the problem's known "
+                                                   "optimum, else the finest converged run)")
+    ex = p.add_mutually_exclusive_group()
+    ex.add_argument("--jobs", type=int, default=1, help="local worker processes (default 1: sequential)")
+    ex.add_argument("--dask", metavar="ADDRESS", help="Dask scheduler address, or 'local' for a LocalCluster "
+                                                      "(needs the [distributed] extra)")
+    p.add_argument("--workers", type=int, default=2, help="workers of --dask local (default 2)")
+    p.add_argument("--dask-timeout", type=float, default=10.0,
+                   help="seconds to wait for a remote Dask scheduler (default 10)")
+    p.add_argument("--timeout", type=float, help="seconds per run (a run past it is recorded as failed)")
+    p.add_argument("--json", metavar="PATH", help="write {\"runs\": [...]} here")
+    p.add_argument("--table", metavar="PATH", help="write the Markdown table here")
+    p.add_argument("--plot-dir", metavar="DIR", help="write the figures (PNG) here")
+    p.add_argument("--format", default="png", choices=("png", "pdf", "svg"), help="figure format")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no table on stdout")
+    p.add_argument("--list", action="store_true", help="list the registered problems and exit")
+    p.set_defaults(func=main)
+
+
+def _list() -> int:
+    from spectraltraj.compare import KINDS, get_problem, problem_names
+    from spectraltraj.compare.registry import builder_parameters
+    for kind in KINDS:
+        for name in problem_names(kind):
+            e = get_problem(name)
+            params = builder_parameters(e.builder)
+            print(f"{name:28s} {kind:9s} {e.description}"
+                  + (f"  [params: {', '.join(params)}]" if params else ""))
+    return 0
+
+
+def main(args) -> int:
+    from spectraltraj import compare as cmp
+    from spectraltraj.compare.spec import parse_params
+
+    if args.list:
+        return _list()
+    if not args.problem:
+        raise UsageError("compare: --problem is required (see --list for the valid names)")
+    if args.jobs < 1:
+        raise UsageError(f"compare: --jobs must be >= 1, got {args.jobs}")
+    if args.workers < 1:
+        raise UsageError(f"compare: --workers must be >= 1, got {args.workers}")
+    if args.timeout is not None and not args.timeout > 0:
+        raise UsageError(f"compare: --timeout must be > 0 seconds, got {args.timeout}")
+    try:
+        params = parse_params(args.param)
+        target, instance = cmp.resolve_target(args.problem, params)
+        specs = cmp.build_specs(target, instance, args.transcriptions, args.nodes, args.attitude,
+                                args.segments)
+    except ValueError as exc:
+        raise UsageError(f"compare: {exc}") from None
+    except TypeError as exc:  # a builder rejecting a parameter value
+        raise UsageError(f"compare: problem {args.problem!r}: {exc}") from None
+    try:
+        res = cmp.compare(args.problem, args.transcriptions, args.nodes, args.attitude, args.segments,
+                          params=params, reference=args.reference, jobs=args.jobs,
+                          dask=args.dask, dask_workers=args.workers,
+                          dask_connect_timeout=args.dask_timeout, timeout=args.timeout, quiet=args.quiet,
+                          keep_trajectories=bool(args.plot_dir))
+    except cmp.DaskConnectionError as exc:
+        raise UsageError(str(exc)) from None
+    except ValueError as exc:
+        raise UsageError(f"compare: {exc}") from None
+    if not args.quiet:
+        print(res.table(), end="")
+        print(f"reference: {res.reference} ({res.reference_source})" if res.reference is not None
+              else "reference: none")
+    if args.json:
+        path = res.to_json(args.json)
+        if not args.quiet:
+            print(f"wrote {path}")
+    if args.table:
+        path = pathlib.Path(args.table)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(res.table())
+    if args.plot_dir:
+        for path in res.plot(args.plot_dir, fmt=args.format):
+            if not args.quiet:
+                print(f"wrote {path}")
+    ok = sum(bool(r["success"]) for r in res.runs)
+    if ok < len(res.runs):
+        print(f"spectraltraj compare: {len(res.runs) - ok} of {len(res.runs)} runs failed", file=sys.stderr)
+    return 0 if ok else 1
+

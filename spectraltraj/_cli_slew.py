@@ -1,0 +1,307 @@
+"""``spectraltraj slew``: minimum-time spacecraft slews from the command line.
+
+Without options it solves the Bilimoria-Wie benchmark (J = I, |u_i| <= 1,
+180 deg about the body z axis) with the recommended defaults, prints a summary
+and writes ``slew.png`` (attitude, rates, torques, switching functions).
+
+Exit codes: 0 converged, 1 IPOPT failed (JSON still written with
+``success: false``), 2 bad input (one line on stderr).
+"""
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+import numpy as np
+
+from spectraltraj.cli import UsageError
+
+#: recommended defaults, chosen by measurement (scripts/bench_slew.py, docs/benchmarks.md)
+DEFAULTS = dict(transcription="birkhoff", grid="cgl", nodes=40, segments=1, attitude="quaternion")
+
+_PROBLEM_OPTIONS = ("inertia", "axis", "angle", "target_quaternion", "initial_quaternion",
+                    "initial_rate", "umax", "rate_max")
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "slew", help="minimum-time rigid-body slew (default: Bilimoria-Wie benchmark)",
+        description="Minimum-time rest-to-rest / motion-to-rest slew with box torque bounds, "
+                    "solved by a pseudo-spectral transcription and IPOPT. Without problem "
+                    "options: the Bilimoria-Wie benchmark (J = I, |u_i| <= 1, 180 deg about z).")
+    g = p.add_argument_group("problem")
+    g.add_argument("--inertia", metavar="J1,J2,J3|9 values",
+                   help="principal moments or the full 3x3 inertia, row major (default 1,1,1)")
+    g.add_argument("--axis", metavar="x,y,z", help="body rotation axis (with --angle)")
+    g.add_argument("--angle", metavar="DEG", help="rotation angle in degrees (with --axis)")
+    g.add_argument("--target-quaternion", metavar="q0,q1,q2,q3",
+                   help="final attitude, scalar first (instead of --axis/--angle)")
+    g.add_argument("--initial-quaternion", metavar="q0,q1,q2,q3", help="initial attitude (default identity)")
+    g.add_argument("--initial-rate", metavar="wx,wy,wz",
+                   help="initial body rates [rad/s] (motion-to-rest; default at rest)")
+    g.add_argument("--normalize", action="store_true", help="normalise non-unit quaternions")
+    g.add_argument("--umax", metavar="U|U1,U2,U3", help="torque bound(s) |u_i| <= U (default 1)")
+    g.add_argument("--rate-max", metavar="W|W1,W2,W3", help="angular-rate bound(s) |w_i| <= W")
+    g.add_argument("--tf-max", metavar="T", help="upper bound of the final time (default 2x eigenaxis time)")
+    t = p.add_argument_group("transcription")
+    t.add_argument("--transcription", choices=("birkhoff", "lagrange"), default=DEFAULTS["transcription"])
+    t.add_argument("--grid", choices=("cgl", "lgl"), default=DEFAULTS["grid"])
+    t.add_argument("--nodes", metavar="N", default=str(DEFAULTS["nodes"]), help="nodes per segment")
+    t.add_argument("--segments", metavar="S", default=str(DEFAULTS["segments"]))
+    t.add_argument("--free-knots", action="store_true", help="interior segment boundaries as decision variables")
+    t.add_argument("--attitude", choices=("quaternion", "matrix", "velocity"), default=DEFAULTS["attitude"])
+    s = p.add_argument_group("solver and output")
+    s.add_argument("--perturbation", metavar="RAD",
+                   help="size of the random perturbation of the eigenaxis guess (default: problem's)")
+    s.add_argument("--seed", metavar="K", default="0", help="seed of the guess perturbation")
+    s.add_argument("--max-iter", metavar="K", help="IPOPT max_iter")
+    s.add_argument("--verbose", action="store_true", help="print IPOPT's log")
+    s.add_argument("--json", metavar="PATH", help="write the result record as JSON")
+    s.add_argument("--plot", metavar="PATH", default="slew.png", help="PNG output (default slew.png)")
+    s.add_argument("--no-plot", action="store_true", help="do not write a PNG")
+    p.set_defaults(func=run)
+
+
+# ----------------------------------------------------------------------------- argument parsing
+def _floats(text, option, sizes):
+    try:
+        vals = [float(v) for v in str(text).replace(" ", "").split(",") if v != ""]
+    except ValueError:
+        raise UsageError(f"{option} expects comma-separated numbers, got {text!r}") from None
+    if len(vals) not in sizes:
+        raise UsageError(f"{option} expects {' or '.join(map(str, sizes))} values, got {len(vals)}")
+    if not all(math.isfinite(v) for v in vals):
+        raise UsageError(f"{option} values must be finite, got {text!r}")
+    return np.array(vals)
+
+
+def _int(text, option, minimum):
+    try:
+        val = int(str(text))
+    except ValueError:
+        raise UsageError(f"{option} expects an integer, got {text!r}") from None
+    if val < minimum:
+        raise UsageError(f"{option} must be >= {minimum}, got {val}")
+    return val
+
+
+def _build_problem(args):
+    from problems import slew
+
+    if not any(getattr(args, k) is not None for k in _PROBLEM_OPTIONS):
+        tf_max = None if args.tf_max is None else float(_floats(args.tf_max, "--tf-max", (1,))[0])
+        return slew.bilimoria_wie(tf_max=tf_max)
+    if (args.axis is None) != (args.angle is None):
+        raise UsageError("--axis and --angle must be given together")
+    if args.target_quaternion is not None and args.axis is not None:
+        raise UsageError("give either --axis/--angle or --target-quaternion, not both")
+    kw = dict(
+        inertia=np.ones(3) if args.inertia is None else _floats(args.inertia, "--inertia", (3, 9)),
+        umax=1.0 if args.umax is None else _floats(args.umax, "--umax", (1, 3)),
+        rate_max=None if args.rate_max is None else _floats(args.rate_max, "--rate-max", (1, 3)),
+        tf_max=None if args.tf_max is None else float(_floats(args.tf_max, "--tf-max", (1,))[0]),
+        normalize=args.normalize,
+        initial_quaternion=(None if args.initial_quaternion is None
+                            else _floats(args.initial_quaternion, "--initial-quaternion", (4,))),
+        perturbation=0.05,
+    )
+    if args.target_quaternion is not None:
+        kw["target_quaternion"] = _floats(args.target_quaternion, "--target-quaternion", (4,))
+    elif args.axis is not None:
+        kw["axis"] = _floats(args.axis, "--axis", (3,))
+        kw["angle"] = math.radians(float(_floats(args.angle, "--angle", (1,))[0]))
+    if args.initial_rate is not None:
+        w0 = _floats(args.initial_rate, "--initial-rate", (3,))
+        return slew.motion_to_rest(initial_rate=w0, **kw)
+    if "axis" not in kw and "target_quaternion" not in kw:
+        kw["axis"], kw["angle"] = (0.0, 0.0, 1.0), math.pi
+    return slew.rest_to_rest(**kw)
+
+
+def _build_transcription(args):
+    from spectraltraj.ocp import BirkhoffPS, LagrangePS
+
+    cls = BirkhoffPS if args.transcription == "birkhoff" else LagrangePS
+    return cls(grid=args.grid, nodes=_int(args.nodes, "--nodes", 1),
+               segments=_int(args.segments, "--segments", 1), free_knots=args.free_knots,
+               attitude=args.attitude)
+
+
+def _usage(exc: Exception) -> UsageError:
+    return UsageError(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+
+
+# ----------------------------------------------------------------------------- run
+def run(args) -> int:
+    try:
+        problem = _build_problem(args)
+        transcription = _build_transcription(args)
+        perturbation = None if args.perturbation is None else float(_floats(args.perturbation, "--perturbation", (1,))[0])
+        seed = _int(args.seed, "--seed", 0)
+        opts = {} if args.max_iter is None else {"max_iter": _int(args.max_iter, "--max-iter", 0)}
+    except ValueError as exc:
+        raise _usage(exc) from None
+    from problems.slew import eigenaxis_guess
+    from spectraltraj.ocp import solve
+
+    guess = eigenaxis_guess(problem, perturbation=perturbation, seed=seed)
+    try:
+        sol = solve(problem, transcription, guess=guess, ipopt_options=opts, verbose=args.verbose)
+    except ValueError as exc:  # inconsistent data detected while transcribing (e.g. N too small)
+        raise _usage(exc) from None
+
+    record = result_record(problem, sol)
+    _print_summary(record)
+    if args.json:
+        _write_json(args.json, record)
+    if record["success"] and not args.no_plot:
+        plot_slew(problem, sol, args.plot)
+        print(f"  plot      : {args.plot}")
+    return 0 if record["success"] else 1
+
+
+def result_record(problem, sol) -> dict:
+    """The JSON record of one slew solve; an unconverged solve has ``tf = None``.
+
+    Parameters
+    ----------
+    problem : Problem
+    sol : spectraltraj.ocp.Solution
+
+    Returns
+    -------
+    dict
+        ``Solution.to_dict()`` keys plus ``reference_tf``, ``tf_error``, ``eigenaxis_tf``.
+    """
+    rec = dict(sol.to_dict())
+    rec["problem"] = problem.name
+    rec["success"] = bool(sol.success)
+    rec["eigenaxis_tf"] = problem.meta.get("eigenaxis_tf")
+    ref = problem.meta.get("reference_tf")
+    rec["reference_tf"] = ref
+    if rec["success"]:
+        if rec.get("max_defect") is None or rec.get("final_attitude_error_deg") is None:
+            ver = sol.verify()
+            rec["max_defect"] = float(ver["max_defect"])
+            rec["final_attitude_error_deg"] = float(ver["final_attitude_error_deg"])
+        rec["tf_error"] = None if ref is None else float(rec["tf"]) - ref
+    else:  # never report an unconverged iterate as a solution
+        rec["last_iterate_tf"] = rec.get("tf")
+        rec["tf"] = None
+        rec["tf_error"] = None
+        rec["max_defect"] = None
+        rec["final_attitude_error_deg"] = None
+    return _jsonable(rec)
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        return float(obj) if math.isfinite(float(obj)) else None
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
+def _write_json(path, record) -> None:
+    try:
+        with open(path, "w") as fh:
+            json.dump(record, fh, indent=2)
+    except OSError as exc:
+        raise UsageError(f"cannot write --json {path}: {exc.strerror}") from None
+
+
+def _print_summary(rec) -> None:
+    head = (f"slew {rec['problem']}: {rec.get('transcription')} {rec.get('grid')} "
+            f"N={rec.get('nodes')} S={rec.get('segments')} attitude={rec.get('attitude')}")
+    print(head)
+    if not rec["success"]:
+        print(f"  FAILED    : IPOPT status {rec.get('status')!r} after {rec.get('iterations')} iterations "
+              f"({rec.get('solve_time_s', float('nan')):.2f} s); no solution reported")
+        return
+    line = f"  t_f       : {rec['tf']:.6f}"
+    if rec.get("reference_tf") is not None:
+        line += f"  (reference {rec['reference_tf']:.4f}, error {rec['tf_error']:+.2e})"
+    elif rec.get("eigenaxis_tf") is not None:
+        line += f"  (eigenaxis manoeuvre {rec['eigenaxis_tf']:.4f})"
+    print(line)
+    print(f"  status    : {rec.get('status')}, {rec.get('iterations')} iterations, "
+          f"{rec.get('solve_time_s', float('nan')):.2f} s")
+    print(f"  verify    : max re-integration defect {rec['max_defect']:.2e}, "
+          f"final attitude error {rec['final_attitude_error_deg']:.2e} deg")
+
+
+# ----------------------------------------------------------------------------- plot
+def plot_slew(problem, sol, path) -> None:
+    """PNG with attitude (quaternion), rates, torques and switching functions.
+
+    Parameters
+    ----------
+    problem : Problem
+    sol : spectraltraj.ocp.Solution
+    path : str
+    """
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from problems.slew import switching_functions
+    from spectraltraj.kinematics import matrix_to_quat
+
+    t = np.linspace(float(sol.t[0]), float(sol.t[-1]), 400)
+    dense = sol(t)
+    q = np.asarray(matrix_to_quat(np.asarray(dense["R"])))
+    umax = np.asarray(problem.meta["slew"]["umax"])
+    fig, ax = plt.subplots(4, 1, figsize=(7, 9), sharex=True)
+    ax[0].plot(t, q)
+    ax[0].set_ylabel("quaternion")
+    ax[0].legend(["q0", "q1", "q2", "q3"], ncol=4, fontsize=8)
+    w = np.asarray(dense["x"])[:, problem.state_slice("w")]
+    ax[1].plot(t, w)
+    ax[1].set_ylabel("rate [rad/s]")
+    ax[2].step(sol.t, np.asarray(sol.u) / umax, where="mid")
+    ax[2].set_ylabel("u / umax")
+    lam = _costates_w(problem, sol)
+    if lam is not None:
+        sig = switching_functions(problem, lam)
+        ax[3].plot(sol.t, sig / np.maximum(np.abs(sig).max(axis=0), 1e-300))
+        ax[3].axhline(0.0, color="k", lw=0.5)
+        ax[3].set_ylabel("switching fn (scaled)")
+    else:
+        ax[3].text(0.5, 0.5, "costates not available", ha="center", transform=ax[3].transAxes)
+    ax[3].set_xlabel("t [s]")
+    for a, name in zip(ax[:3], ("", "w", "u")):
+        if name:
+            a.legend([f"{name}1", f"{name}2", f"{name}3"], ncol=3, fontsize=8)
+    fig.suptitle(f"{problem.name}: t_f = {sol.tf:.5f}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _costates_w(problem, sol):
+    """Costates of the rate state ``w`` at the solution nodes, (n, 3), or None."""
+    try:
+        lam = sol.costates
+    except (AttributeError, NotImplementedError):
+        return None
+    if lam is None:
+        return None
+    if isinstance(lam, dict):
+        lam = lam.get("x", lam.get("w"))
+        if lam is None:
+            return None
+    lam = np.asarray(lam)
+    return lam[:, problem.state_slice("w")] if lam.shape[-1] == problem.nx else None
+
+
+if __name__ == "__main__":  # pragma: no cover
+    from spectraltraj.cli import main
+    sys.exit(main(["slew", *sys.argv[1:]]))

@@ -1,0 +1,71 @@
+"""Common part of the Gauss–Lobatto polynomial bases (Chebyshev, Legendre)."""
+from __future__ import annotations
+
+import numpy as np
+
+from ._common import (Basis, as_values, barycentric_differentiation, barycentric_matrix,
+                      check_interval, check_size, readonly)
+
+
+class PolynomialBasis(Basis):
+    """Lagrange interpolation through N+1 Gauss–Lobatto points mapped to [a, b].
+
+    The affine map is ``eta = (a (1 - xi) + b (1 + xi)) / 2`` (exact at the
+    ends), ``mu = d eta / d xi = (b - a) / 2``.  Subclasses provide the native
+    data through ``_native(N)`` -> ``(xi, w_native, lam)`` (read-only arrays)
+    and ``_native_B(N)``; optionally ``_native_diff(N)`` with accurate node
+    differences ``xi_i - xi_j``.
+    """
+
+    def __init__(self, N, interval=(-1.0, 1.0)):
+        self.N = check_size(N, "N", minimum=1)
+        self.interval = check_interval(interval)
+        self._key = (self.N, self.interval)
+        a, b = self.interval
+        self.mu = 0.5 * (b - a)
+        xi, w, lam = self._native(self.N)
+        self.xi = xi
+        self._lam = lam
+        nodes = 0.5 * (a * (1.0 - xi) + b * (1.0 + xi))
+        nodes[0], nodes[-1] = a, b
+        self.nodes = readonly(nodes)
+        self.weights = readonly(self.mu * w)
+
+    @classmethod
+    def _from_key(cls, key):
+        return cls(*key)
+
+    @property
+    def n(self):
+        """Number of grid points, N + 1."""
+        return self.N + 1
+
+    def _native_diff(self, N):
+        return self.xi[:, None] - self.xi[None, :]
+
+    def _build(self, name):
+        if name == "D":
+            return barycentric_differentiation(self._lam, self._native_diff(self.N)) / self.mu
+        if name == "B":
+            return self.mu * self._native_B(self.N)
+        if name.startswith("D"):
+            return self._power_of_D(name)
+        raise KeyError(name)
+
+    def _matrix(self, x, d):
+        xi = (2.0 * x - (self.interval[0] + self.interval[1])) / (self.interval[1] - self.interval[0])
+        # map the physical nodes exactly onto the native ones, so that node hits stay exact
+        xi = np.where(x == self.nodes[0], -1.0, np.where(x == self.nodes[-1], 1.0, xi))
+        hits = np.searchsorted(self.nodes, x)
+        hits = np.clip(hits, 0, self.n - 1)
+        exact = self.nodes[hits] == x
+        xi[exact] = self.xi[hits[exact]]
+        L = barycentric_matrix(self.xi, self._lam, xi)
+        if d == 0:
+            return L
+        if d > self.N:
+            return np.zeros_like(L)
+        return L @ self.differentiation_matrix(d)
+
+    def _check_coefficients(self, c):
+        return as_values(c, self.n, "c")

@@ -1,0 +1,182 @@
+"""Sweep results: errors against a reference, the Markdown table, the JSON file."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import pathlib
+import tempfile
+from typing import Optional, Sequence
+
+from .execute import RECORD_KEYS, TIMING_KEYS
+from .spec import RunSpec
+
+__all__ = ["SweepResult", "attach_errors", "markdown_table", "write_json", "strip_timings"]
+
+
+def strip_timings(record: dict) -> dict:
+    """The record without its timing keys (what must agree between repeated runs)."""
+    return {k: v for k, v in record.items() if k not in TIMING_KEYS}
+
+
+def attach_errors(records: list[dict], specs: Sequence[RunSpec], reference: Optional[float] = None,
+                  problem_reference: Optional[float] = None) -> tuple[Optional[float], Optional[str]]:
+    """Fill ``reference``, ``reference_source`` and ``error = |objective - reference|`` in place.
+
+    The reference is, in this order: ``reference`` (source ``"given"``), the problem's
+    known optimum (``"problem"``), or the objective of the finest converged run
+    (largest ``nodes * segments``, first in sweep order on ties; source
+    ``"finest: <label> N=<nodes>"``).  Records whose runner already set ``error``
+    (interpolation errors against the exact field) keep it.  Failed runs get
+    ``error = None``.
+
+    Returns
+    -------
+    (reference, source)
+    """
+    if reference is not None:
+        ref, source = float(reference), "given"
+    elif problem_reference is not None:
+        ref, source = float(problem_reference), "problem"
+    else:
+        ok = [i for i, r in enumerate(records) if r["success"] and r.get("objective") is not None]
+        if ok:
+            best = max(ok, key=lambda i: (records[i]["nodes"] * records[i]["segments"], -i))
+            ref = float(records[best]["objective"])
+            source = f"finest: {specs[best].label} N={specs[best].nodes}"
+        else:
+            ref, source = None, None
+    for r in records:
+        if r.get("error") is not None:  # set by the runner (e.g. against an exact field)
+            continue
+        r["reference"], r["reference_source"] = ref, source
+        if ref is not None and r["success"] and r.get("objective") is not None:
+            r["error"] = abs(float(r["objective"]) - ref)
+    return ref, source
+
+
+def _fmt(value, key: str) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        if key in ("objective", "tf", "reference"):
+            return f"{value:.8g}"
+        if key.endswith("_s"):
+            return f"{value:.3g}"
+        if key in ("error", "max_defect", "jacobian_condition") or key.startswith("E_"):
+            return f"{value:.2e}"
+        return f"{value:.4g}"
+    return str(value).replace("|", "\\|")
+
+
+#: (record key, column title) of the Markdown table, in order; empty columns are dropped
+TABLE_COLUMNS = (("transcription", "transcription"), ("grid", "grid"), ("attitude", "attitude"),
+                 ("nodes", "N"), ("segments", "seg"), ("options", "options"), ("status", "status"),
+                 ("objective", "objective"), ("error", "error"), ("E_R", "E_R"), ("E_omega", "E_omega"),
+                 ("E_r", "E_r"), ("E_v", "E_v"), ("iterations", "iter"), ("wall_time_s", "wall [s]"),
+                 ("n_var", "n_var"), ("n_con", "n_con"), ("jac_nnz", "jac nnz"), ("hess_nnz", "hess nnz"),
+                 ("jacobian_condition", "cond(J)"), ("max_defect", "max defect"),
+                 ("final_attitude_error_deg", "att err [deg]"))
+
+
+def markdown_table(records: Sequence[dict], columns=TABLE_COLUMNS) -> str:
+    """A Markdown table of the records (columns that are empty in every record are left out)."""
+    cols = [(k, t) for k, t in columns if any(r.get(k) not in (None, "") for r in records)]
+    lines = ["| " + " | ".join(t for _, t in cols) + " |",
+             "|" + "|".join("---" for _ in cols) + "|"]
+    for r in records:
+        cells = []
+        for k, _ in cols:
+            if k == "status" and not r.get("success"):
+                msg = r.get("message")
+                cells.append(_fmt(f"FAILED {r.get('status')}" + (f": {msg}" if msg else ""), k))
+            else:
+                cells.append(_fmt(r.get(k), k))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_json(path, records: Sequence[dict]) -> pathlib.Path:
+    """Write ``{"runs": records}`` atomically (a temporary file renamed into place)."""
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    text = json.dumps({"runs": list(records)}, indent=1, allow_nan=False)
+    fd, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text + "\n")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+class SweepResult:
+    """The outcome of :func:`spectraltraj.compare.compare`.
+
+    Attributes
+    ----------
+    runs : list of dict
+        One flat JSON-able record per spec, in sweep order.
+    specs : list of RunSpec
+    trajectories : list of (dict or None)
+        Node histories ``t, x, u`` per run (None for failed runs or kinds without them).
+    reference : float or None
+    reference_source : str or None
+    kind : str
+    objective_name : str
+    """
+
+    def __init__(self, runs, specs, trajectories, reference, reference_source, kind, objective_name):
+        self.runs = list(runs)
+        self.specs = list(specs)
+        self.trajectories = list(trajectories)
+        self.reference = reference
+        self.reference_source = reference_source
+        self.kind = kind
+        self.objective_name = objective_name
+
+    def __len__(self) -> int:
+        return len(self.runs)
+
+    def __repr__(self) -> str:
+        ok = sum(bool(r["success"]) for r in self.runs)
+        return f"SweepResult({len(self.runs)} runs, {ok} converged, reference={self.reference})"
+
+    @property
+    def failed(self) -> list[dict]:
+        return [r for r in self.runs if not r["success"]]
+
+    def best(self) -> Optional[int]:
+        """Index of the most accurate converged run (smallest error; the finest on ties or no errors)."""
+        ok = [i for i, r in enumerate(self.runs) if r["success"]]
+        if not ok:
+            return None
+        def key(i):
+            r = self.runs[i]
+            err = r.get("error")
+            return (math.inf if err is None else err, -r["nodes"] * r["segments"], i)
+        return min(ok, key=key)
+
+    def table(self) -> str:
+        """Markdown table of all runs."""
+        return markdown_table(self.runs)
+
+    def to_dict(self) -> dict:
+        return {"runs": list(self.runs)}
+
+    def to_json(self, path) -> pathlib.Path:
+        """Write ``{"runs": [...]}`` to ``path`` (atomically)."""
+        return write_json(path, self.runs)
+
+    def plot(self, directory, fmt: str = "png") -> list[pathlib.Path]:
+        """Write the comparison figures into ``directory``; returns their paths.
+
+        See :func:`spectraltraj.compare.plots.plot_sweep`.
+        """
+        from .plots import plot_sweep
+        return plot_sweep(self, directory, fmt=fmt)

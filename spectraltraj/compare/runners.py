@@ -1,0 +1,99 @@
+"""Runners: one spec of one kind -> one flat record (and the node histories for plots).
+
+Every runner has the signature ``runner(problem, spec, settings, target) -> (record, trajectory)``
+where ``record`` holds (a subset of) :data:`spectraltraj.compare.execute.RECORD_KEYS` plus
+kind-specific keys, and ``trajectory`` is ``None`` or a dict with ``t`` (n,), ``x`` (n, nx),
+``u`` (n, nu), ``state_names``, ``control_names`` (lists of per-column labels).
+Runners may raise: :func:`spectraltraj.compare.execute.execute_one` records the failure.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["run_ocp", "run_interp", "run_periodic", "column_names"]
+
+
+def column_names(variables) -> list[str]:
+    """Per-column labels of stacked variables: ``w[0], w[1], ...`` (or ``x`` for scalars)."""
+    out = []
+    for v in variables:
+        out.extend([v.name] if v.size == 1 else [f"{v.name}[{i}]" for i in range(v.size)])
+    return out
+
+
+def _ipopt_options(settings) -> dict:
+    opts = dict(settings.ipopt_options or {})
+    if settings.timeout is not None:
+        opts.setdefault("max_wall_time", float(settings.timeout))
+    return opts
+
+
+def _nlp_stats(sol) -> dict:
+    stats = getattr(sol, "nlp_stats", None) or {}
+    return {k: (int(stats[k]) if stats.get(k) is not None else None)
+            for k in ("n_var", "n_con", "jac_nnz", "hess_nnz")}
+
+
+def _condition(sol, sizes: dict, limit: int):
+    """Dense constraint-Jacobian condition number when max(n_var, n_con) <= limit, else None."""
+    n = max(sizes.get("n_var") or 0, sizes.get("n_con") or 0)
+    if limit <= 0 or n == 0 or n > limit or not hasattr(sol, "jacobian_condition"):
+        return None
+    return float(sol.jacobian_condition())
+
+
+def run_ocp(problem, spec, settings, target):
+    """Transcribe and solve a :class:`spectraltraj.ocp.Problem`, verify by re-integration.
+
+    Record keys: the ``Solution.to_dict()`` keys (problem, transcription, grid, attitude,
+    nodes, segments, tf, success, status, iterations, solve_time_s, max_defect,
+    final_attitude_error_deg) plus objective, n_var, n_con, jac_nnz, hess_nnz,
+    jacobian_condition.
+    """
+    from spectraltraj.ocp import BirkhoffPS, LagrangePS, solve
+
+    classes = {"lagrange": LagrangePS, "birkhoff": BirkhoffPS}
+    if spec.transcription not in classes:
+        raise ValueError(f"unknown transcription {spec.transcription!r}; valid: {', '.join(classes)}")
+    kwargs = dict(grid=spec.grid, nodes=int(spec.nodes), segments=int(spec.segments))
+    if problem.attitude_state is not None:
+        kwargs["attitude"] = spec.attitude
+    kwargs.update(spec.option_dict())
+    transcription = classes[spec.transcription](**kwargs)
+    guess = target.guess(problem, spec) if target.guess is not None else None
+    sol = solve(problem, transcription, guess=guess, ipopt_options=_ipopt_options(settings))
+
+    rec = {k: v for k, v in sol.to_dict().items() if np.isscalar(v) or v is None}
+    rec["problem"] = spec.problem  # the registry name, not the Problem's own label
+    rec["attitude"] = spec.attitude if problem.attitude_state is not None else None
+    rec["success"] = bool(sol.success)
+    rec["status"] = str(sol.status)
+    rec["objective"] = float(sol.objective)
+    rec["tf"] = float(sol.tf)
+    rec["iterations"] = int(sol.iterations)
+    rec["solve_time_s"] = float(sol.solve_time)
+    ver = sol.verify()
+    rec["max_defect"] = ver.get("max_defect")
+    rec["final_attitude_error_deg"] = ver.get("final_attitude_error_deg")
+    sizes = _nlp_stats(sol)
+    rec.update(sizes)
+    rec["jacobian_condition"] = _condition(sol, sizes, settings.condition_limit)
+    traj = None
+    if settings.keep_trajectory:
+        traj = {"t": np.asarray(sol.t, float).reshape(-1),
+                "x": np.asarray(sol.x, float).reshape(len(np.ravel(sol.t)), -1),
+                "u": np.asarray(sol.u, float).reshape(len(np.ravel(sol.t)), -1)
+                if sol.u is not None and np.size(sol.u) else None,
+                "state_names": column_names(problem.states),
+                "control_names": column_names(problem.controls)}
+    return rec, traj
+
+
+def run_interp(case, spec, settings, target):
+    """Interpolate a paper case's exact data at the nodes of a basis; record E_R, E_omega, E_r, E_v."""
+    raise NotImplementedError("the interpolation runner needs spectraltraj.interpolation.interpolate")
+
+
+def run_periodic(problem, spec, settings, target):
+    """Solve a periodic problem by Fourier collocation with ``spec.nodes`` points."""
+    raise NotImplementedError("the periodic runner needs spectraltraj.periodic.FourierCollocation")

@@ -1,0 +1,167 @@
+"""Backend shim: one set of primitive operations for numpy arrays and CasADi expressions.
+
+Every kinematics kernel is written once in terms of the functions of this module (and of
+their dual-number lifts in :mod:`spectraltraj.kinematics.dual`).  Dispatch is on type:
+
+* CasADi ``SX`` / ``MX`` / ``DM``: one element, vectors are column vectors ``(n, 1)``,
+  matrices ``(n, n)``; operations map to ``casadi`` functions and branches to
+  ``casadi.if_else`` (which evaluates both branches: callers pass safe arguments).
+* anything else is converted to a float ``numpy`` array; vectors live in the last axis
+  ``(..., n)``, matrices in the last two ``(..., n, n)``, and leading axes broadcast.
+
+No function here writes in place.
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+CASADI_TYPES = (ca.SX, ca.MX, ca.DM)
+
+
+def is_casadi(*xs) -> bool:
+    """True if any argument is a CasADi expression (SX, MX or DM)."""
+    return any(isinstance(x, CASADI_TYPES) for x in xs)
+
+
+def _ufunc(np_f, ca_f):
+    def f(x):
+        if isinstance(x, CASADI_TYPES):
+            return ca_f(x)
+        return np_f(x)
+
+    f.__name__ = np_f.__name__
+    return f
+
+
+sin = _ufunc(np.sin, ca.sin)
+cos = _ufunc(np.cos, ca.cos)
+tan = _ufunc(np.tan, ca.tan)
+sqrt = _ufunc(np.sqrt, ca.sqrt)
+exp = _ufunc(np.exp, ca.exp)
+log = _ufunc(np.log, ca.log)
+asin = _ufunc(np.arcsin, ca.asin)
+acos = _ufunc(np.arccos, ca.acos)
+atan = _ufunc(np.arctan, ca.atan)
+fabs = _ufunc(np.abs, ca.fabs)
+
+
+def atan2(y, x):
+    if is_casadi(y, x):
+        return ca.atan2(y, x)
+    return np.arctan2(y, x)
+
+
+def fmax(x, y):
+    if is_casadi(x, y):
+        return ca.fmax(x, y)
+    return np.maximum(x, y)
+
+
+def where(cond, x, y):
+    """``cond ? x : y`` elementwise (numpy ``where``, CasADi ``if_else``; both sides evaluated)."""
+    if is_casadi(cond, x, y):
+        return ca.if_else(cond, x, y)
+    return np.where(cond, x, y)
+
+
+def logical_and(a, b):
+    if is_casadi(a, b):
+        return ca.logic_and(a, b)
+    return np.logical_and(a, b)
+
+
+# ----------------------------------------------------------------------------- components
+def comp(x, i):
+    """Component ``i`` of a vector: ``x[..., i]`` (numpy) or ``x[i]`` (CasADi)."""
+    if isinstance(x, CASADI_TYPES):
+        return x[i]
+    return x[..., i]
+
+
+def mcomp(A, i, j):
+    """Entry ``(i, j)`` of a matrix: ``A[..., i, j]`` or ``A[i, j]``."""
+    if isinstance(A, CASADI_TYPES):
+        return A[i, j]
+    return A[..., i, j]
+
+
+def comps(x, n):
+    """All ``n`` components of a vector (numpy: contiguous copies, faster for big batches)."""
+    if isinstance(x, CASADI_TYPES):
+        return [x[i] for i in range(n)]
+    xt = np.ascontiguousarray(np.moveaxis(x, -1, 0))
+    return [xt[i] for i in range(n)]
+
+
+def mcomps(A, n, m=None):
+    """All entries of a matrix as a list of rows."""
+    m = n if m is None else m
+    if isinstance(A, CASADI_TYPES):
+        return [[A[i, j] for j in range(m)] for i in range(n)]
+    At = np.ascontiguousarray(np.moveaxis(A, (-2, -1), (0, 1)))
+    return [[At[i, j] for j in range(m)] for i in range(n)]
+
+
+def _np_stack_last(cs):
+    """Stack scalar components along a new last axis (fast path for equal-shape arrays)."""
+    arrs = [c if isinstance(c, np.ndarray) and c.dtype == np.float64 else np.asarray(c, dtype=float)
+            for c in cs]
+    shape = arrs[0].shape
+    if any(a.shape != shape for a in arrs):
+        arrs = np.broadcast_arrays(*arrs)
+    return np.ascontiguousarray(np.moveaxis(np.stack(arrs, axis=0), 0, -1))
+
+
+def vec(cs):
+    """Pack scalar components into a vector (numpy ``(..., n)``, CasADi ``(n, 1)``)."""
+    if is_casadi(*cs):
+        return ca.vertcat(*cs)
+    return _np_stack_last(cs)
+
+
+def mat(rows):
+    """Pack a list of rows of scalar components into a matrix."""
+    flat = [c for r in rows for c in r]
+    if is_casadi(*flat):
+        return ca.vertcat(*[ca.horzcat(*r) for r in rows])
+    n, m = len(rows), len(rows[0])
+    arr = _np_stack_last(flat)
+    return arr.reshape(arr.shape[:-1] + (n, m))
+
+
+def matmul(A, B):
+    if is_casadi(A, B):
+        return ca.mtimes(A, B)
+    return np.matmul(A, B)
+
+
+def matvec(A, v):
+    if is_casadi(A, v):
+        return ca.mtimes(A, v)
+    return np.matmul(A, v[..., None])[..., 0]
+
+
+def transpose(A):
+    if isinstance(A, CASADI_TYPES):
+        return A.T
+    return np.swapaxes(A, -1, -2)
+
+
+def eye(n, like=None):
+    if like is not None and isinstance(like, CASADI_TYPES):
+        return ca.DM.eye(n)
+    return np.eye(n)
+
+
+def as_input(x):
+    """Return CasADi expressions unchanged; convert anything else to a float numpy array."""
+    if isinstance(x, CASADI_TYPES):
+        return x
+    if isinstance(x, (int, float)) and not isinstance(x, bool):
+        return float(x)
+    return np.asarray(x, dtype=float)
+
+
+def shape_of(x):
+    return tuple(x.shape)

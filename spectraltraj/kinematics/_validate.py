@@ -1,0 +1,116 @@
+"""Input validation for the kinematics layer (numeric path only: symbols cannot be checked)."""
+from __future__ import annotations
+
+import numpy as np
+
+from . import _backend as B
+from .dual import Dual
+
+#: Default tolerance on ``|‖q‖ − 1|`` (and ``|q̂ᵀq̂°|``) for unit (dual) quaternions.
+UNIT_TOL = 1e-9
+#: Default tolerance on ``‖RᵀR − I‖_F`` (and ``‖symm(RᵀR°)‖_F``) for (dual) rotation matrices.
+ORTHO_TOL = 1e-9
+
+
+def _fmt_shape(shape):
+    return "(..., " + ", ".join(str(s) for s in shape) + ")"
+
+
+def _check_part(x, shape, name):
+    """Shape and finiteness check of one raw part; returns the part (CasADi vectors as columns)."""
+    x = B.as_input(x)
+    if B.is_casadi(x):
+        sh = tuple(x.shape)
+        if len(shape) == 1:
+            if sh == (1, shape[0]) and shape[0] != 1:
+                x = x.T
+            elif sh != (shape[0], 1):
+                raise ValueError(f"Expected `{name}` to have shape ({shape[0]}, 1) for a CasADi "
+                                 f"element, got {sh}")
+        elif sh != tuple(shape):
+            raise ValueError(f"Expected `{name}` to have shape {tuple(shape)} for a CasADi element, "
+                             f"got {sh}")
+        if isinstance(x, B.ca.DM):
+            a = np.asarray(x, dtype=float)
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"`{name}` contains NaN or inf")
+        return x
+    x = np.asarray(x, dtype=float)
+    if x.ndim < len(shape) or tuple(x.shape[x.ndim - len(shape):]) != tuple(shape):
+        raise ValueError(f"Expected `{name}` to have shape {_fmt_shape(shape)}, got {x.shape}")
+    if not np.all(np.isfinite(x)):
+        bad = int(np.size(x) - np.count_nonzero(np.isfinite(x)))
+        raise ValueError(f"`{name}` contains {bad} NaN or inf entries")
+    return x
+
+
+def check_array(x, shape, name):
+    """Check the trailing shape (and finiteness) of a raw or Dual input."""
+    if isinstance(x, Dual):
+        return Dual(_check_part(x.primal, shape, name), _check_part(x.dual, shape, name + ".dual"))
+    return _check_part(x, shape, name)
+
+
+def _numeric(x):
+    return not B.is_casadi(x.primal if isinstance(x, Dual) else x)
+
+
+def check_quat(q, name="q", normalize=False, tol=UNIT_TOL):
+    """Validate a (dual) quaternion ``(..., 4)``; ``normalize=True`` repairs instead of raising."""
+    from .dual import dot, sqrt, vec, comps
+    q = check_array(q, (4,), name)
+    if normalize:
+        n = sqrt(dot(q, q, 4))
+        q = vec([c / n for c in comps(q, 4)])
+        return q
+    if _numeric(q):
+        P = np.asarray(q.primal if isinstance(q, Dual) else q)
+        dev = np.abs(np.sqrt(np.einsum("...i,...i->...", P, P)) - 1.0)
+        worst = float(np.max(dev)) if dev.size else 0.0
+        if worst > tol:
+            raise ValueError(f"`{name}` is not a unit quaternion: |‖{name}‖ − 1| = {worst:.1e} > "
+                             f"{tol:.0e} (pass normalize=True to normalize)")
+        if isinstance(q, Dual):
+            D = np.asarray(q.dual)
+            dev = np.abs(np.sum(P * D, axis=-1))
+            worst = float(np.max(dev)) if dev.size else 0.0
+            if worst > tol:
+                raise ValueError(f"`{name}` is not a unit dual quaternion: |q̂ᵀq̂°| = {worst:.1e} > "
+                                 f"{tol:.0e} (pass normalize=True to normalize)")
+    return q
+
+
+def check_rotation(R, name="R", orthogonalize=False, tol=ORTHO_TOL):
+    """Validate a (dual) rotation matrix ``(..., 3, 3)``.
+
+    ``orthogonalize=True`` replaces it by its polar factor (closest (dual) rotation, paper
+    appendix C) instead of raising; that repair is numeric only.
+    """
+    from .dual import orthogonality_error
+    R = check_array(R, (3, 3), name)
+    if not _numeric(R):
+        if orthogonalize:
+            raise ValueError(f"orthogonalize=True is only available for numeric `{name}`")
+        return R
+    if orthogonalize:
+        from .closest import closest_rotation
+        return closest_rotation(R, method="polar")
+    P = np.asarray(R.primal if isinstance(R, Dual) else R)
+    err = orthogonality_error(P)
+    worst = float(np.max(err)) if np.size(err) else 0.0
+    if worst > tol:
+        raise ValueError(f"`{name}` is not orthogonal: ‖{name}ᵀ{name} − I‖ = {worst:.1e} > "
+                         f"{tol:.0e} (pass orthogonalize=True to project)")
+    if isinstance(R, Dual):
+        err = orthogonality_error(R)
+        worst = float(np.max(err)) if np.size(err) else 0.0
+        if worst > tol:
+            raise ValueError(f"`{name}` is not dual orthogonal: ‖symm({name}ᵀ{name}°)‖ = "
+                             f"{worst:.1e} > {tol:.0e} (pass orthogonalize=True to project)")
+    # orthogonal: det = ±1; det(R) = (c1 × c2)·c3, only its sign matters here
+    c1, c2, c3 = P[..., :, 0], P[..., :, 1], P[..., :, 2]
+    det = np.einsum("...k,...k->...", np.cross(c1, c2), c3) if P.size else np.zeros(0)
+    if np.size(det) and float(np.min(det)) < 0:
+        raise ValueError(f"`{name}` is orthogonal but not a rotation: det({name}) = "
+                         f"{float(np.min(det)):.3f} < 0")
+    return R

@@ -1,0 +1,367 @@
+"""The result of :func:`spectraltraj.ocp.solve`."""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from spectraltraj.kinematics import log_so3, matrix_to_quat, quat_conj, quat_mul, quat_to_matrix
+from spectraltraj.interpolation.symbolic import velocity_sample_points, velocity_step
+
+__all__ = ["Solution"]
+
+
+def _angle_deg(Ra, Rb):
+    """Rotation angle of ``Ra^T Rb`` in degrees, shape (...)."""
+    return np.degrees(np.linalg.norm(np.asarray(log_so3(np.swapaxes(Ra, -1, -2) @ Rb)), axis=-1))
+
+
+class Solution:
+    """Solution of a transcribed optimal-control problem.
+
+    Node arrays are stacked segment by segment (a junction time appears twice,
+    once per segment, so that controls may jump there); ``n = S (N + 1)``.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+    x : ndarray, shape (n, nx)
+    u : ndarray, shape (n, nu)
+    p : ndarray, shape (np,)
+    tf : float
+    R : ndarray, shape (n, 3, 3) or None
+        Node attitudes (None without an attitude state).
+    knots : ndarray, shape (S + 1,)
+        Segment boundaries as fractions of the horizon; ``knot_times`` in time.
+    success : bool
+        IPOPT converged (``Solve_Succeeded`` or ``Solved_To_Acceptable_Level``).
+    status : str
+        IPOPT ``return_status``.
+    iterations : int
+    solve_time : float
+        Wall time of the IPOPT call [s] (``build_time``: NLP construction).
+    constraint_violation : float
+        Largest violation of constraints and bounds at the returned point.
+    objective : float
+    costates : ndarray, shape (n, nx)
+        Costate estimates ``lambda_j = nu_j / w_j`` from the multipliers of the
+        dynamics constraints (covector mapping), for ``H = L + lambda^T f``.
+    attitude_costate : ndarray, shape (n, 3) or None
+        Body-frame attitude costate ``pi`` with ``H`` containing ``pi^T omega``
+        (quaternion: ``pi = 1/2 vect(q^c (x) lambda_q)``; matrix: multipliers
+        of eq. 42 over the weights; None for the velocity scheme).
+    hamiltonian : ndarray, shape (n,) or None
+        ``H = L + lambda^T f (+ pi^T omega)`` at the nodes (None for the
+        velocity attitude scheme, whose attitude multipliers live on
+        intervals).
+    nlp_stats : dict
+        ``n_var, n_con, jac_nnz, hess_nnz``.
+    """
+
+    def __init__(self, tp, solver, res, stats, solve_time, build_time):
+        self._tp = tp
+        self._solver = solver
+        self.problem = tp.problem
+        self.transcription = tp.tr
+        w = np.asarray(res["x"], float).reshape(-1)
+        self._w = w
+        self._lam_g = np.asarray(res["lam_g"], float).reshape(-1)
+        g = np.asarray(res["g"], float).reshape(-1)
+        self.objective = float(res["f"])
+        self.status = str(stats.get("return_status", "unknown"))
+        self.success = bool(stats.get("success", False))
+        self.iterations = int(stats.get("iter_count", -1))
+        self.solve_time = float(solve_time)
+        self.build_time = float(build_time)
+        lbx, ubx = tp.bounds()
+        viol = [np.zeros(1), lbx - w, w - ubx]
+        if g.size:
+            viol += [tp.lbg_v - g, g - tp.ubg_v]
+        self.constraint_violation = float(np.max(np.concatenate(viol)))
+        T, taus, P = tp.unpack(w)
+        self.tf = float(T)
+        self.knots = np.asarray(taus, float).reshape(-1)
+        self.knot_times = tp.t0 + (self.tf - tp.t0) * self.knots
+        self.p = np.asarray(P, float).reshape(-1)
+        S, N, n, nx, nu = tp.S, tp.N, tp.n, tp.nx, tp.nu
+        blocks = tp.blocks.split(w)
+        self._seg_t = np.asarray(tp._node_times(w), float).reshape(S, n)
+        X = blocks["X"]
+        U = blocks.get("U", np.zeros((0, S * n)))
+        A = blocks.get("A", np.zeros((0, tp.nun)))
+        self._Xs = np.stack([X[:, s * N:s * N + n].T for s in range(S)])          # (S, n, nxs)
+        self._Us = np.stack([U[:, s * n:(s + 1) * n].T for s in range(S)])        # (S, n, nus)
+        self._As = np.stack([A[:, s * N:s * N + n].T for s in range(S)])          # (S, n, na)
+        self.t = self._seg_t.reshape(-1)
+        self.x = self._Xs[:, :, :nx].reshape(S * n, nx)
+        self.u = self._Us[:, :, :nu].reshape(S * n, nu)
+        att = tp.att
+        self.quaternion_norm_error = None
+        if att == "quaternion":
+            self._Qs = self._Xs[:, :, nx:]
+        elif att == "velocity":
+            self._Qs = self._As
+        else:
+            self._Qs = None
+        if att in ("quaternion", "velocity"):
+            Q = self._Qs.reshape(-1, 4)
+            self.quaternion_norm_error = float(np.max(np.abs(np.linalg.norm(Q, axis=1) - 1.0)))
+            Q = Q / np.linalg.norm(Q, axis=1, keepdims=True)
+            self.R = np.asarray(quat_to_matrix(Q), float).reshape(-1, 3, 3)
+        elif att == "matrix":
+            self.R = self._As.reshape(-1, 9).reshape(-1, 3, 3, order="F")
+        else:
+            self.R = None
+        self._node_eval()
+        self._verify_cache = {}
+        self._nlp_stats = None
+
+    # ------------------------------------------------------------------ costates
+    def _node_eval(self):
+        tp = self._tp
+        S, n, nx = tp.S, tp.n, tp.nx
+        node = tp.node.map(n)
+        F, L, Om = [], [], []
+        for s in range(S):
+            out = node(self._Xs[s].T, self._Us[s].T, self.p.reshape(-1, 1), self._seg_t[s][None, :],
+                       self._As[s].T if tp.na else np.zeros((0, n)))
+            F.append(np.asarray(out[0]).T)
+            L.append(np.asarray(out[1]).reshape(-1))
+            Om.append(np.asarray(out[3]).T)
+        F, L, Om = np.stack(F), np.stack(L), np.stack(Om)
+        lam = np.stack([tp.constraint_block(self._lam_g, ("dyn", s)).T / tp.w[:, None] for s in range(S)])
+        self.costates = lam[:, :, :nx].reshape(S * n, nx)
+        self._lam_full = lam
+        pi = None
+        if tp.att == "quaternion":
+            lq = lam[:, :, nx:].reshape(-1, 4)
+            q = self._Qs.reshape(-1, 4)
+            pi = 0.5 * np.asarray(quat_mul(quat_conj(q), lq), float)[:, 1:]
+        elif tp.att == "matrix":
+            pi = np.concatenate([tp.constraint_block(self._lam_g, ("kin", s)).T / tp.w[:, None] for s in range(S)])
+        self.attitude_costate = pi
+        if tp.att == "velocity":
+            self.hamiltonian = None
+        else:
+            H = L + np.einsum("sni,sni->sn", lam, F)
+            if tp.att == "matrix":
+                H = H + np.einsum("ni,ni->n", pi, Om.reshape(-1, 3)).reshape(S, n)
+            self.hamiltonian = H.reshape(-1)
+        self.omega = Om.reshape(-1, 3) if tp.att is not None else None
+
+    # ------------------------------------------------------------------ dense output
+    def _locate(self, t):
+        kt = self.knot_times
+        s = np.clip(np.searchsorted(kt, t, side="right") - 1, 0, self._tp.S - 1)
+        sig = (t - kt[s]) / (kt[s + 1] - kt[s])
+        return s, np.clip(sig, 0.0, 1.0)
+
+    def __call__(self, t):
+        """Dense output through the basis.
+
+        Parameters
+        ----------
+        t : float or array_like, shape (m,)
+
+        Returns
+        -------
+        dict
+            ``x`` (m, nx), ``u`` (m, nu), ``R`` (m, 3, 3) or None (leading
+            axis dropped for a scalar ``t``).  States and controls use the
+            segment's polynomial interpolant, the attitude the matching scheme
+            (quaternion: normalised polynomial quaternion, i.e. the
+            quaternion-metric interpolant; matrix: matrix-metric interpolant;
+            velocity: RK integration of the interpolated angular velocity from
+            the preceding node).
+        """
+        scalar = np.ndim(t) == 0
+        t = np.atleast_1d(np.asarray(t, float))
+        tp = self._tp
+        s_idx, sig = self._locate(t)
+        x = np.zeros((t.size, tp.nx))
+        u = np.zeros((t.size, tp.nu))
+        R = np.zeros((t.size, 3, 3)) if tp.att else None
+        for s in np.unique(s_idx):
+            m = s_idx == s
+            Im = tp.basis.interpolation_matrix(sig[m])
+            x[m] = Im @ self._Xs[s][:, :tp.nx]
+            u[m] = Im @ self._Us[s][:, :tp.nu]
+            if tp.att is not None:
+                R[m] = self._attitude(s, sig[m], Im)
+        out = dict(x=x, u=u, R=R)
+        if scalar:
+            out = {k: (v[0] if v is not None else None) for k, v in out.items()}
+        return out
+
+    def _attitude(self, s, sig, Im):
+        tp = self._tp
+        if tp.att == "quaternion":
+            q = Im @ self._Qs[s]
+            q /= np.linalg.norm(q, axis=1, keepdims=True)
+            return np.asarray(quat_to_matrix(q), float).reshape(-1, 3, 3)
+        if tp.att == "matrix":
+            from spectraltraj.interpolation import interpolate
+            Rn = self._As[s].reshape(-1, 3, 3, order="F")
+            return np.asarray(interpolate(tp.basis, Rn, scheme="matrix")(sig), float).reshape(-1, 3, 3)
+        # velocity: integrate from the node at or before sigma with the scheme's RK steps
+        nodes = tp.sigma
+        M = tp.tr.velocity_steps
+        step = velocity_step(M)
+        h = self.knot_times[s + 1] - self.knot_times[s]
+        Om = self.omega.reshape(tp.S, tp.n, 3)[s]
+        out = np.zeros((len(sig), 3, 3))
+        Rn = np.asarray(quat_to_matrix(self._Qs[s]), float).reshape(-1, 3, 3)
+        from spectraltraj.kinematics import param_to_matrix
+        for i, si in enumerate(sig):
+            k = min(int(np.searchsorted(nodes, si, side="right") - 1), tp.N)
+            if nodes[k] == si:
+                out[i] = Rn[k]
+                continue
+            pts = velocity_sample_points(nodes[k], si, M)
+            W = tp.basis.interpolation_matrix(pts) @ Om
+            p = np.asarray(step(W.T, h * (si - nodes[k])), float).reshape(3)
+            out[i] = Rn[k] @ np.asarray(param_to_matrix(p, "tangent", 2), float).reshape(3, 3)
+        return out
+
+    # ------------------------------------------------------------------ verification
+    def verify(self, rtol: float = 1e-10, clip_controls: bool = True) -> dict:
+        """Re-integrate the dynamics with the interpolated control.
+
+        Integrates ``x' = f(x, u(t), p, t, R)`` (and ``q' = 1/2 q (x) (0, omega)``
+        for the attitude) from the solution's initial state with scipy's
+        ``solve_ivp`` (DOP853, ``rtol``, ``atol = rtol``), segment by segment
+        (controls may jump at knots), with ``u(t)`` the dense control output
+        (clipped to the control bounds when ``clip_controls``).
+
+        Returns
+        -------
+        dict
+            ``max_defect`` (largest |x_int - x| over nodes and states),
+            ``max_attitude_defect_deg`` (largest node attitude difference),
+            ``final_attitude_error_deg`` (re-integrated final attitude against
+            the prescribed final attitude, or the solution's if free),
+            ``final_state_error`` (against the prescribed final state entries),
+            ``success`` (integrator).
+        """
+        key = (float(rtol), bool(clip_controls))
+        if key in self._verify_cache:
+            return dict(self._verify_cache[key])
+        from scipy.integrate import solve_ivp
+        tp, pr = self._tp, self.problem
+        nx = tp.nx
+        has_att = tp.att is not None
+        z = ca.SX.sym("z", nx + (4 if has_att else 0))
+        u = ca.SX.sym("u", tp.nu)
+        p = ca.SX.sym("p", tp.npar)
+        t = ca.SX.sym("t")
+        if has_att:
+            q = z[nx:] / ca.norm_2(z[nx:])
+            Rv = ca.vec(quat_to_matrix(q))
+        else:
+            Rv = ca.SX.zeros(9, 1)
+        f = tp.pf.f(z[:nx], u, p, t, Rv)
+        if has_att:
+            om = tp.pf.omega(z[:nx], u, p, t, Rv)
+            f = ca.vertcat(f, 0.5 * quat_mul(z[nx:], ca.vertcat(0, om)))
+        rhs = ca.Function("rhs", [t, z, u, p], [f])
+        lo, hi = pr.u_lower, pr.u_upper
+        z0 = self.x[0].copy()
+        if has_att:
+            z0 = np.concatenate([z0, np.asarray(matrix_to_quat(self.R[0]), float).reshape(4)])
+        defects, att_def, ok = [0.0], [0.0], True
+        zs = z0
+        for s in range(tp.S):
+            ta, tb = self.knot_times[s], self.knot_times[s + 1]
+            Us = self._Us[s][:, :tp.nu]
+
+            def fun(tt, zz, s=s, ta=ta, tb=tb, Us=Us):
+                sg = min(max((tt - ta) / (tb - ta), 0.0), 1.0)
+                uu = (tp.basis.interpolation_matrix(np.array([sg])) @ Us).reshape(-1)
+                if clip_controls:
+                    uu = np.clip(uu, lo, hi)
+                return np.asarray(rhs(tt, zz, uu, self.p), float).reshape(-1)
+            tev = self._seg_t[s]
+            sol = solve_ivp(fun, (ta, tb), zs, method="DOP853", rtol=rtol, atol=rtol, t_eval=tev)
+            ok = ok and sol.success and sol.y.shape[1] == tev.size
+            if not (sol.success and sol.y.shape[1] == tev.size):
+                break
+            Y = sol.y.T
+            defects.append(np.max(np.abs(Y[:, :nx] - self._Xs[s][:, :nx])) if nx else 0.0)
+            if has_att:
+                Q = Y[:, nx:] / np.linalg.norm(Y[:, nx:], axis=1, keepdims=True)
+                Ri = np.asarray(quat_to_matrix(Q), float).reshape(-1, 3, 3)
+                att_def.append(np.max(_angle_deg(Ri, self.R.reshape(tp.S, tp.n, 3, 3)[s])))
+            zs = Y[-1]
+        out = dict(success=bool(ok), max_defect=float(np.max(defects)),
+                   max_attitude_defect_deg=float(np.max(att_def)) if has_att else None)
+        xf = pr.x_final
+        m = ~np.isnan(xf)
+        out["final_state_error"] = float(np.max(np.abs(zs[:nx][m] - xf[m]))) if m.any() else 0.0
+        if has_att:
+            Rf_target = pr.attitude_state.final if pr.attitude_state.final is not None else self.R[-1]
+            Rint = np.asarray(quat_to_matrix(zs[nx:] / np.linalg.norm(zs[nx:])), float).reshape(3, 3)
+            out["final_attitude_error_deg"] = float(_angle_deg(Rint, Rf_target))
+        else:
+            out["final_attitude_error_deg"] = None
+        if not ok:
+            out["max_defect"] = float("inf")
+        self._verify_cache[key] = out
+        return dict(out)
+
+    # ------------------------------------------------------------------ NLP diagnostics
+    @property
+    def nlp_stats(self) -> dict:
+        """``n_var, n_con, jac_nnz, hess_nnz`` of the NLP."""
+        if self._nlp_stats is None:
+            tp = self._tp
+            st = dict(n_var=int(tp.wsym.numel()), n_con=int(tp.gsym.numel()))
+            try:
+                st["jac_nnz"] = int(self._solver.get_function("nlp_jac_g").sparsity_out(1).nnz())
+            except Exception:  # noqa: BLE001 - older/newer CasADi naming
+                st["jac_nnz"] = int(ca.jacobian_sparsity(tp.gsym, tp.wsym).nnz())
+            try:
+                st["hess_nnz"] = int(self._solver.get_function("nlp_hess_l").sparsity_out(0).nnz())
+            except Exception:  # noqa: BLE001
+                st["hess_nnz"] = None
+            self._nlp_stats = st
+        return dict(self._nlp_stats)
+
+    def jacobian_condition(self) -> float:
+        """2-norm condition number of the constraint Jacobian at the solution.
+
+        Rows: equality and active inequality constraints; columns: variables
+        not fixed by their bounds.  Dense SVD: for small grids only.
+        """
+        tp = self._tp
+        Jf = ca.Function("jac_g", [tp.wsym], [ca.jacobian(tp.gsym, tp.wsym)])
+        Jm = np.asarray(ca.DM(Jf(self._w)).full())
+        lbx, ubx = tp.bounds()
+        g = Jm  # noqa: F841
+        gv = np.asarray(ca.Function("g", [tp.wsym], [tp.gsym])(self._w)).reshape(-1)
+        tol = 1e-7
+        rows = (tp.lbg_v == tp.ubg_v) | (np.abs(gv - tp.lbg_v) < tol) | (np.abs(gv - tp.ubg_v) < tol)
+        Jm = Jm[rows][:, lbx != ubx]
+        s = np.linalg.svd(Jm, compute_uv=False)
+        return float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
+
+    # ------------------------------------------------------------------ reports
+    def to_dict(self, verify: bool = True) -> dict:
+        """JSON-able summary (runs :meth:`verify` unless ``verify=False``)."""
+        d = dict(problem=self.problem.name)
+        d.update(self.transcription.describe())
+        d.update(tf=self.tf, success=self.success, status=self.status, iterations=self.iterations,
+                 solve_time_s=self.solve_time, build_time_s=self.build_time, objective=self.objective,
+                 constraint_violation=self.constraint_violation, knots=self.knot_times.tolist(),
+                 p=self.p.tolist())
+        if verify:
+            v = self.verify()
+            d.update(max_defect=v["max_defect"], final_attitude_error_deg=v["final_attitude_error_deg"],
+                     max_attitude_defect_deg=v["max_attitude_defect_deg"],
+                     final_state_error=v["final_state_error"])
+        else:
+            d.update(max_defect=None, final_attitude_error_deg=None)
+        d.update(self.nlp_stats)
+        return d
+
+    def __repr__(self) -> str:
+        return (f"Solution({self.problem.name!r}, {self.transcription!r}, tf={self.tf:.6g}, "
+                f"status={self.status!r}, iterations={self.iterations})")

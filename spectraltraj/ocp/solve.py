@@ -1,0 +1,83 @@
+"""Solve a transcribed problem with IPOPT (``casadi.nlpsol``)."""
+from __future__ import annotations
+
+import time
+
+import casadi as ca
+import numpy as np
+
+from ._nlp import Transcribed
+from .solution import Solution
+from .transcription import _PseudoSpectral
+
+__all__ = ["solve", "DEFAULT_IPOPT_OPTIONS"]
+
+#: IPOPT defaults (exact Hessian, MUMPS); overridden key by key by ``ipopt_options``
+DEFAULT_IPOPT_OPTIONS = {
+    "print_level": 0,
+    "sb": "yes",
+    "tol": 1e-10,
+    "acceptable_tol": 1e-8,
+    "acceptable_iter": 10,
+    "max_iter": 1000,
+    "linear_solver": "mumps",
+    "mu_strategy": "adaptive",
+    "hessian_approximation": "exact",
+}
+
+
+def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False, expand=None) -> Solution:
+    """Transcribe ``problem`` and solve the NLP with IPOPT.
+
+    Parameters
+    ----------
+    problem : spectraltraj.ocp.Problem
+    transcription : LagrangePS or BirkhoffPS
+    guess : Solution, callable, dict or None
+        A :class:`Solution` (warm start / continuation in N: interpolated
+        onto the new grid, with its ``tf``, ``p`` and, for the same number of
+        free-knot segments, its knots); a callable ``t -> dict(x=(nx,),
+        u=(nu,), R=(3, 3))`` (missing keys use the defaults); a dict with
+        ``t`` (m,), ``x`` (m, nx), ``u`` (m, nu), ``R`` (m, 3, 3) (linear
+        interpolation), ``tf`` and ``p``.  Default: states linear between
+        fixed boundary values, controls at their guess, attitude along the
+        geodesic between the fixed boundary attitudes, ``tf = tf_guess``.
+    ipopt_options : dict, optional
+        IPOPT options overriding :data:`DEFAULT_IPOPT_OPTIONS`.
+    verbose : bool
+        IPOPT iteration log (print_level 5) and CasADi timings.
+    expand : bool, optional
+        Expand the MX graph to SX before solving (faster evaluation, slower
+        construction for large grids).  Default: when the grid has at most 400
+        nodes.
+
+    Returns
+    -------
+    Solution
+        Never raises on IPOPT failure: ``success`` is False and ``status``
+        holds IPOPT's return status.
+    """
+    if not isinstance(transcription, _PseudoSpectral):
+        raise ValueError(f"Expected `transcription` to be LagrangePS or BirkhoffPS, got {transcription!r}")
+    t_build = time.perf_counter()
+    tp = Transcribed(problem, transcription)
+    w0 = tp.initial_guess(guess)
+    lbx, ubx = tp.bounds()
+    opts = dict(DEFAULT_IPOPT_OPTIONS)
+    if verbose:
+        opts["print_level"] = 5
+    if ipopt_options:
+        if not isinstance(ipopt_options, dict):
+            raise ValueError(f"Expected `ipopt_options` to be a dict, got {type(ipopt_options)}")
+        opts.update(ipopt_options)
+    if expand is None:
+        expand = tp.S * tp.n <= 400
+    nlp = {"x": tp.wsym, "f": tp.J, "g": tp.gsym}
+    solver = ca.nlpsol("solver", "ipopt", nlp, {"ipopt": opts, "print_time": bool(verbose),
+                                                "expand": bool(expand), "error_on_fail": False})
+    build_time = time.perf_counter() - t_build
+    t = time.perf_counter()
+    res = solver(x0=w0, lbx=lbx, ubx=ubx, lbg=tp.lbg_v, ubg=tp.ubg_v)
+    solve_time = time.perf_counter() - t
+    stats = solver.stats()
+    return Solution(tp, solver, res, stats, solve_time, build_time)

@@ -1,0 +1,136 @@
+"""Pseudo-spectral transcriptions: small, validated descriptions of a grid.
+
+A transcription holds no problem data; :func:`spectraltraj.ocp.solve` applies it
+to a :class:`~spectraltraj.ocp.Problem`.
+
+* :class:`LagrangePS` -- differentiation form ``D X = h F`` at every node of
+  every segment (``h = dt / dsigma`` of the segment).
+* :class:`BirkhoffPS` -- integration form: the derivative values ``V`` are
+  decision variables, ``V = h F`` at every node and ``X = x_a + B V`` with the
+  Birkhoff (integration) matrix ``B`` of the basis.  Its last row is the
+  quadrature ``x_b = x_a + w^T V``.
+
+Attitude representations (``attitude=``):
+
+* ``"quaternion"`` -- 4 extra states ``q``, ``q' = 1/2 q (x) (0, omega) + nu q``
+  collocated like any state, ``|q| = 1`` at every node; ``nu`` is an algebraic
+  node variable that absorbs the norm drift of the discrete kinematics (it
+  vanishes as N grows; without it a unit norm at every node over-determines
+  the Lagrange collocation equations).
+* ``"matrix"`` -- 9 node variables ``R_j`` with ``R_j^T R_j = I`` (6
+  equations) and the matrix-metric grid velocity (paper eq. 42)
+  ``h omega_j = sum_k D_jk axial(R_j^T R_k)``.  The Birkhoff form has no
+  matrix-metric analogue (the matrix metric interpolant is defined through
+  node attitudes, its velocity through ``D``), so both transcriptions use
+  eq. 42 for the attitude; the Birkhoff analogue on SO(3) is ``"velocity"``.
+* ``"velocity"`` -- velocity-based (Birkhoff) scheme of paper section 6:
+  unit quaternions at the nodes, ``omega`` interpolated by the basis, the
+  relative rotation of every interval integrated inside the graph with
+  ``velocity_steps`` RK4 steps on ``p' = T^{-1}(p) omega`` (tangent m=2
+  parameters), and ``R_{k+1} = R_k R(p_{k,k+1})`` imposed as 3 equations.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["LagrangePS", "BirkhoffPS", "GRIDS", "ATTITUDES"]
+
+#: valid grid names
+GRIDS = ("cgl", "lgl")
+#: valid attitude representations
+ATTITUDES = ("quaternion", "matrix", "velocity")
+#: smallest polynomial degree per segment
+MIN_NODES = 2
+
+
+class _PseudoSpectral:
+    kind = "abstract"
+
+    def __init__(self, grid: str = "cgl", nodes: int = 16, segments: int = 1, free_knots: bool = False,
+                 attitude: str = "quaternion", min_segment: float | None = None, velocity_steps: int = 4):
+        if not isinstance(grid, str) or grid.lower() not in GRIDS:
+            raise ValueError(f"unknown `grid` {grid!r}; valid: {', '.join(GRIDS)}")
+        self.grid = grid.lower()
+        if isinstance(nodes, bool) or not isinstance(nodes, (int, np.integer)):
+            raise ValueError(f"Expected `nodes` to be an integer (polynomial degree N), got {nodes!r}")
+        if nodes < MIN_NODES:
+            raise ValueError(f"`nodes` = {nodes} is too small for the {self.grid} grid: need N >= {MIN_NODES}")
+        self.nodes = int(nodes)
+        if isinstance(segments, bool) or not isinstance(segments, (int, np.integer)) or segments < 1:
+            raise ValueError(f"Expected `segments` to be an integer >= 1, got {segments!r}")
+        self.segments = int(segments)
+        self.free_knots = bool(free_knots)
+        if self.free_knots and self.segments < 2:
+            raise ValueError("`free_knots` needs `segments` >= 2 (interior knots are the free variables)")
+        if not isinstance(attitude, str) or attitude.lower() not in ATTITUDES:
+            raise ValueError(f"unknown `attitude` {attitude!r}; valid: {', '.join(ATTITUDES)}")
+        self.attitude = attitude.lower()
+        if min_segment is None:
+            min_segment = 1e-3 / self.segments
+        min_segment = float(min_segment)
+        if not (0.0 < min_segment < 1.0 / self.segments):
+            raise ValueError(f"`min_segment` must be in (0, 1/segments) = (0, {1.0 / self.segments:g}), "
+                             f"got {min_segment}")
+        self.min_segment = min_segment
+        if isinstance(velocity_steps, bool) or not isinstance(velocity_steps, (int, np.integer)) \
+                or velocity_steps < 1:
+            raise ValueError(f"Expected `velocity_steps` to be an integer >= 1, got {velocity_steps!r}")
+        self.velocity_steps = int(velocity_steps)
+
+    def basis(self):
+        """The segment basis on the native interval (0, 1)."""
+        from spectraltraj.basis import make_basis
+        return make_basis(self.grid, self.nodes, interval=(0.0, 1.0))
+
+    @property
+    def name(self) -> str:
+        return self.kind
+
+    def describe(self) -> dict:
+        """JSON-able description (used by :meth:`Solution.to_dict`)."""
+        return dict(transcription=self.kind, grid=self.grid, nodes=self.nodes, segments=self.segments,
+                    free_knots=self.free_knots, attitude=self.attitude)
+
+    def __repr__(self) -> str:
+        extra = ", free_knots=True" if self.free_knots else ""
+        return (f"{type(self).__name__}(grid={self.grid!r}, nodes={self.nodes}, segments={self.segments}"
+                f"{extra}, attitude={self.attitude!r})")
+
+
+class LagrangePS(_PseudoSpectral):
+    """Lagrange (differentiation-matrix) pseudo-spectral transcription.
+
+    Parameters
+    ----------
+    grid : {"cgl", "lgl"}
+        Chebyshev- or Legendre-Gauss-Lobatto points.
+    nodes : int
+        Polynomial degree N per segment (N + 1 points), N >= 2.
+    segments : int
+        Number of segments; states are continuous across segment boundaries,
+        controls may jump there.
+    free_knots : bool
+        Interior segment boundaries become decision variables (ordered, with a
+        minimum length ``min_segment`` as a fraction of the horizon).
+    attitude : {"quaternion", "matrix", "velocity"}
+        Representation of the problem's attitude state (ignored without one).
+    min_segment : float, optional
+        Minimum segment length as a fraction of the horizon (free knots);
+        default ``1e-3 / segments``.
+    velocity_steps : int
+        RK4 steps per interval for ``attitude="velocity"``.
+    """
+
+    kind = "lagrange"
+
+
+class BirkhoffPS(_PseudoSpectral):
+    """Birkhoff (integration-matrix) pseudo-spectral transcription.
+
+    Same parameters as :class:`LagrangePS`.  Decision variables per segment:
+    node states ``X``, derivative values ``V`` and controls; constraints
+    ``V = h F(X, U)`` (node local) and ``X = x_a + B V`` (linear, constant
+    Jacobian).
+    """
+
+    kind = "birkhoff"

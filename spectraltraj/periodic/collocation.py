@@ -1,0 +1,717 @@
+"""Fourier collocation (harmonic balance) of periodic problems.
+
+A periodic :class:`spectraltraj.ocp.Problem` (``problem.periodic = True``) is
+transcribed on M equispaced points of one period ``t_j = T j / M``.  With the
+Fourier differentiation matrix ``D^ = Fourier(M, period=2 pi).D`` and
+``c = T / (2 pi)`` the equations are
+
+* vector states, differentiation form: ``D^ X - c F(X, p, t) = 0``;
+* Birkhoff form: ``X - xbar - c B^ F = 0`` and ``mean(F) = 0`` (``B^`` the periodic
+  integration operator, ``xbar`` an extra unknown);
+* attitude, matrix metric: per node the 6 orthonormality conditions of ``R_j`` and
+  ``sum_k D^_jk axial(R_j^T R_k) + c nu R_j^T a - c omega_j = 0`` (paper eq. 42);
+  ``nu`` and ``a`` are used only when ``problem.meta['attitude_axis']`` (the guess of the
+  unit vector ``a``) is given: the attitude is then ``R(t) = exp(nu t skew(a)) Q(t)`` with
+  periodic ``Q``, ``nu`` and ``a`` (with ``|a| = 1``) unknowns (torque-free body, whose
+  attitude precesses about the momentum direction ``a``);
+* attitude, quaternion metric (comparison only): unit quaternions per node with
+  ``2 sum_k D^_jk vect(q_j^c q_k) - c omega_j = 0`` (paper eq. 48), on one period
+  (``attitude="quaternion"``) or on a double period (``attitude="quaternion2T"``, the M
+  points then cover 2T and every state is collocated on 2T);
+* the problem's events with ``x0 = xf = X_0``, fixed initial states ``X_0 = x_initial``,
+  a fixed initial attitude as ``axial(R_init^T R_0) = 0``;
+* the **phase condition** of autonomous problems (f and omega independent of t) that fix
+  no initial state: the integral phase condition ``sum_j <X_j, (D^ X_ref)_j> / M = 0``
+  (Doedel; ``X_ref`` the guess, in continuation the previous point), which is
+  invariant to the scaling of the states and needs no knowledge of the orbit's
+  geometry.  A fixed-component condition is obtained with ``problem.boundary(state,
+  initial=[nan, value, ...])``, which replaces it.
+
+Unknowns: node states, node attitudes, the period (if ``tf`` is free), problem
+parameters not listed in ``problem.meta['param_values']`` (e.g. an unfolding
+parameter), ``nu``.  Square systems are solved by Newton's method with a
+backtracking line search, over/under-determined ones by Gauss-Newton (least
+squares), or with IPOPT through ``casadi.nlpsol`` (``solver="ipopt"``; then the
+problem's Lagrange/Mayer cost is minimised, for periodic optimal control).
+
+A solution is reported as an orbit (``success=True``) only if the residual is below
+``tol`` and the orbit re-integrated from ``X_0`` with DOP853 closes after one period
+(``defect <= verify_tol``).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Optional
+
+import casadi as ca
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from spectraltraj.basis import Fourier
+from spectraltraj.kinematics import axial, exp_so3, log_so3, matrix_to_quat, quat_to_matrix, skew
+from spectraltraj.interpolation.symbolic import grid_omega_matrix, grid_omega_quaternion
+
+__all__ = ["FourierCollocation", "PeriodicSolution", "solve_periodic"]
+
+_ATTITUDES = ("matrix", "quaternion", "quaternion2T")
+
+
+class FourierCollocation:
+    """Harmonic-balance transcription on M equispaced points of one period.
+
+    Parameters
+    ----------
+    points : int, optional
+        Number of collocation points M (>= 3).
+    harmonics : int, optional
+        Alternative to ``points``: M = 2 H + 1.
+    form : {"differentiation", "birkhoff"}
+    attitude : {"matrix", "quaternion", "quaternion2T"}
+        Representation of an attitude state (quaternion variants for comparison only).
+    solver : {"newton", "ipopt"}
+    tol : float
+        Residual (max norm) below which Newton stops and a solution may be reported.
+    max_iter : int
+    verify_tol : float
+        Largest periodicity defect ``max|x(T) - x(0)|`` of the re-integrated orbit.
+    """
+
+    def __init__(self, points: Optional[int] = None, harmonics: Optional[int] = None,
+                 form: str = "differentiation", attitude: str = "matrix", solver: str = "newton",
+                 tol: float = 1e-10, max_iter: int = 60, verify_tol: float = 1e-6):
+        if (points is None) == (harmonics is None):
+            raise ValueError("give exactly one of `points` and `harmonics`")
+        if harmonics is not None:
+            harmonics = int(harmonics)
+            if harmonics < 1:
+                raise ValueError(f"Expected `harmonics` >= 1, got {harmonics}")
+            points = 2 * harmonics + 1
+        points = int(points)
+        if points < 3:
+            raise ValueError(f"Expected `points` >= 3, got {points}")
+        if form not in ("differentiation", "birkhoff"):
+            raise ValueError(f"Expected `form` in ('differentiation', 'birkhoff'), got {form!r}")
+        if attitude not in _ATTITUDES:
+            raise ValueError(f"Expected `attitude` in {_ATTITUDES}, got {attitude!r}")
+        if solver not in ("newton", "ipopt"):
+            raise ValueError(f"Expected `solver` in ('newton', 'ipopt'), got {solver!r}")
+        self.points = points
+        self.form = form
+        self.attitude = attitude
+        self.solver = solver
+        self.tol = float(tol)
+        self.max_iter = int(max_iter)
+        self.verify_tol = float(verify_tol)
+
+    @property
+    def harmonics(self) -> int:
+        return (self.points - 1) // 2
+
+    def __repr__(self):
+        return (f"FourierCollocation(points={self.points}, form={self.form!r}, attitude={self.attitude!r}, "
+                f"solver={self.solver!r})")
+
+    def transcribe(self, problem, fixed=None) -> "Transcription":
+        """Build the collocation equations (see :class:`Transcription`)."""
+        return Transcription(problem, self, fixed)
+
+    def solve(self, problem, guess=None, fixed=None, verify=True) -> "PeriodicSolution":
+        """Transcribe and solve; see :func:`solve_periodic`."""
+        tr = self.transcribe(problem, fixed)
+        z0 = tr.initial_guess(guess)
+        return tr.solve(z0, verify=verify)
+
+
+def solve_periodic(problem, method: Optional[FourierCollocation] = None, guess=None, fixed=None,
+                   verify: bool = True) -> "PeriodicSolution":
+    """Find a periodic solution of ``problem``.
+
+    Parameters
+    ----------
+    problem : spectraltraj.ocp.Problem
+        With ``problem.periodic = True``.
+    method : FourierCollocation, optional
+        Default ``FourierCollocation(points=33)``.
+    guess : PeriodicSolution, optional
+        Start from a previous solution (interpolated to the new grid); default: the
+        problem's ``meta['guess_state']`` / ``meta['guess_attitude']`` / ``meta['period_guess']``.
+    fixed : dict, optional
+        Parameter values overriding ``problem.meta['param_values']``.
+    verify : bool
+        Re-integrate the orbit to check that it closes.
+
+    Returns
+    -------
+    PeriodicSolution
+    """
+    method = method or FourierCollocation(points=33)
+    return method.solve(problem, guess=guess, fixed=fixed, verify=verify)
+
+
+def _quat_continuous(R):
+    """Scalar-first quaternions of (n, 3, 3) rotations with sign continuity along axis 0."""
+    q = np.array(matrix_to_quat(R))
+    for j in range(1, len(q)):
+        if q[j] @ q[j - 1] < 0:
+            q[j] = -q[j]
+    return q
+
+
+class Transcription:
+    """The collocation equations of one problem on one grid.
+
+    Attributes
+    ----------
+    nz : int
+        Number of unknowns; ``z`` = [X (M, nx) row-major, attitude (M, 9 or 4), xbar, T,
+        free parameters, nu].
+    residual : casadi.Function
+        ``r = residual(z, pfix, xref)``: pfix the values of the fixed parameters, xref (M*nx)
+        the reference of the integral phase condition.
+    jacobian : casadi.Function
+        ``(dr/dz, dr/dpfix) = jacobian(z, pfix, xref)``.
+    """
+
+    def __init__(self, problem, method: FourierCollocation, fixed=None):
+        if not getattr(problem, "periodic", False):
+            raise ValueError("`problem` is not marked periodic (set problem.periodic = True)")
+        if problem.nu and method.solver != "ipopt":
+            raise ValueError("controls (periodic optimal control) need solver='ipopt'")
+        self.problem = problem
+        self.method = method
+        M = self.M = method.points
+        fns = self.fns = problem.functions()
+        meta = problem.meta
+        nx = self.nx = problem.nx
+        att = problem.attitude_state
+        self.has_att = att is not None
+        self.att_kind = method.attitude if self.has_att else None
+        self.span = 2 if self.att_kind == "quaternion2T" else 1
+        axis = meta.get("attitude_axis") if self.has_att else None
+        self.axis = None if axis is None else np.asarray(axis, float) / np.linalg.norm(axis)
+        if self.axis is not None and self.att_kind != "matrix":
+            raise ValueError("a precessing attitude (meta['attitude_axis']) needs attitude='matrix'")
+
+        # parameters: fixed (values) or unknown
+        vals = dict(meta.get("param_values", {}))
+        if fixed:
+            for k in fixed:
+                if k not in [v.name for v in problem.parameters]:
+                    raise ValueError(f"unknown parameter {k!r}; valid: {[v.name for v in problem.parameters]}")
+            vals.update(fixed)
+        self.param_names = [v.name for v in problem.parameters]
+        self.fixed_params = [v for v in problem.parameters if v.name in vals]
+        self.free_params = [v for v in problem.parameters if v.name not in vals]
+        self.pfix_value = np.concatenate([np.broadcast_to(np.asarray(vals[v.name], float).reshape(-1), (v.size,))
+                                          for v in self.fixed_params]) if self.fixed_params else np.zeros(0)
+        self.free_T = problem.free_final_time
+
+        # unknown layout
+        sizes = [("X", M * nx)]
+        if self.has_att:
+            sizes.append(("A", M * (9 if self.att_kind == "matrix" else 4)))
+        if method.form == "birkhoff":
+            sizes.append(("xbar", nx))
+        if self.free_T:
+            sizes.append(("T", 1))
+        sizes.append(("pf", sum(v.size for v in self.free_params)))
+        if self.axis is not None:
+            sizes.append(("nu", 1))
+            sizes.append(("axis", 3))
+        self.slices, off = {}, 0
+        for name, n in sizes:
+            self.slices[name] = slice(off, off + n)
+            off += n
+        self.nz = off
+        self._build()
+
+    # ------------------------------------------------------------------ equations
+    def _build(self):
+        pr, M, nx, fns = self.problem, self.M, self.nx, self.fns
+        S = ca.MX
+        z = S.sym("z", self.nz)
+        pfix = S.sym("pfix", self.pfix_value.size)
+        xref = S.sym("xref", M * nx)
+        sl = self.slices
+        X = ca.reshape(z[sl["X"]], nx, M)  # column j = node j
+        T = z[sl["T"]] if self.free_T else S(pr.tf_value - pr.t0_value)
+        parts = {}
+        for store, src in ((self.fixed_params, pfix), (self.free_params, z[sl["pf"]])):
+            off = 0
+            for v in store:
+                parts[v.name] = src[off:off + v.size]
+                off += v.size
+        p = ca.vertcat(*[parts[v.name] for v in pr.parameters]) if pr.parameters else S(0, 1)
+        span = self.span
+        c = span * T / (2 * np.pi)
+        Dh = Fourier(M, period=2 * np.pi).D
+        xi = 2 * np.pi * np.arange(M) / M
+        t = pr.t0_value + c * ca.DM(xi).T  # (1, M)
+        P = ca.repmat(p, 1, M)
+        U = S.zeros(pr.nu, M)
+        if self.has_att:
+            A = z[sl["A"]]
+            if self.att_kind == "matrix":
+                Rn = ca.reshape(A, 9, M)
+            else:
+                Qn = ca.reshape(A, 4, M)
+                qs = ca.SX.sym("q", 4)
+                q2m = ca.Function("q2m", [qs], [ca.vec(quat_to_matrix(qs / ca.norm_2(qs), normalize=False))])
+                Rn = q2m.map(M)(Qn)
+        else:
+            Rn = S.zeros(9, M)
+        F = fns.f.map(M)(X, U, P, t, Rn)
+        eqs = []
+        if self.method.form == "differentiation":
+            eqs.append(ca.vec(ca.mtimes(X, ca.DM(Dh.T)) - c * F))
+        else:
+            Bh = Fourier(M, period=2 * np.pi).B
+            xbar = z[sl["xbar"]]
+            eqs.append(ca.vec(X - ca.repmat(xbar, 1, M) - c * ca.mtimes(F, ca.DM(Bh.T))))
+            eqs.append(ca.sum2(F) / M)
+        if self.has_att:
+            W = fns.omega.map(M)(X, U, P, t, Rn)
+            if self.att_kind == "matrix":
+                wg = grid_omega_matrix(Dh)(Rn)
+                if self.axis is not None:
+                    nu = z[sl["nu"]]
+                    a = z[sl["axis"]]
+                    rs, As = ca.SX.sym("r", 9), ca.SX.sym("a", 3)
+                    ra = ca.Function("Rta", [rs, As], [ca.mtimes(ca.reshape(rs, 3, 3).T, As)]).map(M)(
+                        Rn, ca.repmat(a, 1, M))
+                    eqs.append(ca.sumsqr(a) - 1)
+                    wg = wg + c * nu * ra
+                eqs.append(ca.vec(wg - c * W))
+                rs = ca.SX.sym("r", 9)
+                Rm = ca.reshape(rs, 3, 3)
+                G = ca.mtimes(Rm.T, Rm) - ca.DM.eye(3)
+                orth = ca.Function("orth", [rs], [ca.vertcat(G[0, 0], G[1, 1], G[2, 2], G[0, 1], G[0, 2], G[1, 2])])
+                eqs.append(ca.vec(orth.map(M)(Rn)))
+            else:
+                wg = grid_omega_quaternion(Dh)(Qn)
+                eqs.append(ca.vec(wg - c * W))
+                eqs.append(ca.vec(ca.sum1(Qn * Qn) - 1))
+        # boundary / events (x0 = xf = X_0, attitude at node 0)
+        x0 = X[:, 0]
+        R0 = Rn[:, 0]
+        ev = fns.boundary(x0, x0, pr.t0_value, pr.t0_value + T, p, R0, R0)
+        self.n_events = int(ev.numel())
+        if self.n_events:
+            if not np.allclose(fns.event_lower, fns.event_upper):
+                raise ValueError("inequality events are not supported by the periodic transcription")
+            eqs.append(ev - ca.DM(fns.event_lower))
+        xin = pr.x_initial
+        fixed_idx = np.flatnonzero(np.isfinite(xin))
+        if fixed_idx.size:
+            eqs.append(x0[fixed_idx.tolist()] - ca.DM(xin[fixed_idx]))
+        if self.has_att and pr.attitude_state.initial is not None:
+            Ri = ca.DM(pr.attitude_state.initial)
+            eqs.append(axial(ca.mtimes(Ri.T, ca.reshape(R0, 3, 3))))
+        self.autonomous = not self._depends_on_t()
+        self.phase = self.autonomous and fixed_idx.size == 0
+        if self.phase:
+            Xr = ca.reshape(xref, nx, M)
+            eqs.append(ca.sum2(ca.sum1(X * ca.mtimes(Xr, ca.DM(Dh.T)))) / M)
+        r = ca.vertcat(*eqs)
+        self.nr = int(r.numel())
+        self.z_sym, self.r_sym, self.pfix_sym, self.xref_sym = z, r, pfix, xref
+        self.residual = ca.Function("hb_residual", [z, pfix, xref], [r])
+        self.jacobian = ca.Function("hb_jacobian", [z, pfix, xref], [ca.jacobian(r, z), ca.jacobian(r, pfix)])
+        self._F = ca.Function("hb_F", [z, pfix], [F, T, p, Rn])
+        self._Dh = Dh
+
+    def _depends_on_t(self) -> bool:
+        f = self.fns.f
+        ins = [f.sx_in(i) for i in range(f.n_in())]
+        out = f.call(ins)[0]
+        dep = bool(ca.depends_on(out, ins[3]))
+        if self.fns.omega is not None:
+            dep = dep or bool(ca.depends_on(self.fns.omega.call(ins)[0], ins[3]))
+        return dep
+
+    # ------------------------------------------------------------------ guesses
+    def initial_guess(self, guess=None) -> np.ndarray:
+        """Unknown vector from a previous :class:`PeriodicSolution` or the problem's meta guess."""
+        pr, M, meta = self.problem, self.M, self.problem.meta
+        z = np.zeros(self.nz)
+        if guess is not None:
+            T = guess.period
+            tt = self.span * T * np.arange(M) / M
+            X = guess(tt)
+            Ratt = guess.attitude(tt) if self.has_att and guess.R is not None else None
+            nu = guess.nu
+            pf = guess.params
+        else:
+            T = float(meta.get("period_guess", pr.tf_guess if self.free_T else pr.tf_value))
+            if not self.free_T:
+                T = pr.tf_value - pr.t0_value
+            tt = pr.t0_value + self.span * T * np.arange(M) / M
+            if "guess_state" in meta:
+                X = np.asarray(meta["guess_state"](tt), float).reshape(M, self.nx)
+            else:
+                X = np.tile(pr.x_guess, (M, 1))
+            Ratt = None
+            if self.has_att:
+                if "guess_attitude" in meta:
+                    Ratt = np.asarray(meta["guess_attitude"](tt), float).reshape(M, 3, 3)
+                else:
+                    Ratt = np.tile(np.eye(3), (M, 1, 1))
+            nu = 0.0
+            if self.axis is not None and "guess_attitude" in meta:
+                RT = np.asarray(meta["guess_attitude"](np.array([pr.t0_value + T])), float).reshape(3, 3)
+                phi = np.asarray(log_so3(RT @ Ratt[0].T, orthogonalize=True))
+                nu = float(phi @ self.axis) / T
+            pf = {v.name: v.guess for v in self.free_params}
+        z[self.slices["X"]] = X.ravel()
+        if self.has_att:
+            if self.axis is not None and guess is None:
+                Ratt = np.stack([exp_so3(-nu * (tt[j] - pr.t0_value) * self.axis) @ Ratt[j] for j in range(M)])
+            if self.att_kind == "matrix":
+                z[self.slices["A"]] = np.transpose(Ratt, (0, 2, 1)).reshape(M, 9).ravel()
+            else:
+                z[self.slices["A"]] = _quat_continuous(Ratt).ravel()
+        if self.method.form == "birkhoff":
+            z[self.slices["xbar"]] = X.mean(axis=0)
+        if self.free_T:
+            z[self.slices["T"]] = T
+        if self.free_params:
+            z[self.slices["pf"]] = np.concatenate([np.asarray(pf.get(v.name, v.guess), float).reshape(-1)
+                                                   for v in self.free_params])
+        if self.axis is not None:
+            z[self.slices["nu"]] = nu
+            z[self.slices["axis"]] = self.axis if guess is None else guess.axis
+        self.xref_value = X.ravel().copy()
+        return z
+
+    # ------------------------------------------------------------------ solve
+    def newton(self, z0, pfix=None, xref=None, extra=None):
+        """Damped Newton / Gauss-Newton on ``residual(z) = 0`` (plus optional ``extra``
+        equations ``extra(z) -> (r, J)``).  Returns (z, residual max-norm, iterations, status)."""
+        pfix = self.pfix_value if pfix is None else pfix
+        xref = self.xref_value if xref is None else xref
+        tol = self.method.tol
+        z = np.array(z0, float)
+
+        def evaluate(z):
+            r = np.asarray(self.residual(z, pfix, xref)).ravel()
+            if extra is not None:
+                r = np.r_[r, extra(z)[0]]
+            return r
+        r = evaluate(z)
+        nrm = np.linalg.norm(r)
+        status = "max_iter"
+        it = 0
+        for it in range(1, self.method.max_iter + 1):
+            if not np.all(np.isfinite(r)):
+                status = "non-finite residual"
+                break
+            if np.max(np.abs(r)) <= tol:
+                status = "converged"
+                it -= 1
+                break
+            J = np.asarray(self.jacobian(z, pfix, xref)[0])
+            if extra is not None:
+                J = np.vstack([J, extra(z)[1]])
+            if J.shape[0] == J.shape[1]:
+                try:
+                    dz = np.linalg.solve(J, -r)
+                except np.linalg.LinAlgError:
+                    dz = np.linalg.lstsq(J, -r, rcond=None)[0]
+            else:
+                dz = np.linalg.lstsq(J, -r, rcond=None)[0]
+            alpha = 1.0
+            while True:
+                zn = z + alpha * dz
+                rn = evaluate(zn)
+                nn = np.linalg.norm(rn)
+                if np.isfinite(nn) and nn <= (1 - 1e-4 * alpha) * nrm or alpha < 1e-3:
+                    break
+                alpha *= 0.5
+            if not np.isfinite(nn):
+                status = "non-finite residual"
+                break
+            stalled = nn >= nrm * (1 - 1e-12) and alpha < 1e-3
+            z, r, nrm = zn, rn, nn
+            if stalled:
+                status = "stalled (no decrease along the Newton direction)"
+                break
+            if np.max(np.abs(alpha * dz)) <= 1e-15 * (1 + np.max(np.abs(z))):
+                status = "converged" if np.max(np.abs(r)) <= 1e3 * tol else "stalled (zero step)"
+                break
+        if status == "max_iter" and np.max(np.abs(r)) <= tol:
+            status = "converged"
+        return z, float(np.max(np.abs(r))) if r.size else 0.0, it, status
+
+    def ipopt(self, z0, pfix=None, xref=None):
+        """Solve the collocation equations as constraints of an NLP with IPOPT
+        (objective: the problem's cost, or 0 for a feasibility problem)."""
+        pfix = self.pfix_value if pfix is None else pfix
+        xref = self.xref_value if xref is None else xref
+        pr = self.problem
+        F, T, p, Rn = self._F(self.z_sym, pfix)
+        obj = 0
+        if self.problem.nu:
+            raise NotImplementedError("periodic optimal control with controls is not implemented")
+        nlp = {"x": self.z_sym, "f": obj, "g": self.residual(self.z_sym, pfix, xref)}
+        S = ca.nlpsol("hb", "ipopt", nlp, {"print_time": False, "ipopt.print_level": 0,
+                                           "ipopt.tol": self.method.tol, "ipopt.max_iter": 500})
+        lbx = -np.inf * np.ones(self.nz)
+        ubx = np.inf * np.ones(self.nz)
+        if self.free_T:
+            lbx[self.slices["T"]], ubx[self.slices["T"]] = pr.tf_bounds
+        out = S(x0=z0, lbx=lbx, ubx=ubx, lbg=0, ubg=0)
+        z = np.asarray(out["x"]).ravel()
+        r = np.asarray(self.residual(z, pfix, xref)).ravel()
+        st = S.stats()
+        return z, float(np.max(np.abs(r))), int(st.get("iter_count", -1)), st.get("return_status", "?")
+
+    def solve(self, z0, pfix=None, xref=None, verify=True) -> "PeriodicSolution":
+        """Solve from ``z0`` and wrap the result (see :class:`PeriodicSolution`)."""
+        t0 = time.perf_counter()
+        reason = self.problem.meta.get("no_orbit")
+        if reason:
+            return self.unpack(z0, pfix, residual=np.inf, iterations=0, status="not attempted",
+                               success=False, reason=reason, solve_time=0.0)
+        if self.method.solver == "ipopt":
+            z, res, it, status = self.ipopt(z0, pfix, xref)
+            conv = res <= max(self.method.tol, 1e-8)
+        else:
+            z, res, it, status = self.newton(z0, pfix, xref)
+            conv = status == "converged"
+        elapsed = time.perf_counter() - t0
+        reason = None if conv else f"solver did not converge ({status}, residual {res:.2e})"
+        sol = self.unpack(z, pfix, residual=res, iterations=it, status=status, success=conv,
+                          reason=reason, solve_time=elapsed)
+        if conv and verify:
+            sol.verify()
+        return sol
+
+    def unpack(self, z, pfix=None, **info) -> "PeriodicSolution":
+        pfix = self.pfix_value if pfix is None else np.asarray(pfix, float)
+        pr, M = self.problem, self.M
+        sl = self.slices
+        X = z[sl["X"]].reshape(M, self.nx)
+        T = float(z[sl["T"]][0]) if self.free_T else pr.tf_value - pr.t0_value
+        _, _, p, Rn = self._F(z, pfix)
+        p = np.asarray(p).ravel()
+        params = {v.name: (p[v.slice].tolist() if v.size > 1 else float(p[v.slice][0])) for v in pr.parameters}
+        R = q = None
+        nu = float(z[sl["nu"]][0]) if self.axis is not None else 0.0
+        info["axis"] = np.array(z[sl["axis"]]) if self.axis is not None else None
+        if self.has_att:
+            R = np.asarray(Rn).T.reshape(M, 3, 3).transpose(0, 2, 1)
+            if self.att_kind != "matrix":
+                q = z[sl["A"]].reshape(M, 4)
+        return PeriodicSolution(problem=pr, transcription=self, z=np.array(z), pfix=pfix,
+                                x=X, R=R, q=q, period=T, params=params, nu=nu, **info)
+
+
+@dataclass
+class PeriodicSolution:
+    """A periodic solution found by :class:`FourierCollocation`.
+
+    Attributes
+    ----------
+    t : ndarray, shape (M,)
+        Collocation times ``t0 + span T j / M``.
+    x : ndarray, shape (M, nx)
+    R : ndarray, shape (M, 3, 3) or None
+        Node attitudes; with a precession axis these are the periodic factors Q_j
+        (``R(t) = exp(nu t skew(a)) Q(t)``, use :meth:`attitude`).
+    q : ndarray, shape (M, 4) or None
+        Node quaternions (quaternion metrics).
+    period : float
+    params : dict
+        All problem parameters (fixed and solved for).
+    success : bool
+        Converged **and** verified periodic.
+    reason : str or None
+        Why ``success`` is False.
+    residual : float
+        Max-norm of the collocation equations.
+    defect : float or None
+        ``max |x(T) - x(0)|`` of the orbit re-integrated from ``x[0]`` (DOP853, rtol 1e-12).
+    """
+
+    problem: object
+    transcription: Transcription
+    z: np.ndarray
+    pfix: np.ndarray
+    x: np.ndarray
+    R: Optional[np.ndarray]
+    q: Optional[np.ndarray]
+    period: float
+    params: dict
+    nu: float
+    residual: float
+    iterations: int
+    status: str
+    success: bool
+    reason: Optional[str]
+    solve_time: float
+    axis: Optional[np.ndarray] = None
+    defect: Optional[float] = None
+    floquet: Optional[np.ndarray] = None
+    extra: dict = field(default_factory=dict)
+
+    # ---------------------------------------------------------------- basics
+    @property
+    def points(self) -> int:
+        return self.transcription.M
+
+    @property
+    def span(self) -> float:
+        return self.transcription.span * self.period
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.problem.t0_value + self.span * np.arange(self.points) / self.points
+
+    @property
+    def basis(self) -> Fourier:
+        return Fourier(self.points, period=self.span)
+
+    def __call__(self, t) -> np.ndarray:
+        """Trigonometric interpolant of the states, shape (len(t), nx)."""
+        t = np.atleast_1d(np.asarray(t, float)) - self.problem.t0_value
+        return self.basis.interpolation_matrix(t) @ self.x
+
+    def attitude(self, t) -> np.ndarray:
+        """Attitude at times ``t`` (matrix-metric interpolation of the node attitudes and,
+        with a precession axis, the factor ``exp(nu t skew(a))``), shape (len(t), 3, 3)."""
+        if self.R is None:
+            raise ValueError("the problem has no attitude")
+        t = np.atleast_1d(np.asarray(t, float)) - self.problem.t0_value
+        try:
+            from spectraltraj.interpolation import interpolate
+        except ImportError:  # interpolation layer not available: the same scheme by SVD
+            G = np.einsum("nk,kab->nab", self.basis.interpolation_matrix(t), self.R)
+            U, _, Vt = np.linalg.svd(G)
+            Q = U @ Vt  # matrix metric: polar factor of sum_k I_k R_k (det > 0 near the nodes)
+        else:
+            Q = np.asarray(interpolate(self.basis, self.R, scheme="matrix")(t))
+        ax = self.axis
+        if ax is not None:
+            Q = np.stack([exp_so3(self.nu * tk * ax) @ Qk for tk, Qk in zip(t, Q)])
+        return Q
+
+    def coefficients(self) -> np.ndarray:
+        """Real Fourier coefficients of the node states, shape (M, nx) (basis layout)."""
+        return self.basis.to_coefficients(self.x)
+
+    def harmonic_content(self) -> np.ndarray:
+        """Magnitude of each harmonic, max over states, relative to the largest harmonic
+        (``|a_l, b_l|`` for l = 0..H), shape (H + 1,)."""
+        c = self.coefficients()
+        M = self.points
+        K = (M - 1) // 2
+        mags = [np.max(np.abs(c[0]))]
+        for l in range(1, K + 1):
+            mags.append(np.max(np.hypot(c[2 * l - 1], c[2 * l])))
+        if M % 2 == 0:
+            mags.append(np.max(np.abs(c[-1])))
+        mags = np.array(mags)
+        return mags / max(np.max(mags[1:]) if mags.size > 1 else 1.0, 1e-300)
+
+    @property
+    def spectral_tail(self) -> float:
+        """Relative size of the highest harmonic (accuracy estimate of the truncation)."""
+        return float(self.harmonic_content()[-1])
+
+    def amplitude(self, index: Optional[int] = None, samples: int = 2001) -> float:
+        """max |x_index| over the period (dense trigonometric interpolant)."""
+        if index is None:
+            index = int(self.problem.meta.get("amplitude_state", 0))
+        from scipy.optimize import minimize_scalar
+        tt = self.problem.t0_value + np.linspace(0, self.span, samples, endpoint=False)
+        vals = np.abs(self(tt)[:, index])
+        k = int(np.argmax(vals))
+        h = self.span / samples
+        g = lambda s: -abs(float(self(np.array([s]))[0, index]))
+        res = minimize_scalar(g, bounds=(tt[k] - h, tt[k] + h), method="bounded",
+                              options={"xatol": 1e-12 * max(1.0, self.span)})
+        return float(max(vals[k], -res.fun))
+
+    # ---------------------------------------------------------------- verification
+    def rhs(self):
+        """numpy right-hand side ``(t, y)`` of the states (and attitude, 9 column-major
+        entries after the states when the problem has one) at the solution's parameters."""
+        fns = self.transcription.fns
+        pr = self.problem
+        p = np.array([0.0] * pr.np)
+        for v in pr.parameters:
+            p[v.slice] = self.params[v.name]
+        nx = pr.nx
+        xs = ca.SX.sym("x", nx)
+        rs = ca.SX.sym("r", 9)
+        ts = ca.SX.sym("t")
+        u = ca.DM.zeros(pr.nu)
+        rhs = fns.f(xs, u, p, ts, rs)
+        if self.R is not None:
+            w = fns.omega(xs, u, p, ts, rs)
+            Rm = ca.reshape(rs, 3, 3)
+            rhs = ca.vertcat(rhs, ca.vec(ca.mtimes(Rm, skew(w))))
+        F = ca.Function("rhs", [ts, ca.vertcat(xs, rs) if self.R is not None else xs], [rhs])
+        return lambda t, y: np.asarray(F(t, y)).ravel()
+
+    def initial_value(self) -> np.ndarray:
+        """State (and attitude) at t0 as a flat vector for integration."""
+        y = self.x[0].copy()
+        if self.R is not None:
+            y = np.r_[y, self.R[0].T.ravel()]
+        return y
+
+    def verify(self, rtol: float = 1e-12, atol: float = 1e-12) -> float:
+        """Re-integrate one period from the first node with DOP853; set and return ``defect``
+        (``max |x(T) - x(0)|``; with an attitude also ``|R(T) - R_expected(T)|``); mark
+        ``success = False`` if it exceeds the method's ``verify_tol``."""
+        T = self.period
+        y0 = self.initial_value()
+        t0 = self.problem.t0_value
+        try:
+            sol = solve_ivp(self.rhs(), (t0, t0 + T), y0, method="DOP853", rtol=rtol, atol=atol)
+            yT = sol.y[:, -1]
+            ok = sol.success
+        except Exception as exc:  # pragma: no cover - integrator failure
+            self.defect, self.success, self.reason = np.inf, False, f"re-integration failed: {exc}"
+            return self.defect
+        nx = self.problem.nx
+        d = np.max(np.abs(yT[:nx] - y0[:nx])) if nx else 0.0
+        if self.R is not None:
+            RT = yT[nx:].reshape(3, 3).T
+            Rexp = self.R[0]
+            ax = self.axis
+            if ax is not None:
+                Rexp = exp_so3(self.nu * T * ax) @ Rexp
+            d = max(d, float(np.max(np.abs(RT - Rexp))))
+        self.defect = float(d)
+        if not ok or not d <= self.transcription.method.verify_tol:
+            self.success = False
+            self.reason = (f"not periodic: the re-integrated orbit misses closure by {d:.2e} "
+                           f"(> {self.transcription.method.verify_tol:.0e})")
+        return self.defect
+
+    def to_dict(self) -> dict:
+        """JSON-ready record (keys of the ``spectraltraj periodic`` command)."""
+        out = {
+            "problem": self.problem.name,
+            "params": self.params,
+            "points": self.points,
+            "period": self.period,
+            "amplitude": self.amplitude() if np.all(np.isfinite(self.x)) else None,
+            "residual": self.residual,
+            "success": bool(self.success),
+            "reason": self.reason,
+            "defect": self.defect,
+            "iterations": self.iterations,
+            "solve_time": self.solve_time,
+            "spectral_tail": self.spectral_tail if np.all(np.isfinite(self.x)) else None,
+        }
+        if self.floquet is not None:
+            out["floquet_multipliers"] = [[float(m.real), float(m.imag)] for m in self.floquet]
+            out["stable"] = self.extra.get("stable")
+        if self.R is not None:
+            out["attitude"] = self.transcription.att_kind
+        out.update({k: v for k, v in self.extra.items() if k not in out})
+        return out

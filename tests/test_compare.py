@@ -1,0 +1,140 @@
+"""Comparison harness: sweeps, records, outputs, failure isolation, Dask, CLI."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from spectraltraj.cli import main as cli_main
+from spectraltraj.compare import RECORD_KEYS, compare, strip_timings
+from spectraltraj.compare.builtin import double_integrator
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def _direct(transcription, grid, nodes, **kw):
+    from spectraltraj.ocp import BirkhoffPS, LagrangePS, solve
+    cls = {"lagrange": LagrangePS, "birkhoff": BirkhoffPS}[transcription]
+    return solve(double_integrator(), cls(grid=grid, nodes=nodes, **kw))
+
+
+def test_small_sweep_outputs_equal_individual_solves(tmp_path, capsys):
+    js, table, plots = tmp_path / "runs.json", tmp_path / "table.md", tmp_path / "figs"
+    code = cli_main(["compare", "--problem", "double-integrator", "--transcriptions", "lagrange:cgl,birkhoff:lgl",
+                     "--nodes", "8,12,16", "--json", str(js), "--table", str(table), "--plot-dir", str(plots),
+                     "--quiet"])
+    assert code == 0
+    runs = json.loads(js.read_text())["runs"]
+    assert [(r["transcription"], r["grid"], r["nodes"]) for r in runs] == \
+        [("lagrange", "cgl", n) for n in (8, 12, 16)] + [("birkhoff", "lgl", n) for n in (8, 12, 16)]
+    for r in runs:
+        assert list(r)[:len(RECORD_KEYS)] == list(RECORD_KEYS)
+        sol = _direct(r["transcription"], r["grid"], r["nodes"])
+        ver = sol.verify()
+        assert r["success"] is True and sol.success
+        assert r["status"] == sol.status and r["iterations"] == sol.iterations
+        assert r["tf"] == float(sol.tf) and r["objective"] == float(sol.objective)
+        assert r["max_defect"] == pytest.approx(ver["max_defect"], rel=1e-9, abs=1e-14)
+        stats = sol.nlp_stats
+        assert (r["n_var"], r["n_con"], r["jac_nnz"], r["hess_nnz"]) == \
+            (stats["n_var"], stats["n_con"], stats["jac_nnz"], stats["hess_nnz"])
+        assert r["jacobian_condition"] == pytest.approx(sol.jacobian_condition(), rel=1e-9)
+        # error against the analytic optimum t_f = 2 sqrt(distance / amax) = 2
+        assert r["reference"] == 2.0 and r["reference_source"] == "problem"
+        assert r["error"] == abs(r["tf"] - 2.0)
+        assert r["attitude"] is None and r["segments"] == 1
+    for k in (0, 3):  # the bang-bang optimum is approached as N grows: error(8) > error(12) > error(16)
+        errs = [runs[k + j]["error"] for j in range(3)]
+        assert errs[0] > errs[1] > errs[2] and errs[2] < 0.02
+    text = table.read_text()
+    assert text.count("\n") == 2 + len(runs)
+    assert "| lagrange | cgl |" in text and "| birkhoff | lgl |" in text
+    names = sorted(p.name for p in plots.iterdir())
+    assert names == ["conditioning_vs_nodes.png", "error_vs_nodes.png", "error_vs_time.png", "histories.png"]
+    for p in plots.iterdir():
+        assert p.read_bytes()[:8] == PNG and p.stat().st_size > 5000
+
+
+def _hook(problem, spec):
+    """Guess hook of the failure test: crash or hang for selected N (runs in a child process)."""
+    if spec.nodes == 9:
+        os.kill(os.getpid(), signal.SIGSEGV)
+    if spec.nodes == 11:
+        time.sleep(60)
+    return None
+
+
+def test_failures_in_the_middle_do_not_lose_the_others():
+    # N=1: the transcription rejects it (ValueError); N=9: the run segfaults; N=11: hangs past the timeout
+    res = compare(double_integrator, transcriptions="lagrange:cgl", nodes=[8, 1, 9, 11, 12], jobs=2,
+                  timeout=2.0, guess=_hook, keep_trajectories=False)
+    status = [(r["nodes"], r["success"], r["status"]) for r in res.runs]
+    assert status[1] == (1, False, "error") and "nodes" in res.runs[1]["message"]
+    assert status[2] == (9, False, "crashed") and "-11" in res.runs[2]["message"]
+    assert status[3] == (11, False, "timeout") and "killed" in res.runs[3]["message"]
+    assert res.runs[3]["wall_time_s"] >= 2.0
+    for i in (0, 4):
+        r, sol = res.runs[i], _direct("lagrange", "cgl", res.runs[i]["nodes"])
+        assert r["success"] and r["tf"] == float(sol.tf) and r["iterations"] == sol.iterations
+    assert all(r["error"] is None for r in res.failed)
+    assert "FAILED crashed" in res.table()
+
+
+def test_dask_local_gives_the_sequential_records():
+    pytest.importorskip("distributed")
+    kw = dict(transcriptions="lagrange:cgl,birkhoff:cgl", nodes=[8, 12], keep_trajectories=False)
+    seq = compare("double-integrator", **kw)
+    par = compare("double-integrator", dask="local", dask_workers=2, **kw)
+    assert [strip_timings(r) for r in par.runs] == [strip_timings(r) for r in seq.runs]
+    assert all(r["success"] for r in seq.runs)
+
+
+def test_finest_converged_run_is_the_default_reference():
+    res = compare("double-integrator", transcriptions="lagrange:cgl", nodes=[8, 16], params={"distance": 4.0},
+                  reference=None, keep_trajectories=False)
+    assert res.reference_source == "problem" and res.reference == 4.0  # 2 sqrt(4 / 1)
+    import spectraltraj.compare.report as rep
+    recs = [dict(r, reference=None, error=None) for r in res.runs]
+    ref, src = rep.attach_errors(recs, res.specs)
+    assert ref == res.runs[1]["tf"] and src == "finest: lagrange:cgl N=16"
+    assert recs[1]["error"] == 0.0 and recs[0]["error"] == abs(recs[0]["tf"] - recs[1]["tf"])
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--problem", "no-such-problem"], "valid: "),
+    (["--problem", "double-integrator", "--transcriptions", "hermite"], "valid: birkhoff, lagrange"),
+    (["--problem", "double-integrator", "--transcriptions", "lagrange:gauss"], "valid: cgl, lgl"),
+    (["--problem", "double-integrator", "--param", "mass=2"], "valid: distance, amax"),
+    (["--problem", "double-integrator", "--nodes", "8,x"], "positive integers"),
+    (["--problem", "double-integrator", "--attitude", "quaternion"], "has no attitude"),
+])
+def test_cli_bad_input_exit_2(argv, needle, capsys, tmp_path):
+    js = tmp_path / "out.json"
+    assert cli_main(["compare", *argv, "--json", str(js), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and needle in err, err
+    assert not js.exists()
+
+
+def test_cli_unknown_attitude_lists_valid(capsys):
+    pytest.importorskip("problems.slew")
+    assert cli_main(["compare", "--problem", "bilimoria-wie", "--attitude", "euler", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "valid: quaternion, matrix, velocity" in err
+
+
+def test_cli_unreachable_dask_scheduler(capsys, tmp_path):
+    pytest.importorskip("distributed")
+    js, figs = tmp_path / "out.json", tmp_path / "figs"
+    t0 = time.perf_counter()
+    code = cli_main(["compare", "--problem", "double-integrator", "--nodes", "8", "--dask", "tcp://127.0.0.1:9",
+                     "--dask-timeout", "1", "--json", str(js), "--plot-dir", str(figs), "--quiet"])
+    assert code == 2 and time.perf_counter() - t0 < 30
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "tcp://127.0.0.1:9" in err
+    assert not js.exists() and not figs.exists()

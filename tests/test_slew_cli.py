@@ -1,0 +1,72 @@
+"""``spectraltraj slew`` via subprocess: exit codes, JSON record, bad input, forced failures."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+REQUIRED_KEYS = {"problem", "transcription", "grid", "attitude", "nodes", "segments", "tf", "success",
+                 "status", "iterations", "solve_time_s", "max_defect", "final_attitude_error_deg"}
+
+
+def _run(*args, cwd):
+    env = dict(os.environ, MPLBACKEND="Agg")
+    return subprocess.run([sys.executable, "-m", "spectraltraj.cli", "slew", *args], capture_output=True,
+                          text=True, cwd=cwd, env=env, timeout=300)
+
+
+def test_default_bilimoria_wie_solves_and_writes_json_and_png(tmp_path):
+    r = _run("--json", "out.json", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    rec = json.loads((tmp_path / "out.json").read_text())
+    assert REQUIRED_KEYS <= set(rec)
+    assert rec["problem"] == "bilimoria-wie" and rec["success"] is True
+    assert abs(rec["tf"] - 3.2430) < 2e-3
+    assert rec["final_attitude_error_deg"] < 1e-3
+    assert "t_f" in r.stdout and "3.24" in r.stdout
+    png = tmp_path / "slew.png"  # default plot path
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--inertia", "1,-2,1"], "positive definite"),
+    (["--inertia", "1,2"], "--inertia expects 3 or 9 values"),
+    (["--umax", "0"], "umax"),
+    (["--axis", "0,0,0", "--angle", "90"], "axis"),
+    (["--axis", "1,0,0"], "--axis and --angle must be given together"),
+    (["--target-quaternion", "1,0.2,0,0"], "not a unit quaternion"),
+    (["--nodes", "1"], "too small"),
+    (["--nodes", "ten"], "--nodes expects an integer"),
+    (["--attitude", "euler"], "invalid choice"),
+])
+def test_bad_input_one_line_exit_2(tmp_path, args, needle):
+    r = _run(*args, "--no-plot", cwd=tmp_path)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert needle in lines[0] and "Traceback" not in r.stderr
+    assert not list(tmp_path.iterdir())  # nothing written
+
+
+def test_normalize_accepts_non_unit_quaternion(tmp_path):
+    # 90 deg about z, scaled by 2: accepted with --normalize
+    r = _run("--target-quaternion", "1.41421356,0,0,1.41421356", "--normalize", "--nodes", "12",
+             "--json", "q.json", "--no-plot", cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    rec = json.loads((tmp_path / "q.json").read_text())
+    assert rec["success"] and rec["problem"] == "rest-to-rest"
+    assert rec["final_attitude_error_deg"] < 1e-3
+
+
+@pytest.mark.parametrize("args", [["--max-iter", "1"], ["--tf-max", "3.0"]])
+def test_ipopt_failure_exit_1_json_success_false(tmp_path, args):
+    # max_iter=1 cannot converge; t_f <= 3.0 is below the optimum 3.2430 (infeasible)
+    r = _run(*args, "--nodes", "16", "--json", "fail.json", cwd=tmp_path)
+    assert r.returncode == 1, r.stdout + r.stderr
+    rec = json.loads((tmp_path / "fail.json").read_text())
+    assert REQUIRED_KEYS <= set(rec)
+    assert rec["success"] is False and rec["status"] and rec["tf"] is None
+    assert "FAILED" in r.stdout and rec["status"] in r.stdout
+    assert "Traceback" not in r.stderr
+    assert not (tmp_path / "slew.png").exists()
