@@ -8,7 +8,10 @@ Every builder returns a grid-free :class:`spectraltraj.ocp.Problem` with
 * ``guess_state`` : callable ``t -> (len(t), nx)`` initial guess, and
   ``period_guess``; ``guess_attitude`` (``t -> (len(t), 3, 3)``) for attitude problems;
 * ``reference`` : literature / closed-form reference values;
-* ``no_orbit`` : a reason string when the parameters admit no periodic orbit.
+* ``no_orbit`` : a reason string when the parameters admit no periodic orbit;
+* ``default_points`` : a grid size that resolves the orbit to ~1e-10;
+* ``homotopy`` : ``(parameter, value)`` from which the orbit can be continued when a direct
+  solve from the guess fails (the circular orbit, the neighbourhood of L1).
 
 Builders
 --------
@@ -101,6 +104,7 @@ def vanderpol(mu: float = 1.0) -> Problem:
         pr.meta["guess_state"], pr.meta["period_guess"] = g, T
     pr.tf_guess = pr.meta["period_guess"]
     pr.meta["amplitude_state"] = 0
+    pr.meta["default_points"] = 61 if mu <= 2 else int(2 * round(25 * mu ** 0.75) + 1)
     return pr
 
 
@@ -149,7 +153,7 @@ def duffing(zeta: float = 0.05, kappa: float = 1.0, gamma: float = 0.1, P: float
                    constants={k: vals[k] for k in ("zeta", "kappa", "gamma", "P")},
                    guess_state=lambda t: np.stack([a * np.cos(Om * np.asarray(t) - phi),
                                                    -a * Om * np.sin(Om * np.asarray(t) - phi)], -1),
-                   reference={"hb1_amplitudes": amps.tolist()})
+                   reference={"hb1_amplitudes": amps.tolist()}, default_points=21)
     return pr
 
 
@@ -200,7 +204,8 @@ def cr3bp_lyapunov(mu: float = EARTH_MOON_MU, jacobi: float = 3.17) -> Problem:
     pr.periodic = True
     xl, cl1 = cr3bp_l1(mu)
     pr.meta.update(param_values={"jacobi": float(jacobi)}, amplitude_state=0,
-                   reference={"x_L1": xl, "C_L1": cl1}, mu=mu)
+                   reference={"x_L1": xl, "C_L1": cl1}, mu=mu, default_points=61,
+                   homotopy=("jacobi", cl1 - 1e-4))
     # linearised centre motion at L1 scaled to the requested Jacobi constant
     A = np.asarray(ca.Function("A", [r, v], [ca.jacobian(ca.vertcat(v, gU + ca.vertcat(2 * v[1], -2 * v[0])),
                                                          ca.vertcat(r, v))])([xl, 0], [0, 0]))
@@ -300,7 +305,7 @@ def torque_free(inertia=(1.0, 2.0, 3.0), omega0=(1.0, 0.1, 0.5), attitude: bool 
     hint = 2 * np.pi / max(np.linalg.norm(w0), 1e-12)
     sec = int(np.argmax(np.abs(np.asarray(rhs(0.0, w0)))))
     T0, gs = _simulated_guess(rhs, w0, sec, 10 * hint, rtol=1e-6)
-    pr.meta.update(guess_state=gs, period_guess=T0, amplitude_state=0)
+    pr.meta.update(guess_state=gs, period_guess=T0, amplitude_state=0, default_points=51)
     pr.set_time(tf=None, tf_bounds=(0.2 * T0, 5 * T0), tf_guess=T0)
     if attitude:
         pr.attitude("R", w, initial=np.eye(3))
@@ -348,7 +353,8 @@ def gravity_gradient(e: float = 0.0, inertia=(1.0, 1.6, 2.0)) -> Problem:
         return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
     pr.meta.update(param_values={"e": e}, period_guess=2 * np.pi, amplitude_state=2,
                    guess_state=lambda t: np.tile([0.0, 0.0, 1.0], (len(np.atleast_1d(t)), 1)),
-                   guess_attitude=Rz, reference={"period": 2 * np.pi}, inertia=J.tolist())
+                   guess_attitude=Rz, reference={"period": 2 * np.pi}, inertia=J.tolist(),
+                   default_points=33, homotopy=("e", 0.0))
     return pr
 
 

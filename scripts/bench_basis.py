@@ -17,6 +17,7 @@ to the section "basis" of docs/benchmarks.md.
 from __future__ import annotations
 
 import argparse
+import os
 import pathlib
 import sys
 import time
@@ -41,7 +42,7 @@ def F(x):  # antiderivative vanishing at -1
 def clear_caches():
     _common._cached_operator.cache_clear()
     for fn in (chebyshev._cgl_native, chebyshev._cgl_B_native, legendre._lgl_native,
-               legendre._lgl_transform, legendre._lgl_B_native):
+               legendre._lgl_vandermonde, legendre._lgl_to_coefficients, legendre._lgl_B_native):
         fn.cache_clear()
 
 
@@ -60,10 +61,10 @@ def build_fast(cls, N):
     b = cls(N)
     t1 = time.perf_counter()
     D = np.asarray(b.D)
-    t2 = time.perf_counter()
+    t2, c2 = time.perf_counter(), time.process_time()
     B = np.asarray(b.B)
-    t3 = time.perf_counter()
-    return b, D, B, (t1 - t0, t2 - t1, t3 - t2)
+    t3, c3 = time.perf_counter(), time.process_time()
+    return b, D, B, (t1 - t0, t2 - t1, t3 - t2, c3 - c2)
 
 
 def naive_B(b):
@@ -99,18 +100,19 @@ def main(argv=None):
     args = ap.parse_args(argv)
 
     Ns = [N for N in (64, 128, 256, 512, 1024, 2048, 4096) if N <= args.max_N]
-    header = ("| basis | N | nodes [s] | D [s] | B [s] | max err B f | naive D [s] | naive B [s] "
-              "| naive err B f | D speed-up | B speed-up |")
-    lines = [header, "|" + "---|" * 11]
+    header = ("| basis | N | nodes [s] | D [s] | B [s] | B cpu [s] | max err B f | naive D [s] "
+              "| naive B [s] | naive err B f | D speed-up | B speed-up |")
+    lines = [header, "|" + "---|" * 12]
+    load0 = os.getloadavg()[0]
     for cls in (Chebyshev, Legendre):
         for N in Ns:
             repeat = 3 if N <= 512 else 1
-            best = [np.inf] * 3
+            best = [np.inf] * 4
             for _ in range(repeat):
                 b, D, B, ts = build_fast(cls, N)
                 best = [min(u, v) for u, v in zip(best, ts)]
             err = np.abs(B @ f(b.nodes) - F(b.nodes)).max()
-            row = [cls.__name__, str(N), f"{best[0]:.2e}", f"{best[1]:.2e}", f"{best[2]:.2e}", f"{err:.1e}"]
+            row = [cls.__name__, str(N)] + [f"{t:.2e}" for t in best] + [f"{err:.1e}"]
             if N <= args.baseline_max_N:
                 tD, Dn = timed(lambda: naive_D(b), 1)
                 tB, Bn = timed(lambda: naive_B(b), 1)
@@ -124,13 +126,20 @@ def main(argv=None):
             lines.append(line)
             del b, D, B
             clear_caches()
+    threads = "".join(f"{k}={os.environ[k]} " for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")
+                      if k in os.environ)
     text = "\n".join([
         "Build time of the CGL / LGL operators from cold caches (best of 3 for N <= 512), and the "
         "error of the Birkhoff matrix on f = e^x cos 5x over [-1, 1]. Baseline (same run): D "
         "entry by entry in Python loops, B row by row by Gauss–Legendre quadrature of the "
-        "barycentric cardinal functions. Speed-up = baseline time / library time.",
+        "barycentric cardinal functions. Speed-up = baseline time / library time (wall clock). "
+        "`B cpu` is the process CPU time of the B build (BLAS may use 2 threads); wall times on "
+        f"this shared 2-core machine are inflated by other jobs (load average {load0:.1f} at the "
+        f"start, {os.getloadavg()[0]:.1f} at the end); under such load a multi-threaded OpenBLAS "
+        "spins and can be slower than one thread, hence the thread setting in the command.",
         "",
-        f"Command: `python scripts/bench_basis.py --max-N {args.max_N} --baseline-max-N {args.baseline_max_N}`",
+        f"Command: `{threads}python scripts/bench_basis.py --max-N {args.max_N} "
+        f"--baseline-max-N {args.baseline_max_N}`",
         "",
         *lines,
     ])

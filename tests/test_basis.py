@@ -4,6 +4,8 @@ import numpy.polynomial.chebyshev as npc
 import numpy.polynomial.legendre as npl
 import pytest
 import scipy.special
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from spectraltraj.basis import Chebyshev, Fourier, Legendre, make_basis
 
@@ -345,3 +347,64 @@ def test_make_basis():
     assert f == Fourier(8, period=2.0) and f.n == 8 and f.period == 2.0 and f.interval == (0.0, 2.0)
     assert Chebyshev(6).period is None and Chebyshev(6, interval=(0, 4)).mu == 2.0
     assert Fourier(8, period=2.0).mu == pytest.approx(1 / np.pi)
+
+
+def test_clenshaw_curtis_weights_match_explicit_formula():
+    # Waldvogel / Trefethen (clencurt.m) closed form, odd and even N
+    for N in (9, 10, 33):
+        theta = np.pi * np.arange(N + 1) / N
+        w = np.zeros(N + 1)
+        v = np.ones(N - 1)
+        if N % 2 == 0:
+            w[0] = w[N] = 1 / (N ** 2 - 1)
+            for k in range(1, N // 2):
+                v -= 2 * np.cos(2 * k * theta[1:-1]) / (4 * k ** 2 - 1)
+            v -= np.cos(N * theta[1:-1]) / (N ** 2 - 1)
+        else:
+            w[0] = w[N] = 1 / N ** 2
+            for k in range(1, (N - 1) // 2 + 1):
+                v -= 2 * np.cos(2 * k * theta[1:-1]) / (4 * k ** 2 - 1)
+        w[1:-1] = 2 * v / N
+        np.testing.assert_allclose(Chebyshev(N, interval=(2, 5)).weights, 1.5 * w, rtol=0, atol=1e-15)
+
+
+@settings(max_examples=30, deadline=None)
+@given(kind=st.sampled_from(["cgl", "lgl"]), N=st.integers(1, 40),
+       a=st.floats(-100, 100), length=st.floats(1e-3, 1e3))
+def test_property_identities_on_random_intervals(kind, N, a, length):
+    b = make_basis(kind, N, interval=(a, a + length))
+    length = (a + length) - a  # the length actually represented
+    n = N + 1
+    assert b.nodes[0] == a and b.nodes[-1] == a + length and np.all(np.diff(b.nodes) > 0)
+    np.testing.assert_allclose(b.weights.sum(), length, rtol=1e-13)
+    np.testing.assert_allclose(b.B[-1], b.weights, rtol=0, atol=1e-14 * length)
+    np.testing.assert_allclose(b.D @ np.ones(n), 0, atol=1e-12 * n ** 2 / length)
+    np.testing.assert_allclose(b.D @ b.nodes, 1, atol=1e-12 * n)
+    np.testing.assert_allclose(b.B @ b.D, np.eye(n) - np.outer(np.ones(n), np.eye(n)[0]), atol=1e-12 * n)
+    eta = np.linspace(a, a + length, 17)
+    np.testing.assert_allclose(b.interpolation_matrix(eta).sum(1), 1, atol=1e-13)
+
+
+@pytest.mark.parametrize("M", [7, 8])
+def test_fourier_higher_derivative_matrices_are_derivatives_of_the_interpolant(M):
+    b = Fourier(M, period=3.0)
+    for k in (1, 2, 3, 4):
+        np.testing.assert_allclose(b.differentiation_matrix(k), b.interpolation_matrix(b.nodes + 1e-300, k),
+                                   rtol=0, atol=1e-12 * (2 * np.pi / 3 * M) ** k)
+    # the Nyquist mode (-1)^j: cos(M w eta / 2), second derivative -(M w / 2)^2 cos(...)
+    s = (-1.0) ** np.arange(M)
+    q = np.pi * M / 3.0
+    expected = -q ** 2 * s if M % 2 == 0 else b.D @ (b.D @ s)
+    np.testing.assert_allclose(b.differentiation_matrix(2) @ s, expected, atol=1e-10)
+    if M % 2 == 0:
+        np.testing.assert_allclose(b.D @ s, 0, atol=1e-13)
+
+
+def test_interpolate_and_integrate_helpers_carry_trailing_dims():
+    b = Legendre(16, interval=(0, 2))
+    v = np.stack([np.sin(b.nodes), np.cos(b.nodes)], axis=-1)[:, None, :]  # (n, 1, 2)
+    eta = np.array([0.3, 1.7])
+    out = b.interpolate(v, eta, derivative=1)
+    assert out.shape == (2, 1, 2)
+    np.testing.assert_allclose(out[:, 0, 0], np.cos(eta), atol=1e-12)
+    np.testing.assert_allclose(b.integrate(v)[0], [1 - np.cos(2), np.sin(2)], atol=1e-14)

@@ -163,3 +163,18 @@ def test_make_basis_cache_and_period():
         b.B[0, 0] = 1.0
     u = BSpline(6, degree=3, knots=[0, 0.2, 0.7, 1.4, 2.0])
     assert u.interval == (0.0, 2.0) and u.D is BSpline(6, degree=3, knots=(0, 0.2, 0.7, 1.4, 2.0)).D
+
+
+@pytest.mark.parametrize("degree", [2, 3])
+def test_periodic_nonuniform_knots_against_scipy(degree):
+    N = 9
+    brk = np.sort(np.r_[0.0, np.random.default_rng(degree).uniform(0.1, 2.9, N), 3.0])  # u_0 .. u_{N+1}
+    b = BSpline(N, degree=degree, knots=brk, periodic=True)
+    assert b.period == 3.0 and b.knots.shape == (N + 2 + 2 * degree,)
+    assert np.all(np.diff(b.nodes) > 0) and 0 <= b.nodes[0] and b.nodes[-1] < 3.0
+    g, s = _scipy_spline(b, seed=11)
+    eta = np.linspace(-1, 4, 61)  # beyond the period: wrapped
+    for d in range(3):
+        np.testing.assert_allclose(b.interpolation_matrix(eta, d) @ s(b.nodes), s(eta, d),
+                                   atol=1e-12 * 10 ** d)
+    np.testing.assert_allclose(b.weights @ s(b.nodes), s.integrate(0, 3), atol=1e-14)

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from spectraltraj.basis import (BSpline, Chebyshev, Fourier, Legendre, tensor_interpolate,
+from spectraltraj.basis import (BSpline, Chebyshev, Fourier, Legendre, TensorProduct, tensor_interpolate,
                                 tensor_interpolation_matrix)
 
 BASES = (Chebyshev(12, interval=(0, 1)), Fourier(16, period=2 * np.pi), BSpline(10, interval=(-1, 2)))
@@ -83,3 +83,18 @@ def test_errors():
         tensor_interpolate(BASES, v, np.array([[5.0, 0.0, 0.0]]))
     with pytest.raises(ValueError, match="`bases`"):
         tensor_interpolate([1, 2], v, np.zeros((5, 2)))
+
+
+def test_tensor_product_basis_object():
+    tp = TensorProduct(BASES)
+    assert tp.dim == 3 and tp.n == 13 * 16 * 11 and tp.nodes.shape == (tp.n, 3)
+    v = _grid_values(BASES)
+    np.testing.assert_allclose(v.reshape(tp.n, 2), _f(*tp.nodes.T), atol=0)
+    pts = np.random.default_rng(5).uniform([0, 0, -1], [1, 6, 2], (30, 3))
+    np.testing.assert_allclose(tp.interpolation_matrix(pts) @ v.reshape(tp.n, 2), _f(*pts.T), atol=1e-14)
+    dz = tp.interpolation_matrix(pts, derivative=(0, 0, 1)) @ v.reshape(tp.n, 2)
+    np.testing.assert_allclose(dz[:, 1], pts[:, 0], atol=1e-12)
+    # product quadrature over [0, 1] x [0, 2 pi) x [-1, 2]: int (sin y + x z) = 2 pi * (1/2) * (3/2)
+    x, y, z = tp.nodes.T
+    exact = 2 * np.pi * 0.5 * 1.5
+    np.testing.assert_allclose(tp.weights @ (np.sin(y) + x * z), exact, rtol=1e-13)

@@ -63,19 +63,19 @@ def test_small_sweep_outputs_equal_individual_solves(tmp_path, capsys):
 def _hook(problem, spec):
     """Guess hook of the failure test: crash or hang for selected N (runs in a child process)."""
     if spec.nodes == 9:
-        os.kill(os.getpid(), signal.SIGSEGV)
+        os.kill(os.getpid(), signal.SIGKILL)  # like an out-of-memory kill
     if spec.nodes == 11:
         time.sleep(60)
     return None
 
 
 def test_failures_in_the_middle_do_not_lose_the_others():
-    # N=1: the transcription rejects it (ValueError); N=9: the run segfaults; N=11: hangs past the timeout
+    # N=1: the transcription rejects it (ValueError); N=9: the worker is killed; N=11: hangs past the timeout
     res = compare(double_integrator, transcriptions="lagrange:cgl", nodes=[8, 1, 9, 11, 12], jobs=2,
                   timeout=2.0, guess=_hook, keep_trajectories=False)
     status = [(r["nodes"], r["success"], r["status"]) for r in res.runs]
     assert status[1] == (1, False, "error") and "nodes" in res.runs[1]["message"]
-    assert status[2] == (9, False, "crashed") and "-11" in res.runs[2]["message"]
+    assert status[2] == (9, False, "crashed") and "-9" in res.runs[2]["message"]
     assert status[3] == (11, False, "timeout") and "killed" in res.runs[3]["message"]
     assert res.runs[3]["wall_time_s"] >= 2.0
     for i in (0, 4):
@@ -138,3 +138,22 @@ def test_cli_unreachable_dask_scheduler(capsys, tmp_path):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "tcp://127.0.0.1:9" in err
     assert not js.exists() and not figs.exists()
+
+
+def test_interp_sweep_equals_direct_error_measures():
+    pc = pytest.importorskip("problems.paper_cases")
+    res = compare("helix", transcriptions="matrix:chebyshev,velocity:chebyshev", nodes=[8, 16])
+    assert res.kind == "interp" and res.reference is None
+    for r in res.runs:
+        direct = pc.run(pc.get_case("helix"), r["grid"], r["transcription"], r["nodes"])
+        assert {k: r[k] for k in direct} == direct and r["error"] == direct["E_R"]
+    for k in (0, 2):  # spectral convergence: N 8 -> 16 gains almost a decade in E_R
+        assert res.runs[k + 1]["E_R"] < 0.2 * res.runs[k]["E_R"]
+
+
+def test_cli_list_names_every_kind(capsys):
+    assert cli_main(["compare", "--list"]) == 0
+    out = capsys.readouterr().out
+    assert "double-integrator" in out and "[params: distance, amax]" in out
+    for name in ("bilimoria-wie", "helix"):
+        assert name in out

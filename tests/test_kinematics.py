@@ -316,6 +316,10 @@ def test_family_validity_ranges():
                                2.0, atol=1e-15)
     np.testing.assert_allclose(kin.matrix_to_param(np.diag([1.0, -1, -1]), "geodesic"),
                                [math.pi, 0, 0], atol=1e-15)
+    with pytest.raises(ValueError, match=r"d = 6.5 >= 2π"):
+        kin.tangent_tensor_inv(np.array([0, 0, 6.5]), "geodesic")
+    with pytest.raises(ValueError, match=r"d = 6.2832 >= 2π"):  # sine m=8: d = 2π at ‖p‖ = 8 sin(π/4)
+        kin.tangent_tensor(np.array([0, 0, 8 * math.sin(math.pi / 4)]), "sine", 8)
     with pytest.raises(ValueError, match="positive integer"):
         kin.param_to_matrix(np.zeros(3), "tangent", 0)
     with pytest.raises(ValueError, match="family"):
@@ -355,3 +359,91 @@ def test_normalize_and_orthogonalize_repair():
     x = ca.SX.sym("x", 4)
     F = ca.Function("F", [x], [kin.quat_to_matrix(x, normalize=True)])
     np.testing.assert_allclose(np.asarray(F(q[0])), kin.quat_to_matrix(q[0] / 1.3), atol=1e-15 * 4)
+
+
+# ------------------------------------------------------------------ other CasADi types, lifting
+def test_mx_dm_and_function_map():
+    x = ca.MX.sym("x", 3)
+    F = ca.Function("F", [x], [kin.log_so3(kin.exp_so3(x)), ca.jacobian(kin.log_so3(kin.exp_so3(x)), x)])
+    v, J = F(np.zeros(3))
+    np.testing.assert_allclose(np.asarray(J), np.eye(3), atol=1e-14)
+    phi = np.array([0.3, -1.0, 2.0])
+    np.testing.assert_allclose(np.asarray(F(phi)[0]).ravel(), phi, atol=1e-14)
+    # DM in -> DM out, same values as numpy, and DM values are validated
+    R = kin.exp_so3(ca.DM(phi))
+    assert isinstance(R, ca.DM)
+    np.testing.assert_allclose(np.asarray(R), kin.exp_so3(phi), atol=1e-15 * 4)
+    with pytest.raises(ValueError, match="not a unit quaternion"):
+        kin.quat_to_matrix(ca.DM([2.0, 0, 0, 0]))
+    # one symbolic element lifted over nodes with Function.map matches the numpy batch
+    q = ca.SX.sym("q", 4)
+    G = ca.Function("G", [q], [ca.vec(kin.quat_to_matrix(q))]).map(40)
+    Q = random_quats(40, 21)
+    np.testing.assert_allclose(np.asarray(G(Q.T)).T.reshape(40, 3, 3).transpose(0, 2, 1),
+                               kin.quat_to_matrix(Q), atol=1e-15 * 4)
+
+
+# ------------------------------------------------------------------ property tests
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+_vec3 = st.lists(st.floats(-4.0, 4.0, allow_nan=False), min_size=3, max_size=3).map(np.array)
+_vec4 = st.lists(st.floats(-1.0, 1.0, allow_nan=False), min_size=4, max_size=4).map(np.array).filter(
+    lambda v: np.linalg.norm(v) > 1e-3)
+
+
+@settings(max_examples=150, deadline=None)
+@given(_vec3)
+def test_property_log_exp(phi):
+    th = np.linalg.norm(phi)
+    R = kin.exp_so3(phi)
+    back = kin.log_so3(R)
+    np.testing.assert_allclose(kin.exp_so3(back), R, atol=1e-14)
+    if th < math.pi - 1e-3:
+        np.testing.assert_allclose(back, phi, atol=1e-13)
+    # angle of the principal log equals the geodesic distance to I
+    np.testing.assert_allclose(np.linalg.norm(back),
+                               np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1)), atol=2e-7)
+
+
+@settings(max_examples=150, deadline=None)
+@given(_vec4, _vec4)
+def test_property_quat_matrix(a, b):
+    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
+    q = kin.matrix_to_quat(kin.quat_to_matrix(a))
+    assert q[0] >= 0
+    np.testing.assert_allclose(abs(q @ a), 1.0, atol=1e-14)  # ±a (sign free only if a0 = 0)
+    if abs(a[0]) > 1e-12:
+        np.testing.assert_allclose(q, a * np.sign(a[0]), atol=1e-14)
+    np.testing.assert_allclose(kin.quat_to_matrix(kin.quat_mul(a, b)),
+                               kin.quat_to_matrix(a) @ kin.quat_to_matrix(b), atol=1e-14)
+
+
+@settings(max_examples=100, deadline=None)
+@given(_vec3, st.sampled_from(FAMS))
+def test_property_param_round_trip(p, fm):
+    fam, m = fm
+    if fam == "sine":
+        p = p * min(1.0, 0.999 * m / max(np.linalg.norm(p), 1e-300))
+    R = kin.param_to_matrix(p, fam, m)
+    d = np.linalg.norm(kin.log_so3(R))
+    if d < min(kin.valid_angle(fam, m), math.pi) - 1e-3 and np.linalg.norm(p) < (
+            math.pi - 1e-3 if fam == "geodesic" else np.inf):
+        np.testing.assert_allclose(kin.param_to_matrix(kin.matrix_to_param(R, fam, m), fam, m), R,
+                                   atol=1e-12)
+
+
+@pytest.mark.parametrize("r", [0.5, 0.999, 1.001, 2.0])
+def test_small_angle_series_accuracy_at_the_switch(r):
+    """Series (below SMALL_ANGLE2) and closed forms (above) both reach ~1 ulp near the switch."""
+    n = np.array([2.0, -1.0, 2.0]) / 3.0
+    th = math.sqrt(kin.SMALL_ANGLE2 * r)
+    phi = th * n
+    S = kin.skew(phi)
+    ref = np.eye(3) + (math.sin(th) / th) * S + (2 * math.sin(th / 2) ** 2 / th ** 2) * (S @ S)
+    R = kin.exp_so3(phi)
+    np.testing.assert_allclose(R, ref, atol=2.3e-16, rtol=0)  # 1 ulp at 1
+    np.testing.assert_allclose(R - R.T, ref - ref.T, atol=0, rtol=1e-15)  # 2 sin θ/θ φ̃, relative
+    e = np.concatenate([[math.cos(th / 2)], math.sin(th / 2) * n])
+    np.testing.assert_allclose(kin.log_so3(kin.quat_to_matrix(e)), phi, atol=0, rtol=5e-13)
+    from spectraltraj.kinematics.rotation import _quat_log
+    np.testing.assert_allclose(_quat_log(e), phi, atol=0, rtol=4e-16)

@@ -9,14 +9,15 @@ Bases (common interface, see ``docs/design.md``, section basis):
   clamped or periodic splines through N + 1 points, as cardinal functions;
 
 :func:`make_basis` to build one by name, and :func:`tensor_interpolate` /
-:func:`tensor_interpolation_matrix` for several variables (paper eq. 100).
+:func:`tensor_interpolation_matrix` / :class:`TensorProduct` for several variables
+(paper eq. 100).
 """
 from ._common import Basis
 from .bspline import BSpline
 from .chebyshev import Chebyshev
 from .fourier import Fourier
 from .legendre import Legendre
-from .tensor import tensor_interpolate, tensor_interpolation_matrix
+from .tensor import TensorProduct, tensor_interpolate, tensor_interpolation_matrix
 
 _KINDS = {
     "chebyshev": Chebyshev, "cgl": Chebyshev,
@@ -51,4 +52,4 @@ def make_basis(kind, n, **kw):
 
 
 __all__ = ["Basis", "Chebyshev", "Legendre", "Fourier", "BSpline", "make_basis",
-           "tensor_interpolate", "tensor_interpolation_matrix"]
+           "TensorProduct", "tensor_interpolate", "tensor_interpolation_matrix"]

@@ -152,6 +152,7 @@ class Basis:
     """
 
     kind = "basis"
+    dim = 1
     periodic = False
     period = None
 
@@ -195,12 +196,6 @@ class Basis:
     def B(self):
         """Alias of :meth:`integration_matrix`."""
         return self.integration_matrix()
-
-    def _power_of_D(self, name):
-        """Build ``D{k}`` as D @ D{k-1} (used by the polynomial and Fourier bases)."""
-        k = int(name[1:])
-        prev = self.differentiation_matrix(k - 1)
-        return self.D @ prev
 
     # ---- evaluation
     def _check_points(self, eta, name="eta"):

@@ -48,16 +48,14 @@ class PolynomialBasis(Basis):
             return barycentric_differentiation(self._lam, self._native_diff(self.N)) / self.mu
         if name == "B":
             return self.mu * self._native_B(self.N)
-        if name.startswith("D"):
-            return self._power_of_D(name)
+        if name.startswith("D"):  # D{k}: exact for polynomials of degree <= N
+            return self.D @ self.differentiation_matrix(int(name[1:]) - 1)
         raise KeyError(name)
 
     def _matrix(self, x, d):
         xi = (2.0 * x - (self.interval[0] + self.interval[1])) / (self.interval[1] - self.interval[0])
         # map the physical nodes exactly onto the native ones, so that node hits stay exact
-        xi = np.where(x == self.nodes[0], -1.0, np.where(x == self.nodes[-1], 1.0, xi))
-        hits = np.searchsorted(self.nodes, x)
-        hits = np.clip(hits, 0, self.n - 1)
+        hits = np.clip(np.searchsorted(self.nodes, x), 0, self.n - 1)
         exact = self.nodes[hits] == x
         xi[exact] = self.xi[hits[exact]]
         L = barycentric_matrix(self.xi, self._lam, xi)

@@ -74,11 +74,23 @@ def _integrate_coefficients(a):
 
 @functools.lru_cache(maxsize=16)
 def _cgl_B_native(N):
-    """Birkhoff integration matrix on [-1, 1]: DCT, coefficient integration, DCT back."""
-    A = _integrate_coefficients(_values_to_coefficients(np.eye(N + 1)))
-    # T_{N+1} coincides with T_{N-1} on the CGL points of degree N
-    A[N - 1] += A[N + 1]
-    B = _coefficients_to_values(A[:N + 1])
+    """Birkhoff integration matrix on [-1, 1]: DCT, coefficient integration, DCT back.
+
+    Only the columns j <= N/2 are transformed; the others follow from the
+    symmetry of the nodes, ``B[i, N - j] = w_j - B[N - i, j]``
+    (``int_{-1}^{x_i} l_{N-j} = int_{-x_i}^{1} l_j``).
+    """
+    w = _cgl_native(N)[1]
+    h = N // 2
+    E = np.zeros((N + 1, h + 1))
+    E[np.arange(h + 1), np.arange(h + 1)] = 1.0
+    A = _integrate_coefficients(_values_to_coefficients(E))
+    A[N - 1] += A[N + 1]  # T_{N+1} coincides with T_{N-1} on the CGL points of degree N
+    half = _coefficients_to_values(A[:N + 1])
+    B = np.empty((N + 1, N + 1))
+    B[:, :h + 1] = half
+    j = np.arange(N - h)  # columns N - j > N/2
+    B[:, N - j] = w[j][None, :] - half[::-1, j]
     B[0] = 0.0
     return readonly(B)
 

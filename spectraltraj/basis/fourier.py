@@ -30,7 +30,10 @@ class Fourier(Basis):
     * ``D`` is eq. 92 (``cot`` even, ``csc`` odd), times ``2 pi / T``.
       Derivatives at arbitrary points: ``I^{(d)}(eta) = I(eta) D^d`` plus,
       for even M, the derivative of the Nyquist cosine (which ``D`` cannot see
-      because ``sin(M xi / 2)`` vanishes on the grid).
+      because ``sin(M xi / 2)`` vanishes on the grid).  Accordingly
+      ``differentiation_matrix(k)`` is the exact k-th derivative of the
+      interpolant at the nodes: ``D^k`` for odd M or odd k, ``D^k`` plus the
+      Nyquist term ``(-1)^(k/2) (M w / 2)^k (-1)^(i+j) / M`` for even M and even k.
     * ``B`` (normalisation): the **zero-mean periodic antiderivative of the
       zero-mean part** of the interpolant, i.e. the Fourier multiplier
       ``1 / (i l omega)`` for ``0 < |l| < M/2`` and 0 for ``l = 0`` and the
@@ -82,6 +85,7 @@ class Fourier(Basis):
             half = np.pi * r[1:] / M
             sign = np.where(r[1:] % 2 == 0, 1.0, -1.0)
             col[1:] = 0.5 * w * sign * (np.cos(half) / np.sin(half) if self.even else 1.0 / np.sin(half))
+            col[1:] = 0.5 * (col[1:] - col[:0:-1])  # exactly antisymmetric
             return self._circulant(col)
         if name == "B":
             l = np.fft.fftfreq(M, d=1.0 / M)
@@ -89,9 +93,20 @@ class Fourier(Basis):
             band = (l != 0) & (np.abs(l) < M / 2)
             mult[band] = 1.0 / (1j * w * l[band])
             col = np.fft.ifft(mult).real  # column 0 = B e_0
+            col[1:] = 0.5 * (col[1:] - col[:0:-1])  # exactly antisymmetric
+            col[0] = 0.0
             return self._circulant(col)
-        if name.startswith("D"):
-            return self._power_of_D(name)
+        if name.startswith("P"):  # P{k} = D^k: the band-limited part of the k-th derivative
+            k = int(name[1:])
+            return self.D if k == 1 else self.D @ self._op(f"P{k - 1}")
+        if name.startswith("D"):  # D{k}: k-th derivative of the interpolant at the nodes
+            k = int(name[1:])
+            D = self._op(f"P{k}")
+            if self.even and k % 2 == 0:  # Nyquist cosine: (-1)^(k/2) q^k (-1)^j at the nodes
+                sign = np.where(np.arange(M) % 2 == 0, 1.0, -1.0)
+                q = np.pi * M / self.period
+                D = D + (-1) ** (k // 2) * q ** k * np.outer(sign, sign) / M
+            return D
         raise KeyError(name)
 
     def _matrix(self, x, d):
@@ -112,7 +127,7 @@ class Fourier(Basis):
         W[~rows] /= W[~rows].sum(axis=1, keepdims=True)
         if d == 0:
             return W
-        L = W @ self.differentiation_matrix(d)
+        L = W @ (self.D if d == 1 else self._op(f"P{d}"))
         if self.even:
             # derivative of c_{M/2} cos(M w eta / 2), c_{M/2} = (1/M) sum_k (-1)^k f_k
             q = np.pi * M / self.period  # M w / 2

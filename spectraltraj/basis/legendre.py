@@ -21,13 +21,13 @@ def legendre_vandermonde(x, degree):
     -------
     (m, degree + 1) ndarray
     """
-    V = np.empty((x.shape[0], degree + 1))
-    V[:, 0] = 1.0
+    P = np.empty((degree + 1, x.shape[0]))  # built degree by degree (contiguous rows)
+    P[0] = 1.0
     if degree >= 1:
-        V[:, 1] = x
+        P[1] = x
     for k in range(1, degree):
-        V[:, k + 1] = ((2 * k + 1) * x * V[:, k] - k * V[:, k - 1]) / (k + 1)
-    return V
+        P[k + 1] = ((2 * k + 1) * x * P[k] - k * P[k - 1]) / (k + 1)
+    return P.T
 
 
 def _legendre_pair(x, N):
@@ -50,19 +50,20 @@ def _lgl_native(N):
     ``1 / P_N(x_j)`` (from ``omega'(x_j) = -N (N + 1) P_N(x_j)`` for
     ``omega = (1 - x^2) P_N'``).
     """
-    j = np.arange(N + 1)
-    x = np.sin(np.pi * (2 * j - N) / (2 * N))
+    h = N // 2
+    j = np.arange(h + 1)
+    x = np.sin(np.pi * (2 * j - N) / (2 * N))  # left half (and the middle), by symmetry
     for _ in range(100):
         pm, p = _legendre_pair(x, N)
         dx = (x * p - pm) / ((N + 1) * p)
-        dx[0] = dx[-1] = 0.0
+        dx[0] = 0.0
         x = x - dx
         if np.max(np.abs(dx)) <= 4 * np.finfo(float).eps:
             break
-    x = 0.5 * (x - x[::-1])  # exact symmetry
-    x[0], x[-1] = -1.0, 1.0
+    x[0] = -1.0
     if N % 2 == 0:
-        x[N // 2] = 0.0
+        x[h] = 0.0
+    x = np.concatenate([x, -x[N - h - 1::-1]])
     _, p = _legendre_pair(x, N)
     w = 2.0 / (N * (N + 1) * p * p)
     lam = 1.0 / p
@@ -70,18 +71,23 @@ def _lgl_native(N):
 
 
 @functools.lru_cache(maxsize=16)
-def _lgl_transform(N):
-    """(V, C): ``V[i, k] = P_k(x_i)`` for k = 0..N+1 and values -> Legendre coefficients ``C``.
+def _lgl_vandermonde(N):
+    """``V[i, k] = P_k(x_i)`` on the LGL nodes for k = 0..N+1 (read-only)."""
+    return readonly(legendre_vandermonde(_lgl_native(N)[0], N + 1))
 
-    ``C[k, j] = s_k P_k(x_j) w_j`` with ``s_k = (2k + 1)/2`` for k < N and
-    ``s_N = N / 2`` (the discrete norm of P_N on the LGL grid is 2/N).
+
+@functools.lru_cache(maxsize=16)
+def _lgl_to_coefficients(N):
+    """Values -> Legendre coefficients: ``C[k, j] = s_k P_k(x_j) w_j``.
+
+    ``s_k = (2k + 1)/2`` for k < N and ``s_N = N / 2`` (the discrete norm of
+    P_N on the LGL grid is 2/N, not 2/(2N+1)); exact for degree <= N.
     """
-    x, w, _ = _lgl_native(N)
-    V = legendre_vandermonde(x, N + 1)
+    _, w, _ = _lgl_native(N)
+    V = _lgl_vandermonde(N)
     s = (2.0 * np.arange(N + 1) + 1.0) / 2.0
     s[N] = N / 2.0
-    C = (s[:, None] * V[:, :N + 1].T) * w[None, :]
-    return readonly(V), readonly(C)
+    return readonly((s[:, None] * V[:, :N + 1].T) * w[None, :])
 
 
 @functools.lru_cache(maxsize=16)
@@ -99,7 +105,7 @@ def _lgl_B_native(N):
     product.
     """
     x, w, _ = _lgl_native(N)
-    V, _ = _lgl_transform(N)
+    V = _lgl_vandermonde(N)
     s = (2.0 * np.arange(N + 1) + 1.0) / 2.0
     s[N] = N / 2.0
     k = np.arange(1, N + 1)
@@ -169,9 +175,9 @@ class Legendre(PolynomialBasis):
         (n, ...) ndarray
         """
         v = as_values(values, self.n)
-        return np.tensordot(_lgl_transform(self.N)[1], v, axes=(1, 0))
+        return np.tensordot(_lgl_to_coefficients(self.N), v, axes=(1, 0))
 
     def from_coefficients(self, c):
         """Node values of ``sum_k c_k P_k(xi)``; inverse of :meth:`to_coefficients`."""
         c = self._check_coefficients(c)
-        return np.tensordot(_lgl_transform(self.N)[0][:, :self.n], c, axes=(1, 0))
+        return np.tensordot(_lgl_vandermonde(self.N)[:, :self.n], c, axes=(1, 0))

@@ -8,10 +8,15 @@ import numpy as np
 from ._common import Basis
 
 
-def _check(bases, points, derivative, grid):
+def _check_bases(bases):
     bases = tuple(bases)
     if not bases or not all(isinstance(b, Basis) for b in bases):
         raise ValueError(f"Expected `bases` to be a non-empty sequence of bases, got {bases!r}")
+    return bases
+
+
+def _check(bases, points, derivative, grid):
+    bases = _check_bases(bases)
     d = len(bases)
     derivative = (0,) * d if derivative is None else tuple(derivative)
     if len(derivative) != d:
@@ -97,3 +102,49 @@ def tensor_interpolate(bases, values, points, derivative=None, grid=False):
     for L in mats[1:]:
         out = np.einsum("qb,qb...->q...", L, out)
     return out
+
+
+class TensorProduct:
+    """Tensor-product basis in ``dim`` variables (paper eq. 100), usable where a basis is.
+
+    Parameters
+    ----------
+    bases : sequence of bases
+        One 1-D basis per variable.
+
+    Attributes
+    ----------
+    dim : int
+        Number of variables.
+    n : int
+        ``n_1 * ... * n_dim`` grid points.
+    nodes : (n, dim) ndarray
+        Grid points in C order (the last variable fastest), matching
+        ``values.reshape(n, ...)`` of grid values of shape (n_1, ..., n_dim, ...).
+    weights : (n,) ndarray
+        Product quadrature weights (Kronecker product).
+    """
+
+    periodic = False
+    period = None
+
+    def __init__(self, bases):
+        self.bases = bases = _check_bases(bases)
+        self.dim = len(bases)
+        self.n = int(np.prod([b.n for b in bases]))
+        grids = np.meshgrid(*(b.nodes for b in bases), indexing="ij")
+        self.nodes = np.stack([g.ravel() for g in grids], axis=-1)
+        self.weights = functools.reduce(np.kron, [b.weights for b in bases])
+        self.nodes.flags.writeable = False
+        self.weights.flags.writeable = False
+
+    def __repr__(self):
+        return f"TensorProduct({list(self.bases)!r})"
+
+    def interpolation_matrix(self, points, derivative=0):
+        """(m, n) weights ``I_k(eta)`` at scattered points of shape (m, dim).
+
+        ``derivative`` is 0 or a sequence of ``dim`` partial derivative orders.
+        """
+        d = None if np.isscalar(derivative) and derivative == 0 else derivative
+        return tensor_interpolation_matrix(self.bases, points, d)

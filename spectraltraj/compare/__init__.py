@@ -111,8 +111,11 @@ def build_specs(target: Target, instance, transcriptions=None, nodes=None, attit
         attitude list for a problem that has none.
     """
     kind: Kind = KINDS[target.kind]
+    default_grid = dict(kind.default_grid)
+    if kind.periodic_grid and getattr(instance, "periodic", False):
+        default_grid = {name: kind.periodic_grid for name in default_grid}
     trans = parse_transcriptions(kind.defaults["transcriptions"] if transcriptions is None else transcriptions,
-                                 kind.transcriptions, kind.default_grid)
+                                 kind.transcriptions, default_grid)
     nodes = parse_int_list(kind.defaults["nodes"] if nodes is None else nodes, "nodes")
     segments = parse_int_list(segments if segments is not None else [1], "segments")
     has_attitude = bool(kind.attitudes) and getattr(instance, "attitude_state", None) is not None

@@ -105,7 +105,11 @@ def _slew_entries(slew) -> list[ProblemEntry]:
 
 
 def _interp_entries(cases) -> list[ProblemEntry]:
-    return []
+    out = []
+    for name, cls in getattr(cases, "CASES", {}).items():
+        doc = (cls.__doc__ or "").strip().splitlines()
+        out.append(ProblemEntry(name, "interp", cls, doc[0] if doc else f"paper case {name}"))
+    return out
 
 
 def _periodic_entries(periodic) -> list[ProblemEntry]:

@@ -146,7 +146,10 @@ def plot_sweep(result, directory, fmt: str = "png") -> list[pathlib.Path]:
         raise ValueError(f"Expected `fmt` to be png, pdf or svg, got {fmt!r}")
     out_dir = pathlib.Path(directory)
     out_dir.mkdir(parents=True, exist_ok=True)
-    err_label = "error" + (f" |{result.objective_name} - reference|" if result.reference is not None else "")
+    if result.kind == "interp":
+        err_label = "E_R (rotation error, eq. 67a)"
+    else:
+        err_label = "error" + (f" |{result.objective_name} - reference|" if result.reference is not None else "")
     if any(r.get("solve_time_s") for r in result.runs):
         tkey, tlabel = "solve_time_s", "solver wall time [s]"
     else:

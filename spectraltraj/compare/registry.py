@@ -42,6 +42,8 @@ class Kind:
         Name of the objective in plots and tables.
     reference_key : str or None
         Key of ``problem.meta`` holding a known optimum of the objective (e.g. ``"reference_tf"``).
+    periodic_grid : str or None
+        Default grid for periodic problem instances (``instance.periodic``), e.g. ``"fourier"``.
     """
 
     name: str
@@ -52,6 +54,7 @@ class Kind:
     defaults: dict
     objective: str = "objective"
     reference_key: Optional[str] = None
+    periodic_grid: Optional[str] = None
 
     def get_runner(self) -> Callable:
         import importlib
@@ -81,6 +84,7 @@ KINDS: dict[str, Kind] = {
         defaults={"transcriptions": ["matrix", "quaternion", "velocity"], "attitudes": [None],
                   "nodes": [8, 16, 32, 64]},
         objective="E_R",
+        periodic_grid="fourier",
     ),
     "periodic": Kind(
         name="periodic",

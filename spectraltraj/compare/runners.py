@@ -90,8 +90,19 @@ def run_ocp(problem, spec, settings, target):
 
 
 def run_interp(case, spec, settings, target):
-    """Interpolate a paper case's exact data at the nodes of a basis; record E_R, E_omega, E_r, E_v."""
-    raise NotImplementedError("the interpolation runner needs spectraltraj.interpolation.interpolate")
+    """Interpolate a paper case (``problems.paper_cases``) with scheme ``spec.transcription``
+    on basis ``spec.grid`` of size ``spec.nodes``; record the paper's error measures.
+
+    Record keys: ``E_R, E_omega`` (eq. 67), ``E_r, E_v`` (eq. 68; None for rotations) and
+    ``error = E_R``.  Transcription options (``quadrature``, ``quaternion_mode``, ``family``,
+    ``m``...) go to :func:`problems.paper_cases.run`.
+    """
+    from problems.paper_cases import run
+
+    errs = run(case, spec.grid, spec.transcription, int(spec.nodes), **spec.option_dict())
+    rec = {"success": True, "status": "ok", "objective": None, "error": errs["E_R"]}
+    rec.update({k: errs.get(k) for k in ("E_R", "E_omega", "E_r", "E_v")})
+    return rec, None
 
 
 def run_periodic(problem, spec, settings, target):

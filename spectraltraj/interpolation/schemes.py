@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from spectraltraj.kinematics import (axial, exp_so3, log_so3, quat_conj, quat_mul, quat_to_matrix,
-                                     skew, tangent_tensor_inv)
+                                     skew, tangent_tensor_inv, valid_angle)
 from spectraltraj.kinematics import dual as K
 from spectraltraj.kinematics.closest import davenport_quat, polar_decomposition
 
@@ -109,8 +109,8 @@ class ModifiedVector:
         if family not in ("geodesic", "sine", "tangent"):
             raise ValueError(f"Unknown vector-metric family {family!r}; valid names: geodesic, "
                              "sine, tangent")
-        if family != "geodesic" and (not isinstance(m, (int, np.integer)) or m < 1):
-            raise ValueError(f"Expected `m` to be a positive integer, got {m!r}")
+        if family != "geodesic":
+            valid_angle(family, m)  # validates m
         self.family, self.m = family, int(m)
         if family == "geodesic":
             self.c = (1.0, 0.0, 0.0)
@@ -118,11 +118,11 @@ class ModifiedVector:
         elif family == "sine":
             q = (2.0 / m) ** 2
             self.c = (1.0, -q / 6.0, q * q / 120.0)           # r = d + c3 d³ + c5 d⁵ + ...
-            self.dmax = min(np.pi, m * np.pi / 4.0)            # r'(d) = cos(2d/m) > 0
+            self.dmax = min(np.pi, valid_angle("sine", m))
         else:
             q = 1.0 / m ** 2
             self.c = (1.0, 4.0 / 3.0 * q, 17.0 / 15.0 * q * q)
-            self.dmax = min(np.pi, m * np.pi / 2.0)
+            self.dmax = min(np.pi, valid_angle("tangent", m))
 
     def r(self, d):
         if self.family == "geodesic":

@@ -51,7 +51,7 @@ def gauss_legendre_tableau(s: int):
     A = np.empty((s, s))
     for j in range(s):
         others = np.delete(c, j)
-        coef = np.poly(others) / np.prod(c[j] - others)
+        coef = np.atleast_1d(np.poly(others)) / np.prod(c[j] - others)
         integ = np.polyint(coef)
         A[:, j] = np.polyval(integ, c) - np.polyval(integ, 0.0)
     return c, A, b

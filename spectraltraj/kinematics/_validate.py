@@ -52,7 +52,16 @@ def check_array(x, shape, name):
 
 
 def _numeric(x):
-    return not B.is_casadi(x.primal if isinstance(x, Dual) else x)
+    """True for numpy data and CasADi DM (values that can be checked); False for SX/MX."""
+    p = x.primal if isinstance(x, Dual) else x
+    return not B.is_casadi(p) or isinstance(p, B.ca.DM)
+
+
+def _values(x, shape):
+    """Numeric values of a raw part with trailing ``shape`` (DM columns become ``(n,)``)."""
+    if isinstance(x, B.ca.DM):
+        return np.asarray(x, dtype=float).reshape(shape, order="F" if len(shape) == 2 else "C")
+    return np.asarray(x, dtype=float)
 
 
 def check_quat(q, name="q", normalize=False, tol=UNIT_TOL):
@@ -64,14 +73,14 @@ def check_quat(q, name="q", normalize=False, tol=UNIT_TOL):
         q = vec([c / n for c in comps(q, 4)])
         return q
     if _numeric(q):
-        P = np.asarray(q.primal if isinstance(q, Dual) else q)
+        P = _values(q.primal if isinstance(q, Dual) else q, (4,))
         dev = np.abs(np.sqrt(np.einsum("...i,...i->...", P, P)) - 1.0)
         worst = float(np.max(dev)) if dev.size else 0.0
         if worst > tol:
             raise ValueError(f"`{name}` is not a unit quaternion: |‖{name}‖ − 1| = {worst:.1e} > "
                              f"{tol:.0e} (pass normalize=True to normalize)")
         if isinstance(q, Dual):
-            D = np.asarray(q.dual)
+            D = _values(q.dual, (4,))
             dev = np.abs(np.sum(P * D, axis=-1))
             worst = float(np.max(dev)) if dev.size else 0.0
             if worst > tol:
@@ -95,21 +104,23 @@ def check_rotation(R, name="R", orthogonalize=False, tol=ORTHO_TOL):
     if orthogonalize:
         from .closest import closest_rotation
         return closest_rotation(R, method="polar")
-    P = np.asarray(R.primal if isinstance(R, Dual) else R)
+    P = _values(R.primal if isinstance(R, Dual) else R, (3, 3))
     err = orthogonality_error(P)
     worst = float(np.max(err)) if np.size(err) else 0.0
     if worst > tol:
         raise ValueError(f"`{name}` is not orthogonal: ‖{name}ᵀ{name} − I‖ = {worst:.1e} > "
                          f"{tol:.0e} (pass orthogonalize=True to project)")
     if isinstance(R, Dual):
-        err = orthogonality_error(R)
+        err = orthogonality_error(Dual(P, _values(R.dual, (3, 3))))
         worst = float(np.max(err)) if np.size(err) else 0.0
         if worst > tol:
             raise ValueError(f"`{name}` is not dual orthogonal: ‖symm({name}ᵀ{name}°)‖ = "
                              f"{worst:.1e} > {tol:.0e} (pass orthogonalize=True to project)")
     # orthogonal: det = ±1; det(R) = (c1 × c2)·c3, only its sign matters here
-    c1, c2, c3 = P[..., :, 0], P[..., :, 1], P[..., :, 2]
-    det = np.einsum("...k,...k->...", np.cross(c1, c2), c3) if P.size else np.zeros(0)
+    m = B.mcomps(P, 3)
+    det = (m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+           - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+           + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]))
     if np.size(det) and float(np.min(det)) < 0:
         raise ValueError(f"`{name}` is orthogonal but not a rotation: det({name}) = "
                          f"{float(np.min(det)):.3f} < 0")

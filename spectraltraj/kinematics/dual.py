@@ -303,18 +303,22 @@ def solve(A, b):
 def _gram_error(A, D=None):
     """Numeric ``‖AᵀA − I‖_F`` (D None) or ``‖symm(AᵀD)‖_F``, componentwise (fast for batches)."""
     n = A.shape[-1]
-    D = A if D is None else D
-    cols_a = [A[..., :, i] for i in range(n)]
-    cols_d = [D[..., :, i] for i in range(n)]
+    Ac = B.mcomps(A, n)
+    Dc = Ac if D is None else B.mcomps(D, n)
     tot = 0.0
     for i in range(n):
-        for j in range(n):
-            g = np.einsum("...k,...k->...", cols_a[i], cols_d[j])
-            if D is A:
-                e = g - (1.0 if i == j else 0.0)
+        for j in range(i, n):
+            g = Ac[0][i] * Dc[0][j]
+            for k in range(1, n):
+                g = g + Ac[k][i] * Dc[k][j]
+            if D is None:
+                e = g - 1.0 if i == j else g
             else:
-                e = 0.5 * (g + np.einsum("...k,...k->...", cols_a[j], cols_d[i]))
-            tot = tot + e * e
+                h = Ac[0][j] * Dc[0][i]
+                for k in range(1, n):
+                    h = h + Ac[k][j] * Dc[k][i]
+                e = 0.5 * (g + h)
+            tot = tot + (e * e if i == j else 2.0 * e * e)
     return np.sqrt(tot)
 
 

@@ -155,17 +155,31 @@ def _numeric(x):
     return not B.is_casadi(K.primal(x))
 
 
-def _check_norm(p, family, m, name, need_T=False):
-    """Numeric validity check of ‖p‖ for the family (sine: ‖p‖ <= m; strict if T is needed)."""
-    if family != "sine" or not _numeric(p):
+def _check_norm(p, family, m, name, need_T=False, need_Tinv=False):
+    """Numeric validity checks of ‖p‖ for the family.
+
+    Sine family: ``‖p‖ <= m`` (``< m`` when ``T`` is needed: ``a0 = cos(d/m) = 0`` there).
+    ``T`` and ``T⁻¹`` additionally need ``d < 2π`` (``tan(d/2) = 0`` makes them singular):
+    that limits the geodesic family to ``‖p‖ < 2π`` and the sine / tangent families with
+    ``m > 4`` to ``d < 2π``.
+    """
+    if not _numeric(p):
         return
-    pn = np.linalg.norm(np.asarray(K.primal(p)), axis=-1)
-    worst = float(np.max(pn)) if pn.size else 0.0
-    if worst > m * (1 + 1e-12) or (need_T and worst >= m * (1 - 1e-12)):
+    pn = np.sqrt(np.einsum("...i,...i->...", np.asarray(K.primal(p)), np.asarray(K.primal(p))))
+    if not pn.size:
+        return
+    worst = float(np.max(pn))
+    if family == "sine" and (worst > m * (1 + 1e-12) or (need_T and worst >= m * (1 - 1e-12))):
         rel = ">" if not need_T else ">="
         raise ValueError(f"`{name}` is outside the valid range of the sine family with m={m}: "
                          f"‖{name}‖ = {worst:.6g} {rel} m = {m} (rotation angle d_max = "
                          f"{valid_angle(family, m):.6g})")
+    if need_T or need_Tinv:
+        d = float(_angle_from_norm(min(worst, m) if family == "sine" else worst, family, m))
+        if d >= 2 * math.pi * (1 - 1e-12):
+            raise ValueError(f"`{name}` is outside the range of the {family} family tangent tensor: "
+                             f"rotation angle d = {d:.6g} >= 2π (‖{name}‖ = {worst:.6g}), where "
+                             f"T and T⁻¹ are singular")
 
 
 def _coeffs(p, family, m, names):
@@ -292,7 +306,7 @@ def tangent_tensor_inv(p, family="tangent", m=2):
     """
     _check_family(family, m)
     p = check_array(p, (3,), "p")
-    _check_norm(p, family, m, "p")
+    _check_norm(p, family, m, "p", need_Tinv=True)
     a0, a2 = _coeffs(p, family, m, ("a0", "a2"))
     return _poly_tilde(p, a0, 0.5, a2)
 

@@ -103,7 +103,7 @@ class Transcribed:
             K = b.add("knots", S - 1, 1, 0.0, 1.0)
             taus = ca.vertcat(0.0, K, 1.0)
         else:
-            taus = ca.DM(np.linspace(0.0, 1.0, S + 1))
+            taus = ca.DM(np.concatenate([[0.0], tr.knots, [1.0]]))
         P = b.add("p", npar, 1) if npar else ca.MX(0, 1)
         if npar:
             b.lb["p"][:, 0], b.ub["p"][:, 0] = problem.p_lower, problem.p_upper
@@ -283,8 +283,7 @@ class Transcribed:
 
     # ------------------------------------------------------------------ guesses
     def node_times(self, tf, knots):
-        taus = np.concatenate([[0.0], np.asarray(knots, float).reshape(-1), [1.0]]) if knots is not None \
-            else np.linspace(0.0, 1.0, self.S + 1)
+        taus = np.concatenate([[0.0], np.asarray(knots, float).reshape(-1), [1.0]])
         t = np.stack([self.t0 + (tf - self.t0) * (taus[s] + (taus[s + 1] - taus[s]) * self.sigma)
                       for s in range(self.S)])
         return t, taus
@@ -296,16 +295,20 @@ class Transcribed:
         b = self.blocks
         tf = pr.tf_guess if pr.free_final_time else pr.tf_value
         p = pr.p_guess
-        knots = None
+        knots = self.tr.knots
         fun = None
         if isinstance(guess, Solution):
             tf, p = guess.tf, guess.p
-            if self.tr.free_knots and guess.knots is not None and len(guess.knots) == self.S + 1:
+            if self.tr.free_knots and not self.tr.knots_given and len(guess.knots) == self.S + 1:
                 knots = guess.knots[1:-1]
             fun = guess
         elif isinstance(guess, dict):
             if "tf" in guess:
                 tf = float(guess["tf"])
+            if "knots" in guess and self.tr.free_knots:
+                knots = np.asarray(guess["knots"], float).reshape(-1)
+                if knots.size != self.S - 1:
+                    raise ValueError(f"Expected guess['knots'] to hold {self.S - 1} interior knots, got {knots.size}")
             if "p" in guess:
                 p = np.asarray(guess["p"], float).reshape(-1)
             if "t" in guess:

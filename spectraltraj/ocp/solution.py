@@ -222,6 +222,45 @@ class Solution:
             out[i] = Rn[k] @ np.asarray(param_to_matrix(p, "tangent", 2), float).reshape(3, 3)
         return out
 
+    def switching_times(self, component=None, min_gap=None) -> np.ndarray:
+        """Estimated switch times of bounded controls (bang-bang structure).
+
+        A switch is a sign change of ``u_i - (lower_i + upper_i) / 2`` between
+        consecutive nodes (located by linear interpolation); only components
+        with finite bounds count.
+
+        Parameters
+        ----------
+        component : int, optional
+            One control component (default: all, merged and sorted).
+        min_gap : float, optional
+            Merge switches closer than this (default ``tf / (4 n)``).
+
+        Returns
+        -------
+        ndarray, shape (k,)
+        """
+        lo, hi = self.problem.u_lower, self.problem.u_upper
+        comps = range(self._tp.nu) if component is None else [int(component)]
+        out = []
+        for i in comps:
+            if not (np.isfinite(lo[i]) and np.isfinite(hi[i])):
+                continue
+            for s in range(self._tp.S):
+                t = self._seg_t[s]
+                c = self._Us[s][:, i] - 0.5 * (lo[i] + hi[i])
+                for k in np.where(np.sign(c[:-1]) * np.sign(c[1:]) < 0)[0]:
+                    out.append(t[k] + (t[k + 1] - t[k]) * c[k] / (c[k] - c[k + 1]))
+        out = np.sort(np.asarray(out, float))
+        gap = self.tf / (4 * self.t.size) if min_gap is None else float(min_gap)
+        merged = []
+        for v in out:
+            if merged and v - merged[-1][-1] < gap:
+                merged[-1].append(v)
+            else:
+                merged.append([v])
+        return np.array([np.mean(m) for m in merged])
+
     # ------------------------------------------------------------------ verification
     def verify(self, rtol: float = 1e-10, clip_controls: bool = True) -> dict:
         """Re-integrate the dynamics with the interpolated control.

@@ -47,7 +47,8 @@ class _PseudoSpectral:
     kind = "abstract"
 
     def __init__(self, grid: str = "cgl", nodes: int = 16, segments: int = 1, free_knots: bool = False,
-                 attitude: str = "quaternion", min_segment: float | None = None, velocity_steps: int = 4):
+                 attitude: str = "quaternion", min_segment: float | None = None, velocity_steps: int = 4,
+                 knots=None):
         if not isinstance(grid, str) or grid.lower() not in GRIDS:
             raise ValueError(f"unknown `grid` {grid!r}; valid: {', '.join(GRIDS)}")
         self.grid = grid.lower()
@@ -76,6 +77,19 @@ class _PseudoSpectral:
                 or velocity_steps < 1:
             raise ValueError(f"Expected `velocity_steps` to be an integer >= 1, got {velocity_steps!r}")
         self.velocity_steps = int(velocity_steps)
+        self.knots_given = knots is not None
+        if knots is None:
+            self.knots = np.linspace(0.0, 1.0, self.segments + 1)[1:-1]
+        else:
+            k = np.asarray(knots, dtype=float).reshape(-1)
+            if k.size != self.segments - 1:
+                raise ValueError(f"Expected `knots` to hold segments - 1 = {self.segments - 1} interior knots, "
+                                 f"got {k.size}")
+            full = np.concatenate([[0.0], k, [1.0]])
+            if not np.all(np.diff(full) >= self.min_segment):
+                raise ValueError(f"`knots` must increase inside (0, 1) with gaps >= min_segment = "
+                                 f"{self.min_segment:g}, got {k.tolist()}")
+            self.knots = k
 
     def basis(self):
         """The segment basis on the native interval (0, 1)."""
@@ -119,6 +133,9 @@ class LagrangePS(_PseudoSpectral):
         default ``1e-3 / segments``.
     velocity_steps : int
         RK4 steps per interval for ``attitude="velocity"``.
+    knots : array_like, shape (segments - 1,), optional
+        Interior segment boundaries as fractions of the horizon (fixed knots,
+        or the initial guess of free knots); default uniform.
     """
 
     kind = "lagrange"

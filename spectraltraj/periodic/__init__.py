@@ -1,1 +1,24 @@
-"""spectraltraj.periodic"""
+"""spectraltraj.periodic: periodic solutions by Fourier collocation (harmonic balance).
+
+* :class:`FourierCollocation` (``points=M`` or ``harmonics=H``) transcribes a periodic
+  :class:`spectraltraj.ocp.Problem` (``problem.periodic = True``): known period (``tf``
+  fixed) or unknown period with a phase condition (integral phase condition by default,
+  a fixed component when the problem fixes initial state values), vector states and an
+  attitude on SO(3) by the matrix metric (quaternion metric on T / 2T for comparison);
+  :func:`solve_periodic` and :func:`find_orbit` (with a homotopy fallback) return a
+  :class:`PeriodicSolution` whose ``success`` means converged *and* re-integrated closed.
+* Stability: :func:`floquet_multipliers` (monodromy matrix by DOP853) and
+  :func:`hill_exponents` (Hill's method on the harmonic-balance Jacobian).
+* :func:`continuation`: pseudo-arclength continuation with step control, fold detection
+  and stability along the :class:`Branch`.
+
+``problem.meta`` keys read here: ``param_values`` (fixed parameter values; other parameters
+are unknowns), ``guess_state``, ``guess_attitude``, ``period_guess``, ``attitude_axis``,
+``no_orbit``, ``default_points``, ``homotopy``, ``amplitude_state``.
+"""
+from .collocation import FourierCollocation, PeriodicSolution, Transcription, solve_periodic
+from .stability import floquet_multipliers, hill_exponents, is_stable, linearization
+from .continuation import Branch, continuation, find_orbit
+
+__all__ = ["FourierCollocation", "PeriodicSolution", "Transcription", "solve_periodic", "find_orbit",
+           "floquet_multipliers", "hill_exponents", "is_stable", "linearization", "continuation", "Branch"]

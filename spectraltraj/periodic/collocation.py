@@ -35,8 +35,8 @@ squares), or with IPOPT through ``casadi.nlpsol`` (``solver="ipopt"``; then the
 problem's Lagrange/Mayer cost is minimised, for periodic optimal control).
 
 A solution is reported as an orbit (``success=True``) only if the residual is below
-``tol`` and the orbit re-integrated from ``X_0`` with DOP853 closes after one period
-(``defect <= verify_tol``).
+``tol`` and the orbit re-integrated with DOP853 closes (``defect <= verify_tol``, see
+:meth:`PeriodicSolution.verify`).
 """
 from __future__ import annotations
 
@@ -44,8 +44,12 @@ import time
 from dataclasses import dataclass, field
 from typing import Optional
 
+import warnings
+
 import casadi as ca
 import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 from scipy.integrate import solve_ivp
 
 from spectraltraj.basis import Fourier
@@ -147,6 +151,31 @@ def solve_periodic(problem, method: Optional[FourierCollocation] = None, guess=N
     """
     method = method or FourierCollocation(points=33)
     return method.solve(problem, guess=guess, fixed=fixed, verify=verify)
+
+
+def to_csc(J) -> sp.csc_matrix:
+    """scipy CSC copy of a CasADi sparse matrix (DM)."""
+    nr, nc = J.shape
+    colptr, row = J.sparsity().get_ccs()
+    return sp.csc_matrix((np.asarray(J.nonzeros(), float), np.asarray(row), np.asarray(colptr)), shape=(nr, nc))
+
+
+def sparse_solve(J, b) -> np.ndarray:
+    """Solve ``J x = b``: sparse LU for square nonsingular ``J``, least squares otherwise.
+
+    Sparse LU (SuperLU) instead of dense LAPACK keeps the solve fast and free of BLAS
+    threading, which matters on shared machines."""
+    J = sp.csc_matrix(J)
+    if J.shape[0] == J.shape[1]:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", spla.MatrixRankWarning)
+                x = spla.splu(J).solve(np.asarray(b, float))
+            if np.all(np.isfinite(x)):
+                return x
+        except (RuntimeError, spla.MatrixRankWarning, ValueError):
+            pass
+    return np.linalg.lstsq(J.toarray(), b, rcond=None)[0]
 
 
 def _quat_continuous(R):
@@ -410,16 +439,10 @@ class Transcription:
                 status = "converged"
                 it -= 1
                 break
-            J = np.asarray(self.jacobian(z, pfix, xref)[0])
+            J = to_csc(self.jacobian(z, pfix, xref)[0])
             if extra is not None:
-                J = np.vstack([J, extra(z)[1]])
-            if J.shape[0] == J.shape[1]:
-                try:
-                    dz = np.linalg.solve(J, -r)
-                except np.linalg.LinAlgError:
-                    dz = np.linalg.lstsq(J, -r, rcond=None)[0]
-            else:
-                dz = np.linalg.lstsq(J, -r, rcond=None)[0]
+                J = sp.vstack([J, sp.csc_matrix(extra(z)[1])]).tocsc()
+            dz = sparse_solve(J, -r)
             alpha = 1.0
             while True:
                 zn = z + alpha * dz
@@ -531,7 +554,8 @@ class PeriodicSolution:
     residual : float
         Max-norm of the collocation equations.
     defect : float or None
-        ``max |x(T) - x(0)|`` of the orbit re-integrated from ``x[0]`` (DOP853, rtol 1e-12).
+        Closure of the orbit re-integrated with DOP853 (rtol 1e-12) in 8 segments
+        (see :meth:`verify`).
     """
 
     problem: object
@@ -662,29 +686,43 @@ class PeriodicSolution:
             y = np.r_[y, self.R[0].T.ravel()]
         return y
 
-    def verify(self, rtol: float = 1e-12, atol: float = 1e-12) -> float:
-        """Re-integrate one period from the first node with DOP853; set and return ``defect``
-        (``max |x(T) - x(0)|``; with an attitude also ``|R(T) - R_expected(T)|``); mark
-        ``success = False`` if it exceeds the method's ``verify_tol``."""
+    def verify(self, rtol: float = 1e-12, atol: float = 1e-12, segments: int = 8) -> float:
+        """Re-integrate the orbit with DOP853 and set ``defect``; ``success = False`` if it
+        exceeds the method's ``verify_tol``.
+
+        The period is cut into ``segments`` equal pieces; each is integrated from the
+        trigonometric interpolant (node 0 for the first) and must land on the start of the
+        next one, the last on ``x(0)`` (and ``exp(nu T skew(a)) R(0)``).  ``defect`` is the
+        largest mismatch.  Short segments keep the check meaningful for strongly unstable
+        orbits, where one-period closure amplifies the collocation error by the largest
+        Floquet multiplier.
+        """
         T = self.period
-        y0 = self.initial_value()
         t0 = self.problem.t0_value
+        S = max(1, int(segments))
+        tk = t0 + T * np.arange(S) / S
+        Y = self(tk)
+        if self.R is not None:
+            Ra = self.attitude(tk)
+            Ra[0] = self.attitude(np.array([t0]))[0] if self.axis is not None else self.R[0]
+            Y = np.hstack([Y, np.transpose(Ra, (0, 2, 1)).reshape(S, 9)])
+        Y[0] = self.initial_value()
+        end = Y[0].copy()
+        nx = self.problem.nx
+        if self.R is not None and self.axis is not None:
+            Rend = exp_so3(self.nu * T * self.axis) @ self.R[0]
+            end[nx:] = Rend.T.ravel()
+        targets = np.vstack([Y[1:], end[None, :]])
+        rhs = self.rhs()
+        d, ok = 0.0, True
         try:
-            sol = solve_ivp(self.rhs(), (t0, t0 + T), y0, method="DOP853", rtol=rtol, atol=atol)
-            yT = sol.y[:, -1]
-            ok = sol.success
+            for k in range(S):
+                sol = solve_ivp(rhs, (tk[k], tk[k] + T / S), Y[k], method="DOP853", rtol=rtol, atol=atol)
+                ok = ok and sol.success
+                d = max(d, float(np.max(np.abs(sol.y[:, -1] - targets[k]))))
         except Exception as exc:  # pragma: no cover - integrator failure
             self.defect, self.success, self.reason = np.inf, False, f"re-integration failed: {exc}"
             return self.defect
-        nx = self.problem.nx
-        d = np.max(np.abs(yT[:nx] - y0[:nx])) if nx else 0.0
-        if self.R is not None:
-            RT = yT[nx:].reshape(3, 3).T
-            Rexp = self.R[0]
-            ax = self.axis
-            if ax is not None:
-                Rexp = exp_so3(self.nu * T * ax) @ Rexp
-            d = max(d, float(np.max(np.abs(RT - Rexp))))
         self.defect = float(d)
         if not ok or not d <= self.transcription.method.verify_tol:
             self.success = False
@@ -699,7 +737,7 @@ class PeriodicSolution:
             "params": self.params,
             "points": self.points,
             "period": self.period,
-            "amplitude": self.amplitude() if np.all(np.isfinite(self.x)) else None,
+            "amplitude": self.amplitude(0) if np.all(np.isfinite(self.x)) else None,
             "residual": self.residual,
             "success": bool(self.success),
             "reason": self.reason,

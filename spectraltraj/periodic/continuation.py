@@ -11,8 +11,8 @@ parameter) are continued along their solution curve in ``y = (z, lam)``:
 * step control: ``ds`` grows by 1.5 after a fast corrector (<= 3 iterations), shrinks by 0.7
   after a slow one and is halved after a failure (down to ``ds_min``);
 * folds: sign change of the ``lam`` component of the tangent between two points;
-* stability of every point by :func:`~spectraltraj.periodic.stability.floquet_multipliers`
-  (or Hill's method); the integral phase condition is re-referenced to the last point.
+* stability of every point by Hill's method (default) or
+  :func:`~spectraltraj.periodic.stability.floquet_multipliers`; the integral phase condition is re-referenced to the last point.
 
 The last point is placed exactly at ``stop`` by a natural-parameter solve when the branch
 crosses it.
@@ -24,8 +24,9 @@ from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
+import scipy.sparse as sp
 
-from .collocation import FourierCollocation, PeriodicSolution
+from .collocation import FourierCollocation, PeriodicSolution, sparse_solve, to_csc
 from .stability import floquet_multipliers, hill_exponents, is_stable
 
 __all__ = ["continuation", "Branch"]
@@ -116,7 +117,7 @@ def _stability(sol: PeriodicSolution, how: Optional[str]):
 def continuation(problem, parameter: str, start: float, stop: float,
                  method: Optional[FourierCollocation] = None, guess=None, steps: int = 40,
                  ds: Optional[float] = None, ds_max: Optional[float] = None, max_points: Optional[int] = None,
-                 stability: Optional[str] = "floquet", max_corrector: int = 8) -> Branch:
+                 stability: Optional[str] = "hill", max_corrector: int = 8) -> Branch:
     """Continue a periodic solution of ``problem`` in ``parameter`` from ``start`` to ``stop``.
 
     Parameters
@@ -132,7 +133,9 @@ def continuation(problem, parameter: str, start: float, stop: float,
         Initial step ``ds = |stop - start| / steps`` (scaled arclength); ``ds_max = 4 ds``.
     max_points : int, optional
         Default ``20 * steps``.
-    stability : {"floquet", "hill", None}
+    stability : {"hill", "floquet", None}
+        How the multipliers of every point are computed (Hill's method needs no
+        integration; every point is still re-integrated once to verify its closure).
     max_corrector : int
 
     Returns
@@ -195,18 +198,20 @@ def continuation(problem, parameter: str, start: float, stop: float,
         pf[k] = y[-1]
         r = np.asarray(tr.residual(y[:-1], pf, xref)).ravel()
         Jz, Jp = tr.jacobian(y[:-1], pf, xref)
-        return r, np.hstack([np.asarray(Jz), np.asarray(Jp)[:, k:k + 1]])
+        return r, sp.hstack([to_csc(Jz), sp.csc_matrix(np.asarray(Jp)[:, k:k + 1])]).tocsc()
 
     def tangent(y, xref, v_prev):
+        # bordered system [J S^-1; v_prev^T] v = [0; 1] (first: v_prev = e_lam), then normalised
         _, J = full(y, xref)
-        _, _, Vt = np.linalg.svd(J / sq[None, :])
-        v = Vt[-1]
+        Js = J @ sp.diags(1.0 / sq)
         if v_prev is None:
-            if v[-1] * direction < 0:
-                v = -v
-        elif v @ v_prev < 0:
-            v = -v
-        return v
+            v_prev = np.zeros(tr.nz + 1)
+            v_prev[-1] = direction
+        A = sp.vstack([Js, sp.csr_matrix(v_prev[None, :])]).tocsc()
+        rhs = np.zeros(A.shape[0])
+        rhs[-1] = 1.0
+        v = sparse_solve(A, rhs)
+        return v / np.linalg.norm(v)
 
     v = tangent(y, xref, None)
     while len(points) < max_points:
@@ -223,10 +228,10 @@ def continuation(problem, parameter: str, start: float, stop: float,
                     ok = True
                     it -= 1
                     break
-                JJ = np.vstack([J, v * sq])
-                if not np.all(np.isfinite(JJ)) or not np.all(np.isfinite(g)):
+                JJ = sp.vstack([J, sp.csr_matrix((v * sq)[None, :])]).tocsc()
+                if not np.all(np.isfinite(JJ.data)) or not np.all(np.isfinite(g)):
                     break
-                dy = np.linalg.lstsq(JJ, -g, rcond=None)[0]
+                dy = sparse_solve(JJ, -g)
                 yc = yc + dy
                 if np.max(np.abs(dy)) < 1e-14 * (1 + np.max(np.abs(yc))):
                     r, _ = full(yc, xref)
@@ -280,3 +285,34 @@ def continuation(problem, parameter: str, start: float, stop: float,
         reason = f"max_points = {max_points} reached before {parameter} = {stop}"
     ok = reason is None
     return Branch(parameter, points, folds, ok, reason, time.perf_counter() - t_begin)
+
+
+def find_orbit(problem, method: Optional[FourierCollocation] = None, guess=None, steps: int = 20):
+    """Solve directly; if that fails and ``problem.meta['homotopy'] = (name, value)`` is given,
+    continue the orbit from ``name = value`` (e.g. the circular orbit) to the requested value.
+
+    Returns
+    -------
+    PeriodicSolution
+        ``extra['homotopy']`` records the continuation used, if any.
+    """
+    method = method or FourierCollocation(points=int(problem.meta.get("default_points", 33)))
+    sol = method.solve(problem, guess=guess)
+    hom = problem.meta.get("homotopy")
+    if sol.success or not hom or problem.meta.get("no_orbit"):
+        return sol
+    name, value = hom
+    target = problem.meta.get("param_values", {}).get(name)
+    if target is None or float(target) == float(value):
+        return sol
+    br = continuation(problem, name, float(value), float(target), method=method, steps=steps, stability=None)
+    if not br.success or not br.points:
+        sol.reason = f"{sol.reason}; continuation from {name} = {value} failed: {br.reason}"
+        return sol
+    last = br.points[-1]
+    last.solve_time = br.solve_time
+    last.extra["homotopy"] = {"parameter": name, "from": float(value), "points": len(br.points)}
+    for key in ("parameter_value", "fold", "stable"):
+        last.extra.pop(key, None)
+    last.floquet = None
+    return last

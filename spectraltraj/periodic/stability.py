@@ -206,7 +206,7 @@ def _node_states(solution):
     return y
 
 
-def is_stable(multipliers, autonomous: bool, tol: float = 1e-6) -> bool:
+def is_stable(multipliers, autonomous: bool, tol: float = 1e-5) -> bool:
     """True if every multiplier (the trivial one closest to 1 removed for autonomous
     systems) lies in the closed unit disk up to ``tol``."""
     m = np.asarray(multipliers, complex)
