@@ -359,9 +359,10 @@ def gravity_gradient(e: float = 0.0, inertia=(1.0, 1.6, 2.0)) -> Problem:
 
 
 # ---------------------------------------------------------------------------- shooting references
-def shoot_autonomous(rhs, x0, T0, fix_index, rtol=1e-12, atol=1e-12, xtol=1e-13):
+def shoot_autonomous(rhs, x0, T0, fix_index, rtol=1e-12, atol=1e-12, xtol=1e-13, extra=None):
     """Independent single-shooting reference for an autonomous periodic orbit: solve
-    ``phi_T(x0) - x0 = 0`` for (x0 with ``x0[fix_index]`` held, T) by least squares.
+    ``phi_T(x0) - x0 = 0`` for (x0 with ``x0[fix_index]`` held, T) by least squares;
+    ``extra(x0)`` adds residuals (e.g. a prescribed Jacobi constant).
 
     Returns (x0, T, defect)."""
     x0 = np.asarray(x0, float)
@@ -371,7 +372,8 @@ def shoot_autonomous(rhs, x0, T0, fix_index, rtol=1e-12, atol=1e-12, xtol=1e-13)
         x = x0.copy()
         x[free] = z[:-1]
         xt = solve_ivp(rhs, (0, z[-1]), x, method="DOP853", rtol=rtol, atol=atol).y[:, -1]
-        return xt - x
+        out = xt - x
+        return out if extra is None else np.r_[out, extra(x)]
     sol = least_squares(res, np.r_[x0[free], T0], xtol=xtol, ftol=1e-15, gtol=1e-15)
     x = x0.copy()
     x[free] = sol.x[:-1]

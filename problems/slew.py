@@ -181,8 +181,9 @@ def eigenaxis_time(inertia, umax, angle, axis) -> float:
 class _EigenaxisGuess:
     """Closed-form guess: detumble about the fixed body axis of ``w0``, then bang-bang eigenaxis."""
 
-    def __init__(self, J, umax, R0, Rf, w0, perturbation=0.0, seed=0):
+    def __init__(self, J, umax, R0, Rf, w0, perturbation=0.0, seed=0, rate_max=None):
         self.J, self.umax = J, umax
+        rate_max = None if rate_max is None else np.asarray(rate_max, float)
         w0 = np.zeros(3) if w0 is None else np.asarray(w0, float)
         self.w0, self.R0 = w0, R0
         # phase 1: w = w0 (1 - t/t1) about the fixed body axis w0/|w0| (exact rotation exp(w0 t1/2))
@@ -199,7 +200,15 @@ class _EigenaxisGuess:
         self.theta = float(np.linalg.norm(phi))
         self.e = phi / self.theta if self.theta > 1e-12 else np.array([0.0, 0.0, 1.0])
         self.a = _eigenaxis_accel(J, umax, self.e, self.theta) if self.theta > 1e-12 else 0.0
-        self.t2 = 2.0 * math.sqrt(self.theta / self.a) if self.theta > 1e-12 else 0.0
+        # peak rate along e, limited by the rate bounds: bang-coast-bang if sqrt(a theta) exceeds it
+        self.wpeak = math.sqrt(self.a * self.theta)
+        if rate_max is not None and self.theta > 1e-12:
+            with np.errstate(divide="ignore"):
+                self.wpeak = min(self.wpeak, float(np.min(rate_max / np.abs(self.e))))
+        self.ta = self.wpeak / self.a if self.theta > 1e-12 else 0.0    # acceleration (and braking) time
+        self.tc = (self.theta - self.wpeak * self.ta) / self.wpeak if self.theta > 1e-12 else 0.0
+        self.tc = max(self.tc, 0.0)                                     # coast time
+        self.t2 = 2.0 * self.ta + self.tc
         self.T = self.t1 + self.t2
         self.eps = float(perturbation)
         rng = np.random.default_rng(seed)
@@ -214,11 +223,13 @@ class _EigenaxisGuess:
             wdot = -self.w0 / self.t1
             R = self.R0 @ np.asarray(exp_so3(self.w0 * (t - 0.5 * t * t / self.t1)))
         else:
-            tau, h = t - self.t1, 0.5 * self.t2
-            if tau <= h:
+            tau, ta, wp = t - self.t1, self.ta, self.wpeak
+            if tau <= ta:
                 th, thd, thdd = 0.5 * a * tau ** 2, a * tau, a
+            elif tau <= ta + self.tc:
+                th, thd, thdd = 0.5 * wp * ta + wp * (tau - ta), wp, 0.0
             else:
-                rem = self.t2 - tau
+                rem = max(self.t2 - tau, 0.0)
                 th, thd, thdd = self.theta - 0.5 * a * rem ** 2, a * rem, -a
             w, wdot = thd * e, thdd * e
             R = self.R1 @ np.asarray(exp_so3(th * e))
@@ -248,7 +259,8 @@ def eigenaxis_guess(problem: Problem, perturbation: Optional[float] = None, seed
 
     Rest-to-rest: bang-bang rotation about the eigenaxis of ``R0^T Rf`` with the
     largest admissible acceleration (gyroscopic torque included, so the guess
-    satisfies the torque bounds).  Motion-to-rest: first a detumble at a linearly
+    satisfies the torque bounds), bang-coast-bang when the peak rate would
+    exceed ``rate_max``.  Motion-to-rest: first a detumble at a linearly
     decreasing rate about the fixed body axis of the initial rate, then the
     eigenaxis manoeuvre from the attitude reached.  Both phases are exact
     solutions of the kinematics (rotations about a fixed body axis).
@@ -278,7 +290,7 @@ def eigenaxis_guess(problem: Problem, perturbation: Optional[float] = None, seed
         perturbation = data["perturbation"]
     return _EigenaxisGuess(np.asarray(data["inertia"]), np.asarray(data["umax"]),
                            np.asarray(data["R0"]), np.asarray(data["Rf"]),
-                           np.asarray(data["initial_rate"]), perturbation, seed)
+                           np.asarray(data["initial_rate"]), perturbation, seed, data["rate_max"])
 
 
 def _slew_meta(problem) -> dict:
@@ -302,7 +314,7 @@ def _slew(name, J, umax, R0, Rf, w0, rate_max, keep_out, tf_max, perturbation) -
                 raise ValueError(f"`keep_out[{k}]` is violated by the {label} attitude: boresight is "
                                  f"{sep:.3f} deg from the direction, cone half-angle "
                                  f"{math.degrees(alpha):.3f} deg")
-    guess = _EigenaxisGuess(J, umax, R0, Rf, w0, 0.0)
+    guess = _EigenaxisGuess(J, umax, R0, Rf, w0, 0.0, rate_max=rate_max)
     T = guess.T
     if T <= 0:
         raise ValueError("the target attitude equals the initial attitude and the body is at rest: "

@@ -8,7 +8,7 @@ sweep table and the timings into the "compare" section of docs/benchmarks.md.
 
 Usage::
 
-    python scripts/bench_compare.py [--quick] [--no-doc] [--plot-dir DIR]
+    python scripts/bench_compare.py [--quick | --nodes 16,32] [--no-doc] [--plot-dir DIR]
 """
 from __future__ import annotations
 
@@ -25,13 +25,16 @@ from spectraltraj.compare import compare, strip_timings  # noqa: E402
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="N = 16, 32 only (a smoke run)")
+    ap.add_argument("--quick", action="store_true", help="N = 16 only (a few minutes on a shared 2-core machine)")
+    ap.add_argument("--nodes", help="comma-separated N, overriding the default list (e.g. 16,32)")
     ap.add_argument("--no-doc", action="store_true", help="do not write docs/benchmarks.md")
     ap.add_argument("--plot-dir", help="also write the sweep's figures here")
     ap.add_argument("--timeout", type=float, default=300.0, help="seconds per run (default 300)")
     args = ap.parse_args(argv)
 
-    nodes = [16, 32] if args.quick else [16, 32, 64, 128, 256]
+    nodes = [16] if args.quick else [16, 32, 64, 128, 256]
+    if args.nodes:
+        nodes = [int(n) for n in args.nodes.split(",")]
     sweep = dict(transcriptions="birkhoff:cgl,lagrange:cgl", attitudes="quaternion,matrix,velocity",
                  nodes=nodes, timeout=args.timeout, keep_trajectories=bool(args.plot_dir))
     n_runs = 2 * 3 * len(nodes)
@@ -47,7 +50,14 @@ def main(argv=None) -> int:
     t_dask = time.perf_counter() - t0
     print(f"dask local (2 workers, cluster start-up included): {t_dask:.1f} s", flush=True)
 
-    same = sum(strip_timings(a) == strip_timings(b) for a, b in zip(seq.runs, par.runs))
+    same = 0
+    for a, b in zip(seq.runs, par.runs):
+        a, b = strip_timings(a), strip_timings(b)
+        if a == b:
+            same += 1
+        else:
+            diff = {k: (a.get(k), b.get(k)) for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)}
+            print(f"records differ ({a['transcription']}/{a['attitude']} N={a['nodes']}): {diff}")
     speedup = t_seq / t_dask
     ok = sum(bool(r["success"]) for r in seq.runs)
     summary = (f"| mode | wall time [s] | ratio to sequential |\n|---|---|---|\n"
@@ -63,7 +73,8 @@ def main(argv=None) -> int:
             print(f"wrote {p}")
     if not args.no_doc:
         from _benchdoc import write_section
-        cmd = "python scripts/bench_compare.py" + (" --quick" if args.quick else "")
+        cmd = "python scripts/bench_compare.py" + (" --quick" if args.quick else "") + (
+            f" --nodes {args.nodes}" if args.nodes else "")
         text = (f"Command: `{cmd}` (machine: {os.cpu_count()} logical cores, shared).\n\n"
                 f"Bilimoria-Wie sweep, 2 transcriptions x 3 attitude representations x N = {nodes}: "
                 f"{n_runs} runs, {ok} converged; reference t_f = {seq.reference} ({seq.reference_source}).\n"

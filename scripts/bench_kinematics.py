@@ -38,19 +38,20 @@ def main(argv=None):
     r1, r2 = Rot.random(n, random_state=1), Rot.random(n, random_state=2)
     q1, q2 = kin.quat_from_scipy(r1.as_quat()), kin.quat_from_scipy(r2.as_quat())
     M1, M2 = r1.as_matrix(), r2.as_matrix()
+    rv = r1.as_rotvec()
     # correctness of what is timed
     assert np.allclose(kin.quat_to_matrix(q1), M1, atol=1e-14)
     assert np.allclose(np.abs(kin.matrix_to_quat(M1)), np.abs(q1), atol=1e-14)
     assert np.allclose(kin.quat_to_matrix(kin.quat_mul(q1, q2)), (r1 * r2).as_matrix(), atol=1e-13)
     cases = [
         ("quat → matrix", lambda: kin.quat_to_matrix(q1), lambda: r1.as_matrix()),
-        ("quat → matrix (no validation: normalize=True)",
+        ("quat → matrix, normalize=True (scipy: from_quat + as_matrix)",
          lambda: kin.quat_to_matrix(q1, normalize=True), lambda: Rot.from_quat(r1.as_quat()).as_matrix()),
         ("matrix → quat", lambda: kin.matrix_to_quat(M1), lambda: Rot.from_matrix(M1).as_quat()),
         ("composition (quat_mul)", lambda: kin.quat_mul(q1, q2), lambda: (r1 * r2).as_quat()),
         ("composition (matrix @)", lambda: M1 @ M2, lambda: (r1 * r2).as_matrix()),
-        ("exp_so3 (rotvec → matrix)", lambda: kin.exp_so3(r1.as_rotvec()),
-         lambda: Rot.from_rotvec(r1.as_rotvec()).as_matrix()),
+        ("exp_so3 (rotvec → matrix)", lambda: kin.exp_so3(rv),
+         lambda: Rot.from_rotvec(rv).as_matrix()),
         ("log_so3 (matrix → rotvec)", lambda: kin.log_so3(M1),
          lambda: Rot.from_matrix(M1).as_rotvec()),
     ]
@@ -62,9 +63,12 @@ def main(argv=None):
         print(line)
         rows.append(line)
     notes = ("\nCommand: `/work/venv/bin/python scripts/bench_kinematics.py --n %d --repeat %d`. "
-             "Best of %d runs, same process. Ours includes input validation (unit norm / "
-             "orthogonality checks); scipy's `from_matrix` includes its own orthogonalisation, "
-             "the scipy rows labelled with a constructor time construction + conversion."
+             "Best of %d runs in one process on a shared, loaded 2-core machine (absolute times "
+             "are noisy; compare ratios). Ours always includes input validation (unit norm, "
+             "orthogonality, det, NaN checks). scipy: `as_matrix()` of an existing `Rotation` "
+             "(no validation), `from_matrix` (includes scipy's own orthogonalisation), "
+             "`r1 * r2` composition of `Rotation` objects; rows with a scipy constructor time "
+             "construction + conversion on both sides."
              % (n, a.repeat, a.repeat))
     text = "\n".join(rows) + "\n" + notes
     if not a.no_write:

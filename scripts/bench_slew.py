@@ -26,7 +26,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 from _benchdoc import write_section  # noqa: E402
 
 from problems.slew import BILIMORIA_WIE_TF, bilimoria_wie, eigenaxis_guess  # noqa: E402
-from spectraltraj.kinematics import matrix_to_quat, quat_conj, quat_mul  # noqa: E402
+from spectraltraj.kinematics import matrix_to_quat, quat_conj, quat_mul, quat_to_matrix  # noqa: E402
 
 TOL_TF = 1e-4
 COND_MAX_VARS = 2500  # dense SVD only below this many decision variables
@@ -78,6 +78,15 @@ def hermite_simpson(problem, intervals, guess, ipopt_options=None):
     g_col = X[:, 1:] - X[:, :-1] - h / 6 * (fk[:, :-1] + 4 * fm + fk[:, 1:])
     qf_rel = quat_mul(quat_conj(ca.DM(qt)), X[:4, -1])
     g = ca.vertcat(ca.vec(g_mid), ca.vec(g_col), X[:, 0] - ca.DM(np.r_[q0, w0]), X[4:, -1], qf_rel[1:])
+    lbg, ubg = np.zeros(g.numel()), np.zeros(g.numel())
+    for b, sdir, alpha in data["keep_out"]:  # (R(q) b) . s <= cos(alpha) at knots and midpoints
+        qq = ca.SX.sym("qq", 4)
+        cone = ca.Function("cone", [qq], [ca.dot(ca.mtimes(quat_to_matrix(qq / ca.norm_2(qq)), ca.DM(b)),
+                                                  ca.DM(sdir))])
+        gc = ca.vec(ca.horzcat(cone.map(K + 1)(X[:4, :]), cone.map(K)(Xm[:4, :])))
+        g = ca.vertcat(g, gc)
+        lbg = np.r_[lbg, np.full(gc.numel(), -np.inf)]
+        ubg = np.r_[ubg, np.full(gc.numel(), math.cos(alpha))]
     z = ca.vertcat(ca.vec(X), ca.vec(Xm), ca.vec(U), ca.vec(Um), tf)
 
     big = np.inf
@@ -102,7 +111,7 @@ def hermite_simpson(problem, intervals, guess, ipopt_options=None):
     nlp = {"x": z, "f": tf, "g": g}
     solver = ca.nlpsol("hs", "ipopt", nlp, opts)
     t0 = time.perf_counter()
-    res = solver(x0=z0, lbx=lbz, ubx=ubz, lbg=0, ubg=0)
+    res = solver(x0=z0, lbx=lbz, ubx=ubz, lbg=lbg, ubg=ubg)
     wall = time.perf_counter() - t0
     st = solver.stats()
     jac = ca.Function("jac_g_hs", [z], [ca.jacobian(g, z)])
@@ -129,13 +138,13 @@ def spectral(problem, cls, attitude, nodes, guess, segments=1):
     sol = solve(problem, tr, guess=guess, ipopt_options=dict(IPOPT))
     wall = time.perf_counter() - t0
     stats = sol.nlp_stats or {}
-    n_vars = stats.get("n_vars", stats.get("nx"))
+    n_vars = stats.get("n_var")
     cond = None
     if n_vars is not None and n_vars <= COND_MAX_VARS:
         cond = float(sol.jacobian_condition())
     return dict(tf=float(sol.tf), success=bool(sol.success), status=sol.status,
                 iterations=int(sol.iterations), solve_time=float(sol.solve_time), wall=wall,
-                jac_nnz=stats.get("jac_g_nnz", stats.get("jac_nnz")), n_vars=n_vars, cond=cond)
+                jac_nnz=stats.get("jac_nnz"), n_vars=n_vars, cond=cond)
 
 
 # ----------------------------------------------------------------------------- report

@@ -142,12 +142,45 @@ def _plot_periodic_quaternion(plt, path, M=63):
     plt.close(fig)
 
 
+def markdown_tables(table):
+    """Markdown tables (errors and fitted rates) of a ``paper_results.json`` table."""
+    fmt = lambda x: "—" if x is None else f"{x:.2e}"  # noqa: E731
+    rfmt = lambda x: "—" if x is None else f"{x:.2f}"  # noqa: E731
+    lines = []
+    for key, st in table["studies"].items():
+        lines += [f"#### {st['case']}, {st['basis']}", "",
+                  "| scheme | N | E_R | E_ω | E_r | E_v |", "|---|---|---|---|---|---|"]
+        for sch, ent in st["schemes"].items():
+            for r in ent["results"]:
+                note = " (failed)" if "error" in r else ""
+                lines.append(f"| {sch}{note} | {r['nodes']} | " + " | ".join(fmt(r[k]) for k in MEASURES)
+                             + " |")
+        if st["basis"] != "bspline":   # algebraic rates mean nothing for geometric decay
+            lines.append("")
+            continue
+        lines += ["", "| scheme | rate fit over N | E_R | E_ω | E_r | E_v |",
+                  "|---|---|---|---|---|---|"]
+        for sch, ent in st["schemes"].items():
+            for rng, rt in ent["rates"].items():
+                if all(v is None for v in rt.values()):
+                    continue
+                lines.append(f"| {sch} | {rng} | " + " | ".join(rfmt(rt[k]) for k in MEASURES)
+                             + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(ROOT / "docs" / "figures"))
     ap.add_argument("--quick", action="store_true", help="N up to 32 only (smoke run)")
+    ap.add_argument("--tables", action="store_true",
+                    help="only print markdown tables of an existing paper_results.json")
     args = ap.parse_args(argv)
     out = pathlib.Path(args.out)
+    if args.tables:
+        print(markdown_tables(json.loads((out / "paper_results.json").read_text())))
+        return
     out.mkdir(parents=True, exist_ok=True)
     import matplotlib
     matplotlib.use("Agg")

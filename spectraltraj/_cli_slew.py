@@ -174,7 +174,7 @@ def result_record(problem, sol) -> dict:
     dict
         ``Solution.to_dict()`` keys plus ``reference_tf``, ``tf_error``, ``eigenaxis_tf``.
     """
-    rec = dict(sol.to_dict())
+    rec = dict(sol.to_dict(verify=bool(sol.success)))
     rec["problem"] = problem.name
     rec["success"] = bool(sol.success)
     rec["eigenaxis_tf"] = problem.meta.get("eigenaxis_tf")

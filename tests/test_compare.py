@@ -2,12 +2,10 @@
 from __future__ import annotations
 
 import json
-import math
 import os
 import signal
 import time
 
-import numpy as np
 import pytest
 
 from spectraltraj.cli import main as cli_main
@@ -157,3 +155,47 @@ def test_cli_list_names_every_kind(capsys):
     assert "double-integrator" in out and "[params: distance, amax]" in out
     for name in ("bilimoria-wie", "helix"):
         assert name in out
+
+
+def test_periodic_sweep_period_converges_to_the_literature_value():
+    pytest.importorskip("problems.periodic")
+    from problems.periodic import VDP_MU1_PERIOD, vanderpol
+    from spectraltraj.periodic import FourierCollocation
+    res = compare("vanderpol", transcriptions="differentiation", nodes=[17, 33], keep_trajectories=False)
+    assert res.reference == VDP_MU1_PERIOD and res.reference_source == "problem"
+    coarse, fine = res.runs
+    for r in res.runs:
+        direct = FourierCollocation(points=r["nodes"]).solve(vanderpol())
+        assert r["tf"] == direct.period and r["max_defect"] == direct.defect
+        assert r["success"] == direct.success and r["converged"]
+    # spectral convergence of the period: 1e-3 at M = 17, < 1e-6 at M = 33
+    assert 1e-4 < coarse["error"] < 1e-2 and fine["error"] < 1e-6
+    assert not coarse["success"] and "not periodic" in coarse["message"]
+
+
+def test_module_example_runs():
+    import doctest
+    import spectraltraj.compare as mod
+    assert doctest.testmod(mod, raise_on_error=False).failed == 0
+
+
+def test_user_problem_object_and_registered_builder_agree():
+    from spectraltraj.compare import register_problem
+    from spectraltraj.compare import registry
+    obj = compare(double_integrator(distance=4.0), transcriptions="birkhoff:cgl", nodes=[8],
+                  keep_trajectories=False)
+    assert obj.reference == 4.0 and obj.runs[0]["success"]
+    with pytest.raises(ValueError, match="cannot be sent to Dask"):
+        compare(double_integrator(), nodes=[8], dask="local")
+    register_problem("di-user", double_integrator, description="user copy", replace=True)
+    try:
+        with pytest.raises(ValueError, match="already registered"):
+            register_problem("di-user", double_integrator)
+        named = compare("di-user", transcriptions="birkhoff:cgl", nodes=[8], params={"distance": 4.0},
+                        keep_trajectories=False)
+    finally:
+        registry._REGISTRY.pop("di-user", None)
+    a, b = strip_timings(obj.runs[0]), strip_timings(named.runs[0])
+    assert b.pop("problem") == "di-user" and b.pop("params") == "distance=4.0"
+    a.pop("problem"), a.pop("params")
+    assert a == b

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from problems.paper_cases import error_measures, fitted_rate, get_case, run
-from spectraltraj.basis import BSpline, Chebyshev, Fourier
+from spectraltraj.basis import BSpline, Fourier
 from spectraltraj.interpolation import interpolate
 from spectraltraj.interpolation._common import node_quaternions
 from spectraltraj.kinematics import axial, log_so3

@@ -309,3 +309,54 @@ def test_bad_input():
         interpolate(basis, R, "velocity")
     with pytest.raises(ValueError, match="valid names"):
         average(R, metric="chordal")
+
+
+@pytest.mark.parametrize("basis", [Chebyshev(12, interval=(0.5, 2.0)), Fourier(8, period=3.0),
+                                   Fourier(9, period=3.0), BSpline(12, interval=(0.5, 2.0)),
+                                   BSpline(12, interval=(0.0, 3.0), periodic=True)],
+                         ids=lambda b: f"{type(b).__name__}{b.n}")
+def test_fast_weighted_sums_equal_dense_weights(basis):
+    """Series / spline evaluation of Σ I_k X_k equals interpolation_matrix @ X."""
+    from spectraltraj.interpolation._evaluate import weights
+    X = np.random.default_rng(0).normal(size=(basis.n, 3, 3))
+    e = np.concatenate([np.linspace(*basis.interval, 40), basis.nodes])
+    if basis.period is not None:
+        e = np.concatenate([e, e + 7.3, -e])
+    for d in (0, 1):
+        ref = np.tensordot(basis.interpolation_matrix(e, d), X, axes=(1, 0))
+        assert np.abs(weights(basis, e, d).apply(X) - ref).max() < 1e-11 * (1 + np.abs(ref).max())
+
+
+def test_fast_polar_equals_svd_polar():
+    from spectraltraj.interpolation.schemes import polar_rotation
+    from spectraltraj.kinematics.closest import polar_decomposition
+    G = np.random.default_rng(1).normal(size=(400, 3, 3)) * 0.7 + np.eye(3)   # some det < 0
+    R, S = polar_rotation(G)
+    R0, S0 = polar_decomposition(G)
+    assert (np.linalg.det(G) < 0).any()
+    assert np.abs(R - R0).max() < 1e-13 and np.abs(S - S0).max() < 1e-12
+
+
+def test_symbolic_grid_formulas_match_numeric():
+    """The OCP layer's CasADi grid formulas (symbolic.py) agree with the numeric ones here."""
+    symbolic = pytest.importorskip("spectraltraj.interpolation.symbolic")
+    from spectraltraj.kinematics import matrix_to_quat, param_to_matrix
+    basis = Chebyshev(7, interval=(0.0, 1.5))
+    R, _ = smooth_field(basis.nodes)
+    Rvec = R.transpose(0, 2, 1).reshape(-1, 9).T          # column-major vec per node
+    w = np.asarray(symbolic.grid_omega_matrix(basis.D)(Rvec)).T
+    assert np.abs(w - grid_velocity(basis.D, R, "matrix")).max() < 1e-13
+    Q = matrix_to_quat(R)
+    Q = Q * np.sign(np.cumprod(np.sign(np.r_[1.0, np.sum(Q[1:] * Q[:-1], 1)])))[:, None]
+    wq = np.asarray(symbolic.grid_omega_quaternion(basis.D)(Q.T)).T
+    assert np.abs(wq - grid_velocity(basis.D, R, "quaternion")).max() < 1e-13
+    # one interval of the velocity scheme: RK4 (symbolic) vs Gauss-Legendre (numeric)
+    wn, _ = exact_velocities(basis.nodes)
+    f = interpolate(basis, R, "velocity", angular_velocity=wn)
+    a, b = basis.nodes[3], basis.nodes[4]
+    steps = 40
+    pts = symbolic.velocity_sample_points(a, b, steps)
+    p = np.asarray(symbolic.velocity_step(steps, "tangent", 2)(f.angular_velocity(pts).T, b - a))
+    Rsym = R[3] @ param_to_matrix(p[:, 0], "tangent", 2)
+    Rnum = f(np.array([b - 1e-13]))[0]
+    assert np.abs(Rsym - Rnum).max() < 1e-9

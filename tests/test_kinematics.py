@@ -9,6 +9,9 @@ from scipy.spatial.transform import Rotation as Rot
 import spectraltraj.kinematics as kin
 from spectraltraj.kinematics import params as P
 
+# safe denominators on the numeric path: no divide-by-zero / invalid-value warnings anywhere
+pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
+
 RNG = np.random.default_rng(1234)
 
 
@@ -318,7 +321,7 @@ def test_family_validity_ranges():
                                [math.pi, 0, 0], atol=1e-15)
     with pytest.raises(ValueError, match=r"d = 6.5 >= 2π"):
         kin.tangent_tensor_inv(np.array([0, 0, 6.5]), "geodesic")
-    with pytest.raises(ValueError, match=r"d = 6.2832 >= 2π"):  # sine m=8: d = 2π at ‖p‖ = 8 sin(π/4)
+    with pytest.raises(ValueError, match=r"d = 6.283\d* >= 2π"):  # sine m=8: d = 2π at ‖p‖ = 8 sin(π/4)
         kin.tangent_tensor(np.array([0, 0, 8 * math.sin(math.pi / 4)]), "sine", 8)
     with pytest.raises(ValueError, match="positive integer"):
         kin.param_to_matrix(np.zeros(3), "tangent", 0)
@@ -447,3 +450,22 @@ def test_small_angle_series_accuracy_at_the_switch(r):
     np.testing.assert_allclose(kin.log_so3(kin.quat_to_matrix(e)), phi, atol=0, rtol=5e-13)
     from spectraltraj.kinematics.rotation import _quat_log
     np.testing.assert_allclose(_quat_log(e), phi, atol=0, rtol=4e-16)
+
+
+def test_numpy_chunking_gives_identical_results(monkeypatch):
+    """Chunked evaluation of big batches (memory locality only) is bit-identical to one pass."""
+    from spectraltraj.kinematics import _backend
+    q = random_quats(1000, 31).reshape(10, 100, 4)
+    b = random_quats(100, 32)
+    big = [kin.quat_to_matrix(q), kin.matrix_to_quat(kin.quat_to_matrix(q)), kin.quat_mul(q, b),
+           kin.exp_so3(q[..., 1:]), kin.log_so3(kin.quat_to_matrix(q))]
+    monkeypatch.setattr(_backend, "CHUNK", 37)
+    small = [kin.quat_to_matrix(q), kin.matrix_to_quat(kin.quat_to_matrix(q)), kin.quat_mul(q, b),
+             kin.exp_so3(q[..., 1:]), kin.log_so3(kin.quat_to_matrix(q))]
+    for x, y in zip(big, small):
+        assert x.shape == y.shape
+        np.testing.assert_array_equal(x, y)
+    R = kin.quat_to_matrix(q)
+    R[3, 50] *= 1.5  # one bad element in the last chunk is still found
+    with pytest.raises(ValueError, match=r"not orthogonal: ‖RᵀR − I‖ = 2.\de\+00"):
+        kin.log_so3(R)

@@ -10,6 +10,9 @@ import spectraltraj.kinematics as kin
 from spectraltraj.kinematics import dual as K
 from spectraltraj.kinematics.dual import Dual
 
+# safe denominators on the numeric path: no divide-by-zero / invalid-value warnings anywhere
+pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
+
 RNG = np.random.default_rng(99)
 
 
@@ -223,6 +226,8 @@ def test_chasles_screw_parameters():
     xi = kin.log_motion(M)
     np.testing.assert_allclose(xi.dual, slide[:, None] * n + d[:, None] * np.cross(point, n),
                                atol=1e-12)
+    with pytest.raises(ValueError, match="numpy only"):
+        kin.screw_parameters(Dual(ca.SX.sym("R", 3, 3), ca.SX.sym("D", 3, 3)))
     d0, s0, n0, p0 = kin.screw_parameters(kin.motion_tensor(np.eye(3), np.array([0, 3.0, 4.0])))
     assert d0 == 0 and s0 == pytest.approx(5.0) and np.allclose(n0, [0, 0.6, 0.8])
 
@@ -518,3 +523,24 @@ def test_motion_numpy_matches_casadi_and_gradients_finite_at_zero():
             np.testing.assert_allclose(s if s.shape == nref.shape else s.ravel(), nref, atol=1e-12)
         Jv = np.asarray(J(phi, phid))
         assert np.all(np.isfinite(Jv))
+
+
+@pytest.mark.parametrize("fam,m", [("geodesic", 1), ("sine", 2), ("tangent", 2), ("tangent", 4)])
+def test_dual_param_rate_eq9_and_relative_eq12_symbolic(fam, m):
+    """Motion versions of eqs. 9 and 12 (dual p, dual v), exact derivatives via CasADi."""
+    t, a = ca.SX.sym("t"), ca.SX.sym("a")
+    R1, r1 = _sym_motion(t, a, 11)
+    R2, r2 = _sym_motion(t, a, 12)
+    M1, M2 = Dual(R1, kin.skew(r1) @ R1), Dual(R2, kin.skew(r2) @ R2)
+    v1 = kin.velocity(M1, _reshape(_d(M1, t), (3, 3)))
+    v2 = kin.velocity(M2, _reshape(_d(M2, t), (3, 3)))
+    p2 = kin.matrix_to_param(M2, fam, m)
+    p12 = kin.matrix_to_param(kin.relative_motion(M1, M2), fam, m)
+    exprs = [_d(p2, t), kin.param_rate(p2, v2, fam, m), _d(p12, t),
+             kin.relative_param_rate(p12, v1, v2, fam, m)]
+    for tv in (0.1, 0.25):
+        dp, rate, dp12, rate12 = _eval(exprs, [t, a], [tv, 0.05])
+        close(Dual(dp.primal.ravel(), dp.dual.ravel()), Dual(rate.primal.ravel(), rate.dual.ravel()),
+              1e-11)
+        close(Dual(dp12.primal.ravel(), dp12.dual.ravel()),
+              Dual(rate12.primal.ravel(), rate12.dual.ravel()), 1e-11)

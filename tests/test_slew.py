@@ -85,6 +85,15 @@ def test_motion_to_rest_rate_bound_violation():
         slew.motion_to_rest(initial_rate=(1.0, 0.0, 0.0), rate_max=0.5)
 
 
+def test_rate_limited_guess_is_bang_coast_bang():
+    # J = I, 90 deg about z, |u| <= 1, |w| <= 0.8: accelerate 0.8 s, coast (pi/2 - 0.64)/0.8 s, brake 0.8 s
+    ocp = slew.catalog()["rest-to-rest-rate-limited"]()
+    assert ocp.meta["eigenaxis_tf"] == pytest.approx(1.6 + (math.pi / 2 - 0.64) / 0.8, rel=1e-14)
+    g = slew.eigenaxis_guess(ocp, perturbation=0.0)
+    np.testing.assert_allclose(g(1.2)["x"], [0.0, 0.0, 0.8], atol=1e-14)
+    np.testing.assert_allclose(g(1.2)["u"], 0.0, atol=1e-14)
+
+
 def test_eigenaxis_time_bilimoria_wie_and_gyroscopic_bound():
     assert slew.eigenaxis_time(np.ones(3), 1.0, math.pi, (0, 0, 1)) == pytest.approx(2 * math.sqrt(math.pi))
     # about the (1,1,1)/sqrt3 axis the admissible acceleration is sqrt(3): t = 2 sqrt(pi / sqrt3)
@@ -92,9 +101,10 @@ def test_eigenaxis_time_bilimoria_wie_and_gyroscopic_bound():
     assert t == pytest.approx(2 * math.sqrt(math.pi / math.sqrt(3)), rel=1e-14)
 
 
-@pytest.mark.parametrize("name", ["bilimoria-wie", "rest-to-rest-full-inertia", "motion-to-rest"])
+@pytest.mark.parametrize("name", ["bilimoria-wie", "rest-to-rest-full-inertia", "motion-to-rest",
+                                  "rest-to-rest-rate-limited"])
 def test_eigenaxis_guess_is_an_exact_admissible_trajectory(name):
-    """Unperturbed guess: boundary values, kinematics R' = R skew(w), Euler's equations, torque bounds."""
+    """Unperturbed guess: boundary values, kinematics R' = R skew(w), Euler's equations, torque and rate bounds."""
     ocp = slew.catalog()[name]()
     data = ocp.meta["slew"]
     J, umax = np.asarray(data["inertia"]), np.asarray(data["umax"])
@@ -113,6 +123,8 @@ def test_eigenaxis_guess_is_an_exact_admissible_trajectory(name):
         wdot = (c["x"] - a["x"]) / (2 * h)
         np.testing.assert_allclose(J @ wdot + np.cross(b["x"], J @ b["x"]), b["u"], atol=1e-7)
         assert np.all(np.abs(b["u"]) <= umax + 1e-12)
+        if data["rate_max"] is not None:
+            assert np.all(np.abs(b["x"]) <= np.asarray(data["rate_max"]) + 1e-12)
     # vectorised call agrees with scalar calls
     batch = g(ts[:3])
     np.testing.assert_allclose(batch["R"][1], g(ts[1])["R"])

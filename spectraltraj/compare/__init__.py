@@ -16,16 +16,17 @@ Examples
 from __future__ import annotations
 
 import itertools
-from typing import Any, Callable, Optional, Sequence, Union
+from typing import Any, Callable, Optional
 
 from .execute import (RECORD_KEYS, TIMING_KEYS, DaskConnectionError, RunSettings, Target, execute_one,
                       run_specs)
 from .registry import KINDS, Kind, ProblemEntry, check_params, get_problem, problem_names, register_problem
 from .report import SweepResult, attach_errors, markdown_table, strip_timings, write_json
-from .spec import RunSpec, parse_int_list, parse_name_list, parse_params, parse_transcriptions
+from .spec import RunSpec, parse_int_list, parse_name_list, parse_transcriptions
 
 __all__ = ["compare", "build_specs", "resolve_target", "SweepResult", "RunSpec", "RunSettings", "Target",
-           "register_problem", "problem_names", "get_problem", "KINDS", "RECORD_KEYS", "TIMING_KEYS",
+           "register_problem", "problem_names", "get_problem", "ProblemEntry", "Kind", "KINDS", "RECORD_KEYS",
+           "TIMING_KEYS",
            "DaskConnectionError", "execute_one", "run_specs", "markdown_table", "write_json",
            "strip_timings"]
 
@@ -166,7 +167,8 @@ def compare(problem, transcriptions=None, nodes=None, attitudes=None, segments=(
     dask : str or distributed.Client, optional
         Scheduler address, ``"local"`` (LocalCluster, 2 workers) or a Client.
     timeout : float, optional
-        Seconds per run (solver wall-time limit; hard kill on the local pool).
+        Seconds per run: the solver's wall-time limit, and a hard kill (recorded as
+        ``status="timeout"``) on the local pool; on Dask only the solver's limit applies.
     quiet : bool
         No progress bar.
     condition_limit : int
@@ -208,7 +210,6 @@ def compare(problem, transcriptions=None, nodes=None, attitudes=None, segments=(
     records = [r for r, _ in results]
     trajectories = [t for _, t in results]
     kd = KINDS[target.kind]
-    meta = getattr(instance, "meta", None) or {}
-    known = meta.get(kd.reference_key) if kd.reference_key else None
+    known = kd.known_reference(getattr(instance, "meta", None) or {})
     ref, source = attach_errors(records, specs, reference, known)
     return SweepResult(records, specs, trajectories, ref, source, target.kind, kd.objective)

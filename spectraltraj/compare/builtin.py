@@ -113,4 +113,8 @@ def _interp_entries(cases) -> list[ProblemEntry]:
 
 
 def _periodic_entries(periodic) -> list[ProblemEntry]:
-    return []
+    out = []
+    for name, fn in getattr(periodic, "PROBLEMS", {}).items():
+        doc = (fn.__doc__ or "").strip().splitlines()
+        out.append(ProblemEntry(name, "periodic", fn, doc[0] if doc else f"periodic problem {name}"))
+    return out

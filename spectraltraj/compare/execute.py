@@ -26,7 +26,7 @@ __all__ = ["Target", "RunSettings", "execute_one", "run_specs", "DaskConnectionE
 
 #: the record keys every run carries, in this order (kind-specific extras follow)
 RECORD_KEYS = ("problem", "kind", "params", "transcription", "grid", "attitude", "nodes", "segments",
-               "options", "success", "status", "message", "objective", "tf", "reference", "reference_source",
+               "options", "success", "converged", "status", "message", "objective", "tf", "reference", "reference_source",
                "error", "iterations", "wall_time_s", "solve_time_s", "n_var", "n_con", "jac_nnz", "hess_nnz",
                "jacobian_condition", "max_defect", "final_attitude_error_deg")
 #: keys whose values are timings (the only ones that differ between repeated runs)
@@ -75,8 +75,10 @@ class RunSettings:
     ----------
     timeout : float or None
         Seconds per run.  Passed to the solver as its wall-time limit (IPOPT
-        ``max_wall_time``: the run ends with that status); on the local pool a run
-        still alive at ``timeout + grace`` is killed and recorded as timed out.
+        ``max_wall_time``: the run ends with that status); on the local pool (used
+        whenever a timeout is set without Dask) a run still alive at ``timeout + grace``
+        (grace: 20 %, at least 1 s, at most 30 s) is killed and recorded as timed out.
+        On Dask only the solver's own limit applies.
     condition_limit : int
         Largest ``max(n_var, n_con)`` for which the dense condition number of the
         constraint Jacobian is computed (0 disables it).
@@ -103,7 +105,7 @@ def base_record(target: Target, spec: RunSpec) -> dict:
     rec.update(problem=spec.problem, kind=target.kind, params=target.params_text,
                transcription=spec.transcription, grid=spec.grid, attitude=spec.attitude,
                nodes=int(spec.nodes), segments=int(spec.segments),
-               options=",".join(f"{k}={v}" for k, v in spec.options), success=False)
+               options=",".join(f"{k}={v}" for k, v in spec.options), success=False, converged=False)
     return rec
 
 
@@ -122,15 +124,18 @@ def _jsonable(value):
 
 
 def failed(rec: dict, status: str, message: str) -> dict:
-    rec.update(success=False, status=status, message=message)
+    rec.update(success=False, converged=False, status=status, message=message)
     return rec
 
 
 def execute_one(target: Target, spec: RunSpec, settings: RunSettings) -> tuple[dict, Optional[dict]]:
     """Build the problem, run one spec, return ``(record, trajectory)``; never raises.
 
-    The record is flat and JSON-able (:data:`RECORD_KEYS` first).  Any exception is
-    recorded as ``status="error"`` with ``"ExceptionType: message"``.
+    The record is flat and JSON-able (:data:`RECORD_KEYS` first).  ``success`` is the
+    runner's verdict (solver converged and, where the kind verifies, verified);
+    ``converged`` that the solver converged (it defaults to ``success``): errors and
+    plots use the converged runs.  Any exception is recorded as ``status="error"`` with
+    ``"ExceptionType: message"``.
     """
     rec = base_record(target, spec)
     traj = None
@@ -140,6 +145,8 @@ def execute_one(target: Target, spec: RunSpec, settings: RunSettings) -> tuple[d
         runner = KINDS[target.kind].get_runner()
         out, traj = runner(problem, spec, settings, target)
         rec.update(out)
+        if "converged" not in out:
+            rec["converged"] = bool(rec["success"])
     except Exception as exc:  # recorded, never stops the sweep
         msg = str(exc).strip().splitlines()
         failed(rec, "error", f"{type(exc).__name__}: {msg[0] if msg else ''}".rstrip(": "))
@@ -209,44 +216,53 @@ def _run_pool(target, specs, settings, jobs, on_done):
         results[i] = result
         on_done(result[0])
 
-    while pending or live:
-        while pending and len(live) < jobs:
-            i, spec = pending.pop(0)
-            recv, send = ctx.Pipe(duplex=False)
-            proc = ctx.Process(target=_child_main, args=(send, target, spec, settings), daemon=True)
-            proc.start()
-            send.close()
-            live[recv] = (i, proc, None if hard is None else time.monotonic() + hard, time.perf_counter())
-        now = time.monotonic()
-        deadlines = [d for (_, _, d, _) in live.values() if d is not None]
-        wait_for = None if not deadlines else max(0.0, min(deadlines) - now)
-        ready = _wait(list(live), timeout=wait_for)
-        for conn in ready:
-            i, proc, _, started = live.pop(conn)
-            try:
-                result = conn.recv()
-            except (EOFError, OSError):
-                proc.join()
+    try:
+        while pending or live:
+            while pending and len(live) < jobs:
+                i, spec = pending.pop(0)
+                recv, send = ctx.Pipe(duplex=False)
+                proc = ctx.Process(target=_child_main, args=(send, target, spec, settings), daemon=True)
+                proc.start()
+                send.close()
+                live[recv] = (i, proc, None if hard is None else time.monotonic() + hard, time.perf_counter())
+            now = time.monotonic()
+            deadlines = [d for (_, _, d, _) in live.values() if d is not None]
+            wait_for = None if not deadlines else max(0.0, min(deadlines) - now)
+            ready = _wait(list(live), timeout=wait_for)
+            for conn in ready:
+                i, proc, _, started = live.pop(conn)
+                try:
+                    result = conn.recv()
+                except (EOFError, OSError):
+                    proc.join()
+                    rec = base_record(target, specs[i])
+                    failed(rec, "crashed", f"worker process died (exit code {proc.exitcode})")
+                    rec["wall_time_s"] = time.perf_counter() - started
+                    result = (rec, None)
+                conn.close()
+                proc.join(10.0)
+                if proc.is_alive():  # sent its result but does not exit
+                    proc.kill()
+                    proc.join()
+                finish(i, result)
+            now = time.monotonic()
+            for conn in [c for c, (_, _, d, _) in live.items() if d is not None and d <= now]:
+                i, proc, _, started = live.pop(conn)
+                proc.terminate()
+                proc.join(5.0)
+                if proc.is_alive():  # pragma: no cover
+                    proc.kill()
+                    proc.join()
+                conn.close()
                 rec = base_record(target, specs[i])
-                failed(rec, "crashed", f"worker process died (exit code {proc.exitcode})")
+                failed(rec, "timeout", f"killed after {hard:.3g} s (timeout {settings.timeout:.3g} s)")
                 rec["wall_time_s"] = time.perf_counter() - started
-                result = (rec, None)
-            conn.close()
+                finish(i, (rec, None))
+    finally:  # interrupted (KeyboardInterrupt, ...): leave no child behind
+        for conn, (_, proc, _, _) in live.items():
+            proc.kill()
             proc.join()
-            finish(i, result)
-        now = time.monotonic()
-        for conn in [c for c, (_, _, d, _) in live.items() if d is not None and d <= now]:
-            i, proc, _, started = live.pop(conn)
-            proc.terminate()
-            proc.join(5.0)
-            if proc.is_alive():  # pragma: no cover
-                proc.kill()
-                proc.join()
             conn.close()
-            rec = base_record(target, specs[i])
-            failed(rec, "timeout", f"killed after {hard:.3g} s (timeout {settings.timeout:.3g} s)")
-            rec["wall_time_s"] = time.perf_counter() - started
-            finish(i, (rec, None))
     return results
 
 

@@ -1,8 +1,8 @@
 """Figures of a sweep: error vs N, error vs wall time, conditioning vs N, histories.
 
 Every figure groups the runs by everything but the resolution (one line per
-``transcription:grid/attitude``); only converged runs with a positive value are
-drawn on the logarithmic axes.  matplotlib is imported here only.
+``transcription:grid/attitude``); only runs whose solver converged (``converged``) with a
+positive value are drawn on the logarithmic axes.  matplotlib is imported here only.
 """
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ def _series(result, idx, xkey, ykey):
     for i in idx:
         r = result.runs[i]
         x, y = r.get(xkey), r.get(ykey)
-        if r["success"] and x is not None and y is not None and y > 0 and x > 0:
+        if r.get("converged", r["success"]) and x is not None and y is not None and y > 0 and x > 0:
             xs.append(x)
             ys.append(y)
     return np.asarray(xs, float), np.asarray(ys, float)
@@ -53,8 +53,8 @@ def _line_plot(result, path, xkey, ykey, xlabel, ylabel, title, logx=True, lines
         ax.set_xscale("log", base=2 if xkey == "nodes" else 10)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
-    nfail = sum(not r["success"] for r in result.runs)
-    ax.set_title(title + (f"  ({nfail} failed runs not shown)" if nfail else ""), fontsize=10)
+    nfail = sum(not r.get("converged", r["success"]) for r in result.runs)
+    ax.set_title(title + (f"  ({nfail} unconverged runs not shown)" if nfail else ""), fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
     if drawn:
         ax.legend(fontsize=8)
@@ -85,7 +85,7 @@ def _histories(result, path):
     for k, (block, j, name) in enumerate(series):
         ax = axes.flat[k]
         for i, tr in enumerate(result.trajectories):
-            if tr is None or i == best or tr.get(block) is None or not result.runs[i]["success"]:
+            if tr is None or i == best or tr.get(block) is None or not result.runs[i].get("converged"):
                 continue
             ax.plot(tr["t"], tr[block][:, j], "-", color="0.6", lw=0.8, alpha=0.6)
         ax.plot(tb["t"], tb[block][:, j], "-", color="C0", lw=1.8)
@@ -146,6 +146,8 @@ def plot_sweep(result, directory, fmt: str = "png") -> list[pathlib.Path]:
         raise ValueError(f"Expected `fmt` to be png, pdf or svg, got {fmt!r}")
     out_dir = pathlib.Path(directory)
     out_dir.mkdir(parents=True, exist_ok=True)
+    from .registry import KINDS
+    xlabel = KINDS[result.kind].resolution if result.kind in KINDS else "N"
     if result.kind == "interp":
         err_label = "E_R (rotation error, eq. 67a)"
     else:
@@ -155,14 +157,14 @@ def plot_sweep(result, directory, fmt: str = "png") -> list[pathlib.Path]:
     else:
         tkey, tlabel = "wall_time_s", "wall time of the run [s]"
     paths = [
-        _line_plot(result, out_dir / f"error_vs_nodes.{fmt}", "nodes", "error", "N (nodes per segment)",
+        _line_plot(result, out_dir / f"error_vs_nodes.{fmt}", "nodes", "error", xlabel,
                    err_label, "error vs N"),
         _line_plot(result, out_dir / f"error_vs_time.{fmt}", tkey, "error", tlabel,
                    err_label, "error vs wall time (cost-accuracy front)"),
     ]
     if any(r.get("jacobian_condition") for r in result.runs):
         paths.append(_line_plot(result, out_dir / f"conditioning_vs_nodes.{fmt}", "nodes",
-                                "jacobian_condition", "N (nodes per segment)",
+                                "jacobian_condition", xlabel,
                                 "cond(constraint Jacobian)", "conditioning vs N"))
     if any(t is not None for t in result.trajectories):
         paths.append(_histories(result, out_dir / f"histories.{fmt}"))

@@ -28,7 +28,7 @@ class Kind:
     ----------
     name : str
     runner : str
-        ``"module:function"`` of the runner ``runner(problem, spec, settings) -> (record, trajectory)``
+        ``"module:function"`` of the runner ``runner(problem, spec, settings, target) -> (record, trajectory)``
         (a string so that the kind table imports nothing heavy).
     transcriptions : dict
         ``{name: tuple of valid grids}``; an empty tuple means the name takes no grid.
@@ -41,9 +41,12 @@ class Kind:
     objective : str
         Name of the objective in plots and tables.
     reference_key : str or None
-        Key of ``problem.meta`` holding a known optimum of the objective (e.g. ``"reference_tf"``).
+        Key of ``problem.meta`` holding a known optimum of the objective (e.g. ``"reference_tf"``;
+        dotted for nested dicts: ``"reference.period"``).
     periodic_grid : str or None
         Default grid for periodic problem instances (``instance.periodic``), e.g. ``"fourier"``.
+    resolution : str
+        What ``nodes`` means, for axis labels.
     """
 
     name: str
@@ -55,6 +58,16 @@ class Kind:
     objective: str = "objective"
     reference_key: Optional[str] = None
     periodic_grid: Optional[str] = None
+    resolution: str = "N"
+
+    def known_reference(self, meta: dict) -> Optional[float]:
+        """The problem's known optimum from ``meta`` (None when absent)."""
+        value: Any = meta or {}
+        for part in (self.reference_key or "").split("."):
+            if not part or not isinstance(value, dict) or value.get(part) is None:
+                return None
+            value = value[part]
+        return float(value)
 
     def get_runner(self) -> Callable:
         import importlib
@@ -73,6 +86,7 @@ KINDS: dict[str, Kind] = {
                   "attitudes": ["quaternion"], "nodes": [16, 32, 64]},
         objective="t_f",
         reference_key="reference_tf",
+        resolution="N (polynomial degree per segment)",
     ),
     "interp": Kind(
         name="interp",
@@ -85,16 +99,19 @@ KINDS: dict[str, Kind] = {
                   "nodes": [8, 16, 32, 64]},
         objective="E_R",
         periodic_grid="fourier",
+        resolution="N (basis size)",
     ),
     "periodic": Kind(
         name="periodic",
         runner="spectraltraj.compare.runners:run_periodic",
-        transcriptions={"fourier": ()},
-        default_grid={},
-        attitudes=(),
-        defaults={"transcriptions": ["fourier"], "attitudes": [None], "nodes": [8, 16, 32, 64]},
+        transcriptions={"differentiation": ("fourier",), "birkhoff": ("fourier",)},
+        default_grid={"differentiation": "fourier", "birkhoff": "fourier"},
+        attitudes=("matrix", "quaternion", "quaternion2T"),
+        defaults={"transcriptions": ["differentiation", "birkhoff"], "attitudes": ["matrix"],
+                  "nodes": [9, 17, 33, 65]},
         objective="period",
-        reference_key="reference_period",
+        reference_key="reference.period",
+        resolution="M (collocation points)",
     ),
 }
 

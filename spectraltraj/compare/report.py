@@ -8,7 +8,7 @@ import pathlib
 import tempfile
 from typing import Optional, Sequence
 
-from .execute import RECORD_KEYS, TIMING_KEYS
+from .execute import TIMING_KEYS
 from .spec import RunSpec
 
 __all__ = ["SweepResult", "attach_errors", "markdown_table", "write_json", "strip_timings"]
@@ -19,6 +19,10 @@ def strip_timings(record: dict) -> dict:
     return {k: v for k, v in record.items() if k not in TIMING_KEYS}
 
 
+def _converged(r: dict) -> bool:
+    return bool(r.get("converged", r.get("success")))
+
+
 def attach_errors(records: list[dict], specs: Sequence[RunSpec], reference: Optional[float] = None,
                   problem_reference: Optional[float] = None) -> tuple[Optional[float], Optional[str]]:
     """Fill ``reference``, ``reference_source`` and ``error = |objective - reference|`` in place.
@@ -27,8 +31,8 @@ def attach_errors(records: list[dict], specs: Sequence[RunSpec], reference: Opti
     known optimum (``"problem"``), or the objective of the finest converged run
     (largest ``nodes * segments``, first in sweep order on ties; source
     ``"finest: <label> N=<nodes>"``).  Records whose runner already set ``error``
-    (interpolation errors against the exact field) keep it.  Failed runs get
-    ``error = None``.
+    (interpolation errors against the exact field) keep it.  Runs whose solver did not
+    converge get ``error = None``.
 
     Returns
     -------
@@ -39,7 +43,7 @@ def attach_errors(records: list[dict], specs: Sequence[RunSpec], reference: Opti
     elif problem_reference is not None:
         ref, source = float(problem_reference), "problem"
     else:
-        ok = [i for i, r in enumerate(records) if r["success"] and r.get("objective") is not None]
+        ok = [i for i, r in enumerate(records) if _converged(r) and r.get("objective") is not None]
         if ok:
             best = max(ok, key=lambda i: (records[i]["nodes"] * records[i]["segments"], -i))
             ref = float(records[best]["objective"])
@@ -50,7 +54,7 @@ def attach_errors(records: list[dict], specs: Sequence[RunSpec], reference: Opti
         if r.get("error") is not None:  # set by the runner (e.g. against an exact field)
             continue
         r["reference"], r["reference_source"] = ref, source
-        if ref is not None and r["success"] and r.get("objective") is not None:
+        if ref is not None and _converged(r) and r.get("objective") is not None:
             r["error"] = abs(float(r["objective"]) - ref)
     return ref, source
 
@@ -145,7 +149,9 @@ class SweepResult:
 
     def __repr__(self) -> str:
         ok = sum(bool(r["success"]) for r in self.runs)
-        return f"SweepResult({len(self.runs)} runs, {ok} converged, reference={self.reference})"
+        conv = sum(_converged(r) for r in self.runs)
+        return (f"SweepResult({len(self.runs)} runs, {ok} succeeded, {conv} converged, "
+                f"reference={self.reference})")
 
     @property
     def failed(self) -> list[dict]:
@@ -153,7 +159,7 @@ class SweepResult:
 
     def best(self) -> Optional[int]:
         """Index of the most accurate converged run (smallest error; the finest on ties or no errors)."""
-        ok = [i for i, r in enumerate(self.runs) if r["success"]]
+        ok = [i for i, r in enumerate(self.runs) if _converged(r)]
         if not ok:
             return None
         def key(i):

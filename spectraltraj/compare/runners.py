@@ -2,8 +2,9 @@
 
 Every runner has the signature ``runner(problem, spec, settings, target) -> (record, trajectory)``
 where ``record`` holds (a subset of) :data:`spectraltraj.compare.execute.RECORD_KEYS` plus
-kind-specific keys, and ``trajectory`` is ``None`` or a dict with ``t`` (n,), ``x`` (n, nx),
-``u`` (n, nu), ``state_names``, ``control_names`` (lists of per-column labels).
+kind-specific keys, and ``trajectory`` is ``None`` or a dict with ``t`` (n,), ``x`` (n, k),
+``u`` (n, nu) or None, ``state_names``, ``control_names`` (lists of per-column labels; the
+attitude of an ``"ocp"`` run is appended to ``x`` as quaternion columns).
 Runners may raise: :func:`spectraltraj.compare.execute.execute_one` records the failure.
 """
 from __future__ import annotations
@@ -78,15 +79,22 @@ def run_ocp(problem, spec, settings, target):
     sizes = _nlp_stats(sol)
     rec.update(sizes)
     rec["jacobian_condition"] = _condition(sol, sizes, settings.condition_limit)
-    traj = None
-    if settings.keep_trajectory:
-        traj = {"t": np.asarray(sol.t, float).reshape(-1),
-                "x": np.asarray(sol.x, float).reshape(len(np.ravel(sol.t)), -1),
-                "u": np.asarray(sol.u, float).reshape(len(np.ravel(sol.t)), -1)
-                if sol.u is not None and np.size(sol.u) else None,
-                "state_names": column_names(problem.states),
-                "control_names": column_names(problem.controls)}
-    return rec, traj
+    return rec, (_ocp_trajectory(problem, sol) if settings.keep_trajectory else None)
+
+
+def _ocp_trajectory(problem, sol) -> dict:
+    """Node histories of a Solution; the attitude as sign-continuous quaternion columns q0..q3."""
+    from spectraltraj.kinematics import matrix_to_quat, quat_sign_continuous
+
+    t = np.asarray(sol.t, float).reshape(-1)
+    x = np.asarray(sol.x, float).reshape(t.size, -1)
+    names = column_names(problem.states)
+    if getattr(sol, "R", None) is not None:
+        q = np.asarray(quat_sign_continuous(matrix_to_quat(np.asarray(sol.R, float))), float)
+        x = np.hstack([x, q.reshape(t.size, 4)])
+        names += [f"{problem.attitude_state.name} q{k}" for k in range(4)]
+    u = np.asarray(sol.u, float).reshape(t.size, -1) if sol.u is not None and np.size(sol.u) else None
+    return {"t": t, "x": x, "u": u, "state_names": names, "control_names": column_names(problem.controls)}
 
 
 def run_interp(case, spec, settings, target):
@@ -106,5 +114,40 @@ def run_interp(case, spec, settings, target):
 
 
 def run_periodic(problem, spec, settings, target):
-    """Solve a periodic problem by Fourier collocation with ``spec.nodes`` points."""
-    raise NotImplementedError("the periodic runner needs spectraltraj.periodic.FourierCollocation")
+    """Solve a periodic problem (``problem.periodic``) by Fourier collocation on ``spec.nodes`` points.
+
+    ``spec.transcription`` is the collocation form (``"differentiation"`` or ``"birkhoff"``),
+    ``spec.attitude`` the attitude representation of :class:`spectraltraj.periodic.FourierCollocation`;
+    other options (``solver``, ``tol``...) are passed to it.  Record keys: objective = tf =
+    the period, max_defect = closure defect of the re-integrated orbit, residual, amplitude,
+    spectral_tail, n_var / n_con / jac_nnz of the collocation equations.
+    """
+    from spectraltraj.periodic import FourierCollocation
+
+    kwargs = dict(points=int(spec.nodes), form=spec.transcription)
+    if spec.attitude is not None:
+        kwargs["attitude"] = spec.attitude
+    kwargs.update(spec.option_dict())
+    method = FourierCollocation(**kwargs)
+    sol = method.solve(problem)
+    tr = sol.transcription
+    converged = bool(sol.success) or sol.status == "converged" or (
+        method.solver == "ipopt" and sol.residual <= max(method.tol, 1e-8))
+    rec = {"success": bool(sol.success), "converged": converged, "status": str(sol.status),
+           "message": sol.reason,
+           "objective": float(sol.period), "tf": float(sol.period), "iterations": int(sol.iterations),
+           "solve_time_s": float(sol.solve_time), "max_defect": sol.defect, "residual": sol.residual}
+    finite = bool(np.all(np.isfinite(sol.x)))
+    rec["amplitude"] = float(sol.amplitude(0)) if finite else None
+    rec["spectral_tail"] = float(sol.spectral_tail) if finite else None
+    jac = tr.jacobian.sparsity_out(0)
+    rec.update(n_var=int(tr.nz), n_con=int(jac.size1()), jac_nnz=int(jac.nnz()), hess_nnz=None)
+    if 0 < max(tr.nz, jac.size1()) <= settings.condition_limit and finite:
+        J = np.asarray(tr.jacobian(sol.z, tr.pfix_value, tr.xref_value)[0].full())
+        sv = np.linalg.svd(J, compute_uv=False)
+        rec["jacobian_condition"] = float(sv[0] / sv[-1]) if sv[-1] > 0 else None
+    traj = None
+    if settings.keep_trajectory and finite:
+        traj = {"t": np.asarray(sol.t, float), "x": np.asarray(sol.x, float), "u": None,
+                "state_names": column_names(problem.states), "control_names": []}
+    return rec, traj

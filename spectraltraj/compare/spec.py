@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import ast
 from dataclasses import asdict, dataclass, field
-from typing import Any, Iterable, Optional, Sequence
+from typing import Any, Iterable, Optional
 
 __all__ = ["RunSpec", "parse_transcriptions", "parse_params", "parse_int_list", "parse_name_list"]
 

@@ -14,7 +14,7 @@ from spectraltraj.kinematics import dual as K
 from spectraltraj.kinematics._validate import check_rotation
 
 __all__ = ["InterpolationError", "motion_nodes", "combine", "position_of", "align_signs",
-           "shepperd_signs", "eye3", "node_quaternions", "chunks"]
+           "shepperd_signs", "node_quaternions", "chunks"]
 
 
 class InterpolationError(ValueError):
@@ -58,15 +58,17 @@ def motion_nodes(nodes, positions=None, n=None, name="nodes"):
 
 
 def combine(W, X):
-    """``Σ_k W[i, k] X_k`` along the node axis for raw or Dual ``X`` of shape (n, ...)."""
+    """``Σ_k W[i, k] X_k`` along the node axis for raw or Dual ``X`` of shape (n, ...).
+
+    ``W`` is an (m, n) array or a lazy evaluator with ``apply`` (see ``_evaluate``)."""
+    if hasattr(W, "apply"):
+        if isinstance(X, K.Dual):
+            return K.Dual(W.apply(X.primal), W.apply(X.dual))
+        return W.apply(X)
     if isinstance(X, K.Dual):
         return K.Dual(np.tensordot(W, X.primal, axes=(1, 0)),
                       np.tensordot(W, X.dual, axes=(1, 0)))
     return np.tensordot(W, X, axes=(1, 0))
-
-
-def eye3():
-    return np.eye(3)
 
 
 def position_of(Rm):

@@ -92,8 +92,7 @@ def weights(basis, eta, derivative=0):
     """Weights for ``combine``: a :class:`LazyWeights` for known 1-D bases, else dense."""
     cls = _KINDS.get(getattr(basis, "kind", None))
     if cls is None or getattr(basis, "dim", 1) != 1:
-        return basis.interpolation_matrix(eta, derivative=derivative) if derivative == 0 or \
-            getattr(basis, "dim", 1) == 1 else basis.interpolation_matrix(eta, derivative)
+        return basis.interpolation_matrix(eta, derivative=derivative)
     x = np.asarray(eta, dtype=float)
     if not getattr(basis, "periodic", False):
         a, b = basis.interval

@@ -6,11 +6,12 @@ from typing import NamedTuple, Optional
 
 import numpy as np
 
-from spectraltraj.kinematics import axial, log_so3, quat_conj, quat_mul
+from spectraltraj.kinematics import axial, log_so3, matrix_to_quat, quat_conj, quat_mul
 from spectraltraj.kinematics import dual as K
 
-from ._common import (InterpolationError, align_signs, combine, motion_nodes, node_quaternions,
+from ._common import (InterpolationError, align_signs, motion_nodes, node_quaternions,
                       position_of)
+from ._evaluate import weights
 from .schemes import ModifiedVector, matrix_kernel, quaternion_kernel, vector_kernel
 from .velocity import VelocityField
 
@@ -90,11 +91,11 @@ class Interpolant:
         return x
 
     def _weights(self, x, derivative, axis):
-        if derivative == 0:
-            return self.basis.interpolation_matrix(x)
         dim = getattr(self.basis, "dim", 1)
         if dim == 1:
-            return self.basis.interpolation_matrix(x, derivative=1)
+            return weights(self.basis, x, derivative)
+        if derivative == 0:
+            return self.basis.interpolation_matrix(x)
         if not 0 <= axis < dim:
             raise ValueError(f"Expected `axis` in [0, {dim}), got {axis!r}")
         order = [0] * dim
@@ -128,7 +129,7 @@ class Interpolant:
                 return matrix_kernel(self._field, W0, W1, method=o.get("method", "polar"))
             except InterpolationError:
                 raise
-            except ValueError as exc:
+            except ValueError as exc:  # non-unique closest rotation (degenerate G)
                 raise InterpolationError(f"matrix metric: {exc}") from None
         if self.scheme == "quaternion":
             return quaternion_kernel(self._quats, W0, W1)
@@ -295,7 +296,6 @@ def average(rotations, weights=None, metric="matrix", positions=None, *, family=
         R, _ = matrix_kernel(field, W0, method=method)
     elif metric == "quaternion":
         Rc = matrix_kernel(np.asarray(K.primal(field)), W0)[0]
-        from spectraltraj.kinematics import matrix_to_quat
         ref = matrix_to_quat(Rc)[0]
         R, _ = quaternion_kernel(align_signs(matrix_to_quat(field), reference=ref), W0)
     else:

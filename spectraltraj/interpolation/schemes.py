@@ -17,6 +17,7 @@ from spectraltraj.kinematics import dual as K
 from spectraltraj.kinematics.closest import davenport_quat, polar_decomposition
 
 from ._common import InterpolationError, chunks, combine
+from ._evaluate import dense
 
 __all__ = ["matrix_kernel", "quaternion_kernel", "vector_kernel", "ModifiedVector"]
 
@@ -32,6 +33,57 @@ def _tr_minus(S):
 
 
 # ---------------------------------------------------------------------------------- matrix
+def _cofactor(X):
+    """Cofactor matrix ``det(X) X⁻ᵀ`` and ``det X`` of a batch of 3×3 matrices."""
+    a, b, c = X[..., 0, 0], X[..., 0, 1], X[..., 0, 2]
+    d, e, f = X[..., 1, 0], X[..., 1, 1], X[..., 1, 2]
+    g, h, i = X[..., 2, 0], X[..., 2, 1], X[..., 2, 2]
+    C = np.empty(X.shape)
+    C[..., 0, 0] = e * i - f * h
+    C[..., 0, 1] = f * g - d * i
+    C[..., 0, 2] = d * h - e * g
+    C[..., 1, 0] = c * h - b * i
+    C[..., 1, 1] = a * i - c * g
+    C[..., 1, 2] = b * g - a * h
+    C[..., 2, 0] = b * f - c * e
+    C[..., 2, 1] = c * d - a * f
+    C[..., 2, 2] = a * e - b * d
+    det = a * C[..., 0, 0] + b * C[..., 0, 1] + c * C[..., 0, 2]
+    return C, det
+
+
+def polar_rotation(G, tol=1e-15, max_iter=30):
+    """Primal polar factor ``G = R S`` by the scaled Newton iteration, batched (raw ``G``).
+
+    ``X ← ½(γ X + γ⁻¹ X⁻ᵀ)``, ``γ = |det X|^(-1/3)`` (closed-form 3×3 inverse), quadratic
+    convergence to the orthogonal polar factor.  It is the rotation of appendix C when
+    ``det G > 0``; points with ``det G <= 0``, a condition number above 1e6 or no convergence
+    are delegated to the SVD route of :func:`spectraltraj.kinematics.closest.polar_decomposition`
+    (which also raises for a non-unique minimiser).  Returns ``R`` and ``S = RᵀG``.
+    """
+    G = np.asarray(G, dtype=float)
+    X = G.copy()
+    C, det0 = _cofactor(G)
+    nrm = np.sqrt(np.einsum("...ij,...ij->...", G, G))
+    ok = det0 > 1e-6 * nrm ** 3 / 5.196152422706632  # |det| relative to (‖G‖_F/√3)³
+    done = ~ok
+    for _ in range(max_iter):
+        C, det = _cofactor(X)
+        det = np.where(ok, det, 1.0)
+        g = np.abs(det) ** (-1.0 / 3.0)
+        Xn = 0.5 * (g[..., None, None] * X + C / (g * det)[..., None, None])
+        change = np.max(np.abs(Xn - X), axis=(-2, -1))
+        X = np.where(ok[..., None, None], Xn, X)
+        done = done | (change <= tol * 8)
+        if np.all(done):
+            break
+    bad = ~ok | ~done
+    if np.any(bad):
+        X[bad] = polar_decomposition(G[bad])[0]
+    S = np.swapaxes(X, -1, -2) @ G
+    return X, 0.5 * (S + np.swapaxes(S, -1, -2))
+
+
 def matrix_kernel(field, W0, W1=None, method="polar"):
     """Matrix metric (§5.1): closest motion to ``G = Σ I_k ℛ_k``; velocity by eq. 41.
 
@@ -44,7 +96,9 @@ def matrix_kernel(field, W0, W1=None, method="polar"):
         Closest-rotation route (appendix C / eq. 36-38); they agree (§5.1.3).
     """
     G = combine(W0, field)
-    if method == "polar":
+    if method == "polar" and not isinstance(G, K.Dual):
+        R, S = polar_rotation(G)
+    elif method == "polar":
         R, S = polar_decomposition(G)
     elif method == "davenport":
         R = quat_to_matrix(davenport_quat(G), normalize=True)
@@ -184,6 +238,7 @@ def vector_kernel(field, W0, W1=None, family="geodesic", m=2, R0=None, tol=1e-13
         Hessian; the message names the evaluation point and the node pair.
     """
     mv = ModifiedVector(family, m)
+    W0, W1 = dense(W0), (None if W1 is None else dense(W1))
     Rn = np.asarray(K.primal(field))
     dual = isinstance(field, K.Dual)
     mpts, n = W0.shape

@@ -33,6 +33,7 @@ from spectraltraj.kinematics import param_to_matrix, tangent_tensor_inv
 from spectraltraj.kinematics import dual as K
 
 from ._common import InterpolationError, chunks, combine
+from ._evaluate import weights
 
 __all__ = ["gauss_legendre_tableau", "VelocityField"]
 
@@ -113,7 +114,7 @@ class VelocityField:
         return x, k
 
     def _v(self, t):
-        return combine(self.basis.interpolation_matrix(t), self.vel)
+        return combine(weights(self.basis, t), self.vel)
 
     def velocity(self, eta):
         """Interpolated (dual) velocity, eq. 65, ``(m, 3)``."""

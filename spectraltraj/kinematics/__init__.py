@@ -36,5 +36,6 @@ __all__ = [
     "quat_sign_continuous", "motion_tensor", "motion_parts", "relative_motion", "exp_motion",
     "log_motion", "screw_parameters", "dualquat_from_pose", "pose_from_dualquat",
     "motion_to_dualquat", "dualquat_to_motion", "velocity", "virtual_motion", "quat_velocity",
-    "quat_rate", "closest_rotation", "davenport_K", "davenport_quat", "polar_decomposition", "ORTHO_TOL", "UNIT_TOL", "SMALL_ANGLE2",
+    "quat_rate", "closest_rotation", "davenport_K", "davenport_quat", "polar_decomposition",
+    "ORTHO_TOL", "UNIT_TOL", "SMALL_ANGLE2",
 ]

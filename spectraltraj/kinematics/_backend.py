@@ -165,3 +165,35 @@ def as_input(x):
 
 def shape_of(x):
     return tuple(x.shape)
+
+
+#: Batch size of the numpy chunking in :func:`apply_chunked` (temporaries stay in cache).
+CHUNK = 8192
+
+
+def apply_chunked(kernel, args, cores, core_out):
+    """Run ``kernel(*args)`` on numpy batches in chunks of :data:`CHUNK` elements.
+
+    Same kernel, same results: only memory locality changes (the many small temporaries of
+    a componentwise kernel then stay in cache).  Non-numpy arguments (CasADi, Dual) and small
+    batches call ``kernel`` directly.
+
+    Parameters
+    ----------
+    kernel : callable
+    args : sequence of arrays with trailing core shapes ``cores``
+    cores : sequence of tuples, the core (non-batch) shape of each argument
+    core_out : tuple, core shape of the result
+    """
+    if not all(isinstance(a, np.ndarray) for a in args):
+        return kernel(*args)
+    leads = [a.shape[:a.ndim - len(c)] for a, c in zip(args, cores)]
+    lead = np.broadcast_shapes(*leads)
+    n = int(np.prod(lead)) if lead else 1
+    if n <= CHUNK:
+        return kernel(*args)
+    flat = [np.broadcast_to(a, lead + tuple(c)).reshape((n,) + tuple(c)) for a, c in zip(args, cores)]
+    out = np.empty((n,) + tuple(core_out))
+    for s in range(0, n, CHUNK):
+        out[s:s + CHUNK] = kernel(*[f[s:s + CHUNK] for f in flat])
+    return out.reshape(lead + tuple(core_out))

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import _backend as B
-from .dual import Dual
+from .dual import Dual, _gram_error, comps, dot, orthogonality_error, sqrt, vec
 
 #: Default tolerance on ``|‖q‖ − 1|`` (and ``|q̂ᵀq̂°|``) for unit (dual) quaternions.
 UNIT_TOL = 1e-9
@@ -66,7 +66,6 @@ def _values(x, shape):
 
 def check_quat(q, name="q", normalize=False, tol=UNIT_TOL):
     """Validate a (dual) quaternion ``(..., 4)``; ``normalize=True`` repairs instead of raising."""
-    from .dual import dot, sqrt, vec, comps
     q = check_array(q, (4,), name)
     if normalize:
         n = sqrt(dot(q, q, 4))
@@ -95,7 +94,6 @@ def check_rotation(R, name="R", orthogonalize=False, tol=ORTHO_TOL):
     ``orthogonalize=True`` replaces it by its polar factor (closest (dual) rotation, paper
     appendix C) instead of raising; that repair is numeric only.
     """
-    from .dual import orthogonality_error
     R = check_array(R, (3, 3), name)
     if not _numeric(R):
         if orthogonalize:
@@ -105,7 +103,8 @@ def check_rotation(R, name="R", orthogonalize=False, tol=ORTHO_TOL):
         from .closest import closest_rotation
         return closest_rotation(R, method="polar")
     P = _values(R.primal if isinstance(R, Dual) else R, (3, 3))
-    err = orthogonality_error(P)
+    met = B.apply_chunked(_rotation_metrics, (P,), ((3, 3),), (2,))
+    err, det = met[..., 0], met[..., 1]
     worst = float(np.max(err)) if np.size(err) else 0.0
     if worst > tol:
         raise ValueError(f"`{name}` is not orthogonal: ‖{name}ᵀ{name} − I‖ = {worst:.1e} > "
@@ -116,12 +115,16 @@ def check_rotation(R, name="R", orthogonalize=False, tol=ORTHO_TOL):
         if worst > tol:
             raise ValueError(f"`{name}` is not dual orthogonal: ‖symm({name}ᵀ{name}°)‖ = "
                              f"{worst:.1e} > {tol:.0e} (pass orthogonalize=True to project)")
-    # orthogonal: det = ±1; det(R) = (c1 × c2)·c3, only its sign matters here
-    m = B.mcomps(P, 3)
-    det = (m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
-           - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
-           + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]))
     if np.size(det) and float(np.min(det)) < 0:
         raise ValueError(f"`{name}` is orthogonal but not a rotation: det({name}) = "
                          f"{float(np.min(det)):.3f} < 0")
     return R
+
+
+def _rotation_metrics(P):
+    """``(‖PᵀP − I‖_F, det P)`` per element, stacked in the last axis (numpy kernel)."""
+    m = B.mcomps(P, 3)
+    det = (m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+           - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+           + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]))
+    return np.stack([_gram_error(P), det], axis=-1)

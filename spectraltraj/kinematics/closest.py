@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import _backend as B
 from . import dual as K
 from .dual import Dual
 from .rotation import _q2m, axial, skew
@@ -50,7 +51,6 @@ def davenport_K(G):
 
 
 def _numeric_only(G, name):
-    from . import _backend as B
     if B.is_casadi(K.primal(G)):
         raise ValueError(f"`{name}`: the closest-rotation routines are numeric (numpy) only")
 

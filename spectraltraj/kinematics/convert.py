@@ -5,7 +5,9 @@ import numpy as np
 
 from . import _backend as B
 from . import dual as K
-from ._validate import ORTHO_TOL, UNIT_TOL, check_array
+from ._validate import ORTHO_TOL, UNIT_TOL, check_array, check_rotation
+from .motion import motion_parts, motion_tensor
+from .rotation import _exp, log_so3
 
 __all__ = [
     "quat_from_scipy", "quat_to_scipy", "euler_to_matrix", "matrix_to_euler",
@@ -76,7 +78,6 @@ def matrix_to_euler(R, seq="313", orthogonalize=False, tol=ORTHO_TOL):
     ``a2 ∈ [−π/2, π/2]``.  At gimbal lock (``sin a2 = 0`` for 313, ``cos a2 = 0`` for 321) the
     convention ``a3 = 0`` is used.
     """
-    from ._validate import check_rotation
     if seq not in _SEQS:
         raise ValueError(f"Unknown Euler sequence {seq!r}; expected one of {_SEQS}")
     R = check_rotation(R, "R", orthogonalize=orthogonalize, tol=tol)
@@ -99,7 +100,6 @@ def matrix_to_euler(R, seq="313", orthogonalize=False, tol=ORTHO_TOL):
 # ---------------------------------------------------------------------- axis-angle
 def axis_angle_to_matrix(axis, angle, normalize=False, tol=UNIT_TOL):
     """Rotation by ``angle (...,)`` about the unit ``axis (..., 3)``: ``exp(angle·axis̃)``."""
-    from .rotation import _exp
     axis = check_array(axis, (3,), "axis")
     if normalize:
         axis = K.normalize(axis)
@@ -115,7 +115,6 @@ def axis_angle_to_matrix(axis, angle, normalize=False, tol=UNIT_TOL):
 
 def matrix_to_axis_angle(R, orthogonalize=False, tol=ORTHO_TOL):
     """``(axis (..., 3), angle (...,))`` of a rotation, angle in [0, π] (axis ``e1`` at identity)."""
-    from .rotation import log_so3
     phi = log_so3(R, orthogonalize=orthogonalize, tol=tol)
     th2 = K.dot(phi, phi)
     small = th2 < 1e-300
@@ -129,7 +128,6 @@ def matrix_to_axis_angle(R, orthogonalize=False, tol=ORTHO_TOL):
 # ---------------------------------------------------------------------- homogeneous 4×4
 def motion_to_homogeneous(M, tol=ORTHO_TOL):
     """4×4 homogeneous transform ``[[R, r], [0, 1]]`` of a motion tensor ``R + ε r̃R``."""
-    from .motion import motion_parts
     R, r = motion_parts(M, tol=tol)
     Rc = K.mcomps(R, 3)
     rc = K.comps(r, 3)
@@ -139,8 +137,6 @@ def motion_to_homogeneous(M, tol=ORTHO_TOL):
 
 def homogeneous_to_motion(H, tol=ORTHO_TOL):
     """Motion tensor ``R + ε r̃R`` of a 4×4 homogeneous transform (last row must be 0 0 0 1)."""
-    from .motion import motion_tensor
-    from ._validate import check_rotation
     H = check_array(H, (4, 4), "H")
     if not B.is_casadi(H):
         dev = np.abs(H[..., 3, :] - np.array([0.0, 0.0, 0.0, 1.0]))
@@ -166,6 +162,8 @@ def quat_sign_continuous(q, axis=0):
         Sampling axis (not the last one).
     """
     q = check_array(q, (4,), "q")
+    if B.is_casadi(K.primal(q)):
+        raise ValueError("`q`: quat_sign_continuous is numeric (numpy) only")
     P = np.asarray(K.primal(q))
     if P.ndim < 2:
         return q

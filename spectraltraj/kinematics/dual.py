@@ -283,8 +283,7 @@ def inv(A):
         Ai = inv(A.primal)
         return Dual(Ai, -B.matmul(B.matmul(Ai, A.dual), Ai))
     if B.is_casadi(A):
-        import casadi as ca
-        return ca.inv(A)
+        return B.ca.inv(A)
     return np.linalg.inv(A)
 
 
@@ -295,8 +294,7 @@ def solve(A, b):
         x = solve(A.primal, b.primal)
         return Dual(x, solve(A.primal, b.dual - B.matvec(A.dual, x)))
     if B.is_casadi(A, b):
-        import casadi as ca
-        return ca.solve(A, b)
+        return B.ca.solve(A, b)
     return np.linalg.solve(A, b[..., None])[..., 0]
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import _backend as B
 from . import dual as K
 from .dual import Dual
 from .rotation import _exp, _m2q, _q2m, _qmul, _quat_log, axial, skew
@@ -87,6 +88,9 @@ def screw_parameters(M, tol=ORTHO_TOL):
         ``n = r/‖r‖`` when ``r ≠ 0``)
     point : (..., 3) point of the axis closest to the origin (zero for pure translations)
     """
+    if not isinstance(M, Dual) or B.is_casadi(M.primal):
+        raise ValueError("Expected `M` to be a numeric Dual motion tensor (screw_parameters is "
+                         "numpy only)")
     phi = log_motion(M, tol=tol)
     ph = np.asarray(phi.primal)
     pd = np.asarray(phi.dual)

@@ -25,7 +25,7 @@ import numpy as np
 
 from . import dual as K
 from .rotation import _quat_log, _m2q
-from ._validate import ORTHO_TOL, check_array, check_rotation
+from ._validate import ORTHO_TOL, _numeric, _values, check_array, check_rotation
 
 __all__ = [
     "param_to_matrix", "matrix_to_param", "tangent_tensor", "tangent_tensor_inv",
@@ -150,11 +150,6 @@ def _dp_of_d(d, family, m):
     return 1.0 / (c * c)
 
 
-def _numeric(x):
-    from . import _backend as B
-    return not B.is_casadi(K.primal(x))
-
-
 def _check_norm(p, family, m, name, need_T=False, need_Tinv=False):
     """Numeric validity checks of ‖p‖ for the family.
 
@@ -165,7 +160,8 @@ def _check_norm(p, family, m, name, need_T=False, need_Tinv=False):
     """
     if not _numeric(p):
         return
-    pn = np.sqrt(np.einsum("...i,...i->...", np.asarray(K.primal(p)), np.asarray(K.primal(p))))
+    P = _values(K.primal(p), (3,))
+    pn = np.sqrt(np.einsum("...i,...i->...", P, P))
     if not pn.size:
         return
     worst = float(np.max(pn))
@@ -275,7 +271,7 @@ def matrix_to_param(R, family="tangent", m=2, orthogonalize=False, tol=ORTHO_TOL
         return phi
     x = K.dot(phi, phi)
     if _numeric(x):
-        d = np.sqrt(np.asarray(K.primal(x)))
+        d = np.sqrt(np.asarray(K.primal(x), dtype=float))
         worst = float(np.max(d)) if d.size else 0.0
         dmax = valid_angle(family, m)
         bad = worst >= dmax * (1 - 1e-12) if family == "tangent" else worst > dmax * (1 + 1e-12)

@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import _backend as B
 from . import dual as K
+from ._backend import apply_chunked
 from ._validate import ORTHO_TOL, UNIT_TOL, check_array, check_quat, check_rotation
 
 __all__ = [
@@ -81,7 +83,7 @@ def quat_mul(a, b):
     """
     a = check_array(a, (4,), "a")
     b = check_array(b, (4,), "b")
-    return _qmul(a, b)
+    return apply_chunked(_qmul, (a, b), ((4,), (4,)), (4,))
 
 
 def quat_conj(q):
@@ -118,13 +120,15 @@ def quat_B(q):
 
 def _q2m(q):
     e0, e1, e2, e3 = K.comps(q, 4)
-    a = e0 * e0 - e1 * e1 - e2 * e2 - e3 * e3
-    x01, x02, x03 = e0 * e1, e0 * e2, e0 * e3
-    x12, x13, x23 = e1 * e2, e1 * e3, e2 * e3
+    s0, s1, s2, s3 = e0 * e0, e1 * e1, e2 * e2, e3 * e3
+    d01, d23, u01, u23 = s0 - s1, s2 - s3, s0 + s1, s2 + s3
+    t0, t1, t2 = 2.0 * e0, 2.0 * e1, 2.0 * e2
+    x12, x13, x23 = t1 * e2, t1 * e3, t2 * e3
+    x01, x02, x03 = t0 * e1, t0 * e2, t0 * e3
     return K.mat([
-        [a + 2 * e1 * e1, 2 * (x12 - x03), 2 * (x13 + x02)],
-        [2 * (x12 + x03), a + 2 * e2 * e2, 2 * (x23 - x01)],
-        [2 * (x13 - x02), 2 * (x23 + x01), a + 2 * e3 * e3],
+        [u01 - u23, x12 - x03, x13 + x02],
+        [x12 + x03, d01 + d23, x23 - x01],
+        [x13 - x02, x23 + x01, d01 - d23],
     ])
 
 
@@ -146,7 +150,7 @@ def quat_to_matrix(q, normalize=False, tol=UNIT_TOL):
     (..., 3, 3) rotation matrix (or Dual motion tensor)
     """
     q = check_quat(q, "q", normalize=normalize, tol=tol)
-    return _q2m(q)
+    return apply_chunked(_q2m, (q,), ((4,),), (3, 3))
 
 
 def _m2q(R):
@@ -185,7 +189,6 @@ def _m2q(R):
 
 def _safe_pos(x):
     """``max(x, 1e-6)`` on the primal part (dual part unchanged when not clamped)."""
-    from . import _backend as B
     if isinstance(x, K.Dual):
         c = x.primal < 1e-6
         return K.Dual(B.where(c, 1e-6, x.primal), B.where(c, 0.0, x.dual))
@@ -212,7 +215,7 @@ def matrix_to_quat(R, orthogonalize=False, tol=ORTHO_TOL):
     (..., 4) quaternion, scalar first, with ``q0 >= 0`` (Dual for dual input)
     """
     R = check_rotation(R, "R", orthogonalize=orthogonalize, tol=tol)
-    return _m2q(R)
+    return apply_chunked(_m2q, (R,), ((3, 3),), (4,))
 
 
 # ------------------------------------------------------------------------------ exp / log
@@ -254,7 +257,7 @@ def exp_so3(phi):
     (..., 3, 3) rotation matrix (Dual motion tensor for dual input)
     """
     phi = check_array(phi, (3,), "phi")
-    return _exp(phi)
+    return apply_chunked(_exp, (phi,), ((3,),), (3, 3))
 
 
 def _quat_log(q):
@@ -288,4 +291,4 @@ def log_so3(R, orthogonalize=False, tol=ORTHO_TOL):
     (..., 3) rotation vector (Dual for dual input)
     """
     R = check_rotation(R, "R", orthogonalize=orthogonalize, tol=tol)
-    return _quat_log(_m2q(R))
+    return apply_chunked(lambda x: _quat_log(_m2q(x)), (R,), ((3, 3),), (3,))

@@ -262,14 +262,16 @@ class Solution:
         return np.array([np.mean(m) for m in merged])
 
     # ------------------------------------------------------------------ verification
-    def verify(self, rtol: float = 1e-10, clip_controls: bool = True) -> dict:
+    def verify(self, rtol: float = 1e-10, clip_controls: bool = False) -> dict:
         """Re-integrate the dynamics with the interpolated control.
 
         Integrates ``x' = f(x, u(t), p, t, R)`` (and ``q' = 1/2 q (x) (0, omega)``
         for the attitude) from the solution's initial state with scipy's
         ``solve_ivp`` (DOP853, ``rtol``, ``atol = rtol``), segment by segment
         (controls may jump at knots), with ``u(t)`` the dense control output
-        (clipped to the control bounds when ``clip_controls``).
+        (clipped to the control bounds when ``clip_controls``; by default not,
+        since the collocated solution satisfies the dynamics with the
+        unclipped interpolant, which may overshoot the bounds between nodes).
 
         Returns
         -------

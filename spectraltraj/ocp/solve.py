@@ -10,7 +10,7 @@ from ._nlp import Transcribed
 from .solution import Solution
 from .transcription import _PseudoSpectral
 
-__all__ = ["solve", "DEFAULT_IPOPT_OPTIONS"]
+__all__ = ["solve", "DEFAULT_IPOPT_OPTIONS", "WARM_START_OPTIONS"]
 
 #: IPOPT defaults (exact Hessian, MUMPS); overridden key by key by ``ipopt_options``
 DEFAULT_IPOPT_OPTIONS = {
@@ -26,7 +26,12 @@ DEFAULT_IPOPT_OPTIONS = {
 }
 
 
-def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False, expand=None) -> Solution:
+#: extra defaults when warm starting from a Solution (small barrier: stay near the guess)
+WARM_START_OPTIONS = {"mu_init": 1e-8, "mu_strategy": "monotone"}
+
+
+def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False, expand=None,
+          warm_start=None) -> Solution:
     """Transcribe ``problem`` and solve the NLP with IPOPT.
 
     Parameters
@@ -49,7 +54,11 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
     expand : bool, optional
         Expand the MX graph to SX before solving (faster evaluation, slower
         construction for large grids).  Default: when the grid has at most 400
-        nodes.
+        nodes (never for the velocity attitude scheme, whose expanded Hessian
+        is slow to build).
+    warm_start : bool, optional
+        Add :data:`WARM_START_OPTIONS` (small initial barrier parameter) to the
+        IPOPT defaults; default: when ``guess`` is a :class:`Solution`.
 
     Returns
     -------
@@ -64,6 +73,10 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
     w0 = tp.initial_guess(guess)
     lbx, ubx = tp.bounds()
     opts = dict(DEFAULT_IPOPT_OPTIONS)
+    if warm_start is None:
+        warm_start = isinstance(guess, Solution)
+    if warm_start:
+        opts.update(WARM_START_OPTIONS)
     if verbose:
         opts["print_level"] = 5
     if ipopt_options:
@@ -71,7 +84,7 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
             raise ValueError(f"Expected `ipopt_options` to be a dict, got {type(ipopt_options)}")
         opts.update(ipopt_options)
     if expand is None:
-        expand = tp.S * tp.n <= 400
+        expand = tp.S * tp.n <= 400 and tp.att != "velocity"
     nlp = {"x": tp.wsym, "f": tp.J, "g": tp.gsym}
     solver = ca.nlpsol("solver", "ipopt", nlp, {"ipopt": opts, "print_time": bool(verbose),
                                                 "expand": bool(expand), "error_on_fail": False})

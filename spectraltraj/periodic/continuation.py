@@ -287,9 +287,12 @@ def continuation(problem, parameter: str, start: float, stop: float,
     return Branch(parameter, points, folds, ok, reason, time.perf_counter() - t_begin)
 
 
-def find_orbit(problem, method: Optional[FourierCollocation] = None, guess=None, steps: int = 20):
-    """Solve directly; if that fails and ``problem.meta['homotopy'] = (name, value)`` is given,
-    continue the orbit from ``name = value`` (e.g. the circular orbit) to the requested value.
+def find_orbit(problem, method: Optional[FourierCollocation] = None, guess=None, steps: int = 20,
+               refine: int = 2):
+    """Solve directly; if Newton converged but the orbit does not close, refine the grid
+    (M -> 2M + 1, at most ``refine`` times); if it still fails and
+    ``problem.meta['homotopy'] = (name, value)`` is given, continue the orbit from
+    ``name = value`` (e.g. the circular orbit) to the requested value.
 
     Returns
     -------
@@ -298,6 +301,14 @@ def find_orbit(problem, method: Optional[FourierCollocation] = None, guess=None,
     """
     method = method or FourierCollocation(points=int(problem.meta.get("default_points", 33)))
     sol = method.solve(problem, guess=guess)
+    for _ in range(refine):  # converged but not closing: the grid is too coarse
+        if sol.success or sol.status != "converged" or problem.meta.get("no_orbit"):
+            break
+        finer = FourierCollocation(points=2 * sol.points + 1, form=method.form, attitude=method.attitude,
+                                   solver=method.solver, tol=method.tol, max_iter=method.max_iter,
+                                   verify_tol=method.verify_tol)
+        sol = finer.solve(problem, guess=sol)
+        method = finer
     hom = problem.meta.get("homotopy")
     if sol.success or not hom or problem.meta.get("no_orbit"):
         return sol
