@@ -31,7 +31,7 @@ from spectraltraj.ocp import Problem
 
 __all__ = ["vanderpol", "duffing", "cr3bp_lyapunov", "torque_free", "gravity_gradient", "PROBLEMS",
            "duffing_hb1_amplitudes", "cr3bp_l1", "jacobi_constant", "torque_free_period",
-           "shoot_autonomous", "shoot_forced"]
+           "shoot_autonomous", "shoot_forced", "shoot_lyapunov"]
 
 VDP_MU1_PERIOD = 6.66328685932313
 VDP_MU1_MAX_X = 2.00861986087484
@@ -204,7 +204,7 @@ def cr3bp_lyapunov(mu: float = EARTH_MOON_MU, jacobi: float = 3.17) -> Problem:
     pr.periodic = True
     xl, cl1 = cr3bp_l1(mu)
     pr.meta.update(param_values={"jacobi": float(jacobi)}, amplitude_state=0,
-                   reference={"x_L1": xl, "C_L1": cl1}, mu=mu, default_points=61,
+                   reference={"x_L1": xl, "C_L1": cl1}, mu=mu, default_points=61, branch_measure="period",
                    homotopy=("jacobi", cl1 - 1e-4))
     # linearised centre motion at L1 scaled to the requested Jacobi constant
     A = np.asarray(ca.Function("A", [r, v], [ca.jacobian(ca.vertcat(v, gU + ca.vertcat(2 * v[1], -2 * v[0])),
@@ -378,6 +378,42 @@ def shoot_autonomous(rhs, x0, T0, fix_index, rtol=1e-12, atol=1e-12, xtol=1e-13,
     x = x0.copy()
     x[free] = sol.x[:-1]
     return x, float(sol.x[-1]), float(np.max(np.abs(sol.fun)))
+
+
+def shoot_lyapunov(jacobi, x0, mu=EARTH_MOON_MU, rtol=1e-13, atol=1e-13):
+    """Independent reference for a planar Lyapunov orbit by symmetric shooting: start on the
+    x-axis perpendicularly, ``(x0, 0, 0, vy0)`` with ``vy0`` from the Jacobi constant (same
+    sign as the guess ``x0 = (x, 0, vx, vy)``), integrate to the next x-axis crossing and
+    zero ``vx`` there (scalar Newton / secant in ``x0``).
+
+    Returns (state at t = 0 (4,), period)."""
+    x0 = np.asarray(x0, float)
+    sgn = np.sign(x0[3]) if x0[3] != 0 else -1.0
+
+    def start(x):
+        v2 = 2 * _cr3bp_potential(x, 0.0, mu) - jacobi
+        return np.array([x, 0.0, 0.0, sgn * np.sqrt(max(v2, 0.0))])
+
+    def rhs(t, s):
+        x, y, vx, vy = s
+        r1 = ((x + mu) ** 2 + y ** 2) ** 1.5
+        r2 = ((x - 1 + mu) ** 2 + y ** 2) ** 1.5
+        ax = x - (1 - mu) * (x + mu) / r1 - mu * (x - 1 + mu) / r2 + 2 * vy
+        ay = y - (1 - mu) * y / r1 - mu * y / r2 - 2 * vx
+        return [vx, vy, ax, ay]
+
+    def cross(t, s):
+        return s[1]
+    cross.terminal = True
+    cross.direction = -sgn
+
+    def half(x):
+        sol = solve_ivp(rhs, (0, 20.0), start(x), method="DOP853", rtol=rtol, atol=atol, events=cross)
+        return sol.y_events[0][0][2], sol.t_events[0][0]
+
+    from scipy.optimize import brentq, newton
+    xs = newton(lambda x: half(x)[0], x0[0], x1=x0[0] + 1e-4, tol=1e-14, maxiter=50)
+    return start(xs), 2 * half(xs)[1]
 
 
 def shoot_forced(rhs, x0, T, rtol=1e-12, atol=1e-12):

@@ -21,6 +21,7 @@ import time
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
 from spectraltraj.compare import compare, strip_timings  # noqa: E402
+from spectraltraj.compare import connect_dask  # noqa: E402  (the LocalCluster of --dask local)
 
 
 def main(argv=None) -> int:
@@ -40,15 +41,24 @@ def main(argv=None) -> int:
     n_runs = 2 * 3 * len(nodes)
     print(f"Bilimoria-Wie sweep: 2 transcriptions x 3 attitudes x N={nodes} = {n_runs} runs", flush=True)
 
+    load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
     seq = compare("bilimoria-wie", quiet=False, **sweep)
     t_seq = time.perf_counter() - t0
     print(f"sequential: {t_seq:.1f} s", flush=True)
 
     t0 = time.perf_counter()
-    par = compare("bilimoria-wie", quiet=False, dask="local", dask_workers=2, **sweep)
-    t_dask = time.perf_counter() - t0
-    print(f"dask local (2 workers, cluster start-up included): {t_dask:.1f} s", flush=True)
+    client, cluster = connect_dask("local", 10.0, n_workers=2)
+    t_start = time.perf_counter() - t0
+    try:
+        t0 = time.perf_counter()
+        par = compare("bilimoria-wie", quiet=False, dask=client, **sweep)
+        t_dask = time.perf_counter() - t0
+    finally:
+        client.close()
+        cluster.close()
+    print(f"dask local, 2 workers: cluster start-up {t_start:.1f} s, sweep {t_dask:.1f} s", flush=True)
+    load1 = os.getloadavg()[0]
 
     same = 0
     for a, b in zip(seq.runs, par.runs):
@@ -58,11 +68,16 @@ def main(argv=None) -> int:
         else:
             diff = {k: (a.get(k), b.get(k)) for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)}
             print(f"records differ ({a['transcription']}/{a['attitude']} N={a['nodes']}): {diff}")
-    speedup = t_seq / t_dask
     ok = sum(bool(r["success"]) for r in seq.runs)
-    summary = (f"| mode | wall time [s] | ratio to sequential |\n|---|---|---|\n"
-               f"| sequential | {t_seq:.1f} | 1.00 |\n"
-               f"| dask local, 2 workers | {t_dask:.1f} | {t_dask / t_seq:.2f} (speed-up {speedup:.2f}x) |\n")
+    busy = sum(r["wall_time_s"] for r in seq.runs)
+    summary = (f"| mode | wall time [s] | ratio to sequential | speed-up |\n|---|---|---|---|\n"
+               f"| sequential | {t_seq:.1f} | 1.00 | 1.00x |\n"
+               f"| dask local, 2 workers: sweep | {t_dask:.1f} | {t_dask / t_seq:.2f} | {t_seq / t_dask:.2f}x |\n"
+               f"| dask local, 2 workers: sweep + cluster start-up ({t_start:.1f} s) | {t_dask + t_start:.1f} | "
+               f"{(t_dask + t_start) / t_seq:.2f} | {t_seq / (t_dask + t_start):.2f}x |\n"
+               f"\nLongest single run: {max(r['wall_time_s'] for r in seq.runs):.1f} s of {busy:.1f} s in all "
+               f"(a 2-worker sweep cannot beat max(longest run, total / 2) = "
+               f"{max(max(r['wall_time_s'] for r in seq.runs), busy / 2):.1f} s).\n")
     print()
     print(seq.table())
     print(summary)
@@ -75,11 +90,12 @@ def main(argv=None) -> int:
         from _benchdoc import write_section
         cmd = "python scripts/bench_compare.py" + (" --quick" if args.quick else "") + (
             f" --nodes {args.nodes}" if args.nodes else "")
-        text = (f"Command: `{cmd}` (machine: {os.cpu_count()} logical cores, shared).\n\n"
+        text = (f"Command: `{cmd}` (machine: {os.cpu_count()} logical cores, shared; 1-minute load "
+                f"average {load0:.1f} before, {load1:.1f} after).\n\n"
                 f"Bilimoria-Wie sweep, 2 transcriptions x 3 attitude representations x N = {nodes}: "
                 f"{n_runs} runs, {ok} converged; reference t_f = {seq.reference} ({seq.reference_source}).\n"
-                f"The Dask time includes starting the LocalCluster. Records of the two modes identical apart "
-                f"from timings: {same}/{len(seq.runs)}.\n\n"
+                f"Records of the two modes identical apart from timings: {same}/{len(seq.runs)}. "
+                f"The machine is shared with other jobs: read the ratios, not the seconds.\n\n"
                 + summary + "\nSequential records:\n\n" + seq.table())
         write_section("compare", text)
         print("wrote the 'compare' section of docs/benchmarks.md")

@@ -109,7 +109,9 @@ def hermite_simpson(problem, intervals, guess, ipopt_options=None):
     opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes"}
     opts.update({f"ipopt.{k}": v for k, v in (ipopt_options or IPOPT).items()})
     nlp = {"x": z, "f": tf, "g": g}
+    tb = time.perf_counter()
     solver = ca.nlpsol("hs", "ipopt", nlp, opts)
+    build = time.perf_counter() - tb
     t0 = time.perf_counter()
     res = solver(x0=z0, lbx=lbz, ubx=ubz, lbg=lbg, ubg=ubg)
     wall = time.perf_counter() - t0
@@ -120,7 +122,7 @@ def hermite_simpson(problem, intervals, guess, ipopt_options=None):
     if z.numel() <= COND_MAX_VARS:
         cond = _cond(np.asarray(jac(res["x"])))
     return dict(tf=float(res["x"][-1]), success=bool(st["success"]), status=st["return_status"],
-                iterations=int(st["iter_count"]), solve_time=wall, jac_nnz=int(jac_sp.nnz()),
+                iterations=int(st["iter_count"]), solve_time=wall, build_time=build, jac_nnz=int(jac_sp.nnz()),
                 n_vars=int(z.numel()), cond=cond)
 
 
@@ -143,7 +145,8 @@ def spectral(problem, cls, attitude, nodes, guess, segments=1):
     if n_vars is not None and n_vars <= COND_MAX_VARS:
         cond = float(sol.jacobian_condition())
     return dict(tf=float(sol.tf), success=bool(sol.success), status=sol.status,
-                iterations=int(sol.iterations), solve_time=float(sol.solve_time), wall=wall,
+                iterations=int(sol.iterations), solve_time=float(sol.solve_time),
+                build_time=float(sol.build_time), wall=wall,
                 jac_nnz=stats.get("jac_nnz"), n_vars=n_vars, cond=cond)
 
 
@@ -155,11 +158,12 @@ def _fmt(v, spec):
 def _row(method, N, r):
     err = abs(r["tf"] - BILIMORIA_WIE_TF) if r["success"] else None
     return (f"| {method} | {N} | {r['tf']:.6f} | {_fmt(err, '.1e')} | {'yes' if r['success'] else r['status']} "
-            f"| {r['iterations']} | {r['solve_time']:.2f} | {_fmt(r['jac_nnz'], 'd')} | {_fmt(r['cond'], '.2e')} |")
+            f"| {r['iterations']} | {r['solve_time']:.2f} | {r['build_time']:.2f} | {_fmt(r['jac_nnz'], 'd')} "
+            f"| {_fmt(r['cond'], '.2e')} |")
 
 
-def time_to_tol(rows):
-    ok = [r["solve_time"] for r in rows if r["success"] and abs(r["tf"] - BILIMORIA_WIE_TF) <= TOL_TF]
+def time_to_tol(rows, tol=TOL_TF):
+    ok = [r["solve_time"] for r in rows if r["success"] and abs(r["tf"] - BILIMORIA_WIE_TF) <= tol]
     return min(ok) if ok else None
 
 
@@ -176,11 +180,13 @@ def main(argv=None):
     if args.quick:
         Ns = [16, 32, 64]
         Nb = {"birkhoff": Ns, "lagrange": Ns}
+        N4 = [8, 12, 16]
         K_hs = [16, 32, 64, 128]
         attitudes = ["quaternion", "matrix", "velocity"]
     else:
         Ns = [16, 32, 64, 128, 256, 512]
         Nb = {"birkhoff": Ns + [1000], "lagrange": Ns}
+        N4 = [8, 12, 16, 24, 32, 64]
         K_hs = [16, 32, 64, 128, 256, 512, 1024]
         attitudes = ["quaternion", "matrix", "velocity"]
     problem = bilimoria_wie()
@@ -196,49 +202,55 @@ def main(argv=None):
         print("  " + _row("HS", K, r), flush=True)
         if r["solve_time"] > cap:
             break
-    results[("hermite-simpson", "quaternion")] = series
-    for name, cls in (("birkhoff", BirkhoffPS), ("lagrange", LagrangePS)):
-        for att in attitudes:
-            series = []
-            for N in Nb[name]:
-                try:
-                    r = spectral(problem, cls, att, N, guess)
-                except (NotImplementedError, ValueError) as exc:
-                    print(f"  {name}/{att} N={N}: not available ({str(exc).splitlines()[0]})")
-                    break
-                series.append((N, r))
-                print("  " + _row(f"{name}/{att}", N, r), flush=True)
-                if r["wall"] > cap:
-                    break
-            if series:
-                results[(name, att)] = series
+    results["HS baseline"] = series
+    specs = [(f"{name}/{att}", cls, att, 1, Nb[name])
+             for name, cls in (("birkhoff", BirkhoffPS), ("lagrange", LagrangePS)) for att in attitudes]
+    specs += [(f"{name}/quaternion S=4", cls, "quaternion", 4, N4)
+              for name, cls in (("birkhoff", BirkhoffPS), ("lagrange", LagrangePS))]
+    for label, cls, att, S, Nlist in specs:
+        series = []
+        for N in Nlist:
+            try:
+                r = spectral(problem, cls, att, N, guess, segments=S)
+            except (NotImplementedError, ValueError) as exc:
+                print(f"  {label} N={N}: not available ({str(exc).splitlines()[0]})")
+                break
+            series.append((N, r))
+            print("  " + _row(label, N, r), flush=True)
+            if r["wall"] > cap:
+                break
+        if series:
+            results[label] = series
 
-    base_rows = [r for _, r in results[("hermite-simpson", "quaternion")]]
+    base_rows = [r for _, r in results["HS baseline"]]
     t_base = time_to_tol(base_rows)
     lines = [f"Bilimoria–Wie (J = I, |u_i| ≤ 1, 180° about z), reference t_f* = {BILIMORIA_WIE_TF} "
              f"(published, 4 decimals). Baseline: separated Hermite–Simpson with quaternion states "
-             f"(K intervals), written in the benchmark. Same IPOPT options {IPOPT}, CGL grid, one "
-             f"segment, perturbed eigenaxis guess. Time = IPOPT solve (s); cond = 2-norm condition "
+             f"(K intervals), written in the benchmark. Same IPOPT options {IPOPT}, CGL grid (N = degree "
+             f"per segment), one segment unless S=4, same perturbed eigenaxis guess (cold start). Time = IPOPT solve, build = NLP construction (s); cond = 2-norm condition "
              f"number of the constraint Jacobian at the solution (dense, ≤ {COND_MAX_VARS} variables). "
              f"A series stops after a solve longer than {cap:.0f} s.",
              "", f"Command: `{cmd}`", "",
-             "| method | N / K | t_f | abs. error | converged | iter | time [s] | Jac nnz | cond |",
-             "|---|---|---|---|---|---|---|---|---|"]
-    for (name, att), series in results.items():
-        label = "HS baseline" if name == "hermite-simpson" else f"{name}/{att}"
+             "| method | N / K | t_f | abs. error | converged | iter | time [s] | build [s] | Jac nnz | cond |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for label, series in results.items():
         lines += [_row(label, N, r) for N, r in series]
-    lines += ["", f"Time to reach |t_f − t_f*| ≤ {TOL_TF:g} (fastest qualifying N); ratio = baseline / method:", "",
-              "| method | time [s] | speed-up vs baseline | cond growth (largest/smallest N with cond) |",
-              "|---|---|---|---|"]
-    for (name, att), series in results.items():
-        label = "HS baseline" if name == "hermite-simpson" else f"{name}/{att}"
+    t_base3 = time_to_tol(base_rows, 1e-3)
+    lines += ["", f"Solve time to reach |t_f − t_f*| ≤ {TOL_TF:g} and ≤ 1e-3 (fastest qualifying N); "
+                  f"speed-up = baseline time / method time:", "",
+              f"| method | time to {TOL_TF:g} [s] | speed-up | time to 1e-3 [s] | speed-up "
+              f"| cond growth (largest/smallest N with cond) |",
+              "|---|---|---|---|---|---|"]
+    for label, series in results.items():
         tt = time_to_tol([r for _, r in series])
+        tt3 = time_to_tol([r for _, r in series], 1e-3)
         ratio = (t_base / tt) if (tt and t_base) else None
+        ratio3 = f"{t_base3 / tt3:.1f}×" if (tt3 and t_base3) else "—"
         conds = [(N, r["cond"]) for N, r in series if r["cond"] is not None and r["success"]]
         growth = (f"{conds[-1][1] / conds[0][1]:.1f}× (N {conds[0][0]}→{conds[-1][0]})"
                   if len(conds) >= 2 else "—")
         ratio_s = "—" if ratio is None else f"{ratio:.1f}×"
-        lines.append(f"| {label} | {_fmt(tt, '.2f')} | {ratio_s if label != 'HS baseline' else '1.0×'} | {growth} |")
+        lines.append(f"| {label} | {_fmt(tt, '.2f')} | {ratio_s} | {_fmt(tt3, '.2f')} | {ratio3} | {growth} |")
     text = "\n".join(lines)
     print()
     print(text)

@@ -18,6 +18,7 @@ EXAMPLES = """examples:
   spectraltraj compare --problem bilimoria-wie --transcriptions birkhoff:cgl,lagrange:cgl,lagrange:lgl \\
       --attitude quaternion,matrix,velocity --nodes 16,32,64 --jobs 2 --json runs.json --plot-dir figs
   spectraltraj compare --problem helix --transcriptions matrix,quaternion,velocity --nodes 8,16,32,64
+  spectraltraj compare --problem vanderpol --transcriptions differentiation,birkhoff --nodes 9,17,33,65
   spectraltraj compare --list
 """
 
@@ -32,7 +33,7 @@ def register(subparsers) -> None:
     p.add_argument("--param", action="append", default=[], metavar="K=V",
                    help="builder parameter of the problem (repeatable), e.g. --param axis=x")
     p.add_argument("--transcriptions", help="comma-separated NAME[:GRID], e.g. birkhoff:cgl,lagrange:lgl "
-                                            "(interpolation: schemes such as matrix:chebyshev; periodic: fourier)")
+                                            "(interpolation: schemes such as matrix:chebyshev; periodic: differentiation,birkhoff)")
     p.add_argument("--attitude", help="comma-separated attitude representations: quaternion,matrix,velocity")
     p.add_argument("--nodes", help="comma-separated resolutions, e.g. 16,32,64")
     p.add_argument("--segments", default="1", help="comma-separated segment counts (default 1)")
@@ -46,6 +47,9 @@ def register(subparsers) -> None:
     p.add_argument("--dask-timeout", type=float, default=10.0,
                    help="seconds to wait for a remote Dask scheduler (default 10)")
     p.add_argument("--timeout", type=float, help="seconds per run (a run past it is recorded as failed)")
+    p.add_argument("--condition-limit", type=int, default=2500, metavar="SIZE",
+                   help="compute cond(constraint Jacobian) densely up to max(n_var, n_con) = SIZE "
+                        "(default 2500; 0 disables)")
     p.add_argument("--json", metavar="PATH", help="write {\"runs\": [...]} here")
     p.add_argument("--table", metavar="PATH", help="write the Markdown table here")
     p.add_argument("--plot-dir", metavar="DIR", help="write the figures (PNG) here")
@@ -77,6 +81,8 @@ def main(args) -> int:
         raise UsageError("compare: --problem is required (see --list for the valid names)")
     if args.jobs < 1:
         raise UsageError(f"compare: --jobs must be >= 1, got {args.jobs}")
+    if args.condition_limit < 0:
+        raise UsageError(f"compare: --condition-limit must be >= 0, got {args.condition_limit}")
     if args.workers < 1:
         raise UsageError(f"compare: --workers must be >= 1, got {args.workers}")
     if args.timeout is not None and not args.timeout > 0:
@@ -95,6 +101,7 @@ def main(args) -> int:
                           params=params, reference=args.reference, jobs=args.jobs,
                           dask=args.dask, dask_workers=args.workers,
                           dask_connect_timeout=args.dask_timeout, timeout=args.timeout, quiet=args.quiet,
+                          condition_limit=args.condition_limit,
                           keep_trajectories=bool(args.plot_dir))
     except cmp.DaskConnectionError as exc:
         raise UsageError(str(exc)) from None

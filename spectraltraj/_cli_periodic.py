@@ -32,7 +32,8 @@ def register(subparsers) -> None:
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE[,VALUE...]",
                    help="problem parameter (repeatable)")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--harmonics", metavar="H", help="number of harmonics (M = 2H + 1 points)")
+    g.add_argument("--harmonics", metavar="H", help="number of harmonics, M = 2H + 1 points (default: "
+                   "the problem's grid, refined until the highest harmonic is below 1e-10)")
     g.add_argument("--points", metavar="M", help="number of collocation points (odd recommended)")
     p.add_argument("--continue", dest="cont", metavar="NAME=START:STOP",
                    help="pseudo-arclength continuation of NAME from START to STOP")
@@ -103,7 +104,8 @@ def run(args) -> int:
         if not (math.isfinite(a) and math.isfinite(b)) or a == b:
             raise UsageError(f"--continue needs finite START != STOP, got {a}:{b}")
         cont = (name, a, b)
-        params[name] = a
+        if name in valid:
+            params[name] = a
     steps = _positive_int(args.steps, "steps")
     try:
         problem = builder(**params)
@@ -114,6 +116,7 @@ def run(args) -> int:
         if cont[0] not in cnames:
             raise UsageError(f"cannot continue {cont[0]!r} for {args.problem}; valid: "
                              f"{', '.join(cnames) if cnames else '(none)'}")
+    user_grid = args.harmonics is not None or args.points is not None
     if args.harmonics is not None:
         M = 2 * _positive_int(args.harmonics, "harmonics") + 1
     elif args.points is not None:
@@ -128,7 +131,7 @@ def run(args) -> int:
         raise UsageError(str(exc)) from None
 
     if cont is None:
-        sol = find_orbit(problem, method)
+        sol = find_orbit(problem, method, refine=0 if user_grid else 2)
         if sol.success:
             try:
                 sol.floquet = floquet_multipliers(sol)
@@ -156,7 +159,7 @@ def run(args) -> int:
         print(f"{args.problem}: branch in {cont[0]} with {len(recs)} points, folds at "
               f"{[round(f, 6) for f in record['folds']]}" + ("" if ok else f"; FAILED: {br.reason}"))
         if args.plot and br.points:
-            br.plot(args.plot)
+            br.plot(args.plot, measure=problem.meta.get("branch_measure", "amplitude"))
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(_jsonable(record), fh, indent=1)

@@ -199,3 +199,15 @@ def test_user_problem_object_and_registered_builder_agree():
     assert b.pop("problem") == "di-user" and b.pop("params") == "distance=4.0"
     a.pop("problem"), a.pop("params")
     assert a == b
+
+
+def test_dask_local_matches_sequential_to_the_last_bit_on_a_slew():
+    # large enough (307 variables) for multithreaded BLAS to round differently than a
+    # single-threaded one: Dask workers must start with this process's BLAS settings
+    pytest.importorskip("distributed")
+    pytest.importorskip("problems.slew")
+    kw = dict(transcriptions="birkhoff:cgl", attitudes="matrix", nodes=[16], keep_trajectories=False)
+    seq = compare("bilimoria-wie", **kw)
+    par = compare("bilimoria-wie", dask="local", dask_workers=1, **kw)
+    assert strip_timings(par.runs[0]) == strip_timings(seq.runs[0])
+    assert seq.runs[0]["success"] and seq.runs[0]["jacobian_condition"] > 0

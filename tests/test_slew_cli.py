@@ -1,5 +1,6 @@
 """``spectraltraj slew`` via subprocess: exit codes, JSON record, bad input, forced failures."""
 import json
+import math
 import os
 import subprocess
 import sys
@@ -10,10 +11,15 @@ REQUIRED_KEYS = {"problem", "transcription", "grid", "attitude", "nodes", "segme
                  "status", "iterations", "solve_time_s", "max_defect", "final_attitude_error_deg"}
 
 
+#: the installed console script (``python -m spectraltraj.cli`` imports cli.py twice, as ``__main__``
+#: and as ``spectraltraj.cli``, so sub-commands' UsageError would not be caught there)
+SCRIPT = os.path.join(os.path.dirname(sys.executable), "spectraltraj")
+
+
 def _run(*args, cwd):
     env = dict(os.environ, MPLBACKEND="Agg")
-    return subprocess.run([sys.executable, "-m", "spectraltraj.cli", "slew", *args], capture_output=True,
-                          text=True, cwd=cwd, env=env, timeout=300)
+    return subprocess.run([SCRIPT, "slew", *args], capture_output=True, text=True, cwd=cwd, env=env,
+                          timeout=300)
 
 
 def test_default_bilimoria_wie_solves_and_writes_json_and_png(tmp_path):
@@ -56,7 +62,9 @@ def test_normalize_accepts_non_unit_quaternion(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     rec = json.loads((tmp_path / "q.json").read_text())
     assert rec["success"] and rec["problem"] == "rest-to-rest"
-    assert rec["final_attitude_error_deg"] < 1e-3
+    # interpreted as 90 deg about z: eigenaxis time 2 sqrt(pi/2) for J = I, |u| <= 1; optimum below it
+    assert rec["eigenaxis_tf"] == pytest.approx(2 * math.sqrt(math.pi / 2), rel=1e-12)
+    assert 0.9 * rec["eigenaxis_tf"] < rec["tf"] < rec["eigenaxis_tf"]
 
 
 @pytest.mark.parametrize("args", [["--max-iter", "1"], ["--tf-max", "3.0"]])

@@ -18,8 +18,8 @@ from __future__ import annotations
 import itertools
 from typing import Any, Callable, Optional
 
-from .execute import (RECORD_KEYS, TIMING_KEYS, DaskConnectionError, RunSettings, Target, execute_one,
-                      run_specs)
+from .execute import (RECORD_KEYS, TIMING_KEYS, DaskConnectionError, RunSettings, Target, connect_dask,
+                      execute_one, run_specs)
 from .registry import KINDS, Kind, ProblemEntry, check_params, get_problem, problem_names, register_problem
 from .report import SweepResult, attach_errors, markdown_table, strip_timings, write_json
 from .spec import RunSpec, parse_int_list, parse_name_list, parse_transcriptions
@@ -27,7 +27,7 @@ from .spec import RunSpec, parse_int_list, parse_name_list, parse_transcriptions
 __all__ = ["compare", "build_specs", "resolve_target", "SweepResult", "RunSpec", "RunSettings", "Target",
            "register_problem", "problem_names", "get_problem", "ProblemEntry", "Kind", "KINDS", "RECORD_KEYS",
            "TIMING_KEYS",
-           "DaskConnectionError", "execute_one", "run_specs", "markdown_table", "write_json",
+           "DaskConnectionError", "connect_dask", "execute_one", "run_specs", "markdown_table", "write_json",
            "strip_timings"]
 
 
@@ -76,26 +76,29 @@ def resolve_target(problem, params: Optional[dict] = None, kind: Optional[str] =
         Unknown name, parameter or kind (listing the valid ones).
     """
     params = dict(params or {})
+    is_object = not isinstance(problem, type) and (hasattr(problem, "functions") or hasattr(problem, "rotation"))
+    instance = None
     if isinstance(problem, str):
         entry = get_problem(problem)
         check_params(entry, params)
-        target = Target(entry.name, entry.kind, entry.builder, params, guess or entry.guess)
         if kind is not None and kind != entry.kind:
             raise ValueError(f"problem {entry.name!r} is of kind {entry.kind!r}, not {kind!r}")
-    elif callable(problem) and not hasattr(problem, "functions") and not hasattr(problem, "rotation"):
-        obj = problem(**params)
-        k = kind or _infer_kind(obj)
-        name = getattr(obj, "name", None) or getattr(problem, "__name__", "problem")
-        target = Target(str(name), k, problem, params, guess)
-        return target, obj
-    else:
+        target = Target(entry.name, entry.kind, entry.builder, params, guess or entry.guess)
+    elif is_object:
         if params:
             raise ValueError("`params` apply to a problem name or builder, not to a problem object")
-        k = kind or _infer_kind(problem)
-        target = Target(str(getattr(problem, "name", "problem")), k, _Fixed(problem), {}, guess)
+        target = Target(str(getattr(problem, "name", "problem")), kind or _infer_kind(problem),
+                        _Fixed(problem), {}, guess)
+    elif callable(problem):
+        instance = problem(**params)
+        name = getattr(instance, "name", None) or getattr(problem, "__name__", "problem")
+        target = Target(str(name), kind or _infer_kind(instance), problem, params, guess)
+    else:
+        raise ValueError(f"`problem` must be a registered name, a problem object or a builder, "
+                         f"got {type(problem).__name__}")
     if target.kind not in KINDS:
         raise ValueError(f"unknown kind {target.kind!r}; valid: {', '.join(KINDS)}")
-    return target, target.build()
+    return target, (target.build() if instance is None else instance)
 
 
 def build_specs(target: Target, instance, transcriptions=None, nodes=None, attitudes=None,

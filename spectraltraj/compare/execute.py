@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing as mp
+import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -21,7 +22,7 @@ import numpy as np
 from .registry import KINDS
 from .spec import RunSpec
 
-__all__ = ["Target", "RunSettings", "execute_one", "run_specs", "DaskConnectionError", "RECORD_KEYS",
+__all__ = ["Target", "RunSettings", "execute_one", "run_specs", "connect_dask", "DaskConnectionError", "RECORD_KEYS",
            "TIMING_KEYS"]
 
 #: the record keys every run carries, in this order (kind-specific extras follow)
@@ -267,14 +268,43 @@ def _run_pool(target, specs, settings, jobs, on_done):
 
 
 # ----------------------------------------------------------------------------- dask
-def _dask_client(address: str, connect_timeout: float, n_workers: int = 2):
-    """A connected ``distributed.Client`` (and the LocalCluster it started, if any)."""
+_BLAS_ENV = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+
+
+def connect_dask(address: str, connect_timeout: float = 5.0, n_workers: int = 2):
+    """Connect to a Dask scheduler, or start a LocalCluster for ``address="local"``.
+
+    Parameters
+    ----------
+    address : str
+        ``"tcp://host:port"`` / ``"host:port"``, or ``"local"``: ``n_workers`` single-threaded
+        worker processes that start with this process's BLAS/OpenMP thread settings.
+    connect_timeout : float
+        Seconds to wait for a remote scheduler.
+
+    Returns
+    -------
+    (distributed.Client, LocalCluster or None)
+        Close both when done.
+
+    Raises
+    ------
+    DaskConnectionError
+        The extra is not installed or the scheduler cannot be reached (one line naming the address).
+    """
     try:
         from distributed import Client, LocalCluster
     except ImportError:
         raise DaskConnectionError("--dask needs the optional extra: pip install 'spectraltraj[distributed]'") from None
     if address == "local":
-        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=None)
+        # Workers start with this process's BLAS/OpenMP thread settings (Dask's default is one
+        # thread): dense linear algebra then rounds alike and records match the sequential run
+        # to the last bit.
+        import dask
+        env = {f"distributed.nanny.pre-spawn-environ.{k}": os.environ.get(k, "") for k in _BLAS_ENV}
+        with dask.config.set(env):
+            cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
         return Client(cluster), cluster
     if "://" not in address and ":" not in address:
         raise DaskConnectionError(f"cannot reach Dask scheduler at {address!r}: expected HOST:PORT, "
@@ -290,7 +320,7 @@ def _run_dask(target, specs, settings, address, on_done, connect_timeout, n_work
     if hasattr(address, "submit"):  # an existing Client
         client, cluster = address, None
     else:
-        client, cluster = _dask_client(address, connect_timeout, n_workers)
+        client, cluster = connect_dask(address, connect_timeout, n_workers)
     try:
         from distributed import as_completed
         futures = {client.submit(execute_one, target, spec, settings, pure=False): i

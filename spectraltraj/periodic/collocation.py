@@ -207,6 +207,8 @@ class Transcription:
             raise ValueError("`problem` is not marked periodic (set problem.periodic = True)")
         if problem.nu and method.solver != "ipopt":
             raise ValueError("controls (periodic optimal control) need solver='ipopt'")
+        if problem.nu and problem.meta.get("attitude_axis") is not None:
+            raise ValueError("controls with a precessing attitude are not supported")
         self.problem = problem
         self.method = method
         M = self.M = method.points
@@ -238,6 +240,8 @@ class Transcription:
 
         # unknown layout
         sizes = [("X", M * nx)]
+        if problem.nu:
+            sizes.append(("U", M * problem.nu))
         if self.has_att:
             sizes.append(("A", M * (9 if self.att_kind == "matrix" else 4)))
         if method.form == "birkhoff":
@@ -278,7 +282,7 @@ class Transcription:
         xi = 2 * np.pi * np.arange(M) / M
         t = pr.t0_value + c * ca.DM(xi).T  # (1, M)
         P = ca.repmat(p, 1, M)
-        U = S.zeros(pr.nu, M)
+        U = ca.reshape(z[sl["U"]], pr.nu, M) if pr.nu else S.zeros(0, M)
         if self.has_att:
             A = z[sl["A"]]
             if self.att_kind == "matrix":
@@ -348,6 +352,12 @@ class Transcription:
         self.residual = ca.Function("hb_residual", [z, pfix, xref], [r])
         self.jacobian = ca.Function("hb_jacobian", [z, pfix, xref], [ca.jacobian(r, z), ca.jacobian(r, pfix)])
         self._F = ca.Function("hb_F", [z, pfix], [F, T, p, Rn])
+        # cost (periodic optimal control): trapezoid rule = spectral quadrature over the span
+        Lj = fns.lagrange.map(M)(X, U, P, t, Rn)
+        cost = c * 2 * np.pi / M * ca.sum2(Lj) + fns.mayer(x0, x0, pr.t0_value, pr.t0_value + T, p, R0, R0)
+        gp = fns.path.map(M)(X, U, P, t, Rn)
+        self.n_path = int(gp.numel())
+        self._cost = ca.Function("hb_cost", [z, pfix], [cost, ca.vec(gp)])
         self._Dh = Dh
 
     def _depends_on_t(self) -> bool:
@@ -471,22 +481,34 @@ class Transcription:
         (objective: the problem's cost, or 0 for a feasibility problem)."""
         pfix = self.pfix_value if pfix is None else pfix
         xref = self.xref_value if xref is None else xref
-        pr = self.problem
-        F, T, p, Rn = self._F(self.z_sym, pfix)
-        obj = 0
-        if self.problem.nu:
-            raise NotImplementedError("periodic optimal control with controls is not implemented")
-        nlp = {"x": self.z_sym, "f": obj, "g": self.residual(self.z_sym, pfix, xref)}
-        S = ca.nlpsol("hb", "ipopt", nlp, {"print_time": False, "ipopt.print_level": 0,
-                                           "ipopt.tol": self.method.tol, "ipopt.max_iter": 500})
+        pr, M = self.problem, self.M
+        obj, gpath = self._cost(self.z_sym, pfix)
+        g = ca.vertcat(self.residual(self.z_sym, pfix, xref), gpath)
+        nlp = {"x": self.z_sym, "f": obj, "g": g}
+        S = ca.nlpsol("hb", "ipopt", nlp, {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+                                           "ipopt.tol": min(self.method.tol, 1e-8), "ipopt.max_iter": 1000})
         lbx = -np.inf * np.ones(self.nz)
         ubx = np.inf * np.ones(self.nz)
+        sl = self.slices
+        lbx[sl["X"]], ubx[sl["X"]] = np.tile(pr.x_lower, M), np.tile(pr.x_upper, M)
+        if pr.nu:
+            lbx[sl["U"]], ubx[sl["U"]] = np.tile(pr.u_lower, M), np.tile(pr.u_upper, M)
         if self.free_T:
-            lbx[self.slices["T"]], ubx[self.slices["T"]] = pr.tf_bounds
-        out = S(x0=z0, lbx=lbx, ubx=ubx, lbg=0, ubg=0)
+            lbx[sl["T"]], ubx[sl["T"]] = pr.tf_bounds
+        if self.free_params:
+            lbx[sl["pf"]] = np.concatenate([v.lower for v in self.free_params])
+            ubx[sl["pf"]] = np.concatenate([v.upper for v in self.free_params])
+        lbg = np.r_[np.zeros(self.nr), np.tile(self.fns.path_lower, M)]
+        ubg = np.r_[np.zeros(self.nr), np.tile(self.fns.path_upper, M)]
+        out = S(x0=z0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         z = np.asarray(out["x"]).ravel()
         r = np.asarray(self.residual(z, pfix, xref)).ravel()
+        if self.n_path:  # path-constraint violation counts as residual
+            gv = np.asarray(self._cost(z, pfix)[1]).ravel()
+            viol = np.maximum(np.tile(self.fns.path_lower, M) - gv, gv - np.tile(self.fns.path_upper, M))
+            r = np.r_[r, np.maximum(viol, 0.0)]
         st = S.stats()
+        self.last_objective = float(out["f"])
         return z, float(np.max(np.abs(r))), int(st.get("iter_count", -1)), st.get("return_status", "?")
 
     def solve(self, z0, pfix=None, xref=None, verify=True) -> "PeriodicSolution":

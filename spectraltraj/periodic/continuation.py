@@ -8,6 +8,7 @@ parameter) are continued along their solution curve in ``y = (z, lam)``:
   in the scaled norm ``|y|^2 = sum_X z^2 / M + sum_rest z^2 + lam^2``, oriented along the
   previous tangent (first: towards ``stop``);
 * predictor ``y + ds v``; corrector: Newton on ``r = 0`` and ``v . (y - y_pred) = 0``;
+* grid refinement (M -> 2M + 1) when a point fails its re-integration check;
 * step control: ``ds`` grows by 1.5 after a fast corrector (<= 3 iterations), shrinks by 0.7
   after a slow one and is halved after a failure (down to ``ds_min``);
 * folds: sign change of the ``lam`` component of the tangent between two points;
@@ -70,15 +71,20 @@ class Branch:
     def records(self) -> list:
         return [p.to_dict() for p in self.points]
 
-    def plot(self, path=None, ax=None, ylabel="amplitude max |x1|"):
-        """Branch plot: amplitude against the parameter, stable parts solid, unstable dashed,
-        folds marked."""
+    def plot(self, path=None, ax=None, measure: str = "amplitude"):
+        """Branch plot: ``measure`` ("amplitude": max |x_k| with k = meta['amplitude_state'],
+        or "period") against the parameter; stable parts solid, unstable dashed, folds marked."""
         import matplotlib
         import matplotlib.pyplot as plt
         own = ax is None
         if own:
             fig, ax = plt.subplots(figsize=(6, 4))
-        lam, amp, st = self.values, self.amplitudes, self.stable
+        lam, st = self.values, self.stable
+        if measure == "period":
+            amp, ylabel = np.array([p.period for p in self.points]), "period"
+        else:
+            k = int(self.points[0].problem.meta.get("amplitude_state", 0)) if self.points else 0
+            amp, ylabel = self.amplitudes, f"amplitude max |x{k + 1}|"
         first = {True: True, False: True}
         i = 0
         while i < len(lam):
@@ -117,7 +123,7 @@ def _stability(sol: PeriodicSolution, how: Optional[str]):
 def continuation(problem, parameter: str, start: float, stop: float,
                  method: Optional[FourierCollocation] = None, guess=None, steps: int = 40,
                  ds: Optional[float] = None, ds_max: Optional[float] = None, max_points: Optional[int] = None,
-                 stability: Optional[str] = "hill", max_corrector: int = 8) -> Branch:
+                 stability: Optional[str] = "hill", max_corrector: int = 8, refine: int = 2) -> Branch:
     """Continue a periodic solution of ``problem`` in ``parameter`` from ``start`` to ``stop``.
 
     Parameters
@@ -137,6 +143,9 @@ def continuation(problem, parameter: str, start: float, stop: float,
         How the multipliers of every point are computed (Hill's method needs no
         integration; every point is still re-integrated once to verify its closure).
     max_corrector : int
+    refine : int
+        How many times the grid may be refined (M -> 2M + 1) when a new point does not
+        pass verification.
 
     Returns
     -------
@@ -191,6 +200,7 @@ def continuation(problem, parameter: str, start: float, stop: float,
     xref = first.x.ravel().copy()
     v_prev = None
     reason = None
+    refinements = 0
     tol = method.tol
 
     def full(y, xref):
@@ -262,9 +272,35 @@ def continuation(problem, parameter: str, start: float, stop: float,
         sol = tr.unpack(yc[:-1], pf, residual=float(np.max(np.abs(r))), iterations=it, status="converged",
                         success=True, reason=None, solve_time=0.0)
         sol.verify()
+        v_orient = v
+        if not sol.success and refinements < refine:
+            # the grid no longer resolves the orbit: refine it (M -> 2M + 1) and re-solve here
+            finer = FourierCollocation(points=2 * tr.M + 1, form=method.form, attitude=method.attitude,
+                                       tol=method.tol, max_iter=method.max_iter, verify_tol=method.verify_tol)
+            tr2 = finer.transcribe(problem, fixed={parameter: float(yc[-1])})
+            z2 = tr2.initial_guess(sol)
+            z2, res2, _, st2 = tr2.newton(z2, pfix=tr2.pfix_value, xref=tr2.xref_value)
+            if st2 == "converged":
+                refinements += 1
+                tr, M = tr2, tr2.M
+                pfix = tr2.pfix_value.copy()
+                w = np.ones(tr.nz + 1)
+                w[tr.slices["X"]] = 1.0 / M
+                if "A" in tr.slices:
+                    w[tr.slices["A"]] = 1.0 / M
+                sq = np.sqrt(w)
+                sol = tr.unpack(z2, pfix, residual=res2, iterations=it, status="converged", success=True,
+                                reason=None, solve_time=0.0)
+                sol.verify()
+                yc = np.r_[z2, yc[-1]]
+                y = yc.copy()
+                v_orient = np.zeros(tr.nz + 1)
+                v_orient[-1] = np.sign(v[-1]) or 1.0
         sol.extra["parameter_value"] = float(yc[-1])
-        v_new = tangent(yc, sol.x.ravel(), v)
-        fold = bool(np.sign(v_new[-1]) != np.sign(v[-1]) and abs(v[-1]) > 0)
+        v_new = tangent(yc, sol.x.ravel(), v_orient)
+        if v_new @ v_orient < 0:
+            v_new = -v_new
+        fold = bool(np.sign(v_new[-1]) != np.sign(v[-1]) and abs(v[-1]) > 0 and v_orient is v)
         sol.extra["fold"] = fold
         _stability(sol, stability)
         if fold:
@@ -288,9 +324,10 @@ def continuation(problem, parameter: str, start: float, stop: float,
 
 
 def find_orbit(problem, method: Optional[FourierCollocation] = None, guess=None, steps: int = 20,
-               refine: int = 2):
+               refine: int = 2, tail_tol: float = 1e-10):
     """Solve directly; if Newton converged but the orbit does not close, refine the grid
-    (M -> 2M + 1, at most ``refine`` times); if it still fails and
+    (M -> 2M + 1, at most ``refine`` times; also while the relative size of the highest
+    harmonic exceeds ``tail_tol``); if it still fails and
     ``problem.meta['homotopy'] = (name, value)`` is given, continue the orbit from
     ``name = value`` (e.g. the circular orbit) to the requested value.
 
@@ -301,8 +338,10 @@ def find_orbit(problem, method: Optional[FourierCollocation] = None, guess=None,
     """
     method = method or FourierCollocation(points=int(problem.meta.get("default_points", 33)))
     sol = method.solve(problem, guess=guess)
-    for _ in range(refine):  # converged but not closing: the grid is too coarse
-        if sol.success or sol.status != "converged" or problem.meta.get("no_orbit"):
+    for _ in range(refine):  # converged but not closing, or a large spectral tail: too coarse
+        if sol.status != "converged" or problem.meta.get("no_orbit"):
+            break
+        if sol.success and sol.spectral_tail <= tail_tol:
             break
         finer = FourierCollocation(points=2 * sol.points + 1, form=method.form, attitude=method.attitude,
                                    solver=method.solver, tol=method.tol, max_iter=method.max_iter,

@@ -1,0 +1,154 @@
+"""Harmonic balance (FourierCollocation + Newton) against single shooting (solve_ivp DOP853 +
+scipy fsolve / least_squares), both started from the same guess.
+
+For every case the reference is computed first (HB on a fine grid, checked against a
+tight-tolerance shooting solve); then each method is run on a ladder of resolutions
+(HB: number of points M; shooting: integrator tolerance) and the cheapest run whose
+result is within 1e-10 of the reference is timed (best of 3).  Accuracy: the period for
+autonomous cases, max |x(0) - x_ref(0)| for the forced Duffing response (its period is
+known).  Writes section "periodic" of docs/benchmarks.md.
+
+    MPLBACKEND=Agg python scripts/bench_periodic.py
+"""
+from __future__ import annotations
+
+import pathlib
+import sys
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.optimize import fsolve, least_squares
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from _benchdoc import write_section  # noqa: E402
+
+from problems.periodic import _rhs_numeric, cr3bp_lyapunov, duffing, jacobi_constant, vanderpol  # noqa: E402
+from spectraltraj.periodic import FourierCollocation  # noqa: E402
+
+TARGET = 1e-10
+RTOLS = [1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13]
+
+
+def best_time(fn, repeat=3):
+    best, out = np.inf, None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+# ------------------------------------------------------------------ single shooting (baseline)
+def shoot(case, rtol):
+    pr = case["problem"]
+    rhs = _rhs_numeric(pr)
+    x0 = np.asarray(pr.meta["guess_state"](np.array([0.0])), float)[0]
+    T0 = float(pr.meta["period_guess"])
+    flow = lambda x, T: solve_ivp(rhs, (0.0, T), x, method="DOP853", rtol=rtol, atol=rtol).y[:, -1]
+    kind = case["kind"]
+    if kind == "forced":
+        T = 2 * np.pi / pr.meta["param_values"]["Omega"]
+        x = fsolve(lambda x: flow(x, T) - x, x0, xtol=1e-13)
+        return {"x0": x, "period": T}
+    fix = case["fix"]
+    free = [i for i in range(len(x0)) if i != fix]
+
+    def state(zz):
+        x = x0.copy()
+        x[free] = zz[:-1]
+        return x
+    if kind == "autonomous":
+        zz = fsolve(lambda zz: flow(state(zz), zz[-1]) - state(zz), np.r_[x0[free], T0], xtol=1e-13)
+    else:  # conservative: prescribed Jacobi constant, overdetermined -> least squares
+        C = pr.meta["param_values"]["jacobi"]
+        mu = pr.meta["mu"]
+        res = lambda zz: np.r_[flow(state(zz), zz[-1]) - state(zz), jacobi_constant(state(zz), mu) - C]
+        zz = least_squares(res, np.r_[x0[free], T0], xtol=1e-15, ftol=1e-15, gtol=1e-15).x
+    return {"x0": state(zz), "period": float(zz[-1])}
+
+
+def hb(case, M):
+    s = FourierCollocation(points=M).solve(case["problem"], verify=False)
+    return {"x0": s.x[0], "period": s.period, "status": s.status}
+
+
+def error(case, out, ref):
+    if case["kind"] == "forced":
+        return float(np.max(np.abs(out["x0"] - ref["x0"])))
+    return abs(out["period"] - ref["period"]) / ref["period"]
+
+
+CASES = [
+    {"name": "Van der Pol mu=1", "problem": vanderpol(1.0), "kind": "autonomous", "fix": 1,
+     "ladder": [21, 25, 29, 33, 37, 41, 45, 51, 61]},
+    {"name": "Van der Pol mu=3", "problem": vanderpol(3.0), "kind": "autonomous", "fix": 1,
+     "ladder": [61, 81, 101, 121, 141, 161, 201, 241]},
+    {"name": "Duffing Omega=1.2 (upper)", "problem": duffing(Omega=1.2, branch="upper"), "kind": "forced",
+     "ladder": [13, 15, 17, 19, 21, 25, 31]},
+    {"name": "CR3BP L1 Lyapunov C=3.15", "problem": cr3bp_lyapunov(jacobi=3.15), "kind": "conservative",
+     "fix": 1, "ladder": [31, 41, 51, 61, 71, 81]},
+]
+
+
+def reference(case):
+    fine = 2 * case["ladder"][-1] + 1
+    s = FourierCollocation(points=fine).solve(case["problem"])
+    ref = {"x0": s.x[0], "period": s.period}
+    chk = shoot(case, 1e-13)
+    agree = error(case, chk, ref)
+    return ref, agree, s.success
+
+
+def run_case(case):
+    ref, agree, ok = reference(case)
+    row = {"name": case["name"], "agree": agree, "ref_ok": ok}
+    for M in case["ladder"]:
+        out = hb(case, M)
+        if out["status"] == "converged" and error(case, out, ref) < TARGET:
+            t, out = best_time(lambda: hb(case, M))
+            row["hb"] = (t, M, error(case, out, ref))
+            break
+    for rtol in RTOLS:
+        try:
+            out = shoot(case, rtol)
+        except Exception:  # pragma: no cover
+            continue
+        if error(case, out, ref) < TARGET:
+            t, out = best_time(lambda: shoot(case, rtol))
+            row["shoot"] = (t, rtol, error(case, out, ref))
+            break
+    return row
+
+
+def main():
+    rows = []
+    for case in CASES:
+        r = run_case(case)
+        rows.append(r)
+        print(r, flush=True)
+    lines = ["Time to reach 1e-10 accuracy (period, relative; Duffing: initial state), best of 3, same "
+             "guess for both methods. HB = `FourierCollocation(points=M)` + sparse Newton (includes "
+             "building the CasADi functions); shooting = `solve_ivp(DOP853)` + `fsolve` (CR3BP: "
+             "`least_squares` with the Jacobi-constant residual), loosest integrator tolerance "
+             "that reaches the target.", "",
+             "| case | HB points | HB time [s] | HB error | shooting rtol | shooting time [s] | shooting error "
+             "| shooting / HB | ref check |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        h, s = r.get("hb"), r.get("shoot")
+        hs = f"{h[1]} | {h[0]:.3f} | {h[2]:.1e}" if h else "not reached | - | -"
+        ss = f"{s[1]:.0e} | {s[0]:.3f} | {s[2]:.1e}" if s else "not reached | - | -"
+        ratio = f"{s[0] / h[0]:.1f}x" if h and s else "-"
+        lines.append(f"| {r['name']} | {hs} | {ss} | {ratio} | {r['agree']:.1e} |")
+    lines += ["", "`ref check`: the fine-grid HB reference against shooting at rtol 1e-13.",
+              "", "Command: `MPLBACKEND=Agg python scripts/bench_periodic.py`"]
+    text = "\n".join(lines)
+    print(text)
+    write_section("periodic", "## periodic: harmonic balance vs single shooting\n\n" + text + "\n\n" + NOTES)
+
+
+NOTES = ""
+
+if __name__ == "__main__":
+    main()

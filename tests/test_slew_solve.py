@@ -1,0 +1,179 @@
+"""Minimum-time slews solved end to end: Bilimoria-Wie, analytic eigenaxis solutions, Pontryagin checks,
+and every slew problem through every compatible transcription against one answer (rockit's pattern)."""
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from problems import slew
+from spectraltraj.kinematics import log_so3
+from spectraltraj.ocp import BirkhoffPS, LagrangePS, solve
+
+TRANSCRIPTIONS = {"birkhoff": BirkhoffPS, "lagrange": LagrangePS}
+
+#: Independent answers: separated Hermite-Simpson with quaternion states (scripts/bench_slew.py,
+#: ``hermite_simpson(problem, K, eigenaxis_guess(problem))``) at K = 200 and 400 intervals; the
+#: two agree to < 2e-5 (motion-to-rest: K = 200 only). Bilimoria-Wie: the published optimum.
+REFERENCE_TF = {
+    "bilimoria-wie": slew.BILIMORIA_WIE_TF,
+    "rest-to-rest-full-inertia": 2.78030,
+    "motion-to-rest": 2.24281,
+    "rest-to-rest-rate-limited": 2.59388,
+    "rest-to-rest-keep-out": 2.42341,
+}
+
+
+@pytest.fixture(autouse=True)
+def _quiet():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        yield
+
+
+def _angle_deg(Ra, Rb):
+    return math.degrees(float(np.linalg.norm(np.asarray(log_so3(np.asarray(Ra).T @ np.asarray(Rb))))))
+
+
+_CACHE = {}
+
+
+def _solve(name, kind, attitude, nodes, segments, warm=True):
+    """Solve catalogue problem ``name``, warm-started from a coarse Birkhoff/quaternion solution."""
+    key = (name, kind, attitude, nodes, segments, warm)
+    if key not in _CACHE:
+        problem = slew.catalog()[name]()
+        guess = slew.eigenaxis_guess(problem)
+        if warm:
+            guess = _solve(name, "birkhoff", "quaternion", 24, 1, warm=False)[1]
+        tr = TRANSCRIPTIONS[kind](grid="cgl", nodes=nodes, segments=segments, attitude=attitude)
+        _CACHE[key] = (problem, solve(problem, tr, guess=guess))
+    return _CACHE[key]
+
+
+@pytest.mark.parametrize("attitude", ["quaternion", "matrix", "velocity"])
+def test_bilimoria_wie_final_time(attitude):
+    """|t_f - 3.2430| < 2e-3 (Bilimoria & Wie 1993) with 4 segments of degree 12, Birkhoff."""
+    problem, sol = _solve("bilimoria-wie", "birkhoff", attitude, 12, 4)
+    assert sol.success, sol.status
+    assert abs(sol.tf - 3.2430) < 2e-3
+    assert sol.tf < problem.meta["eigenaxis_tf"] - 0.25  # the nutating optimum, not the eigenaxis
+    assert _angle_deg(sol.R[-1], problem.attitude_state.final) < 1e-6
+    assert _angle_deg(sol.R[0], np.eye(3)) < 1e-6
+
+
+def test_bilimoria_wie_lagrange_quaternion():
+    problem, sol = _solve("bilimoria-wie", "lagrange", "quaternion", 20, 2)
+    assert sol.success, sol.status
+    assert abs(sol.tf - 3.2430) < 2e-3
+
+
+def test_symmetric_eigenaxis_guess_stays_on_eigenaxis_solution():
+    """Why the guess is perturbed: from the unperturbed guess IPOPT returns the eigenaxis time 2 sqrt(pi)."""
+    problem = slew.bilimoria_wie()
+    sol = solve(problem, LagrangePS(nodes=10, segments=2), guess=slew.eigenaxis_guess(problem, perturbation=0.0))
+    assert sol.success, sol.status
+    assert sol.tf == pytest.approx(2 * math.sqrt(math.pi), abs=1e-6)
+    np.testing.assert_allclose(sol.u[:, :2], 0.0, atol=1e-8)  # no torque off the eigenaxis
+
+
+@pytest.mark.parametrize("kind", [
+    pytest.param("birkhoff", marks=pytest.mark.xfail(
+        strict=True, reason="core: BirkhoffPS with segments=2 stops at Maximum_Iterations_Exceeded on this "
+                            "smooth problem (LagrangePS converges in ~80 iterations)")),
+    "lagrange",
+])
+def test_rest_to_rest_principal_axis_reintegration(kind):
+    """Rotation about a principal axis from the symmetric guess: the eigenaxis solution, analytic.
+
+    J = diag(1, 2, 3), 2 rad about z, |u| <= (0.5, 0.5, 0.7): the body-z manoeuvre is bang-bang with
+    acceleration 0.7/3 and t_f = 2 sqrt(2 / (0.7/3)); with 2 segments the switch sits on the knot, the
+    solution is smooth per segment and re-integration (DOP853, rtol 1e-10) reproduces it.
+    """
+    problem = slew.rest_to_rest((1.0, 2.0, 3.0), axis=(0, 0, 1), angle=2.0, umax=(0.5, 0.5, 0.7))
+    sol = solve(problem, TRANSCRIPTIONS[kind](nodes=10, segments=2),
+                guess=slew.eigenaxis_guess(problem, perturbation=0.0), ipopt_options={"max_iter": 300})
+    assert sol.success, sol.status
+    assert sol.tf == pytest.approx(2 * math.sqrt(2.0 / (0.7 / 3.0)), rel=1e-7)
+    ver = sol.verify()
+    assert ver["final_attitude_error_deg"] < 1e-6
+    assert ver["max_defect"] < 1e-7
+    assert ver["max_attitude_defect_deg"] < 1e-6
+
+
+def _switching_check(problem, sol):
+    lam = sol.costates[:, problem.state_slice("w")]
+    sig = slew.switching_functions(problem, lam)
+    umax = np.asarray(problem.meta["slew"]["umax"])
+    checked = 0
+    for i in range(3):
+        sat = (np.abs(sol.u[:, i]) > 0.999 * umax[i]) & (np.abs(sig[:, i]) > 0.05 * np.abs(sig[:, i]).max())
+        # Pontryagin: u_i = -umax_i sign(sigma_i)
+        np.testing.assert_array_equal(np.sign(sol.u[sat, i]), -np.sign(sig[sat, i]))
+        checked += int(sat.sum())
+        # every sign change of the saturated control lies between consecutive zero crossings of sigma
+        crossings = np.flatnonzero(np.diff(np.sign(sig[:, i])) != 0)
+        switches = np.flatnonzero(np.diff(np.sign(sol.u[:, i])) != 0)
+        assert len(crossings) == len(switches)
+    assert checked > 0.8 * sol.u.size
+
+
+def _xfail(reason):
+    return pytest.mark.xfail(strict=True, reason=reason)
+
+
+_H_OSC = "core: Hamiltonian from the covector mapping oscillates node to node ({})"
+
+
+@pytest.mark.parametrize("kind, attitude", [
+    ("birkhoff", "quaternion"),
+    pytest.param("birkhoff", "matrix", marks=_xfail(_H_OSC.format("matrix attitude costate, |H+1| up to 3.8"))),
+    pytest.param("lagrange", "quaternion", marks=_xfail(_H_OSC.format("Lagrange costates, |H+1| up to 40"))),
+    pytest.param("lagrange", "matrix", marks=_xfail(_H_OSC.format("Lagrange costates, |H+1| up to 16"))),
+])
+def test_bilimoria_wie_hamiltonian_constant(kind, attitude):
+    """Min-time with free t_f and cost t_f: H = -1 along the optimal trajectory (transversality)."""
+    nodes, segments = (12, 4) if kind == "birkhoff" else (20, 2)
+    problem, sol = _solve("bilimoria-wie", kind, attitude, nodes, segments)
+    assert sol.success
+    assert np.max(np.abs(sol.hamiltonian + 1.0)) < 0.03
+
+
+@pytest.mark.parametrize("kind, attitude", [
+    ("birkhoff", "quaternion"),
+    ("birkhoff", "matrix"),
+    ("lagrange", "quaternion"),
+    pytest.param("lagrange", "matrix", marks=_xfail("core: Lagrange/matrix rate costates change sign away "
+                                                   "from the torque switches")),
+])
+def test_bilimoria_wie_switching_functions(kind, attitude):
+    """Switching functions J^{-T} lambda_w: u_i = -umax sign(sigma_i), one zero crossing per torque switch."""
+    nodes, segments = (12, 4) if kind == "birkhoff" else (20, 2)
+    problem, sol = _solve("bilimoria-wie", kind, attitude, nodes, segments)
+    assert sol.success
+    _switching_check(problem, sol)
+
+
+CASES = [(name, kind, att) for name in REFERENCE_TF for kind in TRANSCRIPTIONS
+         for att in ("quaternion", "matrix")] + [("rest-to-rest-keep-out", "birkhoff", "velocity"),
+                                                 ("motion-to-rest", "birkhoff", "velocity")]
+
+
+@pytest.mark.parametrize("name, kind, attitude", CASES)
+def test_every_slew_through_every_transcription(name, kind, attitude):
+    """One answer per problem (independent Hermite-Simpson / literature), every transcription agrees."""
+    problem, sol = _solve(name, kind, attitude, 12, 2)
+    assert sol.success, sol.status
+    assert sol.tf == pytest.approx(REFERENCE_TF[name], rel=1e-2)
+    assert _angle_deg(sol.R[-1], problem.attitude_state.final) < 1e-6
+    np.testing.assert_allclose(sol.x[-1], 0.0, atol=1e-8)  # at rest
+    np.testing.assert_allclose(sol.x[0], problem.meta["slew"]["initial_rate"], atol=1e-8)
+    umax = np.asarray(problem.meta["slew"]["umax"])
+    assert np.all(np.abs(sol.u) <= umax + 1e-7)
+    data = problem.meta["slew"]
+    if data["rate_max"] is not None:
+        assert np.all(np.abs(sol.x) <= np.asarray(data["rate_max"]) + 1e-7)
+    for b, s, alpha in data["keep_out"]:  # the cone is respected at the nodes and is active
+        sep = np.degrees(np.arccos(np.clip(np.einsum("nij,j,i->n", sol.R, b, s), -1, 1)))
+        assert sep.min() > math.degrees(alpha) - 1e-5
+        assert sep.min() < math.degrees(alpha) + 1e-3
