@@ -75,7 +75,10 @@ def main(argv=None) -> int:
                f"| dask local, 2 workers: sweep | {t_dask:.1f} | {t_dask / t_seq:.2f} | {t_seq / t_dask:.2f}x |\n"
                f"| dask local, 2 workers: sweep + cluster start-up ({t_start:.1f} s) | {t_dask + t_start:.1f} | "
                f"{(t_dask + t_start) / t_seq:.2f} | {t_seq / (t_dask + t_start):.2f}x |\n"
-               f"\nLongest single run: {max(r['wall_time_s'] for r in seq.runs):.1f} s of {busy:.1f} s in all "
+               f"\nSum of the per-run wall times: sequential {busy:.1f} s, on the Dask workers "
+               f"{sum(r['wall_time_s'] for r in par.runs):.1f} s (a ratio near 1 means each worker had a core "
+               f"to itself; near 2, the two workers shared one).\n"
+               f"Longest single run: {max(r['wall_time_s'] for r in seq.runs):.1f} s of {busy:.1f} s in all "
                f"(a 2-worker sweep cannot beat max(longest run, total / 2) = "
                f"{max(max(r['wall_time_s'] for r in seq.runs), busy / 2):.1f} s).\n")
     print()
@@ -88,7 +91,9 @@ def main(argv=None) -> int:
             print(f"wrote {p}")
     if not args.no_doc:
         from _benchdoc import write_section
-        cmd = "python scripts/bench_compare.py" + (" --quick" if args.quick else "") + (
+        envs = "".join(f"{k}={os.environ[k]} " for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+                       if k in os.environ)
+        cmd = envs + "python scripts/bench_compare.py" + (" --quick" if args.quick else "") + (
             f" --nodes {args.nodes}" if args.nodes else "")
         text = (f"Command: `{cmd}` (machine: {os.cpu_count()} logical cores, shared; 1-minute load "
                 f"average {load0:.1f} before, {load1:.1f} after).\n\n"

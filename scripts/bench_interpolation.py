@@ -63,8 +63,10 @@ def main(argv=None):
             ev = interpolate(basis, R).evaluate(eta)
             return ev.rotation, ev.angular_velocity
 
-        def weights():
-            return basis.interpolation_matrix(eta), basis.interpolation_matrix(eta, derivative=1)
+        def dense():  # the same interpolant through the dense basis-layer weight matrices
+            from spectraltraj.interpolation.schemes import matrix_kernel
+            return matrix_kernel(R, basis.interpolation_matrix(eta),
+                                 basis.interpolation_matrix(eta, derivative=1))
 
         def scipy_R():
             return RotationSpline(x, Rotation.from_matrix(R))(eta).as_matrix()
@@ -75,26 +77,30 @@ def main(argv=None):
 
         ours_R(), scipy_R()  # warm caches (basis operators, imports)
         t = {k: best(f, args.repeat) for k, f in
-             [("ours_R", ours_R), ("ours_Rw", ours_Rw), ("weights", weights),
+             [("ours_R", ours_R), ("ours_Rw", ours_Rw), ("dense", dense),
               ("scipy_R", scipy_R), ("scipy_Rw", scipy_Rw)]}
         err_ours = float(np.abs(ours_R() - exact).max())
         err_scipy = float(np.abs(scipy_R() - exact).max())
         rows.append((type(basis).__name__, t, err_ours, err_scipy))
 
-    lines = [f"Matrix-metric interpolant (`interpolate(basis, R)`, polar factors by batched SVD) of "
+    lines = [f"Matrix-metric interpolant (`interpolate(basis, R)`: weighted sums by Chebyshev "
+             f"recurrence / `scipy.interpolate.BSpline` on the basis coefficients, polar factors "
+             f"by the batched scaled Newton iteration) of "
              f"N = {n} helix frames evaluated at {m} points, against "
              f"`scipy.spatial.transform.RotationSpline` (cubic in rotation vectors) on the same "
              f"data, same process, best of {args.repeat}. Build + evaluate each time.", "",
              "| basis | quantity | ours [points/s] | scipy [points/s] | ours / scipy | "
-             "weights I_k, I_k' (basis layer) [s] | max error ours | max error scipy |",
+             "ours via dense I_k, I_k' matrices [points/s] | max error ours | max error scipy |",
              "|---|---|---|---|---|---|---|---|"]
     for name, t, eo, es in rows:
         for q, ko, ks in (("R", "ours_R", "scipy_R"), ("R and ω", "ours_Rw", "scipy_Rw")):
             lines.append(f"| {name} | {q} | {m / t[ko]:.3g} | {m / t[ks]:.3g} | "
-                         f"{t[ks] / t[ko]:.2f} | {t['weights']:.3f} | {eo:.1e} | {es:.1e} |")
-    lines += ["", "The weight matrices (dense (m, N) cardinal functions from `spectraltraj.basis`) "
-              "dominate our time; the scheme itself (weighted sums, batched polar factors, the "
-              "3×3 solve for ω) is the remainder. Errors are against the exact helix frame.", "",
+                         f"{t[ks] / t[ko]:.2f} | {m / t['dense']:.3g} | {eo:.1e} | {es:.1e} |")
+    lines += ["", "ours / scipy > 1 means faster than scipy. The 'dense' column evaluates R and ω "
+              "through `basis.interpolation_matrix` (the generic path, used for Legendre and "
+              "tensor-product bases). Errors are against the exact helix frame (Chebyshev: "
+              "spectral accuracy; both splines cubic). The machine is shared: rates vary by "
+              "±50 % between runs, the ratio less.", "",
               "Command: `python scripts/bench_interpolation.py`"]
     text = "\n".join(lines)
     print(text)

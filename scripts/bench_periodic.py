@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.optimize import fsolve, least_squares
+from scipy.optimize import fsolve
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from _benchdoc import write_section  # noqa: E402
@@ -60,11 +60,15 @@ def shoot(case, rtol):
         return x
     if kind == "autonomous":
         zz = fsolve(lambda zz: flow(state(zz), zz[-1]) - state(zz), np.r_[x0[free], T0], xtol=1e-13)
-    else:  # conservative: prescribed Jacobi constant, overdetermined -> least squares
+    else:  # conservative: prescribed Jacobi constant; vy(T) = vy(0) follows from C -> square system
         C = pr.meta["param_values"]["jacobi"]
         mu = pr.meta["mu"]
-        res = lambda zz: np.r_[flow(state(zz), zz[-1]) - state(zz), jacobi_constant(state(zz), mu) - C]
-        zz = least_squares(res, np.r_[x0[free], T0], xtol=1e-15, ftol=1e-15, gtol=1e-15).x
+
+        def res(zz):
+            x = state(zz)
+            d = flow(x, zz[-1]) - x
+            return np.r_[d[0], d[1], d[2], jacobi_constant(x, mu) - C]
+        zz = fsolve(res, np.r_[x0[free], T0], xtol=1e-13)
     return {"x0": state(zz), "period": float(zz[-1])}
 
 
@@ -129,9 +133,9 @@ def main():
         print(r, flush=True)
     lines = ["Time to reach 1e-10 accuracy (period, relative; Duffing: initial state), best of 3, same "
              "guess for both methods. HB = `FourierCollocation(points=M)` + sparse Newton (includes "
-             "building the CasADi functions); shooting = `solve_ivp(DOP853)` + `fsolve` (CR3BP: "
-             "`least_squares` with the Jacobi-constant residual), loosest integrator tolerance "
-             "that reaches the target.", "",
+             "building the CasADi functions); shooting = `solve_ivp(DOP853)` + `fsolve` over one full "
+             "period (CR3BP: y(0) = 0 fixed, residuals x, y, vx at T and the Jacobi constant), "
+             "loosest integrator tolerance that reaches the target.", "",
              "| case | HB points | HB time [s] | HB error | shooting rtol | shooting time [s] | shooting error "
              "| shooting / HB | ref check |",
              "|---|---|---|---|---|---|---|---|---|"]

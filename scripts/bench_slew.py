@@ -181,12 +181,14 @@ def main(argv=None):
         Ns = [16, 32, 64]
         Nb = {"birkhoff": Ns, "lagrange": Ns}
         N4 = [8, 12, 16]
+        N8 = [6, 8, 12]
         K_hs = [16, 32, 64, 128]
         attitudes = ["quaternion", "matrix", "velocity"]
     else:
         Ns = [16, 32, 64, 128, 256, 512]
         Nb = {"birkhoff": Ns + [1000], "lagrange": Ns}
         N4 = [8, 12, 16, 24, 32, 64]
+        N8 = [6, 8, 12, 16, 32]
         K_hs = [16, 32, 64, 128, 256, 512, 1024]
         attitudes = ["quaternion", "matrix", "velocity"]
     problem = bilimoria_wie()
@@ -207,6 +209,7 @@ def main(argv=None):
              for name, cls in (("birkhoff", BirkhoffPS), ("lagrange", LagrangePS)) for att in attitudes]
     specs += [(f"{name}/quaternion S=4", cls, "quaternion", 4, N4)
               for name, cls in (("birkhoff", BirkhoffPS), ("lagrange", LagrangePS))]
+    specs += [("birkhoff/quaternion S=8", BirkhoffPS, "quaternion", 8, N8)]
     for label, cls, att, S, Nlist in specs:
         series = []
         for N in Nlist:
@@ -245,12 +248,18 @@ def main(argv=None):
         tt = time_to_tol([r for _, r in series])
         tt3 = time_to_tol([r for _, r in series], 1e-3)
         ratio = (t_base / tt) if (tt and t_base) else None
-        ratio3 = f"{t_base3 / tt3:.1f}×" if (tt3 and t_base3) else "—"
+        ratio3 = f"{t_base3 / tt3:.2g}×" if (tt3 and t_base3) else "—"
         conds = [(N, r["cond"]) for N, r in series if r["cond"] is not None and r["success"]]
         growth = (f"{conds[-1][1] / conds[0][1]:.1f}× (N {conds[0][0]}→{conds[-1][0]})"
                   if len(conds) >= 2 else "—")
-        ratio_s = "—" if ratio is None else f"{ratio:.1f}×"
+        ratio_s = "—" if ratio is None else f"{ratio:.2g}×"
         lines.append(f"| {label} | {_fmt(tt, '.2f')} | {ratio_s} | {_fmt(tt3, '.2f')} | {ratio3} | {growth} |")
+    hs_last = results["HS baseline"][-1]
+    lines += ["", f"The published t_f* is rounded to 4 decimals (±5e-5), so errors near 1e-4 are at the "
+                  f"resolution of the reference (HS K = {hs_last[0]}: {hs_last[1]['tf']:.6f}). "
+                  f"The optimal torques are bang-bang (5 switches): a single global polynomial per "
+                  f"segment converges only algebraically in N (Gibbs), which is what the single-segment "
+                  f"rows measure; free knots at the switches would restore spectral accuracy."]
     text = "\n".join(lines)
     print()
     print(text)

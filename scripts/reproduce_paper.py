@@ -3,6 +3,8 @@
 Usage::
 
     MPLBACKEND=Agg python scripts/reproduce_paper.py [--out docs/figures] [--quick]
+    python scripts/reproduce_paper.py --tables          # markdown tables from the JSON
+    python scripts/reproduce_paper.py --figures-only    # redraw the PNGs from the JSON
 
 Writes ``paper_results.json`` (every run: case, basis, scheme, N, the four error measures,
 failures with their message) and the figures ``fig04_05_helix_chebyshev.png``,
@@ -78,7 +80,8 @@ def _plot_pair(plt, study, schemes, path, title, pairs=(("E_R", "E_omega"), ("E_
     markers = {"matrix": "o", "quaternion": "s", "velocity": "x", "vector": "^", "geodesic": "v",
                "quaternion:continuous": "+", "quaternion:extracted": "*"}
     ncol = len(pairs)
-    fig, axes = plt.subplots(1, ncol, figsize=(4.2 * ncol, 3.4), dpi=80, squeeze=False)
+    fig, axes = plt.subplots(1, ncol, figsize=(4.2 * ncol if ncol > 1 else 6.0, 3.6), dpi=80,
+                             squeeze=False)
     for ax, pair in zip(axes[0], pairs):
         for sch in schemes:
             rows = study[sch]
@@ -176,6 +179,8 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="N up to 32 only (smoke run)")
     ap.add_argument("--tables", action="store_true",
                     help="only print markdown tables of an existing paper_results.json")
+    ap.add_argument("--figures-only", action="store_true",
+                    help="only redraw the figures from an existing paper_results.json")
     args = ap.parse_args(argv)
     out = pathlib.Path(args.out)
     if args.tables:
@@ -186,28 +191,39 @@ def main(argv=None):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    if args.figures_only:
+        table = json.loads((out / "paper_results.json").read_text())
+    else:
+        table = compute(args.quick)
+        (out / "paper_results.json").write_text(json.dumps(table, indent=1))
+    draw(plt, table, out)
+    print(f"wrote {out}/paper_results.json and 6 figures")
+
+
+def compute(quick):
     t0 = time.perf_counter()
     table = {"command": "MPLBACKEND=Agg python scripts/reproduce_paper.py"
-                        + (" --quick" if args.quick else ""),
+                        + (" --quick" if quick else ""),
              "quadrature": {"helix": "paper (Chebyshev-weighted CGL rule of eq. 80, as printed)",
                             "periodic": "uniform (periodic trapezoid, eq. 85)"},
              "studies": {}}
-    data = {}
     for key, case, kind, schemes, Ns in STUDIES:
-        if args.quick:
+        if quick:
             Ns = tuple(n for n in Ns if n <= 32)
-        data[key] = {}
         entry = {"case": case, "basis": kind, "schemes": {}}
         for sch in schemes:
             rows = run_study(case, kind, sch, Ns, print)
-            data[key][sch] = rows
             ranges = {"all": rates(rows), "16-64": rates(rows, 16, 64),
                       "64-128": rates(rows, 64, 128), "128-256": rates(rows, 128, 256)}
             entry["schemes"][sch] = {"results": rows, "rates": ranges}
         table["studies"][key] = entry
     table["seconds"] = round(time.perf_counter() - t0, 1)
-    (out / "paper_results.json").write_text(json.dumps(table, indent=1))
+    return table
 
+
+def draw(plt, table, out):
+    data = {key: {sch: ent["results"] for sch, ent in st["schemes"].items()}
+            for key, st in table["studies"].items()}
     _plot_pair(plt, data["helix_chebyshev"], ["matrix", "quaternion", "velocity"],
                out / "fig04_05_helix_chebyshev.png", "Helix, Chebyshev (paper Figs. 4-5)")
     _plot_pair(plt, data["helix_bspline"], ["matrix", "quaternion", "velocity", "vector",
@@ -216,7 +232,7 @@ def main(argv=None):
     _plot_pair(plt, data["periodic_rotation_fourier"],
                ["matrix", "quaternion", "quaternion:continuous", "quaternion:extracted",
                 "velocity"], out / "fig11_periodic_rotation.png",
-               "Periodic rotation, Fourier (paper Fig. 11; quaternion = double period)",
+               "Periodic rotation, Fourier (Fig. 11; quaternion = double period)",
                pairs=(("E_R", "E_omega"),))
     _plot_pair(plt, data["periodic_motion_fourier"], ["matrix", "velocity"],
                out / "fig12_13_periodic_motion_fourier.png",
@@ -225,7 +241,6 @@ def main(argv=None):
                out / "fig14_15_periodic_motion_bspline.png",
                "Periodic motion, periodic cubic B-spline (paper Figs. 14-15)")
     _plot_periodic_quaternion(plt, out / "fig08_10_periodic_quaternion.png")
-    print(f"wrote {out}/paper_results.json and 6 figures in {table['seconds']} s")
 
 
 if __name__ == "__main__":

@@ -87,11 +87,10 @@ def main(args) -> int:
         raise UsageError(f"compare: --workers must be >= 1, got {args.workers}")
     if args.timeout is not None and not args.timeout > 0:
         raise UsageError(f"compare: --timeout must be > 0 seconds, got {args.timeout}")
-    try:
+    try:  # every name and value is checked before anything runs or is written
         params = parse_params(args.param)
         target, instance = cmp.resolve_target(args.problem, params)
-        specs = cmp.build_specs(target, instance, args.transcriptions, args.nodes, args.attitude,
-                                args.segments)
+        cmp.build_specs(target, instance, args.transcriptions, args.nodes, args.attitude, args.segments)
     except ValueError as exc:
         raise UsageError(f"compare: {exc}") from None
     except TypeError as exc:  # a builder rejecting a parameter value

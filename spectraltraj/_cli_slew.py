@@ -17,8 +17,11 @@ import numpy as np
 
 from spectraltraj.cli import UsageError
 
-#: recommended defaults, chosen by measurement (scripts/bench_slew.py, docs/benchmarks.md)
-DEFAULTS = dict(transcription="birkhoff", grid="cgl", nodes=40, segments=1, attitude="quaternion")
+#: recommended defaults, chosen by measurement (scripts/bench_slew.py, docs/benchmarks.md): four
+#: segments of degree 12 (Birkhoff, quaternion) reach t_f within 1e-4 relative of the Hermite-Simpson
+#: K = 400 answer on every catalogue slew, more accurately and faster than one segment of degree 40
+#: (bang-bang torques: shorter segments localise the Gibbs ringing).
+DEFAULTS = dict(transcription="birkhoff", grid="cgl", nodes=12, segments=4, attitude="quaternion")
 
 _PROBLEM_OPTIONS = ("inertia", "axis", "angle", "target_quaternion", "initial_quaternion",
                     "initial_rate", "umax", "rate_max")

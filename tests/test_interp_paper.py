@@ -182,4 +182,4 @@ def test_cli_usage_errors(args, word):
 def test_cli_reports_failure():
     p = _cli("--case", "helix", "--basis", "chebyshev", "--scheme", "geodesic", "--nodes", "8")
     assert p.returncode == 1
-    assert "between nodes" in p.stdout and "Traceback" not in p.stderr
+    assert "too far apart" in p.stdout and "Traceback" not in p.stderr

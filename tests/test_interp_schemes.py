@@ -227,7 +227,7 @@ def test_geodesic_reports_global_failure():
     case = get_case("helix")
     basis = Chebyshev(8, interval=(0.0, case.T))
     f = interpolate(basis, scheme="geodesic", **case.samples(basis.nodes))
-    with pytest.raises(InterpolationError, match=r"between nodes \d+ and \d+"):
+    with pytest.raises(InterpolationError, match=r"nodes \d+ and \d+ are too far apart"):
         f(np.linspace(0, case.T, 200))
 
 
@@ -360,3 +360,38 @@ def test_symbolic_grid_formulas_match_numeric():
     Rsym = R[3] @ param_to_matrix(p[:, 0], "tangent", 2)
     Rnum = f(np.array([b - 1e-13]))[0]
     assert np.abs(Rsym - Rnum).max() < 1e-9
+
+
+def test_degenerate_matrix_mean_is_reported():
+    """Identity and ±a about x and y: G = mean R_k = diag(g, g, h) with g > 0 > h, det G < 0
+    and a repeated σ: σ2 + sign(det G)·σ3 = 0, so the chordal mean is not unique (appendix C)."""
+    a = 2.5
+    R = exp_so3(np.array([[0, 0, 0], [a, 0, 0], [-a, 0, 0], [0, a, 0], [0, -a, 0]], float))
+    G = R.mean(0)
+    s = np.linalg.svd(G, compute_uv=False)
+    assert abs(s[1] + np.sign(np.linalg.det(G)) * s[2]) < 1e-12      # the degeneracy itself
+    with pytest.raises(InterpolationError, match="no unique closest rotation"):
+        average(R)
+
+
+def test_vector_kernel_rejects_spurious_stationary_points():
+    """From a bad initial guess (3 rad away from the data) Newton for p = 2 sin(d/2) lands on
+    one of the spurious stationary points of §5.3 (a saddle): the Hessian check (eq. 54) must
+    raise.  From the default (matrix-metric) guess it gives the matrix mean itself."""
+    from spectraltraj.interpolation.schemes import matrix_kernel, vector_kernel
+    R = exp_so3(0.3 * np.random.default_rng(0).normal(size=(6, 3)))
+    W = np.full((1, 6), 1 / 6)
+    Rm = matrix_kernel(R, W)[0]
+    R0 = Rm @ exp_so3(np.array([[3.0, 0.0, 0.0]]))
+    with pytest.raises(InterpolationError, match=r"Hessian \(eq. 54\) not positive definite"):
+        vector_kernel(R, W, family="sine", m=2, R0=R0)
+    assert np.abs(vector_kernel(R, W, family="sine", m=2)[0] - Rm).max() < 1e-12
+    # the tangent-metric mean minimises J = mean (2 tan(d_k/2))² (eq. 49), independently checked
+    Rt = vector_kernel(R, W, family="tangent", m=2)[0][0]
+
+    def J(X):
+        return np.mean(4 * np.tan(np.linalg.norm(log_so3(X.T @ R), axis=1) / 2) ** 2)
+
+    u = np.random.default_rng(1).normal(size=(10, 3)) * 1e-4
+    assert all(J(Rt @ exp_so3(du)) > J(Rt) for du in u)
+    assert J(Rt) < J(Rm[0])

@@ -276,3 +276,29 @@ def test_duffing_continuation_folds_and_stability():
 def test_continuation_rejects_unknown_parameter():
     with pytest.raises(ValueError, match="valid"):
         continuation(vanderpol(1.0), "nope", 1.0, 2.0)
+
+
+# ----------------------------------------------------------------------------- IPOPT, periodic OCP
+def test_ipopt_feasibility_matches_newton(vdp1):
+    s = FourierCollocation(points=61, solver="ipopt").solve(vanderpol(1.0))
+    assert s.success
+    assert abs(s.period - vdp1.period) < 1e-11
+
+
+def test_periodic_optimal_control_tracking_closed_form():
+    # min int_0^{2pi} (x - cos t)^2 + u^2 dt, x' = u, x periodic: Euler-Lagrange x'' = x - cos t
+    # gives x* = cos(t) / 2, u* = -sin(t) / 2 and the optimal cost pi / 2
+    pr = Problem("tracking")
+    x = pr.state("x")
+    u = pr.control("u")
+    pr.dynamics(x, u)
+    pr.minimize_lagrange((x - ca.cos(pr.t)) ** 2 + u ** 2)
+    pr.set_time(tf=2 * np.pi)
+    pr.periodic = True
+    s = FourierCollocation(points=15, solver="ipopt").solve(pr)
+    assert s.success
+    assert np.max(np.abs(s.x[:, 0] - 0.5 * np.cos(s.t))) < 1e-9
+    assert np.max(np.abs(s.u[:, 0] + 0.5 * np.sin(s.t))) < 1e-9
+    assert abs(s.extra["objective"] - np.pi / 2) < 1e-9
+    with pytest.raises(ValueError, match="ipopt"):
+        FourierCollocation(points=15).solve(pr)

@@ -3,7 +3,7 @@
 The schemes only need weighted sums of the embedded node values (9 matrix or 4 quaternion
 components, or velocities; twice that for dual numbers).  For the bases of
 :mod:`spectraltraj.basis` these sums are evaluated from the basis' own coefficients
-(``basis.to_coefficients``): Clenshaw recurrence for Chebyshev series, the real Fourier
+(``basis.to_coefficients``): the Chebyshev recurrence and one matrix product, the real Fourier
 series, and ``scipy.interpolate.BSpline`` on the control points for B-splines (local, O(p)
 per point).  Any other basis (Legendre, tensor products, user node sets) falls back to the
 dense ``basis.interpolation_matrix``.  The result equals ``interpolation_matrix(eta, d) @ X``
@@ -41,8 +41,32 @@ class _Chebyshev(LazyWeights):
         c = self.basis.to_coefficients(F)
         if self.derivative:
             c = np.polynomial.chebyshev.chebder(c, m=self.derivative, scl=2.0 / (b - a), axis=0)
-        return np.polynomial.chebyshev.chebval(xi, c).T if c.ndim > 1 else \
-            np.polynomial.chebyshev.chebval(xi, c)[:, None]
+        return (c.T @ _chebyshev_T(xi, self.basis.n)[:c.shape[0]]).T
+
+
+_T_CACHE = {}
+
+
+def _chebyshev_T(xi, n):
+    """(n, m) matrix of T_k(ξ_i) by the three-term recurrence (stable on [-1, 1]).
+
+    The last matrix is kept, so that the value and derivative sums at the same points
+    (``f.evaluate``) share it."""
+    key = (n, xi.shape[0], hash(xi.tobytes()))
+    hit = _T_CACHE.get("last")
+    if hit is not None and hit[0] == key:
+        return hit[1]
+    Tm = np.empty((n, xi.shape[0]))
+    Tm[0] = 1.0
+    if n > 1:
+        Tm[1] = xi
+    x2 = 2.0 * xi
+    for k in range(2, n):
+        np.multiply(x2, Tm[k - 1], out=Tm[k])
+        Tm[k] -= Tm[k - 2]
+    Tm.flags.writeable = False
+    _T_CACHE["last"] = (key, Tm)
+    return Tm
 
 
 class _Fourier(LazyWeights):

@@ -103,7 +103,9 @@ class Interpolant:
         return self.basis.interpolation_matrix(x, derivative=tuple(order))
 
     def evaluate(self, eta, velocity=True, axis=0) -> Evaluation:
-        """All interpolated quantities at ``eta`` (velocities only if ``velocity``)."""
+        """All interpolated quantities at ``eta`` (velocities only if ``velocity``).
+
+        The arrays of the returned :class:`Evaluation` are read-only (they are cached)."""
         x = self._points(eta)
         key = (x.tobytes(), x.shape, axis)
         if self._cache is not None and self._cache[0] == key and (self._cache[1] or not velocity):
@@ -114,6 +116,9 @@ class Interpolant:
             angular_velocity=None if v is None else np.asarray(K.primal(v)),
             position=position_of(R) if self.is_motion else None,
             velocity=(np.asarray(v.dual) if (v is not None and self.is_motion) else None))
+        for a in ev:
+            if a is not None:
+                a.flags.writeable = False          # cached: the accessors return copies
         self._cache = (key, velocity, ev)
         return ev
 
@@ -125,12 +130,7 @@ class Interpolant:
         W0 = self._weights(x, 0, axis)
         W1 = self._weights(x, 1, axis) if velocity else None
         if self.scheme == "matrix":
-            try:
-                return matrix_kernel(self._field, W0, W1, method=o.get("method", "polar"))
-            except InterpolationError:
-                raise
-            except ValueError as exc:  # non-unique closest rotation (degenerate G)
-                raise InterpolationError(f"matrix metric: {exc}") from None
+            return matrix_kernel(self._field, W0, W1, method=o.get("method", "polar"))
         if self.scheme == "quaternion":
             return quaternion_kernel(self._quats, W0, W1)
         R0 = matrix_kernel(np.asarray(K.primal(self._field)), W0)[0]
@@ -139,25 +139,25 @@ class Interpolant:
 
     def __call__(self, eta):
         """Interpolated rotations ``(m, 3, 3)``."""
-        return self.evaluate(eta, velocity=False).rotation
+        return self.evaluate(eta, velocity=False).rotation.copy()
 
     def angular_velocity(self, eta, axis=0):
         """Body-frame angular velocity (or curvature) ``axial(Rᵀ ∂R/∂η_axis)``, ``(m, 3)``."""
-        return self.evaluate(eta, True, axis).angular_velocity
+        return self.evaluate(eta, True, axis).angular_velocity.copy()
 
     def position(self, eta):
         """Inertial position ``(m, 3)`` (motions only)."""
         if not self.is_motion:
             raise ValueError("This interpolant is a rotation field: no position (pass "
                              "`positions=` to interpolate a motion)")
-        return self.evaluate(eta, velocity=False).position
+        return self.evaluate(eta, velocity=False).position.copy()
 
     def velocity(self, eta, axis=0):
         """Body-frame linear velocity ``Rᵀ ∂r/∂η_axis`` ``(m, 3)`` (motions only)."""
         if not self.is_motion:
             raise ValueError("This interpolant is a rotation field: no linear velocity (pass "
                              "`positions=` to interpolate a motion)")
-        return self.evaluate(eta, True, axis).velocity
+        return self.evaluate(eta, True, axis).velocity.copy()
 
     def dual_velocity(self, eta, axis=0):
         """``(ω, Rᵀ r')`` as a :class:`~spectraltraj.kinematics.Dual` ``(m, 3)`` (motions)."""

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from spectraltraj.kinematics import (axial, exp_so3, log_so3, quat_conj, quat_mul, quat_to_matrix,
-                                     skew, tangent_tensor_inv, valid_angle)
+                                     generating_function, skew, tangent_tensor_inv, valid_angle)
 from spectraltraj.kinematics import dual as K
 from spectraltraj.kinematics.closest import davenport_quat, polar_decomposition
 
@@ -96,21 +96,28 @@ def matrix_kernel(field, W0, W1=None, method="polar"):
         Closest-rotation route (appendix C / eq. 36-38); they agree (§5.1.3).
     """
     G = combine(W0, field)
-    if method == "polar" and not isinstance(G, K.Dual):
-        R, S = polar_rotation(G)
-    elif method == "polar":
-        R, S = polar_decomposition(G)
-    elif method == "davenport":
-        R = quat_to_matrix(davenport_quat(G), normalize=True)
-        S = K.matmul(K.transpose(R), G)
-    else:
+    if method not in ("polar", "davenport"):
         raise ValueError(f"Unknown closest-rotation method {method!r}; valid names: polar, "
                          "davenport")
+    try:
+        if method == "polar" and not isinstance(G, K.Dual):
+            R, S = polar_rotation(G)
+        elif method == "polar":
+            R, S = polar_decomposition(G)
+        else:
+            R = quat_to_matrix(davenport_quat(G), normalize=True)
+            S = K.matmul(K.transpose(R), G)
+    except ValueError as exc:  # degenerate G: the minimiser of eq. 35 is not unique
+        raise InterpolationError(f"matrix metric: {exc}") from None
     if W1 is None:
         return R, None
     Gp = combine(W1, field)
-    v = 2.0 * K.solve(_tr_minus(S), axial(K.matmul(K.transpose(R), Gp)))
-    return R, v
+    A = _tr_minus(S)
+    b = 2.0 * axial(K.matmul(K.transpose(R), Gp))
+    if isinstance(A, K.Dual):
+        return R, K.solve(A, b)
+    C, det = _cofactor(A)                          # A symmetric: A⁻¹ = Cᵀ/det = C/det
+    return R, np.einsum("...ij,...j->...i", C, b) / det[..., None]
 
 
 # ------------------------------------------------------------------------------ quaternion
@@ -221,13 +228,14 @@ def _angles(phi):
     return np.linalg.norm(np.asarray(K.primal(phi)), axis=-1)
 
 
-def vector_kernel(field, W0, W1=None, family="geodesic", m=2, R0=None, tol=1e-13,
+def vector_kernel(field, W0, W1=None, family="geodesic", m=2, R0=None, tol=1e-12,
                   max_iter=50, eta=None):
     """Vector metric (§5.3) and geodesic metric (§5.4): Newton on ``Σ I_k r_k = 0`` (eq. 52/59).
 
     Primal: Newton ``δψ = [Σ I_k T_r⁻¹(−r_k)]⁻¹ Σ I_k r_k``, ``R ← R exp(δψ̃)``, from the
     matrix-metric interpolant (``R0``).  After convergence the Hessian (eq. 54, the symmetric
-    part of the Newton matrix) is checked for positive definiteness.  Dual part (Definition
+    part of the Newton matrix) is checked for positive definiteness, and the objective (eq. 49)
+    must not exceed its value at the initial guess.  Dual part (Definition
     1): one linear step from the trial motion ``R + ε0``: ``z = J⁻¹ F°``, ``ℛ = R(I + ε z̃)``.
     Velocity by eq. 56/62 in dual arithmetic.
 
@@ -286,8 +294,9 @@ def vector_kernel(field, W0, W1=None, family="geodesic", m=2, R0=None, tol=1e-13
             j, k = pair(i, w[i], d[i])
             raise InterpolationError(
                 f"{label} metric at {where(sl.start + i)}: Newton did not converge in {max_iter} "
-                f"iterations (|δψ| = {np.abs(step[i]).max():.2e}); largest relative rotation "
-                f"{d[i].max():.4g} rad between nodes {j} and {k}")
+                f"iterations (|δψ| = {np.abs(step[i]).max():.2e}); the iterate is {d[i, k]:.4g} "
+                f"rad from node {k} (nearest node {j}): nodes {j} and {k} are too far apart "
+                f"for this metric")
         # final residual quantities at the converged rotation
         S = np.swapaxes(R, -1, -2)[:, None] @ Rn[None]
         phi = log_so3(S)
@@ -301,8 +310,26 @@ def vector_kernel(field, W0, W1=None, family="geodesic", m=2, R0=None, tol=1e-13
             j, k = pair(i, w[i], d[i])
             raise InterpolationError(
                 f"{label} metric at {where(sl.start + i)}: Hessian (eq. 54) not positive definite "
-                f"(smallest eigenvalue {lam[i]:.3e}); the stationary point is not a minimum; "
-                f"largest relative rotation {d[i].max():.4g} rad between nodes {j} and {k}")
+                f"(smallest eigenvalue {lam[i]:.3e}); the stationary point is not a minimum; it "
+                f"is {d[i, k]:.4g} rad from node {k} (nearest node {j}): nodes {j} and {k} are "
+                f"too far apart for this metric")
+        # the objective (eq. 49) must not exceed its value at the initial guess: Newton is not
+        # a descent method and may land on a distant stationary point (J is not convex)
+        d_end = _angles(phi)
+        s_end = generating_function(d_end, family, m) ** 2
+        s_ini = generating_function(_angles(log_so3(np.swapaxes(R0[sl], -1, -2)[:, None]
+                                                    @ Rn[None])), family, m) ** 2
+        J_end, J_ini = np.einsum("ck,ck->c", w, s_end), np.einsum("ck,ck->c", w, s_ini)
+        scale = np.einsum("ck,ck->c", np.abs(w), s_ini + s_end)
+        worse = J_end > J_ini + 1e-9 * scale + 1e-15
+        if np.any(worse):
+            i = int(np.flatnonzero(worse)[0])
+            j, k = pair(i, w[i], d_end[i])
+            raise InterpolationError(
+                f"{label} metric at {where(sl.start + i)}: Newton converged to a stationary point "
+                f"whose objective {J_end[i]:.4g} exceeds that of the initial guess "
+                f"{J_ini[i]:.4g} (a distant local minimum); it is {d_end[i, k]:.4g} rad from node "
+                f"{k} (nearest node {j}): nodes {j} and {k} are too far apart for this metric")
         R_out[sl] = R
         if not dual and W1 is None:
             continue

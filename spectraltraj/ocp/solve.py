@@ -21,6 +21,11 @@ DEFAULT_IPOPT_OPTIONS = {
     "acceptable_iter": 10,
     "max_iter": 1000,
     "linear_solver": "mumps",
+    # MUMPS' matrix scaling is the bottleneck on the dense Birkhoff/differentiation blocks
+    # (5-10x per iteration measured at 1000 nodes); QAMD ordering is the fastest measured
+    "mumps_scaling": 0,
+    "mumps_permuting_scaling": 0,
+    "mumps_pivot_order": 6,
     "mu_strategy": "adaptive",
     "hessian_approximation": "exact",
 }
@@ -53,9 +58,9 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         IPOPT iteration log (print_level 5) and CasADi timings.
     expand : bool, optional
         Expand the MX graph to SX before solving (faster evaluation, slower
-        construction for large grids).  Default: when the grid has at most 400
-        nodes (never for the velocity attitude scheme, whose expanded Hessian
-        is slow to build).
+        construction for large grids).  Default: when the dense blocks are
+        small (``S n^2 nx <= 2e5``), never for the velocity attitude scheme
+        (its expanded Hessian is slow to build).
     warm_start : bool, optional
         Add :data:`WARM_START_OPTIONS` (small initial barrier parameter) to the
         IPOPT defaults; default: when ``guess`` is a :class:`Solution`.
@@ -84,7 +89,8 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
             raise ValueError(f"Expected `ipopt_options` to be a dict, got {type(ipopt_options)}")
         opts.update(ipopt_options)
     if expand is None:
-        expand = tp.S * tp.n <= 400 and tp.att != "velocity"
+        # SX expansion of the dense D / B products costs S n^2 nx nodes
+        expand = tp.S * tp.n ** 2 * tp.nxs <= 2e5 and tp.att != "velocity"
     nlp = {"x": tp.wsym, "f": tp.J, "g": tp.gsym}
     solver = ca.nlpsol("solver", "ipopt", nlp, {"ipopt": opts, "print_time": bool(verbose),
                                                 "expand": bool(expand), "error_on_fail": False})

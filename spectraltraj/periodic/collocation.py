@@ -54,6 +54,7 @@ from scipy.integrate import solve_ivp
 
 from spectraltraj.basis import Fourier
 from spectraltraj.kinematics import axial, exp_so3, log_so3, matrix_to_quat, quat_to_matrix, skew
+from spectraltraj.interpolation import interpolate
 from spectraltraj.interpolation.symbolic import grid_omega_matrix, grid_omega_quaternion
 
 __all__ = ["FourierCollocation", "PeriodicSolution", "solve_periodic"]
@@ -75,15 +76,24 @@ class FourierCollocation:
         Representation of an attitude state (quaternion variants for comparison only).
     solver : {"newton", "ipopt"}
     tol : float
-        Residual (max norm) below which Newton stops and a solution may be reported.
+        Residual (max norm) below which Newton stops; a Newton step that no longer changes
+        the unknowns (or no longer decreases the residual) is accepted as converged when the
+        residual is below ``1e3 tol`` (rounding floor of large grids).
     max_iter : int
     verify_tol : float
-        Largest periodicity defect ``max|x(T) - x(0)|`` of the re-integrated orbit.
+        Largest closure defect of the re-integrated orbit (:meth:`PeriodicSolution.verify`).
+
+    Notes
+    -----
+    Odd M is recommended (and what ``harmonics`` gives): for even M the Nyquist mode
+    ``(-1)^j`` is invisible to the differentiation matrix (``D (-1)^j = 0``), so only the
+    right-hand side determines it; for damped or forced systems this is harmless, for
+    conservative ones (torque-free body) Newton can stall.
     """
 
     def __init__(self, points: Optional[int] = None, harmonics: Optional[int] = None,
                  form: str = "differentiation", attitude: str = "matrix", solver: str = "newton",
-                 tol: float = 1e-10, max_iter: int = 60, verify_tol: float = 1e-6):
+                 tol: float = 1e-12, max_iter: int = 60, verify_tol: float = 1e-6):
         if (points is None) == (harmonics is None):
             raise ValueError("give exactly one of `points` and `harmonics`")
         if harmonics is not None:
@@ -403,6 +413,9 @@ class Transcription:
                 nu = float(phi @ self.axis) / T
             pf = {v.name: v.guess for v in self.free_params}
         z[self.slices["X"]] = X.ravel()
+        if pr.nu:
+            U0 = guess.u if (guess is not None and guess.u is not None and len(guess.u) == M) else None
+            z[self.slices["U"]] = (U0 if U0 is not None else np.tile(pr.u_guess, (M, 1))).ravel()
         if self.has_att:
             if self.axis is not None and guess is None:
                 Ratt = np.stack([exp_so3(-nu * (tt[j] - pr.t0_value) * self.axis) @ Ratt[j] for j in range(M)])
@@ -467,7 +480,8 @@ class Transcription:
             stalled = nn >= nrm * (1 - 1e-12) and alpha < 1e-3
             z, r, nrm = zn, rn, nn
             if stalled:
-                status = "stalled (no decrease along the Newton direction)"
+                status = ("converged" if np.max(np.abs(r)) <= 1e3 * tol
+                          else "stalled (no decrease along the Newton direction)")
                 break
             if np.max(np.abs(alpha * dz)) <= 1e-15 * (1 + np.max(np.abs(z))):
                 status = "converged" if np.max(np.abs(r)) <= 1e3 * tol else "stalled (zero step)"
@@ -486,7 +500,8 @@ class Transcription:
         g = ca.vertcat(self.residual(self.z_sym, pfix, xref), gpath)
         nlp = {"x": self.z_sym, "f": obj, "g": g}
         S = ca.nlpsol("hb", "ipopt", nlp, {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
-                                           "ipopt.tol": min(self.method.tol, 1e-8), "ipopt.max_iter": 1000})
+                                           "ipopt.tol": 1e-10, "ipopt.constr_viol_tol": max(self.method.tol, 1e-12),
+                                           "ipopt.max_iter": 1000})
         lbx = -np.inf * np.ones(self.nz)
         ubx = np.inf * np.ones(self.nz)
         sl = self.slices
@@ -520,7 +535,7 @@ class Transcription:
                                success=False, reason=reason, solve_time=0.0)
         if self.method.solver == "ipopt":
             z, res, it, status = self.ipopt(z0, pfix, xref)
-            conv = res <= max(self.method.tol, 1e-8)
+            conv = res <= 1e3 * self.method.tol
         else:
             z, res, it, status = self.newton(z0, pfix, xref)
             conv = status == "converged"
@@ -548,8 +563,12 @@ class Transcription:
             R = np.asarray(Rn).T.reshape(M, 3, 3).transpose(0, 2, 1)
             if self.att_kind != "matrix":
                 q = z[sl["A"]].reshape(M, 4)
-        return PeriodicSolution(problem=pr, transcription=self, z=np.array(z), pfix=pfix,
-                                x=X, R=R, q=q, period=T, params=params, nu=nu, **info)
+        u = z[sl["U"]].reshape(M, pr.nu) if pr.nu else None
+        sol = PeriodicSolution(problem=pr, transcription=self, z=np.array(z), pfix=pfix,
+                               x=X, R=R, q=q, period=T, params=params, nu=nu, u=u, **info)
+        if pr.nu or self.method.solver == "ipopt":
+            sol.extra["objective"] = float(self._cost(z, pfix)[0])
+        return sol
 
 
 @dataclass
@@ -597,6 +616,7 @@ class PeriodicSolution:
     reason: Optional[str]
     solve_time: float
     axis: Optional[np.ndarray] = None
+    u: Optional[np.ndarray] = None
     defect: Optional[float] = None
     floquet: Optional[np.ndarray] = None
     extra: dict = field(default_factory=dict)
@@ -629,14 +649,7 @@ class PeriodicSolution:
         if self.R is None:
             raise ValueError("the problem has no attitude")
         t = np.atleast_1d(np.asarray(t, float)) - self.problem.t0_value
-        try:
-            from spectraltraj.interpolation import interpolate
-        except ImportError:  # interpolation layer not available: the same scheme by SVD
-            G = np.einsum("nk,kab->nab", self.basis.interpolation_matrix(t), self.R)
-            U, _, Vt = np.linalg.svd(G)
-            Q = U @ Vt  # matrix metric: polar factor of sum_k I_k R_k (det > 0 near the nodes)
-        else:
-            Q = np.asarray(interpolate(self.basis, self.R, scheme="matrix")(t))
+        Q = np.asarray(interpolate(self.basis, self.R, scheme="matrix")(t))
         ax = self.axis
         if ax is not None:
             Q = np.stack([exp_so3(self.nu * tk * ax) @ Qk for tk, Qk in zip(t, Q)])
@@ -692,14 +705,23 @@ class PeriodicSolution:
         xs = ca.SX.sym("x", nx)
         rs = ca.SX.sym("r", 9)
         ts = ca.SX.sym("t")
-        u = ca.DM.zeros(pr.nu)
+        u = ca.SX.sym("u", pr.nu)
         rhs = fns.f(xs, u, p, ts, rs)
         if self.R is not None:
             w = fns.omega(xs, u, p, ts, rs)
             Rm = ca.reshape(rs, 3, 3)
             rhs = ca.vertcat(rhs, ca.vec(ca.mtimes(Rm, skew(w))))
-        F = ca.Function("rhs", [ts, ca.vertcat(xs, rs) if self.R is not None else xs], [rhs])
-        return lambda t, y: np.asarray(F(t, y)).ravel()
+        F = ca.Function("rhs", [ts, ca.vertcat(xs, rs) if self.R is not None else xs, u], [rhs])
+        if pr.nu:  # controls: trigonometric interpolant of the node controls
+            return lambda t, y: np.asarray(F(t, y, self.control(np.array([t]))[0])).ravel()
+        return lambda t, y: np.asarray(F(t, y, np.zeros(0))).ravel()
+
+    def control(self, t) -> np.ndarray:
+        """Trigonometric interpolant of the node controls, shape (len(t), nu)."""
+        if self.u is None:
+            raise ValueError("the problem has no controls")
+        t = np.atleast_1d(np.asarray(t, float)) - self.problem.t0_value
+        return self.basis.interpolation_matrix(t) @ self.u
 
     def initial_value(self) -> np.ndarray:
         """State (and attitude) at t0 as a flat vector for integration."""
