@@ -23,7 +23,7 @@ from scipy.optimize import fsolve
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from _benchdoc import write_section  # noqa: E402
 
-from problems.periodic import _rhs_numeric, cr3bp_lyapunov, duffing, jacobi_constant, vanderpol  # noqa: E402
+from problems.periodic import cr3bp_lyapunov, duffing, jacobi_constant, vanderpol  # noqa: E402
 from spectraltraj.periodic import FourierCollocation  # noqa: E402
 
 TARGET = 1e-10
@@ -39,10 +39,29 @@ def best_time(fn, repeat=3):
     return best, out
 
 
+# ------------------------------------------------------------------ plain numpy right-hand sides
+def vdp_rhs(mu):
+    return lambda t, y: np.array([y[1], mu * (1 - y[0] ** 2) * y[1] - y[0]])
+
+
+def duffing_rhs(zeta=0.05, kappa=1.0, gamma=0.1, P=0.18, Omega=1.2):
+    return lambda t, y: np.array([y[1], P * np.cos(Omega * t) - zeta * y[1] - kappa * y[0] - gamma * y[0] ** 3])
+
+
+def cr3bp_rhs(mu):
+    def f(t, s):
+        x, y, vx, vy = s
+        r1 = ((x + mu) ** 2 + y ** 2) ** 1.5
+        r2 = ((x - 1 + mu) ** 2 + y ** 2) ** 1.5
+        return np.array([vx, vy, x - (1 - mu) * (x + mu) / r1 - mu * (x - 1 + mu) / r2 + 2 * vy,
+                         y - (1 - mu) * y / r1 - mu * y / r2 - 2 * vx])
+    return f
+
+
 # ------------------------------------------------------------------ single shooting (baseline)
 def shoot(case, rtol):
     pr = case["problem"]
-    rhs = _rhs_numeric(pr)
+    rhs = case["rhs"]
     x0 = np.asarray(pr.meta["guess_state"](np.array([0.0])), float)[0]
     T0 = float(pr.meta["period_guess"])
     flow = lambda x, T: solve_ivp(rhs, (0.0, T), x, method="DOP853", rtol=rtol, atol=rtol).y[:, -1]
@@ -72,6 +91,33 @@ def shoot(case, rtol):
     return {"x0": state(zz), "period": float(zz[-1])}
 
 
+def shoot_symmetric(case, rtol):
+    """CR3BP baseline exploiting the symmetry: perpendicular x-axis crossings, half period,
+    one unknown (x0; vy0 from the Jacobi constant), residual vx at the next crossing."""
+    pr = case["problem"]
+    rhs = case["rhs"]
+    C, mu = pr.meta["param_values"]["jacobi"], pr.meta["mu"]
+    g = np.asarray(pr.meta["guess_state"](np.array([0.0])), float)[0]
+    sgn = np.sign(g[3])
+
+    def start(x):
+        v2 = jacobi_constant(np.array([x, 0.0, 0.0, 0.0]), mu) - C
+        return np.array([x, 0.0, 0.0, sgn * np.sqrt(max(v2, 0.0))])
+
+    def ev(t, y):
+        return y[1]
+    ev.terminal, ev.direction = True, -sgn
+
+    def half(x):
+        sol = solve_ivp(rhs, (0.0, 3 * pr.meta["period_guess"]), start(x), method="DOP853", rtol=rtol,
+                        atol=rtol, events=ev)
+        if not sol.t_events[0].size:
+            return np.nan, np.nan
+        return sol.y_events[0][0][2], sol.t_events[0][0]
+    x = fsolve(lambda z: [half(z[0])[0]], [g[0]], xtol=1e-13)[0]
+    return {"x0": start(x), "period": 2 * half(x)[1]}
+
+
 def hb(case, M):
     s = FourierCollocation(points=M).solve(case["problem"], verify=False)
     return {"x0": s.x[0], "period": s.period, "status": s.status}
@@ -83,15 +129,20 @@ def error(case, out, ref):
     return abs(out["period"] - ref["period"]) / ref["period"]
 
 
+MU_EM = 0.012150585609624
 CASES = [
-    {"name": "Van der Pol mu=1", "problem": vanderpol(1.0), "kind": "autonomous", "fix": 1,
+    {"name": "Van der Pol mu=1", "problem": vanderpol(1.0), "rhs": vdp_rhs(1.0), "kind": "autonomous", "fix": 1,
      "ladder": [21, 25, 29, 33, 37, 41, 45, 51, 61]},
-    {"name": "Van der Pol mu=3", "problem": vanderpol(3.0), "kind": "autonomous", "fix": 1,
+    {"name": "Van der Pol mu=3", "problem": vanderpol(3.0), "rhs": vdp_rhs(3.0), "kind": "autonomous", "fix": 1,
      "ladder": [61, 81, 101, 121, 141, 161, 201, 241]},
-    {"name": "Duffing Omega=1.2 (upper)", "problem": duffing(Omega=1.2, branch="upper"), "kind": "forced",
-     "ladder": [13, 15, 17, 19, 21, 25, 31]},
-    {"name": "CR3BP L1 Lyapunov C=3.15", "problem": cr3bp_lyapunov(jacobi=3.15), "kind": "conservative",
-     "fix": 1, "ladder": [31, 41, 51, 61, 71, 81]},
+    {"name": "Duffing Omega=1.2 (upper)", "problem": duffing(Omega=1.2, branch="upper"), "rhs": duffing_rhs(),
+     "kind": "forced", "ladder": [13, 15, 17, 19, 21, 25, 31]},
+    {"name": "CR3BP L1 Lyapunov C=3.15, full-period shooting", "problem": cr3bp_lyapunov(jacobi=3.15),
+     "rhs": cr3bp_rhs(MU_EM), "kind": "conservative", "fix": 1, "ladder": [31, 41, 51, 61, 71, 81],
+     "rtols": [1e-11], "check": shoot_symmetric},
+    {"name": "CR3BP L1 Lyapunov C=3.15, symmetric half-period shooting", "problem": cr3bp_lyapunov(jacobi=3.15),
+     "rhs": cr3bp_rhs(MU_EM), "kind": "conservative", "fix": 1, "ladder": [31, 41, 51, 61, 71, 81],
+     "shooting": shoot_symmetric},
 ]
 
 
@@ -99,7 +150,7 @@ def reference(case):
     fine = 2 * case["ladder"][-1] + 1
     s = FourierCollocation(points=fine).solve(case["problem"])
     ref = {"x0": s.x[0], "period": s.period}
-    chk = shoot(case, 1e-13)
+    chk = case.get("check", case.get("shooting", shoot))(case, 1e-13)
     agree = error(case, chk, ref)
     return ref, agree, s.success
 
@@ -113,13 +164,18 @@ def run_case(case):
             t, out = best_time(lambda: hb(case, M))
             row["hb"] = (t, M, error(case, out, ref))
             break
-    for rtol in RTOLS:
+    method = case.get("shooting", shoot)
+    for rtol in case.get("rtols", RTOLS):
         try:
-            out = shoot(case, rtol)
+            t0 = time.perf_counter()
+            out = method(case, rtol)
+            t1 = time.perf_counter() - t0
         except Exception:  # pragma: no cover
             continue
-        if error(case, out, ref) < TARGET:
-            t, out = best_time(lambda: shoot(case, rtol))
+        err = error(case, out, ref)
+        row["shoot_last"] = (t1, rtol, err)
+        if err < TARGET:
+            t, out = best_time(lambda: method(case, rtol))
             row["shoot"] = (t, rtol, error(case, out, ref))
             break
     return row
@@ -133,7 +189,7 @@ def main():
         print(r, flush=True)
     lines = ["Time to reach 1e-10 accuracy (period, relative; Duffing: initial state), best of 3, same "
              "guess for both methods. HB = `FourierCollocation(points=M)` + sparse Newton (includes "
-             "building the CasADi functions); shooting = `solve_ivp(DOP853)` + `fsolve` over one full "
+             "building the CasADi functions); shooting = `solve_ivp(DOP853)` on a plain numpy right-hand side + `fsolve` over one full "
              "period (CR3BP: y(0) = 0 fixed, residuals x, y, vx at T and the Jacobi constant), "
              "loosest integrator tolerance that reaches the target.", "",
              "| case | HB points | HB time [s] | HB error | shooting rtol | shooting time [s] | shooting error "
@@ -142,7 +198,13 @@ def main():
     for r in rows:
         h, s = r.get("hb"), r.get("shoot")
         hs = f"{h[1]} | {h[0]:.3f} | {h[2]:.1e}" if h else "not reached | - | -"
-        ss = f"{s[1]:.0e} | {s[0]:.3f} | {s[2]:.1e}" if s else "not reached | - | -"
+        if s:
+            ss = f"{s[1]:.0e} | {s[0]:.3f} | {s[2]:.1e}"
+        elif r.get("shoot_last"):
+            last = r["shoot_last"]
+            ss = f"not reached ({last[1]:.0e}) | {last[0]:.3f} | {last[2]:.1e}"
+        else:
+            ss = "not reached | - | -"
         ratio = f"{s[0] / h[0]:.1f}x" if h and s else "-"
         lines.append(f"| {r['name']} | {hs} | {ss} | {ratio} | {r['agree']:.1e} |")
     lines += ["", "`ref check`: the fine-grid HB reference against shooting at rtol 1e-13.",

@@ -227,10 +227,10 @@ def main(argv=None):
 
     base_rows = [r for _, r in results["HS baseline"]]
     t_base = time_to_tol(base_rows)
-    lines = [f"Bilimoria–Wie (J = I, |u_i| ≤ 1, 180° about z), reference t_f* = {BILIMORIA_WIE_TF} "
+    lines = [f"Bilimoria–Wie (J = I, |u_i| ≤ 1, 180° about z), reference t_f* = {BILIMORIA_WIE_TF:.4f} "
              f"(published, 4 decimals). Baseline: separated Hermite–Simpson with quaternion states "
              f"(K intervals), written in the benchmark. Same IPOPT options {IPOPT}, CGL grid (N = degree "
-             f"per segment), one segment unless S=4, same perturbed eigenaxis guess (cold start). Time = IPOPT solve, build = NLP construction (s); cond = 2-norm condition "
+             f"per segment), one segment unless marked S=4 / S=8 (uniform knots), same perturbed eigenaxis guess (cold start). Time = IPOPT solve, build = NLP construction (s); cond = 2-norm condition "
              f"number of the constraint Jacobian at the solution (dense, ≤ {COND_MAX_VARS} variables). "
              f"A series stops after a solve longer than {cap:.0f} s.",
              "", f"Command: `{cmd}`", "",
@@ -258,8 +258,8 @@ def main(argv=None):
     lines += ["", f"The published t_f* is rounded to 4 decimals (±5e-5), so errors near 1e-4 are at the "
                   f"resolution of the reference (HS K = {hs_last[0]}: {hs_last[1]['tf']:.6f}). "
                   f"The optimal torques are bang-bang (5 switches): a single global polynomial per "
-                  f"segment converges only algebraically in N (Gibbs), which is what the single-segment "
-                  f"rows measure; free knots at the switches would restore spectral accuracy."]
+                  f"segment converges only algebraically in N (Gibbs ringing at the switches), which is what "
+                  f"the single-segment rows measure; more, shorter segments (S=4, S=8 rows) localise it."]
     text = "\n".join(lines)
     print()
     print(text)

@@ -135,6 +135,7 @@ def run(args) -> int:
         if sol.success:
             try:
                 sol.floquet = floquet_multipliers(sol)
+                sol.extra["stability_method"] = "floquet"
                 sol.extra["stable"] = is_stable(sol.floquet, sol.transcription.autonomous)
             except ValueError as exc:  # stability not defined for this representation
                 sol.extra["stability_note"] = str(exc)

@@ -149,6 +149,8 @@ class Transcribed:
         if tr.kind == "birkhoff":
             Bm = np.asarray(basis.B, float)
             B1t = ca.DM(Bm[1:, :].T)
+            top = np.asarray(basis.to_coefficients(np.eye(n)), float)[-1]
+            top_col = ca.DM(top / np.max(np.abs(top)))
         if self.att == "matrix":
             gom = grid_omega_matrix(D)
         if self.att == "velocity":
@@ -178,6 +180,8 @@ class Transcribed:
                 Vs = V[:, cu]
                 self._add(("dyn", s), h * F - Vs, 0.0, 0.0)
                 self._add(("int", s), Xs[:, 1:] - ca.repmat(Xs[:, 0], 1, N) - ca.mtimes(Vs, B1t), 0.0, 0.0)
+                if not tr.pure:
+                    self._add(("top", s), ca.mtimes(Vs, top_col), 0.0, 0.0)
             if G.numel():
                 ng = G.shape[0]
                 self._add(("path", s), G, np.tile(pf.path_lower[:, None], (1, n)),

@@ -789,6 +789,7 @@ class PeriodicSolution:
             "iterations": self.iterations,
             "solve_time": self.solve_time,
             "spectral_tail": self.spectral_tail if np.all(np.isfinite(self.x)) else None,
+            "harmonic_content": self.harmonic_content().tolist() if np.all(np.isfinite(self.x)) else None,
         }
         if self.floquet is not None:
             out["floquet_multipliers"] = [[float(m.real), float(m.imag)] for m in self.floquet]

@@ -118,6 +118,7 @@ def _stability(sol: PeriodicSolution, how: Optional[str]):
         mult = floquet_multipliers(sol)
     sol.floquet = mult
     sol.extra["stable"] = is_stable(mult, sol.transcription.autonomous)
+    sol.extra["stability_method"] = how
 
 
 def continuation(problem, parameter: str, start: float, stop: float,

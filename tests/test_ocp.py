@@ -1,0 +1,267 @@
+"""Optimal-control core: transcriptions, solve, Solution (problems with analytic answers)."""
+import json
+
+import numpy as np
+import pytest
+
+from spectraltraj.ocp import BirkhoffPS, LagrangePS, Problem, Solution, solve
+
+TRANSCRIPTIONS = (LagrangePS, BirkhoffPS)
+
+
+def double_integrator():
+    """Min-time rest-to-rest, |a| <= 1, x: 0 -> 1. Analytic: tf = 2, switch at t = 1."""
+    ocp = Problem("double-integrator")
+    x = ocp.state("x", 1)
+    v = ocp.state("v", 1)
+    a = ocp.control("a", 1, lower=-1, upper=1)
+    ocp.set_time(t0=0.0, tf=None, tf_bounds=(0.1, 10.0), tf_guess=2.5)
+    ocp.dynamics(x, v)
+    ocp.dynamics(v, a)
+    ocp.boundary(x, initial=0.0, final=1.0)
+    ocp.boundary(v, initial=0.0, final=0.0)
+    ocp.minimize_mayer(ocp.tf)
+    return ocp
+
+
+def lq():
+    """min 1/2 int_0^1 (x^2 + u^2), x' = u, x(0) = 1, x(1) free.
+
+    Analytic: x = cosh(1 - t)/cosh 1, lambda = -u = sinh(1 - t)/cosh 1,
+    J = tanh(1)/2, H = (u^2 + x^2)/2 + lambda u constant.
+    """
+    ocp = Problem("lq")
+    x = ocp.state("x")
+    u = ocp.control("u")
+    ocp.dynamics(x, u)
+    ocp.boundary(x, initial=1.0)
+    ocp.set_time(tf=1.0)
+    ocp.minimize_lagrange(0.5 * (x ** 2 + u ** 2))
+    return ocp
+
+
+def x_lq(t):
+    return np.cosh(1 - t) / np.cosh(1.0)
+
+
+def lam_lq(t):
+    return np.sinh(1 - t) / np.cosh(1.0)
+
+
+J_LQ = 0.5 * np.tanh(1.0)
+
+
+def van_der_pol():
+    """Smooth nonlinear problem (no closed form): min-energy Van der Pol regulation."""
+    ocp = Problem("vdp")
+    x = ocp.state("x", 2)
+    u = ocp.control("u")
+    ocp.dynamics(x, _vdp_rhs(x, u))
+    ocp.boundary(x, initial=[1.0, 0.0])
+    ocp.set_time(tf=2.0)
+    ocp.minimize_lagrange(0.5 * (x[0] ** 2 + x[1] ** 2 + u ** 2))
+    return ocp
+
+
+def _vdp_rhs(x, u):
+    import casadi as ca
+    return ca.vertcat(x[1], -x[0] + (1 - x[0] ** 2) * x[1] + u)
+
+
+# ---------------------------------------------------------------------- double integrator
+@pytest.mark.parametrize("Tr", TRANSCRIPTIONS)
+@pytest.mark.parametrize("grid", ["cgl", "lgl"])
+def test_double_integrator_free_knot_resolves_switch(Tr, grid):
+    sol = solve(double_integrator(), Tr(grid=grid, nodes=6, segments=2, free_knots=True, knots=[0.3]))
+    assert sol.success, sol.status
+    # analytic optimum tf = 2 (IPOPT relaxes bounds by 1e-8, hence the tolerance)
+    assert abs(sol.tf - 2.0) < 1e-6
+    assert abs(sol.knot_times[1] - 1.0) < 1e-5
+    # interior controls exactly bang-bang
+    left, right = sol.u[1:6, 0], sol.u[8:-1, 0]
+    np.testing.assert_allclose(left, 1.0, atol=1e-6)
+    np.testing.assert_allclose(right, -1.0, atol=1e-6)
+    v = sol.verify()
+    if Tr is LagrangePS:   # polynomial controls are constant per segment: exact re-integration
+        assert v["max_defect"] < 1e-6
+        assert v["final_state_error"] < 1e-6
+
+
+@pytest.mark.parametrize("Tr", TRANSCRIPTIONS)
+def test_double_integrator_single_segment_gibbs(Tr):
+    # without knots the switch is smeared: tf close to, but not at, the optimum
+    sol = solve(double_integrator(), Tr(grid="lgl", nodes=20))
+    assert sol.success
+    assert 1e-6 < abs(sol.tf - 2.0) < 2e-2
+
+
+# ---------------------------------------------------------------------- LQ: convergence
+@pytest.mark.parametrize("Tr", TRANSCRIPTIONS)
+def test_lq_spectral_convergence_lgl(Tr):
+    errs = []
+    for N in (3, 4, 5, 6, 7, 8):
+        sol = solve(lq(), Tr(grid="lgl", nodes=N))
+        assert sol.success
+        errs.append(max(np.max(np.abs(sol.x[:, 0] - x_lq(sol.t))), abs(sol.objective - J_LQ)))
+    errs = np.array(errs)
+    # geometric (spectral) decay: each added node gains more than a factor 15
+    assert np.all(errs[1:] / errs[:-1] < 1 / 15), errs
+    assert errs[-1] < 1e-11
+
+
+@pytest.mark.parametrize("Tr", TRANSCRIPTIONS)
+def test_lq_convergence_cgl_measured_rate(Tr):
+    # CGL with diagonal Clenshaw-Curtis weights lacks summation by parts (W D + D^T W is not
+    # diag(-1, 0.., 1)), so the discrete adjoint is inconsistent and the primal converges
+    # algebraically; the measured rate is ~N^-4.6 on this problem.
+    Ns = np.array([4, 8, 16])
+    errs = []
+    for N in Ns:
+        sol = solve(lq(), Tr(grid="cgl", nodes=int(N)))
+        assert sol.success
+        errs.append(np.max(np.abs(sol.x[:, 0] - x_lq(sol.t))))
+    slope = np.polyfit(np.log(Ns), np.log(errs), 1)[0]
+    assert -6.0 < slope < -4.0, (slope, errs)
+
+
+def test_lgl_birkhoff_equals_lagrange_on_lq():
+    a = solve(lq(), LagrangePS(grid="lgl", nodes=6))
+    b = solve(lq(), BirkhoffPS(grid="lgl", nodes=6))
+    np.testing.assert_allclose(a.x, b.x, atol=1e-12)
+    np.testing.assert_allclose(a.u, b.u, atol=1e-11)
+
+
+@pytest.mark.parametrize("grid,N,tol", [("lgl", 20, 1e-9), ("cgl", 24, 1e-5)])
+def test_birkhoff_lagrange_agree_nonlinear(grid, N, tol):
+    a = solve(van_der_pol(), LagrangePS(grid=grid, nodes=N))
+    b = solve(van_der_pol(), BirkhoffPS(grid=grid, nodes=N))
+    ref = solve(van_der_pol(), LagrangePS(grid="lgl", nodes=30))
+    assert a.success and b.success and ref.success
+    assert abs(a.objective - b.objective) < tol
+    tt = np.linspace(0, 2, 41)
+    for s in (a, b):
+        np.testing.assert_allclose(s(tt)["x"], ref(tt)["x"], atol=10 * tol)
+        assert abs(s.objective - ref.objective) < tol
+
+
+# ---------------------------------------------------------------------- costates, H
+@pytest.mark.parametrize("Tr", TRANSCRIPTIONS)
+def test_costates_match_analytic(Tr):
+    sol = solve(lq(), Tr(grid="lgl", nodes=12))
+    np.testing.assert_allclose(sol.costates[:, 0], lam_lq(sol.t), atol=1e-12)
+    # Pontryagin: u = -lambda and H constant (autonomous, fixed tf)
+    np.testing.assert_allclose(sol.u[:, 0], -sol.costates[:, 0], atol=1e-12)
+    H_exact = 0.5 * (lam_lq(0.0) ** 2 + x_lq(0.0) ** 2) - lam_lq(0.0) ** 2
+    np.testing.assert_allclose(sol.hamiltonian, H_exact, atol=1e-12)
+
+
+def test_min_time_hamiltonian_constant():
+    # min tf: H = lambda^T f = -1 (transversality) on a converged free-knot solution
+    sol = solve(double_integrator(), LagrangePS(grid="lgl", nodes=6, segments=2, free_knots=True))
+    inner = np.r_[1:6, 8:13]
+    np.testing.assert_allclose(sol.hamiltonian[inner], -1.0, atol=1e-5)
+
+
+# ---------------------------------------------------------------------- dense output, verification
+@pytest.mark.parametrize("Tr", TRANSCRIPTIONS)
+def test_dense_output_and_verify(Tr):
+    sol = solve(lq(), Tr(grid="lgl", nodes=14))
+    tt = np.random.default_rng(0).uniform(0, 1, 25)
+    out = sol(tt)
+    np.testing.assert_allclose(out["x"][:, 0], x_lq(tt), atol=1e-12)
+    np.testing.assert_allclose(out["u"][:, 0], -lam_lq(tt), atol=1e-12)
+    one = sol(0.25)
+    assert one["x"].shape == (1,) and one["u"].shape == (1,) and one["R"] is None
+    v = sol.verify()
+    assert v["success"] and v["max_defect"] < 1e-10
+
+
+def test_verify_detects_bad_control_interpolation():
+    # single-segment bang-bang: polynomial control rings; re-integration shows the defect
+    sol = solve(double_integrator(), LagrangePS(grid="lgl", nodes=16))
+    assert sol.verify()["max_defect"] > 1e-4
+
+
+# ---------------------------------------------------------------------- guesses, failures
+def test_warm_start_continuation_in_N():
+    coarse = solve(lq(), LagrangePS(grid="lgl", nodes=5))
+    cold = solve(lq(), BirkhoffPS(grid="cgl", nodes=20))
+    warm = solve(lq(), BirkhoffPS(grid="cgl", nodes=20), guess=coarse)
+    assert warm.success and cold.success
+    np.testing.assert_allclose(warm.x, cold.x, atol=1e-9)
+    # a callable and a table guess give the same solution
+    f = solve(lq(), LagrangePS(nodes=10), guess=lambda t: dict(x=[x_lq(t)], u=[-lam_lq(t)]))
+    tt = np.linspace(0, 1, 11)
+    d = solve(lq(), LagrangePS(nodes=10), guess=dict(t=tt, x=x_lq(tt)[:, None], u=-lam_lq(tt)[:, None]))
+    np.testing.assert_allclose(f.x, d.x, atol=1e-10)
+    assert f.iterations <= 2
+
+
+def test_ipopt_failure_is_reported_not_raised():
+    sol = solve(van_der_pol(), LagrangePS(nodes=10), ipopt_options={"max_iter": 1})
+    assert not sol.success
+    assert sol.status == "Maximum_Iterations_Exceeded"
+    infeasible = double_integrator()
+    infeasible.set_time(tf=None, tf_bounds=(0.1, 1.0))   # x: 0 -> 1 needs tf >= 2
+    sol = solve(infeasible, LagrangePS(nodes=8))
+    assert not sol.success
+    assert sol.constraint_violation > 1e-3
+    d = sol.to_dict()
+    assert d["success"] is False and d["status"] == sol.status
+
+
+def test_to_dict_json_and_stats():
+    sol = solve(lq(), BirkhoffPS(grid="cgl", nodes=8))
+    d = sol.to_dict()
+    json.dumps(d)
+    for key in ("problem", "transcription", "grid", "attitude", "nodes", "segments", "tf", "success",
+                "status", "iterations", "solve_time_s", "max_defect", "final_attitude_error_deg"):
+        assert key in d
+    assert d["transcription"] == "birkhoff" and d["nodes"] == 8 and d["problem"] == "lq"
+    st = sol.nlp_stats
+    # variables: X (9) + U (9) + V (9) - the count is exact
+    assert st["n_var"] == 27
+    # constraints: V = h F (9) and X = x_a + B V (8 rows)
+    assert st["n_con"] == 17
+    assert st["jac_nnz"] > 0 and st["hess_nnz"] > 0
+    assert isinstance(sol, Solution)
+
+
+def test_jacobian_conditioning_birkhoff_flat_lagrange_grows():
+    cl = [solve(lq(), LagrangePS(grid="lgl", nodes=N)).jacobian_condition() for N in (8, 32)]
+    cb = [solve(lq(), BirkhoffPS(grid="lgl", nodes=N)).jacobian_condition() for N in (8, 32)]
+    # Lagrange ~ N^2 (measured 67 -> 967), Birkhoff O(1) (measured 1.6 -> 1.6)
+    assert cl[1] / cl[0] > 10
+    assert cb[1] / cb[0] < 1.2 and cb[1] < 5
+
+
+# ---------------------------------------------------------------------- bad arguments
+@pytest.mark.parametrize("Tr", TRANSCRIPTIONS)
+def test_bad_arguments(Tr):
+    with pytest.raises(ValueError, match="grid.*cgl, lgl"):
+        Tr(grid="gauss")
+    with pytest.raises(ValueError, match="`nodes`.*too small"):
+        Tr(nodes=1)
+    with pytest.raises(ValueError, match="`nodes`"):
+        Tr(nodes=4.5)
+    with pytest.raises(ValueError, match="attitude.*quaternion, matrix, velocity"):
+        Tr(attitude="euler")
+    with pytest.raises(ValueError, match="`segments`"):
+        Tr(segments=0)
+    with pytest.raises(ValueError, match="`free_knots`"):
+        Tr(free_knots=True)
+    with pytest.raises(ValueError, match="`knots`"):
+        Tr(segments=3, knots=[0.5])
+    with pytest.raises(ValueError, match="`knots`"):
+        Tr(segments=3, knots=[0.6, 0.4])
+    with pytest.raises(ValueError, match="`velocity_steps`"):
+        Tr(velocity_steps=0)
+
+
+def test_bad_solve_arguments():
+    with pytest.raises(ValueError, match="`transcription`"):
+        solve(lq(), "lagrange")
+    with pytest.raises(ValueError, match="`guess`"):
+        solve(lq(), LagrangePS(), guess=3.0)
+    with pytest.raises(ValueError, match="`ipopt_options`"):
+        solve(lq(), LagrangePS(), ipopt_options=[1])
