@@ -96,7 +96,11 @@ def main(argv=None):
         for q, ko, ks in (("R", "ours_R", "scipy_R"), ("R and ω", "ours_Rw", "scipy_Rw")):
             lines.append(f"| {name} | {q} | {m / t[ko]:.3g} | {m / t[ks]:.3g} | "
                          f"{t[ks] / t[ko]:.2f} | {m / t['dense']:.3g} | {eo:.1e} | {es:.1e} |")
-    lines += ["", "ours / scipy > 1 means faster than scipy. The 'dense' column evaluates R and ω "
+    lines += ["", "ours / scipy > 1 means faster than scipy. The cubic B-spline interpolant runs at "
+              "scipy's rate (both are local, O(1) work per point). The Chebyshev interpolant is "
+              "global: every point costs O(N) (here 128 terms per component, by the three-term "
+              "recurrence and one matrix product) and stays below scipy's rate, for an error "
+              "10⁶ times smaller. The 'dense' column evaluates R and ω "
               "through `basis.interpolation_matrix` (the generic path, used for Legendre and "
               "tensor-product bases). Errors are against the exact helix frame (Chebyshev: "
               "spectral accuracy; both splines cubic). The machine is shared: rates vary by "

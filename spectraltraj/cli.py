@@ -53,4 +53,8 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    # `python -m spectraltraj.cli` loads this file as __main__; dispatch through the package module so
+    # that sub-commands raising spectraltraj.cli.UsageError are caught (one class, not two)
+    from spectraltraj.cli import main as _main
+
+    sys.exit(_main())

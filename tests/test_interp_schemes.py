@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation, Slerp
 
-from spectraltraj.basis import BSpline, Chebyshev, Fourier, Legendre
-from spectraltraj.interpolation import (InterpolationError, TensorProductBasis, average,
+from spectraltraj.basis import BSpline, Chebyshev, Fourier, Legendre, TensorProduct
+from spectraltraj.interpolation import (InterpolationError, average,
                                         gauss_legendre_tableau, grid_velocity, interpolate)
 from spectraltraj.kinematics import Dual, axial, exp_so3, log_so3, skew
 
@@ -279,7 +279,7 @@ def test_tensor_product_basis():
     P = rng.uniform(0, 1, size=(20, 2))
     errs = []
     for N in (4, 8):
-        tb = TensorProductBasis(Chebyshev(N, interval=(0, 1)), Chebyshev(N + 1, interval=(0, 1)))
+        tb = TensorProduct([Chebyshev(N, interval=(0, 1)), Chebyshev(N + 1, interval=(0, 1))])
         f = interpolate(tb, field(tb.nodes))
         assert np.abs(f(tb.nodes) - field(tb.nodes)).max() < 1e-12
         errs.append(np.abs(f(P) - field(P)).max())

@@ -72,7 +72,12 @@ def _vdp_rhs(x, u):
 @pytest.mark.parametrize("Tr", TRANSCRIPTIONS)
 @pytest.mark.parametrize("grid", ["cgl", "lgl"])
 def test_double_integrator_free_knot_resolves_switch(Tr, grid):
-    sol = solve(double_integrator(), Tr(grid=grid, nodes=6, segments=2, free_knots=True, knots=[0.3]))
+    # recommended pipeline: coarse single segment -> switching times -> free knots (warm start)
+    coarse = solve(double_integrator(), LagrangePS(grid="lgl", nodes=12))
+    sw = coarse.switching_times()
+    assert sw.shape == (1,) and abs(sw[0] - 1.0) < 0.05
+    sol = solve(double_integrator(), Tr(grid=grid, nodes=6, segments=2, free_knots=True,
+                                        knots=sw / coarse.tf), guess=coarse)
     assert sol.success, sol.status
     # analytic optimum tf = 2 (IPOPT relaxes bounds by 1e-8, hence the tolerance)
     assert abs(sol.tf - 2.0) < 1e-6
@@ -81,10 +86,21 @@ def test_double_integrator_free_knot_resolves_switch(Tr, grid):
     left, right = sol.u[1:6, 0], sol.u[8:-1, 0]
     np.testing.assert_allclose(left, 1.0, atol=1e-6)
     np.testing.assert_allclose(right, -1.0, atol=1e-6)
-    v = sol.verify()
-    if Tr is LagrangePS:   # polynomial controls are constant per segment: exact re-integration
-        assert v["max_defect"] < 1e-6
-        assert v["final_state_error"] < 1e-6
+    v = sol.verify()   # polynomial controls are constant per segment: exact re-integration
+    assert v["max_defect"] < 1e-9
+    assert v["final_state_error"] < 1e-9
+
+
+def test_pure_birkhoff_undercuts_min_time():
+    # the textbook Birkhoff form leaves the top mode of V free; with node-wise control
+    # bounds it relaxes them and the minimum time comes out below the analytic optimum
+    coarse = solve(double_integrator(), LagrangePS(grid="lgl", nodes=12))
+    kw = dict(grid="cgl", nodes=6, segments=2, free_knots=True, knots=[0.3])
+    pure = solve(double_integrator(), BirkhoffPS(pure=True, **kw))
+    assert pure.success and pure.tf < 2.0 - 1e-3
+    assert pure.verify()["max_defect"] > 1e-4
+    fixed = solve(double_integrator(), BirkhoffPS(**dict(kw, knots=[0.5])), guess=coarse)
+    assert abs(fixed.tf - 2.0) < 1e-6
 
 
 @pytest.mark.parametrize("Tr", TRANSCRIPTIONS)
@@ -155,11 +171,31 @@ def test_costates_match_analytic(Tr):
     np.testing.assert_allclose(sol.hamiltonian, H_exact, atol=1e-12)
 
 
-def test_min_time_hamiltonian_constant():
-    # min tf: H = lambda^T f = -1 (transversality) on a converged free-knot solution
-    sol = solve(double_integrator(), LagrangePS(grid="lgl", nodes=6, segments=2, free_knots=True))
-    inner = np.r_[1:6, 8:13]
-    np.testing.assert_allclose(sol.hamiltonian[inner], -1.0, atol=1e-5)
+def brachistochrone():
+    import casadi as ca
+    ocp = Problem("brachistochrone")
+    x = ocp.state("x", 3)          # x, y (down), speed
+    th = ocp.control("theta", lower=0.0, upper=np.pi)
+    ocp.dynamics(x, ca.vertcat(x[2] * ca.sin(th), x[2] * ca.cos(th), 9.81 * ca.cos(th)))
+    ocp.boundary(x, initial=[0.0, 0.0, 0.0], final=[2.0, 1.0, np.nan])
+    ocp.set_time(tf=None, tf_bounds=(0.1, 5.0), tf_guess=1.0)
+    ocp.minimize_mayer(ocp.tf)
+    return ocp
+
+
+@pytest.mark.parametrize("Tr", TRANSCRIPTIONS)
+def test_min_time_hamiltonian_is_minus_one(Tr):
+    # free tf with cost tf: transversality gives H = lambda^T f = -1 along the whole trajectory;
+    # free final speed: lambda_v(tf) = 0
+    sol = solve(brachistochrone(), Tr(grid="lgl", nodes=24))
+    assert sol.success
+    np.testing.assert_allclose(sol.hamiltonian, -1.0, atol=1e-6)
+    assert abs(sol.costates[-1, 2]) < 1e-6
+    # cycloid through the origin: x = a (phi - sin phi), y = a (1 - cos phi) reaching (2, 1)
+    from scipy.optimize import brentq
+    phi = brentq(lambda p: (p - np.sin(p)) / (1 - np.cos(p)) - 2.0, 0.1, 2 * np.pi - 0.1)
+    a = 1.0 / (1 - np.cos(phi))
+    assert abs(sol.tf - phi * np.sqrt(a / 9.81)) < 1e-8
 
 
 # ---------------------------------------------------------------------- dense output, verification
@@ -177,9 +213,13 @@ def test_dense_output_and_verify(Tr):
 
 
 def test_verify_detects_bad_control_interpolation():
-    # single-segment bang-bang: polynomial control rings; re-integration shows the defect
+    # single-segment bang-bang: the polynomial control rings beyond the bounds between nodes.
+    # Linear dynamics: the unclipped interpolant reproduces the collocated states exactly,
+    # the physically admissible (clipped) control does not.
     sol = solve(double_integrator(), LagrangePS(grid="lgl", nodes=16))
-    assert sol.verify()["max_defect"] > 1e-4
+    assert np.max(np.abs(sol(np.linspace(0, sol.tf, 401))["u"])) > 1.05
+    assert sol.verify()["max_defect"] < 1e-9
+    assert sol.verify(clip_controls=True)["max_defect"] > 1e-4
 
 
 # ---------------------------------------------------------------------- guesses, failures
@@ -221,8 +261,8 @@ def test_to_dict_json_and_stats():
     st = sol.nlp_stats
     # variables: X (9) + U (9) + V (9) - the count is exact
     assert st["n_var"] == 27
-    # constraints: V = h F (9) and X = x_a + B V (8 rows)
-    assert st["n_con"] == 17
+    # constraints: V = h F (9), X = x_a + B V (8 rows), top mode of V (1)
+    assert st["n_con"] == 18
     assert st["jac_nnz"] > 0 and st["hess_nnz"] > 0
     assert isinstance(sol, Solution)
 
@@ -230,9 +270,12 @@ def test_to_dict_json_and_stats():
 def test_jacobian_conditioning_birkhoff_flat_lagrange_grows():
     cl = [solve(lq(), LagrangePS(grid="lgl", nodes=N)).jacobian_condition() for N in (8, 32)]
     cb = [solve(lq(), BirkhoffPS(grid="lgl", nodes=N)).jacobian_condition() for N in (8, 32)]
-    # Lagrange ~ N^2 (measured 67 -> 967), Birkhoff O(1) (measured 1.6 -> 1.6)
+    # Lagrange ~ N^2 (measured 67 -> 967); Birkhoff nearly flat (measured 2.8 -> 4.8;
+    # 1.6 -> 1.6 for the pure form)
     assert cl[1] / cl[0] > 10
-    assert cb[1] / cb[0] < 1.2 and cb[1] < 5
+    assert cb[1] / cb[0] < 2 and cb[1] < 10
+    cp = [solve(lq(), BirkhoffPS(grid="lgl", nodes=N, pure=True)).jacobian_condition() for N in (8, 32)]
+    assert cp[1] / cp[0] < 1.1 and cp[1] < 3
 
 
 # ---------------------------------------------------------------------- bad arguments

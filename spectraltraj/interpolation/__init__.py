@@ -6,19 +6,18 @@
   ``"geodesic"``, ``"velocity"``;
 * :func:`average` ``(rotations, weights=None, metric="matrix", positions=None)``;
 * :func:`grid_velocity`: closed-form grid-point velocities (eqs. 42, 48, 57, 64);
-* :class:`TensorProductBasis`: multivariable weights (eq. 100);
 * :class:`InterpolationError`: a scheme used outside its domain.
 
 Rotations are raw arrays, motions dual numbers (:class:`spectraltraj.kinematics.Dual`); every
-scheme is one code path for both (principle of transference).  Symbolic grid formulas for the
+scheme is one code path for both (principle of transference).  Multivariable interpolation
+(eq. 100): pass a :class:`spectraltraj.basis.TensorProduct` as the basis.  Symbolic grid formulas for the
 transcriptions live in :mod:`spectraltraj.interpolation.symbolic`.
 """
 from ._common import InterpolationError
 from .interpolant import (METRICS, SCHEMES, Evaluation, Interpolant, average, grid_velocity,
                           interpolate)
-from .tensor import TensorProductBasis
 from .velocity import gauss_legendre_tableau
 
 __all__ = ["interpolate", "Interpolant", "Evaluation", "average", "grid_velocity",
-           "TensorProductBasis", "InterpolationError", "SCHEMES", "METRICS",
+           "InterpolationError", "SCHEMES", "METRICS",
            "gauss_legendre_tableau"]

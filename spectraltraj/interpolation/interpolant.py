@@ -58,7 +58,7 @@ class Interpolant:
     ``(m, 3)`` body-frame ``ω = axial(Rᵀ R')``; for motions ``f.position(eta)`` → ``(m, 3)``
     inertial and ``f.velocity(eta)`` → ``(m, 3)`` body-frame ``Rᵀ r'`` (the dual part of the
     dual velocity).  ``eta`` is ``(m,)`` for a 1-D basis and ``(m, ℓ)`` for a
-    :class:`~spectraltraj.interpolation.TensorProductBasis`; there ``axis`` selects the
+    :class:`~spectraltraj.basis.TensorProduct`; there ``axis`` selects the
     variable of the derivative.  The last evaluation is cached, so asking for several
     quantities at the same points costs one evaluation.
     """
@@ -175,7 +175,7 @@ def interpolate(basis, nodes, scheme="matrix", angular_velocity=None, positions=
     basis : basis object
         Any object with ``.n``, ``.nodes`` and ``.interpolation_matrix(eta, derivative)``
         with the cardinal property: Chebyshev, Legendre, Fourier, BSpline,
-        :class:`TensorProductBasis`.
+        :class:`spectraltraj.basis.TensorProduct` (eq. 100; not for ``"velocity"``).
     nodes : (n, 3, 3) array_like
         Rotation matrices ``R_k`` at ``basis.nodes`` (material → inertial).
     scheme : {"matrix", "quaternion", "vector", "geodesic", "velocity"}
