@@ -163,6 +163,9 @@ def run_case(case):
         if out["status"] == "converged" and error(case, out, ref) < TARGET:
             t, out = best_time(lambda: hb(case, M))
             row["hb"] = (t, M, error(case, out, ref))
+            tr = FourierCollocation(points=M).transcribe(case["problem"])  # reused transcription
+            z0 = tr.initial_guess()
+            row["hb_newton"] = best_time(lambda: tr.newton(z0))[0]
             break
     method = case.get("shooting", shoot)
     for rtol in case.get("rtols", RTOLS):
@@ -193,8 +196,8 @@ def main():
              "period (CR3BP: y(0) = 0 fixed, residuals x, y, vx at T and the Jacobi constant), "
              "loosest integrator tolerance that reaches the target.", "",
              "| case | HB points | HB time [s] | HB error | shooting rtol | shooting time [s] | shooting error "
-             "| shooting / HB | ref check |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "| shooting / HB | HB Newton only [s] | shooting / HB Newton | ref check |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         h, s = r.get("hb"), r.get("shoot")
         hs = f"{h[1]} | {h[0]:.3f} | {h[2]:.1e}" if h else "not reached | - | -"
@@ -206,15 +209,34 @@ def main():
         else:
             ss = "not reached | - | -"
         ratio = f"{s[0] / h[0]:.1f}x" if h and s else "-"
-        lines.append(f"| {r['name']} | {hs} | {ss} | {ratio} | {r['agree']:.1e} |")
-    lines += ["", "`ref check`: the fine-grid HB reference against shooting at rtol 1e-13.",
+        hn = r.get("hb_newton")
+        ratio_n = f"{s[0] / hn:.1f}x" if hn and s else "-"
+        hns = f"{hn:.4f}" if hn else "-"
+        lines.append(f"| {r['name']} | {hs} | {ss} | {ratio} | {hns} | {ratio_n} | {r['agree']:.1e} |")
+    lines += ["", "`ref check`: the fine-grid HB reference against shooting at rtol 1e-13. "
+              "`HB Newton only`: the same solve with the transcription (CasADi residual and Jacobian "
+              "functions) built beforehand, as in a continuation or a parameter sweep.",
               "", "Command: `MPLBACKEND=Agg python scripts/bench_periodic.py`"]
     text = "\n".join(lines)
     print(text)
     write_section("periodic", "## periodic: harmonic balance vs single shooting\n\n" + text + "\n\n" + NOTES)
 
 
-NOTES = ""
+NOTES = """Findings (stable across runs on this shared machine; the numbers above are from the last run):
+
+* The 5x target is **not met** end to end. Against single shooting on a plain numpy right-hand
+  side, harmonic balance including the CasADi build is about 2-3x faster on the smooth cases
+  (Van der Pol mu = 1, Duffing) and no faster on the stiffer Van der Pol mu = 3 (the relaxation
+  oscillation needs ~121 points for 1e-10, while DOP853 adapts its steps) or on the CR3BP
+  against the symmetric half-period shooting.
+* Building the CasADi residual/Jacobian functions is most of the HB time (roughly 2/3). With
+  the transcription reused, as in a continuation or a sweep, the Newton solve alone is about
+  4-10x faster than shooting on the three smooth/forced cases and ~2x against the symmetric
+  CR3BP shooting.
+* Full-period single shooting of the unstable Lyapunov orbit (largest multiplier ~2e3) from the
+  same linearised guess does not converge; harmonic balance converges from it in 4 Newton steps.
+* With the library's CasADi right-hand side (instead of hand-written numpy) each shooting
+  evaluation costs ~10x more, and shooting was 10-30x slower than HB in an earlier run."""
 
 if __name__ == "__main__":
     main()

@@ -132,12 +132,22 @@ def _cond(A):
 
 
 # ----------------------------------------------------------------------------- spectral
-def spectral(problem, cls, attitude, nodes, guess, segments=1):
-    from spectraltraj.ocp import solve
+def spectral(problem, cls, attitude, nodes, guess, segments=1, refine=False):
+    """One pseudo-spectral solve; ``refine``: coarse 4 x 12 Birkhoff solve, then knots at the switches
+    (``refine_switches``, Birkhoff, degree ``nodes`` per segment); times are summed over all solves."""
+    from spectraltraj.ocp import BirkhoffPS, refine_switches, solve
 
-    tr = cls(grid="cgl", nodes=nodes, segments=segments, attitude=attitude)
     t0 = time.perf_counter()
-    sol = solve(problem, tr, guess=guess, ipopt_options=dict(IPOPT))
+    if refine:
+        coarse = solve(problem, BirkhoffPS(grid="cgl", nodes=12, segments=4, attitude=attitude), guess=guess,
+                       ipopt_options=dict(IPOPT))
+        sol = refine_switches(problem, coarse, transcription="birkhoff", grid="cgl", nodes=nodes,
+                              attitude=attitude, ipopt_options=dict(IPOPT))
+        hist = sol.history
+    else:
+        tr = cls(grid="cgl", nodes=nodes, segments=segments, attitude=attitude)
+        sol = solve(problem, tr, guess=guess, ipopt_options=dict(IPOPT))
+        hist = [sol]
     wall = time.perf_counter() - t0
     stats = sol.nlp_stats or {}
     n_vars = stats.get("n_var")
@@ -145,8 +155,9 @@ def spectral(problem, cls, attitude, nodes, guess, segments=1):
     if n_vars is not None and n_vars <= COND_MAX_VARS:
         cond = float(sol.jacobian_condition())
     return dict(tf=float(sol.tf), success=bool(sol.success), status=sol.status,
-                iterations=int(sol.iterations), solve_time=float(sol.solve_time),
-                build_time=float(sol.build_time), wall=wall,
+                iterations=sum(int(h.iterations) for h in hist),
+                solve_time=sum(float(h.solve_time) for h in hist),
+                build_time=sum(float(h.build_time) for h in hist), wall=wall,
                 jac_nnz=stats.get("jac_nnz"), n_vars=n_vars, cond=cond)
 
 
@@ -182,6 +193,7 @@ def main(argv=None):
         Nb = {"birkhoff": Ns, "lagrange": Ns}
         N4 = [8, 12, 16]
         N8 = [6, 8, 12]
+        Nref = [8, 12, 16]
         K_hs = [16, 32, 64, 128]
         attitudes = ["quaternion", "matrix", "velocity"]
     else:
@@ -189,6 +201,7 @@ def main(argv=None):
         Nb = {"birkhoff": Ns + [1000], "lagrange": Ns}
         N4 = [8, 12, 16, 24, 32, 64]
         N8 = [6, 8, 12, 16, 32]
+        Nref = [8, 12, 16, 24]
         K_hs = [16, 32, 64, 128, 256, 512, 1024]
         attitudes = ["quaternion", "matrix", "velocity"]
     problem = bilimoria_wie()
@@ -210,11 +223,13 @@ def main(argv=None):
     specs += [(f"{name}/quaternion S=4", cls, "quaternion", 4, N4)
               for name, cls in (("birkhoff", BirkhoffPS), ("lagrange", LagrangePS))]
     specs += [("birkhoff/quaternion S=8", BirkhoffPS, "quaternion", 8, N8)]
+    specs += [("birkhoff/quaternion refined", "refine", "quaternion", None, Nref)]
     for label, cls, att, S, Nlist in specs:
         series = []
         for N in Nlist:
             try:
-                r = spectral(problem, cls, att, N, guess, segments=S)
+                r = (spectral(problem, None, att, N, guess, refine=True) if cls == "refine"
+                     else spectral(problem, cls, att, N, guess, segments=S))
             except (NotImplementedError, ValueError) as exc:
                 print(f"  {label} N={N}: not available ({str(exc).splitlines()[0]})")
                 break
@@ -259,7 +274,10 @@ def main(argv=None):
                   f"resolution of the reference (HS K = {hs_last[0]}: {hs_last[1]['tf']:.6f}). "
                   f"The optimal torques are bang-bang (5 switches): a single global polynomial per "
                   f"segment converges only algebraically in N (Gibbs ringing at the switches), which is what "
-                  f"the single-segment rows measure; more, shorter segments (S=4, S=8 rows) localise it."]
+                  f"the single-segment rows measure; more, shorter segments (S=4, S=8 rows) localise it. "
+                  f"'refined' = coarse Birkhoff 4 × 12 solve, then `refine_switches`: knots at the detected "
+                  f"switches (6 segments of degree N, fixed then free knots); its times and iterations are "
+                  f"summed over the three solves. Its cond is of the free-knot NLP (pure=False Birkhoff)."]
     text = "\n".join(lines)
     print()
     print(text)

@@ -54,6 +54,10 @@ def register(subparsers) -> None:
     t.add_argument("--segments", metavar="S", default=str(DEFAULTS["segments"]))
     t.add_argument("--free-knots", action="store_true", help="interior segment boundaries as decision variables")
     t.add_argument("--attitude", choices=("quaternion", "matrix", "velocity"), default=DEFAULTS["attitude"])
+    t.add_argument("--refine", action="store_true",
+                   help="after the solve, put segment knots at the detected torque switches and re-solve "
+                        "(fixed, then free knots; spectrally accurate for bang-bang slews)")
+    t.add_argument("--refine-nodes", metavar="N", default="12", help="degree per segment of the refined solve")
     s = p.add_argument_group("solver and output")
     s.add_argument("--perturbation", metavar="RAD",
                    help="size of the random perturbation of the eigenaxis guess (default: problem's)")
@@ -143,6 +147,7 @@ def run(args) -> int:
         perturbation = None if args.perturbation is None else float(_floats(args.perturbation, "--perturbation", (1,))[0])
         seed = _int(args.seed, "--seed", 0)
         opts = {} if args.max_iter is None else {"max_iter": _int(args.max_iter, "--max-iter", 0)}
+        refine_nodes = _int(args.refine_nodes, "--refine-nodes", 2)
     except ValueError as exc:
         raise _usage(exc) from None
     from problems.slew import eigenaxis_guess
@@ -154,8 +159,26 @@ def run(args) -> int:
     except ValueError as exc:  # inconsistent data detected while transcribing (e.g. N too small)
         raise _usage(exc) from None
 
+    note, refined = None, False
+    if args.refine and sol.success:
+        from spectraltraj.ocp import refine_switches
+        try:
+            fine = refine_switches(problem, sol, transcription=args.transcription, nodes=refine_nodes,
+                                   grid=args.grid, attitude=args.attitude, ipopt_options=opts)
+        except ValueError as exc:  # e.g. switches too close to place knots
+            fine, note = None, f"refined   : not possible ({str(exc).splitlines()[0]}); unrefined solution"
+        if fine is not None and fine.success:
+            note = (f"refined   : {fine.transcription.segments} segments with knots at the torque switches "
+                    f"(coarse t_f {sol.tf:.6f})")
+            sol, refined = fine, True
+        elif fine is not None:
+            note = (f"refined   : switch refinement failed ({fine.status}); "
+                    f"reporting the converged unrefined solution")
     record = result_record(problem, sol)
+    record["refined"] = refined
     _print_summary(record)
+    if note:
+        print("  " + note)
     if args.json:
         _write_json(args.json, record)
     if record["success"] and not args.no_plot:
@@ -234,7 +257,7 @@ def _print_summary(rec) -> None:
     if rec.get("reference_tf") is not None:
         line += f"  (reference {rec['reference_tf']:.4f}, error {rec['tf_error']:+.2e})"
     elif rec.get("eigenaxis_tf") is not None:
-        line += f"  (eigenaxis manoeuvre {rec['eigenaxis_tf']:.4f})"
+        line += f"  (closed-form eigenaxis guess: {rec['eigenaxis_tf']:.4f})"
     print(line)
     print(f"  status    : {rec.get('status')}, {rec.get('iterations')} iterations, "
           f"{rec.get('solve_time_s', float('nan')):.2f} s")

@@ -76,8 +76,9 @@ def test_double_integrator_free_knot_resolves_switch(Tr, grid):
     coarse = solve(double_integrator(), LagrangePS(grid="lgl", nodes=12))
     sw = coarse.switching_times()
     assert sw.shape == (1,) and abs(sw[0] - 1.0) < 0.05
+    kw = dict(pure=False) if Tr is BirkhoffPS else {}   # see test_pure_birkhoff_undercuts_min_time
     sol = solve(double_integrator(), Tr(grid=grid, nodes=6, segments=2, free_knots=True,
-                                        knots=sw / coarse.tf), guess=coarse)
+                                        knots=sw / coarse.tf, **kw), guess=coarse)
     assert sol.success, sol.status
     # analytic optimum tf = 2 (IPOPT relaxes bounds by 1e-8, hence the tolerance)
     assert abs(sol.tf - 2.0) < 1e-6
@@ -99,7 +100,7 @@ def test_pure_birkhoff_undercuts_min_time():
     pure = solve(double_integrator(), BirkhoffPS(pure=True, **kw))
     assert pure.success and pure.tf < 2.0 - 1e-3
     assert pure.verify()["max_defect"] > 1e-4
-    fixed = solve(double_integrator(), BirkhoffPS(**dict(kw, knots=[0.5])), guess=coarse)
+    fixed = solve(double_integrator(), BirkhoffPS(pure=False, **dict(kw, knots=[0.5])), guess=coarse)
     assert abs(fixed.tf - 2.0) < 1e-6
 
 
@@ -261,8 +262,9 @@ def test_to_dict_json_and_stats():
     st = sol.nlp_stats
     # variables: X (9) + U (9) + V (9) - the count is exact
     assert st["n_var"] == 27
-    # constraints: V = h F (9), X = x_a + B V (8 rows), top mode of V (1)
-    assert st["n_con"] == 18
+    # constraints: V = h F (9), X = x_a + B V (8 rows); pure=False adds the top mode of V (1)
+    assert st["n_con"] == 17
+    assert solve(lq(), BirkhoffPS(grid="cgl", nodes=8, pure=False)).nlp_stats["n_con"] == 18
     assert st["jac_nnz"] > 0 and st["hess_nnz"] > 0
     assert isinstance(sol, Solution)
 
@@ -270,12 +272,12 @@ def test_to_dict_json_and_stats():
 def test_jacobian_conditioning_birkhoff_flat_lagrange_grows():
     cl = [solve(lq(), LagrangePS(grid="lgl", nodes=N)).jacobian_condition() for N in (8, 32)]
     cb = [solve(lq(), BirkhoffPS(grid="lgl", nodes=N)).jacobian_condition() for N in (8, 32)]
-    # Lagrange ~ N^2 (measured 67 -> 967); Birkhoff nearly flat (measured 2.8 -> 4.8;
-    # 1.6 -> 1.6 for the pure form)
+    # Lagrange ~ N^2 (measured 67 -> 967); Birkhoff flat (measured 1.6 -> 1.6), with the
+    # top-mode equation (pure=False) nearly flat (measured 2.8 -> 4.8)
     assert cl[1] / cl[0] > 10
-    assert cb[1] / cb[0] < 2 and cb[1] < 10
-    cp = [solve(lq(), BirkhoffPS(grid="lgl", nodes=N, pure=True)).jacobian_condition() for N in (8, 32)]
-    assert cp[1] / cp[0] < 1.1 and cp[1] < 3
+    assert cb[1] / cb[0] < 1.1 and cb[1] < 3
+    cp = [solve(lq(), BirkhoffPS(grid="lgl", nodes=N, pure=False)).jacobian_condition() for N in (8, 32)]
+    assert cp[1] / cp[0] < 2 and cp[1] < 10
 
 
 # ---------------------------------------------------------------------- bad arguments
@@ -287,7 +289,7 @@ def test_bad_arguments(Tr):
         Tr(nodes=1)
     with pytest.raises(ValueError, match="`nodes`"):
         Tr(nodes=4.5)
-    with pytest.raises(ValueError, match="attitude.*quaternion, matrix, velocity"):
+    with pytest.raises(ValueError, match="attitude.*quaternion, matrix, velocity, quaternion-metric"):
         Tr(attitude="euler")
     with pytest.raises(ValueError, match="`segments`"):
         Tr(segments=0)
@@ -308,3 +310,35 @@ def test_bad_solve_arguments():
         solve(lq(), LagrangePS(), guess=3.0)
     with pytest.raises(ValueError, match="`ipopt_options`"):
         solve(lq(), LagrangePS(), ipopt_options=[1])
+
+
+@pytest.mark.parametrize("kind", ["lagrange", "birkhoff"])
+def test_refine_switches_pipeline(kind):
+    from spectraltraj.ocp import refine_switches
+    coarse = solve(double_integrator(), LagrangePS(grid="cgl", nodes=10))
+    sol = refine_switches(double_integrator(), coarse, transcription=kind, nodes=5)
+    assert [s.transcription.segments for s in sol.history] == [1, 2, 2]
+    assert sol.transcription.free_knots and sol.success
+    assert abs(sol.tf - 2.0) < 1e-6 and abs(sol.knot_times[1] - 1.0) < 1e-5
+    assert sol.verify()["max_defect"] < 1e-9
+    with pytest.raises(ValueError, match="`transcription`"):
+        refine_switches(double_integrator(), coarse, transcription="euler")
+
+
+@pytest.mark.parametrize("Tr", TRANSCRIPTIONS)
+def test_parameter_without_controls(Tr):
+    # x' = -k x, x(0) = 1, x(1) = exp(-2): the static parameter k = 2 (no controls at all).
+    # Birkhoff is square (N + n equations, 2n - 1 unknowns); Lagrange collocates D X = h F at all
+    # n nodes plus both boundary values: one equation too many without controls, so it only
+    # matches to the discretization level (CasADi warns "NLP is overconstrained").
+    ocp = Problem("decay")
+    x = ocp.state("x")
+    k = ocp.parameter("k", lower=0.0, upper=10.0, guess=1.0)
+    ocp.dynamics(x, -k * x)
+    ocp.boundary(x, initial=1.0, final=np.exp(-2.0))
+    ocp.set_time(tf=1.0)
+    sol = solve(ocp, Tr(grid="lgl", nodes=16))
+    assert sol.success and sol.u.shape == (17, 0)
+    tol = 1e-10 if Tr is BirkhoffPS else 1e-7
+    assert abs(sol.p[0] - 2.0) < tol
+    np.testing.assert_allclose(sol.x[:, 0], np.exp(-2.0 * sol.t), atol=tol)

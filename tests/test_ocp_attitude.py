@@ -31,7 +31,8 @@ def R_exact(t, theta=THETA):
     return exp_so3((theta * (3 * t ** 2 - 2 * t ** 3))[..., None] * AXIS)
 
 
-CASES = [(Tr, att) for Tr in (LagrangePS, BirkhoffPS) for att in ("quaternion", "matrix", "velocity")]
+CASES = [(Tr, att) for Tr in (LagrangePS, BirkhoffPS)
+         for att in ("quaternion", "matrix", "velocity", "quaternion-metric")]
 
 
 @pytest.mark.parametrize("Tr,att", CASES)
@@ -52,7 +53,7 @@ def test_smooth_slew_every_representation(Tr, att):
 
 
 @pytest.mark.parametrize("Tr", [LagrangePS, BirkhoffPS])
-@pytest.mark.parametrize("att", ["quaternion", "matrix"])
+@pytest.mark.parametrize("att", ["quaternion", "matrix", "quaternion-metric"])
 def test_attitude_spectral_convergence(Tr, att):
     errs = []
     for N in (6, 8, 10):
@@ -71,7 +72,7 @@ def test_velocity_scheme_rk4_order():
     assert 10 < errs[0] / errs[1] < 25, errs
 
 
-@pytest.mark.parametrize("att", ["quaternion", "matrix"])
+@pytest.mark.parametrize("att", ["quaternion", "matrix", "quaternion-metric"])
 def test_attitude_costate_hamiltonian_constant(att):
     # autonomous, fixed T: H = 1/2 |u|^2 + lambda_w^T u + pi^T omega is constant
     sol = solve(smooth_slew(), LagrangePS(grid="lgl", nodes=16, attitude=att))

@@ -78,3 +78,14 @@ def test_ipopt_failure_exit_1_json_success_false(tmp_path, args):
     assert "FAILED" in r.stdout and rec["status"] in r.stdout
     assert "Traceback" not in r.stderr
     assert not (tmp_path / "slew.png").exists()
+
+
+def test_refine_puts_knots_at_switches(tmp_path):
+    # coarse 4 x 12 Birkhoff solve, then knots at the 5 torque switches: 6 smooth segments
+    r = _run("--refine", "--json", "r.json", "--no-plot", cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    rec = json.loads((tmp_path / "r.json").read_text())
+    assert rec["success"] and rec["refined"] and rec["segments"] == 6
+    assert abs(rec["tf"] - 3.243083) < 1e-5  # Hermite-Simpson K = 400 (independent), published 3.2430
+    assert rec["final_attitude_error_deg"] < 1e-6
+    assert "knots at the torque switches" in r.stdout

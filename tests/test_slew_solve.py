@@ -8,7 +8,7 @@ import pytest
 
 from problems import slew
 from spectraltraj.kinematics import log_so3
-from spectraltraj.ocp import BirkhoffPS, LagrangePS, solve
+from spectraltraj.ocp import BirkhoffPS, LagrangePS, refine_switches, solve
 
 TRANSCRIPTIONS = {"birkhoff": BirkhoffPS, "lagrange": LagrangePS}
 
@@ -60,6 +60,22 @@ def test_bilimoria_wie_final_time(attitude):
     assert sol.tf < problem.meta["eigenaxis_tf"] - 0.25  # the nutating optimum, not the eigenaxis
     assert _angle_deg(sol.R[-1], problem.attitude_state.final) < 1e-6
     assert _angle_deg(sol.R[0], np.eye(3)) < 1e-6
+
+
+def test_bilimoria_wie_switch_refined_matches_independent_answer():
+    """Knots at the detected switches (refine_switches): smooth segments, spectral accuracy.
+
+    Independent answer: Hermite-Simpson K = 400 gives 3.243083 (REFERENCE_TF comment); published 3.2430.
+    """
+    problem, coarse = _solve("bilimoria-wie", "birkhoff", "quaternion", 12, 4, warm=False)
+    sol = refine_switches(problem, coarse, transcription="birkhoff", grid="cgl", nodes=12)
+    assert sol.success, sol.status
+    assert sol.transcription.segments == 6  # 5 switches (u1, u2 twice, u3 once)
+    assert abs(sol.tf - 3.243083) < 1e-5
+    assert abs(sol.tf - 3.2430) < 1e-4
+    ver = sol.verify()
+    assert ver["final_attitude_error_deg"] < 1e-6
+    assert ver["max_defect"] < 1e-7
 
 
 def test_bilimoria_wie_lagrange_quaternion():

@@ -5,7 +5,9 @@
 from .problem import Problem, ProblemFunctions, Variable, Attitude
 from .transcription import LagrangePS, BirkhoffPS, GRIDS, ATTITUDES
 from .solution import Solution
-from .solve import solve, DEFAULT_IPOPT_OPTIONS
+from .solve import solve, DEFAULT_IPOPT_OPTIONS, WARM_START_OPTIONS
+from .refine import refine_switches
 
 __all__ = ["Problem", "ProblemFunctions", "Variable", "Attitude", "LagrangePS", "BirkhoffPS",
-           "GRIDS", "ATTITUDES", "Solution", "solve", "DEFAULT_IPOPT_OPTIONS"]
+           "GRIDS", "ATTITUDES", "Solution", "solve", "DEFAULT_IPOPT_OPTIONS", "WARM_START_OPTIONS",
+           "refine_switches"]

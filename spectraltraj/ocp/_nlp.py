@@ -8,8 +8,9 @@ is node-major and the KKT matrix stays banded for node-local parts.
 * ``X`` (nxs, S N + 1): states at the unique nodes (junctions shared); with
   ``attitude="quaternion"`` the last 4 rows are the quaternion;
 * ``U`` (nus, S (N + 1)): controls per segment node (they may jump at
-  junctions); with a quaternion the last row is the norm multiplier ``nu``;
-* ``V`` (nxs, S (N + 1)): Birkhoff derivative values (``BirkhoffPS`` only);
+  junctions);
+* ``V`` (nxs, S (N + 1)): Birkhoff derivative values (``BirkhoffPS`` only;
+  unless ``pure``, its top Chebyshev/Legendre mode is constrained to zero);
 * ``A`` (9 or 4, S N + 1): node attitudes (``matrix``: vec(R); ``velocity``:
   unit quaternion);
 * ``tf`` (free final time), ``knots`` (free interior knots), ``p``.
@@ -27,7 +28,8 @@ import numpy as np
 
 from spectraltraj.kinematics import matrix_to_quat, quat_conj, quat_mul, quat_to_matrix, axial, \
     param_to_matrix, exp_so3, log_so3
-from spectraltraj.interpolation.symbolic import grid_omega_matrix, velocity_sample_points, velocity_step
+from spectraltraj.interpolation.symbolic import grid_omega_matrix, grid_omega_quaternion, \
+    velocity_sample_points, velocity_step
 
 _TRIU = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]
 
@@ -89,7 +91,7 @@ class Transcribed:
         self.nq = 4 if self.att == "quaternion" else 0
         self.nxs = nx + self.nq
         self.nus = nu
-        self.na = {"matrix": 9, "velocity": 4}.get(self.att, 0)
+        self.na = {"matrix": 9, "velocity": 4, "quaternion-metric": 4}.get(self.att, 0)
         self.t0 = float(problem.t0_value)
         self.node = self._node_function()
 
@@ -116,7 +118,7 @@ class Transcribed:
             b.ub["U"][:nu, :] = problem.u_upper[:, None]
         V = b.add("V", self.nxs, S * n) if tr.kind == "birkhoff" else None
         A = b.add("A", self.na, self.nun) if self.na else ca.MX(0, self.nun)
-        if self.att == "velocity":
+        if self.att in ("velocity", "quaternion-metric"):
             b.lb["A"][:], b.ub["A"][:] = -1.0 - 1e-9, 1.0 + 1e-9
         # boundary values as bounds
         xi, xf = problem.x_initial, problem.x_final
@@ -153,6 +155,8 @@ class Transcribed:
             top_col = ca.DM(top / np.max(np.abs(top)))
         if self.att == "matrix":
             gom = grid_omega_matrix(D)
+        elif self.att == "quaternion-metric":
+            gom = grid_omega_quaternion(D)
         if self.att == "velocity":
             M = tr.velocity_steps
             pts = np.concatenate([velocity_sample_points(self.sigma[k], self.sigma[k + 1], M) for k in range(N)])
@@ -183,11 +187,10 @@ class Transcribed:
                 if not tr.pure:
                     self._add(("top", s), ca.mtimes(Vs, top_col), 0.0, 0.0)
             if G.numel():
-                ng = G.shape[0]
                 self._add(("path", s), G, np.tile(pf.path_lower[:, None], (1, n)),
                           np.tile(pf.path_upper[:, None], (1, n)))
             J = J + h * ca.mtimes(L, w_col)
-            if self.att == "matrix":
+            if self.att in ("matrix", "quaternion-metric"):
                 self._add(("kin", s), h * Om - gom(As), 0.0, 0.0)
             elif self.att == "velocity":
                 samples = ca.mtimes(Om, Wt)
@@ -197,7 +200,7 @@ class Transcribed:
         free_nodes = [j for j in range(self.nun) if j not in fixed_att_nodes]
         if self.att == "quaternion" and 0 not in fixed_att_nodes:
             self._add("norm", ca.sum1(X[nx:, 0] ** 2) - 1.0, 0.0, 0.0)
-        elif self.att == "velocity":
+        elif self.att in ("velocity", "quaternion-metric"):
             self._add("norm", ca.sum1(A[:, 1:] ** 2) - 1.0 if 0 in fixed_att_nodes else ca.sum1(A ** 2) - 1.0,
                       0.0, 0.0)
         elif self.att == "matrix":
@@ -205,7 +208,8 @@ class Transcribed:
             self._add("orth", orth(ca.horzcat(*[A[:, j] for j in free_nodes]))
                       if len(free_nodes) < self.nun else orth(A), 0.0, 0.0)
         # final attitude (quaternion storage: sign free, 3 equations)
-        if att is not None and att.final is not None and self.att in ("quaternion", "velocity"):
+        if att is not None and att.final is not None and self.att in ("quaternion", "velocity",
+                                                                      "quaternion-metric"):
             qf = X[nx:, -1] if self.att == "quaternion" else A[:, -1]
             qref = ca.DM(matrix_to_quat(att.final))
             self._add("att_final", quat_mul(quat_conj(qref), qf)[1:4], 0.0, 0.0)
@@ -257,7 +261,7 @@ class Transcribed:
             R = quat_to_matrix(q) / ca.sumsqr(q)   # exact rotation for any non-zero q
         elif self.att == "matrix":
             R = ca.reshape(a, 3, 3)
-        elif self.att == "velocity":
+        elif self.att in ("velocity", "quaternion-metric"):
             R = quat_to_matrix(a)
         else:
             R = ca.SX.zeros(3, 3)
@@ -346,7 +350,7 @@ class Transcribed:
         Ru = np.stack([Rn[s * self.n + j] for s in range(self.S) for j in range(self.N if s < self.S - 1
                                                                                  else self.n)])
         A = np.zeros((self.na, self.nun))
-        if self.att in ("quaternion", "velocity"):
+        if self.att in ("quaternion", "velocity", "quaternion-metric"):
             Q = _continuous_quats(Ru, self.q0_fixed)
             if self.att == "quaternion":
                 X[self.nx:] = Q.T

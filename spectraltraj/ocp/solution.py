@@ -98,11 +98,11 @@ class Solution:
         self.quaternion_norm_error = None
         if att == "quaternion":
             self._Qs = self._Xs[:, :, nx:]
-        elif att == "velocity":
+        elif att in ("velocity", "quaternion-metric"):
             self._Qs = self._As
         else:
             self._Qs = None
-        if att in ("quaternion", "velocity"):
+        if att in ("quaternion", "velocity", "quaternion-metric"):
             Q = self._Qs.reshape(-1, 4)
             self.quaternion_norm_error = float(np.max(np.abs(np.linalg.norm(Q, axis=1) - 1.0)))
             Q = Q / np.linalg.norm(Q, axis=1, keepdims=True)
@@ -136,14 +136,14 @@ class Solution:
             lq = lam[:, :, nx:].reshape(-1, 4)
             q = self._Qs.reshape(-1, 4)
             pi = 0.5 * np.asarray(quat_mul(quat_conj(q), lq), float)[:, 1:]
-        elif tp.att == "matrix":
+        elif tp.att in ("matrix", "quaternion-metric"):
             pi = np.concatenate([tp.constraint_block(self._lam_g, ("kin", s)).T / tp.w[:, None] for s in range(S)])
         self.attitude_costate = pi
         if tp.att == "velocity":
             self.hamiltonian = None
         else:
             H = L + np.einsum("sni,sni->sn", lam, F)
-            if tp.att == "matrix":
+            if tp.att in ("matrix", "quaternion-metric"):
                 H = H + np.einsum("ni,ni->n", pi, Om.reshape(-1, 3)).reshape(S, n)
             self.hamiltonian = H.reshape(-1)
         self.omega = Om.reshape(-1, 3) if tp.att is not None else None
@@ -194,7 +194,7 @@ class Solution:
 
     def _attitude(self, s, sig, Im):
         tp = self._tp
-        if tp.att == "quaternion":
+        if tp.att in ("quaternion", "quaternion-metric"):
             q = Im @ self._Qs[s]
             q /= np.linalg.norm(q, axis=1, keepdims=True)
             return np.asarray(quat_to_matrix(q), float).reshape(-1, 3, 3)
@@ -376,7 +376,6 @@ class Solution:
         Jf = ca.Function("jac_g", [tp.wsym], [ca.jacobian(tp.gsym, tp.wsym)])
         Jm = np.asarray(ca.DM(Jf(self._w)).full())
         lbx, ubx = tp.bounds()
-        g = Jm  # noqa: F841
         gv = np.asarray(ca.Function("g", [tp.wsym], [tp.gsym])(self._w)).reshape(-1)
         tol = 1e-7
         rows = (tp.lbg_v == tp.ubg_v) | (np.abs(gv - tp.lbg_v) < tol) | (np.abs(gv - tp.ubg_v) < tol)

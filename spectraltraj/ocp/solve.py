@@ -4,7 +4,6 @@ from __future__ import annotations
 import time
 
 import casadi as ca
-import numpy as np
 
 from ._nlp import Transcribed
 from .solution import Solution
@@ -58,8 +57,8 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         IPOPT iteration log (print_level 5) and CasADi timings.
     expand : bool, optional
         Expand the MX graph to SX before solving (faster evaluation, slower
-        construction for large grids).  Default: when the dense blocks are
-        small (``S n^2 nx <= 2e5``), never for the velocity attitude scheme
+        construction for large grids).  Default: for small grids (at most 400
+        nodes and ``S n^2 nx <= 2e5``), never for the velocity attitude scheme
         (its expanded Hessian is slow to build).
     warm_start : bool, optional
         Add :data:`WARM_START_OPTIONS` (small initial barrier parameter) to the
@@ -90,7 +89,8 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         opts.update(ipopt_options)
     if expand is None:
         # SX expansion of the dense D / B products costs S n^2 nx nodes
-        expand = tp.S * tp.n ** 2 * tp.nxs <= 2e5 and tp.att != "velocity"
+        # (measured, Birkhoff 40 x 25 nodes: expanded build 7.8 s + solve 5.8 s, MX 1.3 s + 6.2 s)
+        expand = tp.S * tp.n <= 400 and tp.S * tp.n ** 2 * tp.nxs <= 2e5 and tp.att != "velocity"
     nlp = {"x": tp.wsym, "f": tp.J, "g": tp.gsym}
     solver = ca.nlpsol("solver", "ipopt", nlp, {"ipopt": opts, "print_time": bool(verbose),
                                                 "expand": bool(expand), "error_on_fail": False})

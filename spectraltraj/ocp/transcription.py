@@ -12,17 +12,25 @@ to a :class:`~spectraltraj.ocp.Problem`.
 
 Attitude representations (``attitude=``):
 
-* ``"quaternion"`` -- 4 extra states ``q``, ``q' = 1/2 q (x) (0, omega) + nu q``
-  collocated like any state, ``|q| = 1`` at every node; ``nu`` is an algebraic
-  node variable that absorbs the norm drift of the discrete kinematics (it
-  vanishes as N grows; without it a unit norm at every node over-determines
-  the Lagrange collocation equations).
+* ``"quaternion"`` -- 4 extra states ``q``, ``q' = 1/2 q (x) (0, omega)``
+  collocated like any state; the problem sees ``R = R(q) / |q|^2`` (a rotation
+  for any q != 0).  ``q(t0)`` is fixed (unit), the final attitude is imposed
+  sign-free as ``vect(q_f^c (x) q(tf)) = 0``.  There is no unit-norm
+  constraint at the interior nodes: on top of the collocated kinematics it
+  over-determines the Lagrange form (``|q|^2 - 1`` would be a degree-2N
+  polynomial with 2N + 2 conditions), and a norm multiplier in the kinematics
+  opens a radial channel the Birkhoff form exploits.  The norm drift is
+  spectrally small and reported as ``Solution.quaternion_norm_error``.
 * ``"matrix"`` -- 9 node variables ``R_j`` with ``R_j^T R_j = I`` (6
   equations) and the matrix-metric grid velocity (paper eq. 42)
   ``h omega_j = sum_k D_jk axial(R_j^T R_k)``.  The Birkhoff form has no
   matrix-metric analogue (the matrix metric interpolant is defined through
   node attitudes, its velocity through ``D``), so both transcriptions use
   eq. 42 for the attitude; the Birkhoff analogue on SO(3) is ``"velocity"``.
+* ``"quaternion-metric"`` -- like ``"matrix"`` with unit-quaternion node
+  variables (``|q_j| = 1``) and the quaternion-metric grid velocity (eq. 48)
+  ``h omega_j = 2 sum_k D_jk vect(q_j^c (x) q_k)``; dense output is the
+  normalised polynomial quaternion (eq. 44).
 * ``"velocity"`` -- velocity-based (Birkhoff) scheme of paper section 6:
   unit quaternions at the nodes, ``omega`` interpolated by the basis, the
   relative rotation of every interval integrated inside the graph with
@@ -38,7 +46,7 @@ __all__ = ["LagrangePS", "BirkhoffPS", "GRIDS", "ATTITUDES"]
 #: valid grid names
 GRIDS = ("cgl", "lgl")
 #: valid attitude representations
-ATTITUDES = ("quaternion", "matrix", "velocity")
+ATTITUDES = ("quaternion", "matrix", "velocity", "quaternion-metric")
 #: smallest polynomial degree per segment
 MIN_NODES = 2
 
@@ -126,7 +134,7 @@ class LagrangePS(_PseudoSpectral):
     free_knots : bool
         Interior segment boundaries become decision variables (ordered, with a
         minimum length ``min_segment`` as a fraction of the horizon).
-    attitude : {"quaternion", "matrix", "velocity"}
+    attitude : {"quaternion", "matrix", "velocity", "quaternion-metric"}
         Representation of the problem's attitude state (ignored without one).
     min_segment : float, optional
         Minimum segment length as a fraction of the horizon (free knots);
@@ -152,20 +160,22 @@ class BirkhoffPS(_PseudoSpectral):
     Parameters
     ----------
     pure : bool
-        ``False`` (default) adds one linear equation per state and segment:
-        the top Chebyshev/Legendre coefficient of ``V`` vanishes (``V`` of
-        degree N - 1, so ``X`` is the degree-N interpolant and ``D X = V``).
-        Without it (``pure=True``, the textbook form) that mode of ``V`` is
-        invisible in ``X`` at LGL nodes (and nearly so at CGL nodes): with
-        bounded controls entering linearly it relaxes the node-wise bounds,
-        and minimum-time problems come out *below* the true optimum (measured
-        on the double integrator: tf = 1.986 instead of 2 at N = 6).  The
-        Jacobian keeps its O(1) conditioning either way.
+        ``True`` (default): the textbook Birkhoff form above.  Its top
+        Chebyshev/Legendre mode of ``V`` is invisible in ``X`` at LGL nodes
+        (nearly so at CGL nodes): with bounded controls entering linearly it
+        relaxes the node-wise bounds, so minimum-time bang-bang problems can
+        come out *below* the true optimum (double integrator, 2 free-knot
+        segments, N = 6: tf = 1.986 instead of 2; ``verify()`` exposes it).
+        ``False`` adds one linear equation per state and segment, "top
+        coefficient of V = 0" (``V`` of degree N - 1, so ``D X = V`` and the
+        discrete problem equals the Lagrange one); Jacobian conditioning grows
+        mildly (LQ, LGL: 2.8 at N = 8, 6.6 at N = 64, against 1.6 flat for the
+        pure form and 68 -> 3800 for Lagrange).
     """
 
     kind = "birkhoff"
 
-    def __init__(self, *args, pure: bool = False, **kwargs):
+    def __init__(self, *args, pure: bool = True, **kwargs):
         super().__init__(*args, **kwargs)
         self.pure = bool(pure)
 

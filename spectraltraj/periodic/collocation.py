@@ -360,7 +360,8 @@ class Transcription:
         self.nr = int(r.numel())
         self.z_sym, self.r_sym, self.pfix_sym, self.xref_sym = z, r, pfix, xref
         self.residual = ca.Function("hb_residual", [z, pfix, xref], [r])
-        self.jacobian = ca.Function("hb_jacobian", [z, pfix, xref], [ca.jacobian(r, z), ca.jacobian(r, pfix)])
+        self._jac_z = ca.Function("hb_jacobian_z", [z, pfix, xref], [ca.jacobian(r, z)])
+        self._jacobian = None
         self._F = ca.Function("hb_F", [z, pfix], [F, T, p, Rn])
         # cost (periodic optimal control): trapezoid rule = spectral quadrature over the span
         Lj = fns.lagrange.map(M)(X, U, P, t, Rn)
@@ -369,6 +370,14 @@ class Transcription:
         self.n_path = int(gp.numel())
         self._cost = ca.Function("hb_cost", [z, pfix], [cost, ca.vec(gp)])
         self._Dh = Dh
+
+    @property
+    def jacobian(self) -> ca.Function:
+        """``(dr/dz, dr/dpfix) = jacobian(z, pfix, xref)`` (built on first use)."""
+        if self._jacobian is None:
+            z, r, pfix, xref = self.z_sym, self.r_sym, self.pfix_sym, self.xref_sym
+            self._jacobian = ca.Function("hb_jacobian", [z, pfix, xref], [ca.jacobian(r, z), ca.jacobian(r, pfix)])
+        return self._jacobian
 
     def _depends_on_t(self) -> bool:
         f = self.fns.f
@@ -462,7 +471,7 @@ class Transcription:
                 status = "converged"
                 it -= 1
                 break
-            J = to_csc(self.jacobian(z, pfix, xref)[0])
+            J = to_csc(self._jac_z(z, pfix, xref))
             if extra is not None:
                 J = sp.vstack([J, sp.csc_matrix(extra(z)[1])]).tocsc()
             dz = sparse_solve(J, -r)

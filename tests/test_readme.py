@@ -1,0 +1,167 @@
+"""The README is the front door: every example in it runs, and what it shows is what it prints.
+
+* every ```python block is executed in a fresh namespace (in a temporary directory); the
+  blocks carry their own assertions (literature values, identities), so a block that
+  runs but gives a different answer fails here;
+* every ```console block preceded by ``<!-- readme-test: run -->`` is run through a
+  subprocess; each output line it shows must appear in the real output (timings, the
+  ``wall [s]`` column and lines reading ``...`` are wildcards);
+* the "Quick start" has exactly two commands, the second byte-identical to the test
+  command of ``.ci/run``; the first one's main job is one of the runnable examples;
+* relative links and images resolve, and the figures stay small.
+"""
+from __future__ import annotations
+
+import os
+import pathlib
+import re
+import shlex
+import subprocess
+import sys
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+TEXT = README.read_text(encoding="utf-8")
+RUN_MARK = "<!-- readme-test: run -->"
+
+# ```lang ... ``` fences at the start of a line; group 1 = the text just before the fence
+_FENCE = re.compile(r"^```(\w*)[ \t]*\n(.*?)^```[ \t]*$", re.S | re.M)
+
+
+def _blocks(text: str):
+    """(language, body, runnable, line number) of every fenced block."""
+    out = []
+    for m in _FENCE.finditer(text):
+        before = text[:m.start()].rstrip().splitlines()
+        runnable = bool(before) and before[-1].strip() == RUN_MARK
+        out.append((m.group(1), m.group(2), runnable, text.count("\n", 0, m.start()) + 1))
+    return out
+
+
+BLOCKS = _blocks(TEXT)
+PYTHON = [(body, line) for lang, body, _, line in BLOCKS if lang == "python"]
+CONSOLE = [(body, line) for lang, body, run, line in BLOCKS if lang == "console" and run]
+
+
+def _section(title: str) -> str:
+    m = re.search(rf"^## {re.escape(title)}[ \t]*\n(.*?)(?=^## |\Z)", TEXT, re.S | re.M)
+    assert m, f"README has no '## {title}' section"
+    return m.group(1)
+
+
+def _quick_start_commands() -> list[str]:
+    cmds = []
+    for m in _FENCE.finditer(_section("Quick start")):
+        cmds += [ln for ln in m.group(2).splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    return cmds
+
+
+def _env() -> dict:
+    env = dict(os.environ, MPLBACKEND="Agg", OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    return env
+
+
+# ----------------------------------------------------------------------------- structure
+def test_readme_has_examples_for_each_job():
+    assert len(PYTHON) >= 3, "expected a Python example for slew, periodic orbit and comparison"
+    firsts = [shlex.split(body.splitlines()[0].lstrip("$ "))[:2] for body, _ in CONSOLE]
+    for job in ("slew", "periodic", "compare"):
+        assert ["spectraltraj", job] in firsts, f"no runnable `spectraltraj {job}` example"
+
+
+def test_quick_start_has_exactly_the_two_commands():
+    cmds = _quick_start_commands()
+    assert len(cmds) == 2, f"Quick start must hold exactly two commands, found {cmds}"
+    install, test_cmd = cmds
+    assert install.startswith("python -m pip install . && spectraltraj ")
+    ci = [ln for ln in (ROOT / ".ci" / "run").read_text().splitlines() if ln.startswith("python -m pip install")]
+    assert ci == [test_cmd], f".ci/run runs {ci}, README says {test_cmd!r}"
+    # the main job is shown, with its output, among the runnable examples
+    main_job = install.split("&&", 1)[1].strip()
+    assert any(body.splitlines()[0].lstrip("$ ").strip() == main_job for body, _ in CONSOLE), main_job
+
+
+def test_links_and_figures_exist():
+    targets = re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", TEXT)
+    local = [t for t in targets if not re.match(r"[a-z]+://", t)]
+    assert local, "README links nothing in docs/"
+    for t in local:
+        assert (ROOT / t).exists(), f"README links {t}, which does not exist"
+    images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", TEXT)
+    assert len(images) >= 3
+    for img in images:
+        p = ROOT / img
+        assert p.suffix == ".png" and 1000 < p.stat().st_size < 200_000, (img, p.stat().st_size)
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (ROOT / "docs" / "index.md").exists()
+
+
+# ----------------------------------------------------------------------------- python blocks
+@pytest.mark.parametrize("body,line", PYTHON, ids=[f"line{ln}" for _, ln in PYTHON])
+def test_python_example(body, line, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    assert "assert " in body, f"the README example at line {line} checks nothing"
+    code_lines = [ln for ln in body.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    assert len(code_lines) <= 10, f"the README example at line {line} has {len(code_lines)} lines (keep it <= 10)"
+    code = compile(body, f"README.md:{line}", "exec")
+    exec(code, {"__name__": "__readme__"})  # noqa: S102 - the README's own code
+
+
+# ----------------------------------------------------------------------------- console blocks
+_TIMING = re.compile(r"\d+(?:\.\d+)?(?:e[-+]?\d+)? s\b")
+
+
+def _line_pattern(line: str, wall_col) -> re.Pattern:
+    """Regex for one shown output line: timings and the wall-time cell are wildcards."""
+    if line.startswith("|") and wall_col is not None:
+        cells = line.strip().strip("|").split("|")
+        cells[wall_col] = "\0"
+        parts = [re.escape(c.strip()) if c != "\0" else r"[^|]*" for c in cells]
+        return re.compile(r"^\|\s*" + r"\s*\|\s*".join(parts) + r"\s*\|\s*$")
+    pieces = _TIMING.split(line.rstrip())
+    return re.compile("^" + r"\d+(?:\.\d+)?(?:e[-+]?\d+)? s".join(map(re.escape, pieces)) + r"\s*$")
+
+
+def _argv(cmd: str) -> list[str]:
+    argv = shlex.split(cmd)
+    assert argv[0] == "spectraltraj", f"runnable examples call `spectraltraj`, got {cmd!r}"
+    return [sys.executable, "-m", "spectraltraj.cli", *argv[1:]]
+
+
+def _shown(body: str):
+    lines = body.rstrip("\n").splitlines()
+    assert lines[0].startswith("$ "), "a runnable console block starts with `$ command`"
+    cmd, out = lines[0][2:], lines[1:]
+    while out and out[0].startswith("> "):  # continuation lines of the command
+        cmd = cmd.rstrip("\\ ") + " " + out.pop(0)[2:]
+    return cmd, out
+
+
+@pytest.mark.parametrize("body,line", CONSOLE, ids=[f"line{ln}" for _, ln in CONSOLE])
+def test_console_example(body, line, tmp_path):
+    cmd, shown = _shown(body)
+    proc = subprocess.run(_argv(cmd), cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, f"README.md:{line} `{cmd}` exited {proc.returncode}: {proc.stderr[-2000:]}"
+    real = [ln.rstrip() for ln in proc.stdout.splitlines()]
+    wall_col = None
+    for ln in shown:
+        if ln.startswith("| transcription"):
+            heads = [h.strip() for h in ln.strip().strip("|").split("|")]
+            wall_col = heads.index("wall [s]") if "wall [s]" in heads else None
+    checked = 0
+    for ln in shown:
+        if not ln.strip() or ln.strip() == "...":
+            continue
+        pat = _line_pattern(ln, wall_col)
+        assert any(pat.match(r) for r in real), (
+            f"README.md:{line} shows {ln!r}, but `{cmd}` printed:\n" + "\n".join(real))
+        checked += 1
+    assert checked >= 2, f"README.md:{line} shows no output of `{cmd}`"
+    # files the command claims to write exist and are not empty
+    for m in re.finditer(r"--(?:json|plot|plot-dir|table)\s+(\S+)", cmd):
+        p = tmp_path / m.group(1)
+        assert p.exists() and (p.is_dir() or p.stat().st_size > 100), m.group(1)
