@@ -231,8 +231,8 @@ NOTES = """Findings (stable across runs on this shared machine; the numbers abov
   against the symmetric half-period shooting.
 * Building the CasADi residual/Jacobian functions is most of the HB time (roughly 2/3). With
   the transcription reused, as in a continuation or a sweep, the Newton solve alone is about
-  4-10x faster than shooting on the three smooth/forced cases and ~2x against the symmetric
-  CR3BP shooting.
+  3-11x faster than shooting on the Van der Pol and Duffing cases and ~2-3x against the
+  symmetric CR3BP shooting.
 * Full-period single shooting of the unstable Lyapunov orbit (largest multiplier ~2e3) from the
   same linearised guess does not converge; harmonic balance converges from it in 4 Newton steps.
 * With the library's CasADi right-hand side (instead of hand-written numpy) each shooting

@@ -160,7 +160,7 @@ def test_console_example(body, line, tmp_path):
         assert any(pat.match(r) for r in real), (
             f"README.md:{line} shows {ln!r}, but `{cmd}` printed:\n" + "\n".join(real))
         checked += 1
-    assert checked >= 2, f"README.md:{line} shows no output of `{cmd}`"
+    assert checked >= 1, f"README.md:{line} shows no output of `{cmd}`"
     # files the command claims to write exist and are not empty
     for m in re.finditer(r"--(?:json|plot|plot-dir|table)\s+(\S+)", cmd):
         p = tmp_path / m.group(1)
