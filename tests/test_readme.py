@@ -9,6 +9,9 @@
 * the "Quick start" has exactly two commands, the second byte-identical to the test
   command of ``.ci/run``; the first one's main job is one of the runnable examples;
 * relative links and images resolve, and the figures stay small.
+
+After a deliberate change of results: ``python tests/test_readme.py --refresh`` rewrites the
+shown output of the runnable console blocks from real runs.
 """
 from __future__ import annotations
 
@@ -165,3 +168,35 @@ def test_console_example(body, line, tmp_path):
     for m in re.finditer(r"--(?:json|plot|plot-dir|table)\s+(\S+)", cmd):
         p = tmp_path / m.group(1)
         assert p.exists() and (p.is_dir() or p.stat().st_size > 100), m.group(1)
+
+
+# ----------------------------------------------------------------------------- refresh
+def refresh_readme() -> None:
+    """Re-run every runnable console block and write its real output into README.md.
+
+    ``python tests/test_readme.py --refresh`` after a deliberate change of results; lines
+    after the first ``wrote ...`` are trimmed to ``...`` where the README already trims.
+    """
+    import tempfile
+
+    block = re.compile(r"(" + re.escape(RUN_MARK) + r"\n```console\n)(.*?)(^```)", re.S | re.M)
+
+    def run(m):
+        cmd, shown = _shown(m.group(2))
+        with tempfile.TemporaryDirectory() as d:
+            proc = subprocess.run(_argv(cmd), cwd=d, env=_env(), capture_output=True, text=True)
+        out = [ln.rstrip() for ln in proc.stdout.splitlines()]
+        print(f"rc={proc.returncode}  {cmd}")
+        if shown and shown[-1].strip() == "...":
+            cut = next((i for i, ln in enumerate(out) if ln.startswith("wrote")), len(out) - 1)
+            out = out[:cut + 1] + ["..."]
+        return m.group(1) + "$ " + cmd + "\n" + "\n".join(out) + "\n" + m.group(3)
+
+    README.write_text(block.sub(run, README.read_text(encoding="utf-8")), encoding="utf-8")
+
+
+if __name__ == "__main__":
+    if sys.argv[1:] == ["--refresh"]:
+        refresh_readme()
+    else:
+        sys.exit(f"usage: python {sys.argv[0]} --refresh")

@@ -17,7 +17,9 @@ def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lg
        middle of their range), dropping those within ``margin * tf`` of the
        ends and merging those closer than twice the minimum segment length;
     2. solve with those fixed knots (warm start from ``coarse``);
-    3. with ``free_knots``, re-solve with the knots free (warm start from 2).
+    3. with ``free_knots``, re-solve with the knots free (warm start from 2 with
+       a small initial barrier; from a cold barrier the knots drift to worse
+       local optima).
 
     Parameters
     ----------
@@ -70,7 +72,8 @@ def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lg
     history.append(sol)
     if free_knots and S > 1 and sol.success:
         base["knots"] = sol.knots[1:-1]
-        sol = solve(problem, Tr(free_knots=True, **base), guess=sol, ipopt_options=ipopt_options)
+        sol = solve(problem, Tr(free_knots=True, **base), guess=sol, ipopt_options=ipopt_options,
+                    warm_start=True)
         history.append(sol)
     sol.history = history
     return sol

@@ -35,7 +35,7 @@ WARM_START_OPTIONS = {"mu_init": 1e-8, "mu_strategy": "monotone"}
 
 
 def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False, expand=None,
-          warm_start=None) -> Solution:
+          warm_start=False) -> Solution:
     """Transcribe ``problem`` and solve the NLP with IPOPT.
 
     Parameters
@@ -58,11 +58,14 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
     expand : bool, optional
         Expand the MX graph to SX before solving (faster evaluation, slower
         construction for large grids).  Default: for small grids (at most 400
-        nodes and ``S n^2 nx <= 2e5``), never for the velocity attitude scheme
+        nodes and ``S n^2 nx <= 4e4``), never for the velocity attitude scheme
         (its expanded Hessian is slow to build).
-    warm_start : bool, optional
+    warm_start : bool
         Add :data:`WARM_START_OPTIONS` (small initial barrier parameter) to the
-        IPOPT defaults; default: when ``guess`` is a :class:`Solution`.
+        IPOPT defaults.  Pays off when the guess is (nearly) optimal for the
+        new NLP, e.g. freeing the knots of a converged fixed-knot solution;
+        hurts continuation from a coarse grid (measured, Bilimoria-Wie,
+        Birkhoff 40 x 25 from N = 30: 37 iterations with, 15 without).
 
     Returns
     -------
@@ -77,8 +80,6 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
     w0 = tp.initial_guess(guess)
     lbx, ubx = tp.bounds()
     opts = dict(DEFAULT_IPOPT_OPTIONS)
-    if warm_start is None:
-        warm_start = isinstance(guess, Solution)
     if warm_start:
         opts.update(WARM_START_OPTIONS)
     if verbose:
@@ -89,8 +90,9 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         opts.update(ipopt_options)
     if expand is None:
         # SX expansion of the dense D / B products costs S n^2 nx nodes
-        # (measured, Birkhoff 40 x 25 nodes: expanded build 7.8 s + solve 5.8 s, MX 1.3 s + 6.2 s)
-        expand = tp.S * tp.n <= 400 and tp.S * tp.n ** 2 * tp.nxs <= 2e5 and tp.att != "velocity"
+        # (measured: Birkhoff 40 x 25 nodes expanded build 7.8 s + solve 5.8 s, MX 1.3 s + 6.2 s;
+        #  Lagrange N = 100 expanded build 15 s)
+        expand = tp.S * tp.n <= 400 and tp.S * tp.n ** 2 * tp.nxs <= 4e4 and tp.att != "velocity"
     nlp = {"x": tp.wsym, "f": tp.J, "g": tp.gsym}
     solver = ca.nlpsol("solver", "ipopt", nlp, {"ipopt": opts, "print_time": bool(verbose),
                                                 "expand": bool(expand), "error_on_fail": False})

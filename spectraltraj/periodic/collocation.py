@@ -48,6 +48,7 @@ import warnings
 
 import casadi as ca
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.integrate import solve_ivp
@@ -60,6 +61,7 @@ from spectraltraj.interpolation.symbolic import grid_omega_matrix, grid_omega_qu
 __all__ = ["FourierCollocation", "PeriodicSolution", "solve_periodic"]
 
 _ATTITUDES = ("matrix", "quaternion", "quaternion2T")
+_DENSE_MAX = 2000  # Newton uses dense LU up to this many unknowns
 
 
 class FourierCollocation:
@@ -171,10 +173,21 @@ def to_csc(J) -> sp.csc_matrix:
 
 
 def sparse_solve(J, b) -> np.ndarray:
-    """Solve ``J x = b``: sparse LU for square nonsingular ``J``, least squares otherwise.
+    """Solve ``J x = b``: LU for square nonsingular ``J`` (dense LAPACK for an ndarray,
+    SuperLU for a sparse matrix), least squares otherwise.
 
-    Sparse LU (SuperLU) instead of dense LAPACK keeps the solve fast and free of BLAS
-    threading, which matters on shared machines."""
+    Sparse LU keeps large solves free of BLAS threading, which matters on shared machines;
+    small, nearly dense harmonic-balance Jacobians are faster with dense LU."""
+    if isinstance(J, np.ndarray) and J.ndim == 2 and J.shape[0] == J.shape[1]:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", sla.LinAlgWarning)
+                x = sla.lu_solve(sla.lu_factor(J, check_finite=False), np.asarray(b, float), check_finite=False)
+            if np.all(np.isfinite(x)):
+                return x
+        except (sla.LinAlgWarning, ValueError, np.linalg.LinAlgError):
+            pass
+        return np.linalg.lstsq(J, b, rcond=None)[0]
     J = sp.csc_matrix(J)
     if J.shape[0] == J.shape[1]:
         try:
@@ -195,6 +208,46 @@ def _quat_continuous(R):
         if q[j] @ q[j - 1] < 0:
             q[j] = -q[j]
     return q
+
+
+_NODE_CACHE: dict = {}
+
+
+def _node_function(f: ca.Function, M: int) -> ca.Function:
+    """``f`` and its derivatives at one node, lifted to M nodes with ``map``.
+
+    ``(f, df/dx, df/du, df/dp, df/dt, df/dR) = node(x, u, p, t, R)`` (dense outputs, node j
+    in column block j).  Cached by the serialized ``f`` (which holds every constant baked
+    into the expressions) and M, so repeated transcriptions of the same problem rebuild
+    nothing."""
+    key = (f.serialize(), int(M))
+    fn = _NODE_CACHE.get(key)
+    if fn is None:
+        ins = [ca.SX.sym(f.name_in(i), f.size_in(i)) for i in range(f.n_in())]
+        y = f.call(ins)[0]
+        outs = [ca.densify(y)] + [ca.densify(ca.jacobian(y, a)) for a in ins]
+        fn = ca.Function("hb_node", ins, outs).map(int(M))
+        if len(_NODE_CACHE) > 128:
+            _NODE_CACHE.clear()
+        _NODE_CACHE[key] = fn
+    return fn
+
+
+def _quat_matrix_function(M: int) -> ca.Function:
+    """``(vec R(q/|q|), d vec R / dq)`` of M node quaternions (4, M)."""
+    key = ("q2m", int(M))
+    fn = _NODE_CACHE.get(key)
+    if fn is None:
+        q = ca.SX.sym("q", 4)
+        R = ca.vec(quat_to_matrix(q / ca.norm_2(q), normalize=False))
+        fn = ca.Function("hb_q2m", [q], [R, ca.densify(ca.jacobian(R, q))]).map(int(M))
+        _NODE_CACHE[key] = fn
+    return fn
+
+
+def clear_cache():
+    """Forget the cached node functions (for cold-start timings)."""
+    _NODE_CACHE.clear()
 
 
 class Transcription:
@@ -313,6 +366,7 @@ class Transcription:
             xbar = z[sl["xbar"]]
             eqs.append(ca.vec(X - ca.repmat(xbar, 1, M) - c * ca.mtimes(F, ca.DM(Bh.T))))
             eqs.append(ca.sum2(F) / M)
+        n_node = len(eqs)  # the state-collocation rows; their Jacobian is assembled numerically
         if self.has_att:
             W = fns.omega.map(M)(X, U, P, t, Rn)
             if self.att_kind == "matrix":
@@ -360,8 +414,13 @@ class Transcription:
         self.nr = int(r.numel())
         self.z_sym, self.r_sym, self.pfix_sym, self.xref_sym = z, r, pfix, xref
         self.residual = ca.Function("hb_residual", [z, pfix, xref], [r])
-        self._jac_z = ca.Function("hb_jacobian_z", [z, pfix, xref], [ca.jacobian(r, z)])
+        # the remaining rows (attitude kinematics, events, fixed values, phase condition) are
+        # few or node-local: their Jacobian by CasADi is cheap to build
+        tail = ca.vertcat(*eqs[n_node:]) if len(eqs) > n_node else S(0, 1)
+        self._tail_r = ca.Function("hb_tail_r", [z, pfix, xref], [tail])
+        self._tail = ca.Function("hb_tail", [z, pfix, xref], [tail, ca.jacobian(tail, z), ca.jacobian(tail, pfix)])
         self._jacobian = None
+        self._setup_numeric(Dh, xi)
         self._F = ca.Function("hb_F", [z, pfix], [F, T, p, Rn])
         # cost (periodic optimal control): trapezoid rule = spectral quadrature over the span
         Lj = fns.lagrange.map(M)(X, U, P, t, Rn)
@@ -378,6 +437,181 @@ class Transcription:
             z, r, pfix, xref = self.z_sym, self.r_sym, self.pfix_sym, self.xref_sym
             self._jacobian = ca.Function("hb_jacobian", [z, pfix, xref], [ca.jacobian(r, z), ca.jacobian(r, pfix)])
         return self._jacobian
+
+    # ------------------------------------------------------------------ numeric residual / Jacobian
+    def _setup_numeric(self, Dh, xi):
+        """Index patterns of the numerically assembled state-collocation Jacobian.
+
+        The rows ``D^ X - c F`` (or the Birkhoff rows) have the Jacobian
+        ``K + W dF``: ``K`` constant (``kron(D^, I)`` on the X columns; Birkhoff: identity
+        and the ``xbar`` columns), ``W = -c I`` (Birkhoff: ``[-c kron(B^, I); kron(1^T, I)/M]``)
+        and ``dF`` block diagonal in the nodes (``df/dx, df/du, df/dR``) plus dense
+        period and free-parameter columns; the node derivatives come from one small SX
+        function of one node lifted with ``map(M)`` (see :func:`_node_function`)."""
+        pr, M, nx, sl, nz = self.problem, self.M, self.nx, self.slices, self.nz
+        self._Dh, self._xi = Dh, xi
+        self._node = _node_function(self.fns.f, M)
+        self._fmap = self.fns.f.map(M)
+        self._q2m = _quat_matrix_function(M) if self.att_kind in ("quaternion", "quaternion2T") else None
+        idx = np.arange(pr.np)
+        self._p_fix_idx = (np.concatenate([idx[v.slice] for v in self.fixed_params]) if self.fixed_params
+                           else np.zeros(0, int))
+        self._p_free_idx = (np.concatenate([idx[v.slice] for v in self.free_params]) if self.free_params
+                            else np.zeros(0, int))
+        nn = nx * M
+        eye = sp.identity(nx, format="csr")
+        cols = np.arange(sl["X"].start, sl["X"].stop)
+        if self.method.form == "differentiation":
+            K = sp.kron(sp.csr_matrix(Dh), eye, format="coo")
+            self._K = sp.csc_matrix((K.data, (K.row, cols[K.col])), shape=(nn, nz))
+            self._W = None
+        else:
+            Bh = Fourier(M, period=2 * np.pi).B
+            self._Bh = Bh
+            xb = np.arange(sl["xbar"].start, sl["xbar"].stop)
+            rows = np.r_[np.arange(nn), np.arange(nn)]
+            cc = np.r_[cols, np.tile(xb, M)]
+            data = np.r_[np.ones(nn), -np.ones(nn)]
+            self._K = sp.csc_matrix((data, (rows, cc)), shape=(nn + nx, nz))
+            self._WB = sp.kron(sp.csr_matrix(Bh), eye, format="csr")
+            self._Wmean = sp.kron(sp.csr_matrix(np.ones((1, M)) / M), eye, format="csr")
+        # dF pattern: node blocks (rows j*nx + i, columns off + j*nc + k), then dense columns
+        rows, cols = [], []
+
+        def block(off, nc):
+            j, i, k = np.meshgrid(np.arange(M), np.arange(nx), np.arange(nc), indexing="ij")
+            rows.append((j * nx + i).ravel())
+            cols.append((off + j * nc + k).ravel())
+        block(sl["X"].start, nx)
+        if pr.nu:
+            block(sl["U"].start, pr.nu)
+        if self.has_att:
+            block(sl["A"].start, 9 if self.att_kind == "matrix" else 4)
+        dense = ([sl["T"].start] if self.free_T else []) + list(range(sl["pf"].start, sl["pf"].stop))
+        for col in dense:
+            rows.append(np.arange(nn))
+            cols.append(np.full(nn, col))
+        self._dF_rows, self._dF_cols = np.concatenate(rows), np.concatenate(cols)
+
+    def _nodes(self, z, pfix, derivatives=True):
+        """Node values (and derivatives) of f at ``z``: dict with X (nx, M), F (nx, M), c, ..."""
+        pr, M, nx, sl = self.problem, self.M, self.nx, self.slices
+        z = np.asarray(z, float).ravel()
+        X = z[sl["X"]].reshape(M, nx).T
+        T = float(z[sl["T"]][0]) if self.free_T else pr.tf_value - pr.t0_value
+        p = np.zeros(pr.np)
+        p[self._p_fix_idx] = np.asarray(pfix, float).ravel()
+        p[self._p_free_idx] = z[sl["pf"]]
+        c = self.span * T / (2 * np.pi)
+        t = pr.t0_value + c * self._xi
+        U = z[sl["U"]].reshape(M, pr.nu).T if pr.nu else np.zeros((0, M))
+        dR = None
+        if not self.has_att:
+            Rn = np.zeros((9, M))
+        elif self.att_kind == "matrix":
+            Rn = z[sl["A"]].reshape(M, 9).T
+        else:
+            Rq, dR = self._q2m(z[sl["A"]].reshape(M, 4).T)
+            Rn, dR = Rq.full(), dR.full().reshape(9, M, 4).transpose(1, 0, 2)
+        out = self._node(X, U, p, t[None, :], Rn) if derivatives else [self._fmap(X, U, p, t[None, :], Rn)]
+        F = out[0].full()
+        nodes = {"X": X, "F": F, "c": c, "p": p}
+        if derivatives:
+            blk = lambda a, n: a.full().reshape(nx, M, n).transpose(1, 0, 2)  # (M, nx, n)
+            nodes.update(fx=blk(out[1], nx), fu=blk(out[2], pr.nu), fp=blk(out[3], pr.np),
+                         ft=out[4].full(), fR=blk(out[5], 9))
+            if dR is not None:
+                nodes["fR"] = np.einsum("jik,jkl->jil", nodes["fR"], dR)
+        return nodes
+
+    def residual_value(self, z, pfix=None, xref=None) -> np.ndarray:
+        """The collocation residual as a numpy vector (same as ``residual``, evaluated
+        node-wise)."""
+        pfix = self.pfix_value if pfix is None else pfix
+        xref = self.xref_value if xref is None else xref
+        nd = self._nodes(z, pfix, derivatives=False)
+        return np.r_[self._node_rows(z, nd), np.asarray(self._tail_r(z, pfix, xref)).ravel()]
+
+    def _node_rows(self, z, nd):
+        X, F, c = nd["X"], nd["F"], nd["c"]
+        if self.method.form == "differentiation":
+            return (X @ self._Dh.T - c * F).ravel(order="F")
+        xbar = np.asarray(z, float)[self.slices["xbar"]]
+        return np.r_[(X - xbar[:, None] - c * F @ self._Bh.T).ravel(order="F"), F.sum(axis=1) / self.M]
+
+    def jacobians(self, z, pfix=None, xref=None, dense=False):
+        """Residual and Jacobians, assembled numerically.
+
+        Parameters
+        ----------
+        z : ndarray, shape (nz,)
+        pfix : ndarray, optional
+            Values of the fixed parameters (default ``pfix_value``).
+        xref : ndarray, optional
+            Reference of the integral phase condition (default ``xref_value``).
+        dense : bool
+            Return ``Jz`` as a dense ndarray (small grids: dense LU is faster).
+
+        Returns
+        -------
+        r : ndarray, shape (nr,)
+        Jz : scipy.sparse.csc_matrix or ndarray, shape (nr, nz)
+            ``dr/dz``.
+        Jp : ndarray, shape (nr, n_pfix)
+            ``dr/dpfix``.
+        """
+        pfix = self.pfix_value if pfix is None else pfix
+        xref = self.xref_value if xref is None else xref
+        pr, M, nx = self.problem, self.M, self.nx
+        nd = self._nodes(z, pfix)
+        F, c = nd["F"], nd["c"]
+        data = [nd["fx"].ravel()]
+        if pr.nu:
+            data.append(nd["fu"].ravel())
+        if self.has_att:
+            data.append(nd["fR"].ravel())
+        cols = []
+        if self.free_T:  # through t_j = t0 + c xi_j
+            cols.append((nd["ft"] * (self.span / (2 * np.pi)) * self._xi[None, :]).ravel(order="F")[:, None])
+        if self._p_free_idx.size:
+            cols.append(nd["fp"][:, :, self._p_free_idx].reshape(M * nx, -1))
+        if cols:
+            data.append(np.hstack(cols).ravel(order="F"))
+        data = np.concatenate(data)
+        dFp = nd["fp"][:, :, self._p_fix_idx].reshape(M * nx, -1)
+        dc = self.span / (2 * np.pi)  # dc/dT
+        diff = self.method.form == "differentiation"
+        if diff:
+            gT = -dc * F.ravel(order="F")
+            Jpn = -c * dFp
+        else:
+            gT = np.r_[-dc * (F @ self._Bh.T).ravel(order="F"), np.zeros(nx)]
+            Jpn = np.vstack([-c * (self._WB @ dFp), self._Wmean @ dFp])
+        rt, Jtz, Jtp = self._tail(z, pfix, xref)
+        r = np.r_[self._node_rows(z, nd), np.asarray(rt).ravel()]
+        if dense:
+            if diff:
+                Jn = self._K.toarray()
+                Jn[self._dF_rows, self._dF_cols] -= c * data
+            else:
+                dF = np.zeros((M * nx, self.nz))
+                dF[self._dF_rows, self._dF_cols] = data
+                Jn = self._K.toarray() + np.vstack([-c * (self._WB @ dF), self._Wmean @ dF])
+            if self.free_T:
+                Jn[:, self.slices["T"].start] += gT
+            Jz = np.vstack([Jn, Jtz.full()])
+        else:
+            dF = sp.csc_matrix((data, (self._dF_rows, self._dF_cols)), shape=(M * nx, self.nz))
+            if diff:
+                Jn = self._K - c * dF
+            else:
+                Jn = self._K + sp.vstack([-c * (self._WB @ dF), self._Wmean @ dF], format="csc")
+            if self.free_T:
+                Jn = Jn + sp.csc_matrix((gT, (np.arange(gT.size), np.full(gT.size, self.slices["T"].start))),
+                                        shape=Jn.shape)
+            Jz = sp.vstack([Jn, to_csc(Jtz)], format="csc")
+        Jp = np.vstack([Jpn, np.asarray(Jtp.full(), float)])
+        return r, Jz, Jp
 
     def _depends_on_t(self) -> bool:
         f = self.fns.f
@@ -471,9 +705,13 @@ class Transcription:
                 status = "converged"
                 it -= 1
                 break
-            J = to_csc(self._jac_z(z, pfix, xref))
+            J = self.jacobians(z, pfix, xref, dense=not self.has_att)[1]
+            if sp.issparse(J) and self.nz <= _DENSE_MAX:
+                J = J.toarray()  # dense LU is faster up to a few thousand unknowns
             if extra is not None:
-                J = sp.vstack([J, sp.csc_matrix(extra(z)[1])]).tocsc()
+                Je = extra(z)[1]
+                J = (np.vstack([J, Je.toarray() if sp.issparse(Je) else np.asarray(Je)]) if isinstance(J, np.ndarray)
+                     else sp.vstack([J, sp.csc_matrix(Je)]).tocsc())
             dz = sparse_solve(J, -r)
             alpha = 1.0
             while True:

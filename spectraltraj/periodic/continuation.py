@@ -27,7 +27,7 @@ from typing import Optional
 import numpy as np
 import scipy.sparse as sp
 
-from .collocation import FourierCollocation, PeriodicSolution, sparse_solve, to_csc
+from .collocation import FourierCollocation, PeriodicSolution, sparse_solve
 from .stability import floquet_multipliers, hill_exponents, is_stable
 
 __all__ = ["continuation", "Branch"]
