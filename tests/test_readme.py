@@ -5,7 +5,8 @@
   runs but gives a different answer fails here;
 * every ```console block preceded by ``<!-- readme-test: run -->`` is run through a
   subprocess; each output line it shows must appear in the real output (timings, the
-  ``wall [s]`` column and lines reading ``...`` are wildcards);
+  ``wall [s]`` column, round-off-level numbers < 1e-12 and lines reading ``...`` are
+  wildcards);
 * the "Quick start" has exactly two commands, the second byte-identical to the test
   command of ``.ci/run``; the first one's main job is one of the runnable examples;
 * relative links and images resolve, and the figures stay small.
@@ -115,18 +116,35 @@ def test_python_example(body, line, tmp_path, monkeypatch):
 
 
 # ----------------------------------------------------------------------------- console blocks
-_TIMING = re.compile(r"\d+(?:\.\d+)?(?:e[-+]?\d+)? s\b")
+_NUM = re.compile(r"([-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?)")
+ROUNDOFF = 1e-12  # residuals and defects below this are round-off: any such value matches
 
 
-def _line_pattern(line: str, wall_col) -> re.Pattern:
-    """Regex for one shown output line: timings and the wall-time cell are wildcards."""
-    if line.startswith("|") and wall_col is not None:
-        cells = line.strip().strip("|").split("|")
-        cells[wall_col] = "\0"
-        parts = [re.escape(c.strip()) if c != "\0" else r"[^|]*" for c in cells]
-        return re.compile(r"^\|\s*" + r"\s*\|\s*".join(parts) + r"\s*\|\s*$")
-    pieces = _TIMING.split(line.rstrip())
-    return re.compile("^" + r"\d+(?:\.\d+)?(?:e[-+]?\d+)? s".join(map(re.escape, pieces)) + r"\s*$")
+def _same_text(shown: str, real: str, wildcard_all: bool = False) -> bool:
+    """Equal apart from timings (a number followed by " s"), round-off-level numbers,
+    and everything when ``wildcard_all`` (the wall-time cell)."""
+    if wildcard_all:
+        return True
+    a, b = _NUM.split(shown.strip()), _NUM.split(real.strip())
+    if len(a) != len(b):
+        return False
+    for k, (x, y) in enumerate(zip(a, b)):
+        if k % 2 == 0:  # text between numbers
+            if x != y:
+                return False
+        elif x != y:
+            timing = k + 1 < len(a) and re.match(r" s\b", a[k + 1])
+            roundoff = abs(float(x)) < ROUNDOFF and abs(float(y)) < ROUNDOFF
+            if not (timing or roundoff):
+                return False
+    return True
+
+
+def _line_matches(shown: str, real: str, wall_col) -> bool:
+    if shown.startswith("|"):
+        cs, cr = shown.strip().strip("|").split("|"), real.strip().strip("|").split("|")
+        return len(cs) == len(cr) and all(_same_text(x, y, k == wall_col) for k, (x, y) in enumerate(zip(cs, cr)))
+    return _same_text(shown.rstrip(), real.rstrip())
 
 
 def _argv(cmd: str) -> list[str]:
@@ -159,8 +177,7 @@ def test_console_example(body, line, tmp_path):
     for ln in shown:
         if not ln.strip() or ln.strip() == "...":
             continue
-        pat = _line_pattern(ln, wall_col)
-        assert any(pat.match(r) for r in real), (
+        assert any(_line_matches(ln, r, wall_col) for r in real), (
             f"README.md:{line} shows {ln!r}, but `{cmd}` printed:\n" + "\n".join(real))
         checked += 1
     assert checked >= 1, f"README.md:{line} shows no output of `{cmd}`"

@@ -451,7 +451,6 @@ class Transcription:
         pr, M, nx, sl, nz = self.problem, self.M, self.nx, self.slices, self.nz
         self._Dh, self._xi = Dh, xi
         self._node = _node_function(self.fns.f, M)
-        self._fmap = self.fns.f.map(M)
         self._q2m = _quat_matrix_function(M) if self.att_kind in ("quaternion", "quaternion2T") else None
         idx = np.arange(pr.np)
         self._p_fix_idx = (np.concatenate([idx[v.slice] for v in self.fixed_params]) if self.fixed_params
@@ -493,8 +492,8 @@ class Transcription:
             cols.append(np.full(nn, col))
         self._dF_rows, self._dF_cols = np.concatenate(rows), np.concatenate(cols)
 
-    def _nodes(self, z, pfix, derivatives=True):
-        """Node values (and derivatives) of f at ``z``: dict with X (nx, M), F (nx, M), c, ..."""
+    def _nodes(self, z, pfix):
+        """Node values and derivatives of f at ``z``: dict with X, F (nx, M), c, fx (M, nx, nx), ..."""
         pr, M, nx, sl = self.problem, self.M, self.nx, self.slices
         z = np.asarray(z, float).ravel()
         X = z[sl["X"]].reshape(M, nx).T
@@ -513,24 +512,13 @@ class Transcription:
         else:
             Rq, dR = self._q2m(z[sl["A"]].reshape(M, 4).T)
             Rn, dR = Rq.full(), dR.full().reshape(9, M, 4).transpose(1, 0, 2)
-        out = self._node(X, U, p, t[None, :], Rn) if derivatives else [self._fmap(X, U, p, t[None, :], Rn)]
-        F = out[0].full()
-        nodes = {"X": X, "F": F, "c": c, "p": p}
-        if derivatives:
-            blk = lambda a, n: a.full().reshape(nx, M, n).transpose(1, 0, 2)  # (M, nx, n)
-            nodes.update(fx=blk(out[1], nx), fu=blk(out[2], pr.nu), fp=blk(out[3], pr.np),
-                         ft=out[4].full(), fR=blk(out[5], 9))
-            if dR is not None:
-                nodes["fR"] = np.einsum("jik,jkl->jil", nodes["fR"], dR)
+        out = self._node(X, U, p, t[None, :], Rn)
+        blk = lambda a, n: a.full().reshape(nx, M, n).transpose(1, 0, 2)  # (M, nx, n)
+        nodes = {"X": X, "F": out[0].full(), "c": c, "p": p, "fx": blk(out[1], nx), "fu": blk(out[2], pr.nu),
+                 "fp": blk(out[3], pr.np), "ft": out[4].full(), "fR": blk(out[5], 9)}
+        if dR is not None:
+            nodes["fR"] = np.einsum("jik,jkl->jil", nodes["fR"], dR)
         return nodes
-
-    def residual_value(self, z, pfix=None, xref=None) -> np.ndarray:
-        """The collocation residual as a numpy vector (same as ``residual``, evaluated
-        node-wise)."""
-        pfix = self.pfix_value if pfix is None else pfix
-        xref = self.xref_value if xref is None else xref
-        nd = self._nodes(z, pfix, derivatives=False)
-        return np.r_[self._node_rows(z, nd), np.asarray(self._tail_r(z, pfix, xref)).ravel()]
 
     def _node_rows(self, z, nd):
         X, F, c = nd["X"], nd["F"], nd["c"]

@@ -207,9 +207,8 @@ def continuation(problem, parameter: str, start: float, stop: float,
     def full(y, xref):
         pf = pfix.copy()
         pf[k] = y[-1]
-        r = np.asarray(tr.residual(y[:-1], pf, xref)).ravel()
-        Jz, Jp = tr.jacobian(y[:-1], pf, xref)
-        return r, sp.hstack([to_csc(Jz), sp.csc_matrix(np.asarray(Jp)[:, k:k + 1])]).tocsc()
+        r, Jz, Jp = tr.jacobians(y[:-1], pf, xref)
+        return r, sp.hstack([Jz, sp.csc_matrix(Jp[:, k:k + 1])]).tocsc()
 
     def tangent(y, xref, v_prev):
         # bordered system [J S^-1; v_prev^T] v = [0; 1] (first: v_prev = e_lam), then normalised
