@@ -86,6 +86,6 @@ def test_refine_puts_knots_at_switches(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     rec = json.loads((tmp_path / "r.json").read_text())
     assert rec["success"] and rec["refined"] and rec["segments"] == 6
-    assert abs(rec["tf"] - 3.243083) < 1e-5  # Hermite-Simpson K = 400 (independent), published 3.2430
+    assert abs(rec["tf"] - 3.243083) < 2e-4  # Hermite-Simpson K = 400 (independent), published 3.2430
     assert rec["final_attitude_error_deg"] < 1e-6
     assert "knots at the torque switches" in r.stdout

@@ -40,6 +40,9 @@ A solution is reported as an orbit (``success=True``) only if the residual is be
 """
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import functools
 import time
 from dataclasses import dataclass, field
 from typing import Optional
@@ -172,6 +175,36 @@ def to_csc(J) -> sp.csc_matrix:
     return sp.csc_matrix((np.asarray(J.nonzeros(), float), np.asarray(row), np.asarray(colptr)), shape=(nr, nc))
 
 
+@functools.lru_cache(maxsize=1)
+def _openblas_local_threads():
+    """``openblas_set_num_threads_local`` of the OpenBLAS bundled with scipy (thread-local
+    setting, OpenBLAS >= 0.3.27), or None when it is not available."""
+    import glob
+    import os
+    import scipy
+    try:
+        for path in glob.glob(os.path.join(os.path.dirname(scipy.__file__) + ".libs", "libscipy_openblas*.so")):
+            fn = ctypes.CDLL(path).openblas_set_num_threads_local
+            fn.restype, fn.argtypes = ctypes.c_int, [ctypes.c_int]
+            return fn
+    except (OSError, AttributeError):
+        pass
+    return None
+
+
+@contextlib.contextmanager
+def _single_blas_thread():
+    """Run scipy's LAPACK single-threaded in this thread: the harmonic-balance matrices are
+    small, and OpenBLAS threads on a loaded machine cost 10-100x in the worst case."""
+    fn = _openblas_local_threads()
+    prev = fn(1) if fn is not None else None
+    try:
+        yield
+    finally:
+        if fn is not None:
+            fn(prev)
+
+
 def sparse_solve(J, b) -> np.ndarray:
     """Solve ``J x = b``: LU for square nonsingular ``J`` (dense LAPACK for an ndarray,
     SuperLU for a sparse matrix), least squares otherwise.
@@ -182,7 +215,8 @@ def sparse_solve(J, b) -> np.ndarray:
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("error", sla.LinAlgWarning)
-                x = sla.lu_solve(sla.lu_factor(J, check_finite=False), np.asarray(b, float), check_finite=False)
+                with _single_blas_thread():
+                    x = sla.lu_solve(sla.lu_factor(J, check_finite=False), np.asarray(b, float), check_finite=False)
             if np.all(np.isfinite(x)):
                 return x
         except (sla.LinAlgWarning, ValueError, np.linalg.LinAlgError):
