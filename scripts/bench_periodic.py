@@ -4,11 +4,11 @@ scipy fsolve / least_squares), both started from the same guess.
 For every case the reference is computed first (HB on a fine grid, checked against a
 tight-tolerance shooting solve); then each method is run on a ladder of resolutions
 (HB: number of points M; shooting: integrator tolerance) and the cheapest run whose
-result is within 1e-10 of the reference is timed (best of 3).  Accuracy: the period for
+result is within 1e-10 of the reference is timed (best of 5).  Accuracy: the period for
 autonomous cases, max |x(0) - x_ref(0)| for the forced Duffing response (its period is
 known).  Writes section "periodic" of docs/benchmarks.md.
 
-    MPLBACKEND=Agg python scripts/bench_periodic.py
+    MPLBACKEND=Agg python scripts/bench_periodic.py [--no-write]
 """
 from __future__ import annotations
 
@@ -26,11 +26,16 @@ from _benchdoc import write_section  # noqa: E402
 from problems.periodic import cr3bp_lyapunov, duffing, jacobi_constant, vanderpol  # noqa: E402
 from spectraltraj.periodic import FourierCollocation  # noqa: E402
 
+try:  # absent in older versions (the script also times them, with --no-write)
+    from spectraltraj.periodic.collocation import clear_cache  # noqa: E402
+except ImportError:  # pragma: no cover
+    clear_cache = None
+
 TARGET = 1e-10
 RTOLS = [1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13]
 
 
-def best_time(fn, repeat=3):
+def best_time(fn, repeat=5):
     best, out = np.inf, None
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -118,7 +123,11 @@ def shoot_symmetric(case, rtol):
     return {"x0": start(x), "period": 2 * half(x)[1]}
 
 
-def hb(case, M):
+def hb(case, M, cold=True):
+    """One harmonic-balance solve; ``cold``: forget every cached function first, so the time
+    includes building the transcription from scratch."""
+    if cold and clear_cache is not None:
+        clear_cache()
     s = FourierCollocation(points=M).solve(case["problem"], verify=False)
     return {"x0": s.x[0], "period": s.period, "status": s.status}
 
@@ -163,6 +172,8 @@ def run_case(case):
         if out["status"] == "converged" and error(case, out, ref) < TARGET:
             t, out = best_time(lambda: hb(case, M))
             row["hb"] = (t, M, error(case, out, ref))
+            hb(case, M, cold=False)
+            row["hb_warm"] = best_time(lambda: hb(case, M, cold=False))[0]  # cached build
             tr = FourierCollocation(points=M).transcribe(case["problem"])  # reused transcription
             z0 = tr.initial_guess()
             row["hb_newton"] = best_time(lambda: tr.newton(z0))[0]
@@ -190,17 +201,21 @@ def main():
         r = run_case(case)
         rows.append(r)
         print(r, flush=True)
-    lines = ["Time to reach 1e-10 accuracy (period, relative; Duffing: initial state), best of 3, same "
-             "guess for both methods. HB = `FourierCollocation(points=M)` + sparse Newton (includes "
-             "building the CasADi functions); shooting = `solve_ivp(DOP853)` on a plain numpy right-hand side + `fsolve` over one full "
+    lines = ["Time to reach 1e-10 accuracy (period, relative; Duffing: initial state), best of 5, same "
+             "guess for both methods. HB = `FourierCollocation(points=M).solve` (sparse/dense Newton); "
+             "**HB cold** includes building the transcription from scratch (every cache cleared), "
+             "**HB repeated** is the same call with the built functions cached (a second solve of the same "
+             "problem and grid), **Newton only** reuses one transcription object. Shooting = "
+             "`solve_ivp(DOP853)` on a plain numpy right-hand side + `fsolve` over one full "
              "period (CR3BP: y(0) = 0 fixed, residuals x, y, vx at T and the Jacobi constant), "
              "loosest integrator tolerance that reaches the target.", "",
-             "| case | HB points | HB time [s] | HB error | shooting rtol | shooting time [s] | shooting error "
-             "| shooting / HB | HB Newton only [s] | shooting / HB Newton | ref check |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| case | HB points | HB cold [s] | HB error | shooting rtol | shooting time [s] | shooting error "
+             "| shooting / HB cold | HB repeated [s] | shooting / HB repeated | HB Newton only [s] "
+             "| shooting / HB Newton | ref check |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         h, s = r.get("hb"), r.get("shoot")
-        hs = f"{h[1]} | {h[0]:.3f} | {h[2]:.1e}" if h else "not reached | - | -"
+        hs = f"{h[1]} | {h[0]:.4f} | {h[2]:.1e}" if h else "not reached | - | -"
         if s:
             ss = f"{s[1]:.0e} | {s[0]:.3f} | {s[2]:.1e}"
         elif r.get("shoot_last"):
@@ -208,35 +223,46 @@ def main():
             ss = f"not reached ({last[1]:.0e}) | {last[0]:.3f} | {last[2]:.1e}"
         else:
             ss = "not reached | - | -"
+        cells = []
+        for key in ("hb_warm", "hb_newton"):
+            v = r.get(key)
+            cells.append(f"{v:.4f} | {s[0] / v:.1f}x" if v and s else (f"{v:.4f} | -" if v else "- | -"))
         ratio = f"{s[0] / h[0]:.1f}x" if h and s else "-"
-        hn = r.get("hb_newton")
-        ratio_n = f"{s[0] / hn:.1f}x" if hn and s else "-"
-        hns = f"{hn:.4f}" if hn else "-"
-        lines.append(f"| {r['name']} | {hs} | {ss} | {ratio} | {hns} | {ratio_n} | {r['agree']:.1e} |")
-    lines += ["", "`ref check`: the fine-grid HB reference against shooting at rtol 1e-13. "
-              "`HB Newton only`: the same solve with the transcription (CasADi residual and Jacobian "
-              "functions) built beforehand, as in a continuation or a parameter sweep.",
+        lines.append(f"| {r['name']} | {hs} | {ss} | {ratio} | {cells[0]} | {cells[1]} | {r['agree']:.1e} |")
+    lines += ["", "`ref check`: the fine-grid HB reference against shooting at rtol 1e-13.",
               "", "Command: `MPLBACKEND=Agg python scripts/bench_periodic.py`"]
     text = "\n".join(lines)
     print(text)
+    if "--no-write" in sys.argv:
+        return
     write_section("periodic", "## periodic: harmonic balance vs single shooting\n\n" + text + "\n\n" + NOTES)
 
 
-NOTES = """Findings (stable across runs on this shared machine; the numbers above are from the last run):
+NOTES = """Findings (shared, loaded machine: seconds vary between runs, read the ratios; six runs of the
+final code gave cold ratios 7.9-9.1x, 8.5-9.9x, 5.3-6.0x and 4.1-9.5x for the four timed cases):
 
-* The 5x target is **not met** end to end. Against single shooting on a plain numpy right-hand
-  side, harmonic balance including the CasADi build is about 2-3x faster on the smooth cases
-  (Van der Pol mu = 1, Duffing) and no faster on the stiffer Van der Pol mu = 3 (the relaxation
-  oscillation needs ~121 points for 1e-10, while DOP853 adapts its steps) or on the CR3BP
-  against the symmetric half-period shooting.
-* Building the CasADi residual/Jacobian functions is most of the HB time (roughly 2/3). With
-  the transcription reused, as in a continuation or a sweep, the Newton solve alone is about
-  3-11x faster than shooting on the Van der Pol and Duffing cases and ~2-3x against the
-  symmetric CR3BP shooting.
+* The 5x target is met end to end, cold build included, on the smooth cases (Van der Pol
+  mu = 1, Duffing) and on the stiffer mu = 3; against the symmetric half-period CR3BP shooting
+  it is at the limit (4-10x, one run of six below 5x, when a load spike hit the HB timings:
+  its Newton-only time doubled in that run).  Since the build
+  rewrite the state-collocation Jacobian ``kron(D, I) - c blockdiag(df/dx)`` plus the
+  period/parameter columns is assembled numerically from one small SX function of one node
+  lifted with ``map(M)``; CasADi differentiates only the few remaining rows (events, fixed
+  values, phase condition); small grids use dense single-threaded LU; built functions are
+  cached per problem content, grid and form ("HB repeated").  Before the rewrite (same script,
+  same session, previous `collocation.py`, best of 3) the cold ratios were 2.3x (Van der Pol mu = 1), 0.6x
+  (mu = 3), 4.5x (Duffing) and 1.1x (CR3BP symmetric): ``ca.jacobian`` on the whole MX
+  collocation graph was ~2/3 of the time, and on the loaded machine multi-threaded OpenBLAS
+  occasionally made a single solve 10x slower.
+* Closest to the limit: Duffing (5.3-6x) and the symmetric CR3BP shooting, where the
+  baselines are cheap (one period of a mildly nonlinear forced oscillator; a half period with
+  one unknown).  A cold build still costs ~3 ms (Problem.functions, the MX residual graph that
+  IPOPT, continuation and the compare harness also use, the node derivative function), about
+  as much as the Newton solve itself.  The shooting baseline uses a hand-written numpy
+  right-hand side; with the library's CasADi right-hand side each shooting evaluation costs
+  ~10x more.
 * Full-period single shooting of the unstable Lyapunov orbit (largest multiplier ~2e3) from the
-  same linearised guess does not converge; harmonic balance converges from it in 4 Newton steps.
-* With the library's CasADi right-hand side (instead of hand-written numpy) each shooting
-  evaluation costs ~10x more, and shooting was 10-30x slower than HB in an earlier run."""
+  same linearised guess does not converge; harmonic balance converges from it in 4 Newton steps."""
 
 if __name__ == "__main__":
     main()

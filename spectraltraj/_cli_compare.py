@@ -8,10 +8,12 @@ the last two cases nothing is written.
 from __future__ import annotations
 
 import argparse
+import math
 import pathlib
 import sys
+import warnings
 
-from spectraltraj.cli import UsageError
+from spectraltraj.cli import UsageError, check_output
 
 EXAMPLES = """examples:
   spectraltraj compare --problem double-integrator --transcriptions lagrange:cgl,birkhoff:cgl --nodes 8,16,32
@@ -87,38 +89,63 @@ def main(args) -> int:
         raise UsageError(f"compare: --workers must be >= 1, got {args.workers}")
     if args.timeout is not None and not args.timeout > 0:
         raise UsageError(f"compare: --timeout must be > 0 seconds, got {args.timeout}")
+    if args.reference is not None and not math.isfinite(args.reference):
+        raise UsageError(f"compare: --reference must be finite, got {args.reference}")
+    if not (math.isfinite(args.dask_timeout) and args.dask_timeout > 0):
+        raise UsageError(f"compare: --dask-timeout must be finite and > 0 seconds, got {args.dask_timeout}")
     try:  # every name and value is checked before anything runs or is written
         params = parse_params(args.param)
-        target, instance = cmp.resolve_target(args.problem, params)
+    except ValueError as exc:
+        raise UsageError(f"compare: {exc}") from None
+    try:
+        with warnings.catch_warnings():  # NaN from the user's values (e.g. omega0=[0,0,0]): a usage error
+            warnings.simplefilter("error", RuntimeWarning)
+            target, instance = cmp.resolve_target(args.problem, params)
+    except (ValueError, TypeError, RuntimeWarning) as exc:  # TypeError: a builder rejecting a value
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        if args.param and not any(name in msg for name in params):
+            msg += f" (in --param {' '.join(args.param)})"
+        raise UsageError(f"compare: problem {args.problem!r}: {msg}") from None
+    try:
         cmp.build_specs(target, instance, args.transcriptions, args.nodes, args.attitude, args.segments)
     except ValueError as exc:
         raise UsageError(f"compare: {exc}") from None
-    except TypeError as exc:  # a builder rejecting a parameter value
-        raise UsageError(f"compare: problem {args.problem!r}: {exc}") from None
+    check_output(args.json, "--json", make_parents=True)
+    check_output(args.table, "--table", make_parents=True)
+    check_output(args.plot_dir, "--plot-dir", directory=True, make_parents=True)
+    client = cluster = None
+    if args.dask is not None:  # connect before the progress bar starts: an unreachable address is one line
+        try:
+            client, cluster = cmp.connect_dask(args.dask, args.dask_timeout, args.workers)
+        except cmp.DaskConnectionError as exc:
+            raise UsageError(str(exc)) from None
     try:
         res = cmp.compare(args.problem, args.transcriptions, args.nodes, args.attitude, args.segments,
                           params=params, reference=args.reference, jobs=args.jobs,
-                          dask=args.dask, dask_workers=args.workers,
+                          dask=client, dask_workers=args.workers,
                           dask_connect_timeout=args.dask_timeout, timeout=args.timeout, quiet=args.quiet,
                           condition_limit=args.condition_limit,
-                          keep_trajectories=bool(args.plot_dir))
-    except cmp.DaskConnectionError as exc:
-        raise UsageError(str(exc)) from None
+                          keep_trajectories=args.plot_dir is not None)
     except ValueError as exc:
         raise UsageError(f"compare: {exc}") from None
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
     if not args.quiet:
         print(res.table(), end="")
         print(f"reference: {res.reference} ({res.reference_source})" if res.reference is not None
               else "reference: none")
-    if args.json:
+    if args.json is not None:
         path = res.to_json(args.json)
         if not args.quiet:
             print(f"wrote {path}")
-    if args.table:
+    if args.table is not None:
         path = pathlib.Path(args.table)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(res.table())
-    if args.plot_dir:
+    if args.plot_dir is not None:
         for path in res.plot(args.plot_dir, fmt=args.format):
             if not args.quiet:
                 print(f"wrote {path}")

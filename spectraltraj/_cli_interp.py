@@ -4,7 +4,7 @@ from __future__ import annotations
 import json
 import sys
 
-from spectraltraj.cli import UsageError
+from spectraltraj.cli import UsageError, check_output
 
 MEASURES = ("E_R", "E_omega", "E_r", "E_v")
 
@@ -67,7 +67,11 @@ def _main(args) -> int:
     from spectraltraj.interpolation import InterpolationError
     case = get_case(args.case)
     Ns = _parse_nodes(args.nodes, case.default_nodes)
+    check_output(args.json, "--json")
+    check_output(args.plot, "--plot", figure=True)
     opts = {}
+    if args.scheme != "vector" and (args.family is not None or args.m is not None):
+        raise UsageError(f"--family and --m apply to --scheme vector only, got --scheme {args.scheme}")
     if args.scheme == "vector":
         if args.family is not None:
             opts["family"] = args.family
@@ -84,16 +88,17 @@ def _main(args) -> int:
             row.update({k: None for k in MEASURES})
             row["error"] = str(exc)
         except ValueError as exc:
-            raise UsageError(str(exc)) from None
+            msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise UsageError(f"{args.case}/{args.basis}/{args.scheme} with --nodes {N}: {msg}") from None
         results.append(row)
     rates = {k: fitted_rate(Ns, [r[k] for r in results]) for k in MEASURES}
     out = {"case": args.case, "basis": args.basis, "scheme": args.scheme, "results": results,
            "rates": rates}
     _print_table(out)
-    if args.json:
+    if args.json is not None:
         with open(args.json, "w") as fh:
             json.dump(out, fh, indent=2)
-    if args.plot:
+    if args.plot is not None:
         _plot(out, args.plot)
     return 1 if failed else 0
 

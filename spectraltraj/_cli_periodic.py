@@ -15,10 +15,14 @@ from __future__ import annotations
 import inspect
 import json
 import math
+import warnings
 
 import numpy as np
 
-from spectraltraj.cli import UsageError
+from spectraltraj.cli import UsageError, check_output
+
+#: largest collocation grid accepted on the command line (dense M x M operators)
+MAX_POINTS = 10001
 
 
 def register(subparsers) -> None:
@@ -34,7 +38,8 @@ def register(subparsers) -> None:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--harmonics", metavar="H", help="number of harmonics, M = 2H + 1 points (default: "
                    "the problem's grid, refined until the highest harmonic is below 1e-10)")
-    g.add_argument("--points", metavar="M", help="number of collocation points (odd recommended)")
+    g.add_argument("--points", metavar="M", help=f"number of collocation points (odd recommended, "
+                   f"at most {MAX_POINTS})")
     p.add_argument("--continue", dest="cont", metavar="NAME=START:STOP",
                    help="pseudo-arclength continuation of NAME from START to STOP")
     p.add_argument("--steps", metavar="K", default="40", help="initial continuation step |STOP-START|/K")
@@ -78,7 +83,7 @@ def _positive_int(text, name):
 
 def run(args) -> int:
     from problems.periodic import PROBLEMS
-    from spectraltraj.periodic import FourierCollocation, continuation, find_orbit, floquet_multipliers, is_stable
+    from spectraltraj.periodic import FourierCollocation
 
     if args.problem not in PROBLEMS:
         raise UsageError(f"unknown problem {args.problem!r}; valid: {', '.join(PROBLEMS)}")
@@ -107,10 +112,17 @@ def run(args) -> int:
         if name in valid:
             params[name] = a
     steps = _positive_int(args.steps, "steps")
+    check_output(args.json, "--json")
+    check_output(args.plot, "--plot", figure=True)
     try:
-        problem = builder(**params)
-    except (ValueError, TypeError) as exc:
-        raise UsageError(f"{args.problem}: {exc}") from None
+        with warnings.catch_warnings():  # NaN from the user's values (e.g. omega0=0,0,0): a usage error
+            warnings.simplefilter("error", RuntimeWarning)
+            problem = builder(**params)
+    except (ValueError, TypeError, RuntimeWarning) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        if not any(name in msg for name in params):  # e.g. float() on a list: say which --param
+            msg += f" (in --param {' '.join(args.param)})"
+        raise UsageError(f"{args.problem}: {msg}") from None
     if cont is not None:
         cnames = [v.name for v in problem.parameters if v.name in problem.meta.get("param_values", {})]
         if cont[0] not in cnames:
@@ -125,10 +137,23 @@ def run(args) -> int:
         M = int(problem.meta.get("default_points", 33))
     if M < 3:
         raise UsageError(f"need at least 3 points, got {M}")
+    if M > MAX_POINTS:
+        raise UsageError(f"--{'harmonics' if args.harmonics is not None else 'points'} gives {M} points; "
+                         f"at most {MAX_POINTS} are supported")
     try:
         method = FourierCollocation(points=M, form=args.form, attitude=args.attitude)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+
+    try:  # a ValueError here is raised by the user's data (e.g. a zero initial rate)
+        return _solve(args, problem, method, cont, params, M, steps, user_grid)
+    except ValueError as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise UsageError(f"{args.problem}: {msg}") from None
+
+
+def _solve(args, problem, method, cont, params, M, steps, user_grid) -> int:
+    from spectraltraj.periodic import continuation, find_orbit, floquet_multipliers, is_stable
 
     if cont is None:
         sol = find_orbit(problem, method, refine=0 if user_grid else 2)
@@ -161,7 +186,7 @@ def run(args) -> int:
               f"{[round(f, 6) for f in record['folds']]}" + ("" if ok else f"; FAILED: {br.reason}"))
         if args.plot and br.points:
             br.plot(args.plot, measure=problem.meta.get("branch_measure", "amplitude"))
-    if args.json:
+    if args.json is not None:
         with open(args.json, "w") as fh:
             json.dump(_jsonable(record), fh, indent=1)
     return 0 if ok else 1

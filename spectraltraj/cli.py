@@ -6,11 +6,75 @@ interp, compare).  User mistakes print one line and exit 2; failed solves exit 1
 from __future__ import annotations
 
 import argparse
+import os
+import pathlib
 import sys
 
 
 class UsageError(Exception):
     """A user mistake on the command line: printed as one line, exit code 2."""
+
+
+def check_output(path, option, *, directory=False, make_parents=False, figure=False):
+    """Fail fast, before any solve, when an output path cannot be written.
+
+    Nothing is left behind: a missing file (or the first missing directory) is created as a
+    probe and removed again; an existing file is neither opened nor changed.
+
+    Parameters
+    ----------
+    path : str or None
+        The user's path (None: option not given, nothing to check).
+    option : str
+        The option's name for the message, e.g. ``"--json"``.
+    directory : bool
+        The path names a directory (e.g. ``--plot-dir``) rather than a file.
+    make_parents : bool
+        The writer creates missing parent directories itself.
+    figure : bool
+        The file is written by matplotlib: its extension, if any, must be a supported format.
+
+    Raises
+    ------
+    UsageError
+        Empty path, a missing parent directory (unless ``make_parents``), a file where a
+        directory is needed (or the reverse), an unsupported figure format, or a failed probe.
+    """
+    if path is None:
+        return
+    if not str(path).strip():
+        raise UsageError(f"{option} needs a non-empty path")
+    p = pathlib.Path(path)
+    if figure and p.suffix:
+        from matplotlib.backend_bases import FigureCanvasBase
+        formats = FigureCanvasBase.get_supported_filetypes()
+        if p.suffix[1:].lower() not in formats:
+            raise UsageError(f"{option} {path}: unsupported figure format {p.suffix!r}; "
+                             f"valid: {', '.join(sorted(formats))}")
+    if p.exists():
+        if p.is_dir() != directory:
+            raise UsageError(f"cannot write {option} {path}: "
+                             + ("not a directory" if directory else "is a directory"))
+        if not os.access(p, os.W_OK):
+            raise UsageError(f"cannot write {option} {path}: permission denied")
+        return
+    first = p  # the first missing component, created and removed as a probe
+    while not first.parent.exists():
+        if not make_parents:
+            raise UsageError(f"cannot write {option} {path}: directory {p.parent} does not exist")
+        first = first.parent
+    if not first.parent.is_dir():
+        raise UsageError(f"cannot write {option} {path}: {first.parent} is not a directory")
+    try:
+        if first == p and not directory:
+            with open(p, "x"):
+                pass
+            p.unlink()
+        else:
+            first.mkdir()
+            first.rmdir()
+    except OSError as exc:
+        raise UsageError(f"cannot write {option} {path}: {exc.strerror or exc}") from None
 
 
 class _Parser(argparse.ArgumentParser):

@@ -96,21 +96,24 @@ def test_symmetric_eigenaxis_guess_stays_on_eigenaxis_solution():
     np.testing.assert_allclose(sol.u[:, :2], 0.0, atol=1e-8)  # no torque off the eigenaxis
 
 
-@pytest.mark.parametrize("kind", [
-    pytest.param("birkhoff", marks=pytest.mark.xfail(
-        strict=True, reason="core: BirkhoffPS with segments=2 stops at Maximum_Iterations_Exceeded on this "
-                            "smooth problem (LagrangePS converges in ~80 iterations)")),
-    "lagrange",
+@pytest.mark.parametrize("kind, kw", [
+    ("birkhoff", dict(pure=False)),
+    pytest.param("birkhoff", dict(pure=True), marks=pytest.mark.xfail(
+        strict=True, reason="pure Birkhoff: the top mode of V is (nearly) invisible in X, the exactly resolved "
+                            "optimum is non-isolated; IPOPT crawls to tf = 5.8553995 < analytic and stops at "
+                            "Maximum_Iterations_Exceeded (see BirkhoffPS docstring)")),
+    ("lagrange", {}),
 ])
-def test_rest_to_rest_principal_axis_reintegration(kind):
+def test_rest_to_rest_principal_axis_reintegration(kind, kw):
     """Rotation about a principal axis from the symmetric guess: the eigenaxis solution, analytic.
 
     J = diag(1, 2, 3), 2 rad about z, |u| <= (0.5, 0.5, 0.7): the body-z manoeuvre is bang-bang with
     acceleration 0.7/3 and t_f = 2 sqrt(2 / (0.7/3)); with 2 segments the switch sits on the knot, the
-    solution is smooth per segment and re-integration (DOP853, rtol 1e-10) reproduces it.
+    solution is smooth per segment and re-integration (DOP853, rtol 1e-10) reproduces it.  The switch
+    sits on the knot, so ``pure=False`` (exact top-mode equation) is the right Birkhoff form here.
     """
     problem = slew.rest_to_rest((1.0, 2.0, 3.0), axis=(0, 0, 1), angle=2.0, umax=(0.5, 0.5, 0.7))
-    sol = solve(problem, TRANSCRIPTIONS[kind](nodes=10, segments=2),
+    sol = solve(problem, TRANSCRIPTIONS[kind](nodes=10, segments=2, **kw),
                 guess=slew.eigenaxis_guess(problem, perturbation=0.0), ipopt_options={"max_iter": 300})
     assert sol.success, sol.status
     assert sol.tf == pytest.approx(2 * math.sqrt(2.0 / (0.7 / 3.0)), rel=1e-7)
@@ -141,7 +144,10 @@ def _xfail(reason):
     return pytest.mark.xfail(strict=True, reason=reason)
 
 
-_H_OSC = "core: Hamiltonian from the covector mapping oscillates node to node ({})"
+_H_OSC = ("core: the covector mapping nu / w of the differentiation form (Lagrange, eq. 42 kinematics) is not "
+          "unique for bang-bang slews with fixed end states: at LGL nodes the top mode P_N solves the interior "
+          "adjoint equations (D P_N = 0 there) and H oscillates node to node; not the CGL grid, LGL gives "
+          "|H+1| 21 (20 x 2) and 9.9 with switch-refined knots ({})")
 
 
 @pytest.mark.parametrize("kind, attitude", [

@@ -162,15 +162,24 @@ class BirkhoffPS(_PseudoSpectral):
     pure : bool
         ``True`` (default): the textbook Birkhoff form above.  Its top
         Chebyshev/Legendre mode of ``V`` is invisible in ``X`` at LGL nodes
-        (nearly so at CGL nodes): with bounded controls entering linearly it
-        relaxes the node-wise bounds, so minimum-time bang-bang problems can
-        come out *below* the true optimum (double integrator, 2 free-knot
-        segments, N = 6: tf = 1.986 instead of 2; ``verify()`` exposes it).
+        (at CGL nodes its weight is ``1 / (N^2 - 1)``): with bounded controls
+        entering linearly it relaxes the node-wise bounds, which helps
+        under-resolved bang-bang problems (Bilimoria-Wie, CGL, 4 x 12:
+        tf = 3.24326 pure, 3.24649 with ``pure=False``) but makes an exactly
+        resolved optimum non-isolated and lets the discrete optimum undercut
+        the true one.  Measured: rest-to-rest about a principal axis, N = 10,
+        2 segments (switch on the knot), CGL: pure crawls along that direction
+        to tf = 5.8553995 < 5.8554004 (analytic) and stops at
+        Maximum_Iterations_Exceeded; ``pure=False`` converges in 47
+        iterations to 5.8554005.  Double integrator, 2 free-knot segments,
+        N = 6: pure tf = 1.986 instead of 2 (``verify()`` exposes it).
         ``False`` adds one linear equation per state and segment, "top
         coefficient of V = 0" (``V`` of degree N - 1, so ``D X = V`` and the
-        discrete problem equals the Lagrange one); Jacobian conditioning grows
-        mildly (LQ, LGL: 2.8 at N = 8, 6.6 at N = 64, against 1.6 flat for the
-        pure form and 68 -> 3800 for Lagrange).
+        discrete problem equals the Lagrange one); use it when the segments
+        resolve the switches (:func:`refine_switches` does).  Without controls
+        it over-determines the problem like the Lagrange form.  Jacobian
+        conditioning grows mildly (LQ, LGL: 2.8 at N = 8, 4.8 at N = 32,
+        against 1.6 flat for the pure form and 67 -> 967 for Lagrange).
     """
 
     kind = "birkhoff"

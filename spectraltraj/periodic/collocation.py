@@ -34,6 +34,10 @@ backtracking line search, over/under-determined ones by Gauss-Newton (least
 squares), or with IPOPT through ``casadi.nlpsol`` (``solver="ipopt"``; then the
 problem's Lagrange/Mayer cost is minimised, for periodic optimal control).
 
+The Newton Jacobian is assembled numerically (``J = kron(D^, I) - c blockdiag(df/dx)`` plus
+the period, parameter and attitude columns, see :meth:`Transcription.jacobians`) rather than
+by CasADi on the whole collocation graph, and built functions are cached per problem and grid.
+
 A solution is reported as an orbit (``success=True``) only if the residual is below
 ``tol`` and the orbit re-integrated with DOP853 closes (``defect <= verify_tol``, see
 :meth:`PeriodicSolution.verify`).
@@ -61,7 +65,7 @@ from spectraltraj.kinematics import axial, exp_so3, log_so3, matrix_to_quat, qua
 from spectraltraj.interpolation import interpolate
 from spectraltraj.interpolation.symbolic import grid_omega_matrix, grid_omega_quaternion
 
-__all__ = ["FourierCollocation", "PeriodicSolution", "solve_periodic"]
+__all__ = ["FourierCollocation", "PeriodicSolution", "solve_periodic", "clear_cache"]
 
 _ATTITUDES = ("matrix", "quaternion", "quaternion2T")
 _DENSE_MAX = 2000  # Newton uses dense LU up to this many unknowns
@@ -244,7 +248,22 @@ def _quat_continuous(R):
     return q
 
 
+@functools.lru_cache(maxsize=32)
+def _fourier_D(M: int):
+    """``(D^, casadi.DM(D^.T))`` of the 2 pi-periodic Fourier basis on M points."""
+    D = Fourier(M, period=2 * np.pi).D
+    return D, ca.DM(D.T)
+
+
+@functools.lru_cache(maxsize=32)
+def _fourier_B(M: int):
+    """``(B^, casadi.DM(B^.T))``: the periodic integration operator on M points."""
+    B = Fourier(M, period=2 * np.pi).B
+    return B, ca.DM(B.T)
+
+
 _NODE_CACHE: dict = {}
+_BUILD_CACHE: dict = {}  # built Transcription functions, see Transcription._build_key
 
 
 def _node_function(f: ca.Function, M: int) -> ca.Function:
@@ -280,8 +299,11 @@ def _quat_matrix_function(M: int) -> ca.Function:
 
 
 def clear_cache():
-    """Forget the cached node functions (for cold-start timings)."""
+    """Forget the cached functions and operators (for cold-start timings)."""
     _NODE_CACHE.clear()
+    _BUILD_CACHE.clear()
+    _fourier_D.cache_clear()
+    _fourier_B.cache_clear()
 
 
 class Transcription:
@@ -296,7 +318,18 @@ class Transcription:
         ``r = residual(z, pfix, xref)``: pfix the values of the fixed parameters, xref (M*nx)
         the reference of the integral phase condition.
     jacobian : casadi.Function
-        ``(dr/dz, dr/dpfix) = jacobian(z, pfix, xref)``.
+        ``(dr/dz, dr/dpfix) = jacobian(z, pfix, xref)``, CasADi's symbolic Jacobian of the
+        whole graph, built on first use (for inspection; slow to build on large grids).
+
+    Notes
+    -----
+    Newton and continuation use :meth:`jacobians`, which assembles the same matrices
+    numerically: the state-collocation rows from node-wise derivatives of f (one small SX
+    function lifted with ``map(M)``) and the Fourier operators, the few other rows from a
+    CasADi Jacobian of those rows only.  The built functions are cached by
+    :meth:`_build_key` (problem content, grid, form, layout), so repeated transcriptions of
+    the same problem rebuild nothing; fixed parameter values are inputs, not part of the
+    key.  :func:`clear_cache` empties the caches.
     """
 
     def __init__(self, problem, method: FourierCollocation, fixed=None):
@@ -354,7 +387,33 @@ class Transcription:
             self.slices[name] = slice(off, off + n)
             off += n
         self.nz = off
-        self._build()
+        key = self._build_key()
+        built = _BUILD_CACHE.get(key)
+        if built is None:
+            before = set(vars(self))
+            self._build()
+            built = {k: v for k, v in vars(self).items() if k not in before}
+            if len(_BUILD_CACHE) >= 32:
+                _BUILD_CACHE.clear()
+            _BUILD_CACHE[key] = built
+        self.__dict__.update(built)
+
+    def _build_key(self) -> tuple:
+        """Everything the built functions depend on: the serialized problem functions (which
+        hold every constant baked into the expressions), the bounds of events and path
+        constraints, the time span, fixed initial values, the unknown layout (which
+        parameters are fixed: their values are inputs, not constants) and the method."""
+        pr, fns = self.problem, self.fns
+        funcs = (fns.f, fns.omega, fns.lagrange, fns.path, fns.boundary, fns.mayer)
+        bounds = [fns.path_lower, fns.path_upper, fns.event_lower, fns.event_upper, pr.x_initial]
+        att = pr.attitude_state
+        if att is not None and att.initial is not None:
+            bounds.append(np.asarray(att.initial, float))
+        return (tuple(None if f is None else f.serialize() for f in funcs),
+                tuple(np.asarray(b, float).tobytes() for b in bounds),
+                pr.t0_value, pr.tf_value, self.free_T, tuple((v.name, v.size) for v in pr.parameters),
+                tuple(v.name for v in self.fixed_params), tuple((k, v.start, v.stop) for k, v in self.slices.items()),
+                self.M, self.method.form, self.att_kind, self.span, self.axis is None)
 
     # ------------------------------------------------------------------ equations
     def _build(self):
@@ -375,7 +434,7 @@ class Transcription:
         p = ca.vertcat(*[parts[v.name] for v in pr.parameters]) if pr.parameters else S(0, 1)
         span = self.span
         c = span * T / (2 * np.pi)
-        Dh = Fourier(M, period=2 * np.pi).D
+        Dh, DhT = _fourier_D(M)
         xi = 2 * np.pi * np.arange(M) / M
         t = pr.t0_value + c * ca.DM(xi).T  # (1, M)
         P = ca.repmat(p, 1, M)
@@ -394,11 +453,11 @@ class Transcription:
         F = fns.f.map(M)(X, U, P, t, Rn)
         eqs = []
         if self.method.form == "differentiation":
-            eqs.append(ca.vec(ca.mtimes(X, ca.DM(Dh.T)) - c * F))
+            eqs.append(ca.vec(ca.mtimes(X, DhT) - c * F))
         else:
-            Bh = Fourier(M, period=2 * np.pi).B
+            BhT = _fourier_B(M)[1]
             xbar = z[sl["xbar"]]
-            eqs.append(ca.vec(X - ca.repmat(xbar, 1, M) - c * ca.mtimes(F, ca.DM(Bh.T))))
+            eqs.append(ca.vec(X - ca.repmat(xbar, 1, M) - c * ca.mtimes(F, BhT)))
             eqs.append(ca.sum2(F) / M)
         n_node = len(eqs)  # the state-collocation rows; their Jacobian is assembled numerically
         if self.has_att:
@@ -443,7 +502,7 @@ class Transcription:
         self.phase = self.autonomous and fixed_idx.size == 0
         if self.phase:
             Xr = ca.reshape(xref, nx, M)
-            eqs.append(ca.sum2(ca.sum1(X * ca.mtimes(Xr, ca.DM(Dh.T)))) / M)
+            eqs.append(ca.sum2(ca.sum1(X * ca.mtimes(Xr, DhT))) / M)
         r = ca.vertcat(*eqs)
         self.nr = int(r.numel())
         self.z_sym, self.r_sym, self.pfix_sym, self.xref_sym = z, r, pfix, xref
@@ -456,13 +515,23 @@ class Transcription:
         self._jacobian = None
         self._setup_numeric(Dh, xi)
         self._F = ca.Function("hb_F", [z, pfix], [F, T, p, Rn])
-        # cost (periodic optimal control): trapezoid rule = spectral quadrature over the span
-        Lj = fns.lagrange.map(M)(X, U, P, t, Rn)
-        cost = c * 2 * np.pi / M * ca.sum2(Lj) + fns.mayer(x0, x0, pr.t0_value, pr.t0_value + T, p, R0, R0)
-        gp = fns.path.map(M)(X, U, P, t, Rn)
-        self.n_path = int(gp.numel())
-        self._cost = ca.Function("hb_cost", [z, pfix], [cost, ca.vec(gp)])
-        self._Dh = Dh
+        self.n_path = int(fns.path.numel_out(0)) * M
+        self._cost_args = (X, U, P, t, Rn, c, x0, T, p, R0)
+        self._cost_fn = None
+
+    @property
+    def _cost(self) -> ca.Function:
+        """``(cost, vec(path)) = _cost(z, pfix)`` (built on first use): the trapezoid rule
+        (spectral quadrature over the span) of the Lagrange term plus the Mayer term, and the
+        path constraints at the nodes."""
+        if self._cost_fn is None:
+            pr, M, fns = self.problem, self.M, self.fns
+            X, U, P, t, Rn, c, x0, T, p, R0 = self._cost_args
+            Lj = fns.lagrange.map(M)(X, U, P, t, Rn)
+            cost = c * 2 * np.pi / M * ca.sum2(Lj) + fns.mayer(x0, x0, pr.t0_value, pr.t0_value + T, p, R0, R0)
+            gp = fns.path.map(M)(X, U, P, t, Rn)
+            self._cost_fn = ca.Function("hb_cost", [self.z_sym, self.pfix_sym], [cost, ca.vec(gp)])
+        return self._cost_fn
 
     @property
     def jacobian(self) -> ca.Function:
@@ -492,22 +561,24 @@ class Transcription:
         self._p_free_idx = (np.concatenate([idx[v.slice] for v in self.free_params]) if self.free_params
                             else np.zeros(0, int))
         nn = nx * M
-        eye = sp.identity(nx, format="csr")
-        cols = np.arange(sl["X"].start, sl["X"].stop)
+        x0 = sl["X"].start
+        j, k, i = np.meshgrid(np.arange(M), np.arange(M), np.arange(nx), indexing="ij")
+        kr_rows, kr_cols = (j * nx + i).ravel(), (k * nx + i).ravel()  # pattern of kron(A, I_nx)
         if self.method.form == "differentiation":
-            K = sp.kron(sp.csr_matrix(Dh), eye, format="coo")
-            self._K = sp.csc_matrix((K.data, (K.row, cols[K.col])), shape=(nn, nz))
-            self._W = None
+            self._K_coo = (kr_rows, x0 + kr_cols, np.repeat(Dh.ravel(), nx))
+            self._K = sp.csc_matrix((self._K_coo[2], self._K_coo[:2]), shape=(nn, nz))
         else:
-            Bh = Fourier(M, period=2 * np.pi).B
+            Bh = _fourier_B(M)[0]
             self._Bh = Bh
             xb = np.arange(sl["xbar"].start, sl["xbar"].stop)
             rows = np.r_[np.arange(nn), np.arange(nn)]
-            cc = np.r_[cols, np.tile(xb, M)]
+            cc = np.r_[x0 + np.arange(nn), np.tile(xb, M)]
             data = np.r_[np.ones(nn), -np.ones(nn)]
             self._K = sp.csc_matrix((data, (rows, cc)), shape=(nn + nx, nz))
-            self._WB = sp.kron(sp.csr_matrix(Bh), eye, format="csr")
-            self._Wmean = sp.kron(sp.csr_matrix(np.ones((1, M)) / M), eye, format="csr")
+            self._WB = sp.csr_matrix((np.repeat(Bh.ravel(), nx), (kr_rows, kr_cols)), shape=(nn, nn))
+            self._Wmean = sp.csr_matrix((np.full(nn, 1.0 / M), (np.tile(np.arange(nx), M), np.arange(nn))),
+                                        shape=(nx, nn))
+        self._Kd = None  # dense copy of K, made on first dense assembly
         # dF pattern: node blocks (rows j*nx + i, columns off + j*nc + k), then dense columns
         rows, cols = [], []
 
@@ -612,26 +683,36 @@ class Transcription:
         rt, Jtz, Jtp = self._tail(z, pfix, xref)
         r = np.r_[self._node_rows(z, nd), np.asarray(rt).ravel()]
         if dense:
+            if self._Kd is None:
+                self._Kd = self._K.toarray()
             if diff:
-                Jn = self._K.toarray()
+                Jn = self._Kd.copy()
                 Jn[self._dF_rows, self._dF_cols] -= c * data
             else:
                 dF = np.zeros((M * nx, self.nz))
                 dF[self._dF_rows, self._dF_cols] = data
-                Jn = self._K.toarray() + np.vstack([-c * (self._WB @ dF), self._Wmean @ dF])
+                Jn = self._Kd + np.vstack([-c * (self._WB @ dF), self._Wmean @ dF])
             if self.free_T:
                 Jn[:, self.slices["T"].start] += gT
             Jz = np.vstack([Jn, Jtz.full()])
         else:
-            dF = sp.csc_matrix((data, (self._dF_rows, self._dF_cols)), shape=(M * nx, self.nz))
-            if diff:
-                Jn = self._K - c * dF
+            tail = to_csc(Jtz).tocoo()
+            if diff:  # one COO -> CSC conversion of all parts
+                Kr, Kc, Kd = self._K_coo
+                rows, cols, vals = [Kr, self._dF_rows], [Kc, self._dF_cols], [Kd, -c * data]
             else:
-                Jn = self._K + sp.vstack([-c * (self._WB @ dF), self._Wmean @ dF], format="csc")
+                dF = sp.csc_matrix((data, (self._dF_rows, self._dF_cols)), shape=(M * nx, self.nz))
+                Jn = (self._K + sp.vstack([-c * (self._WB @ dF), self._Wmean @ dF], format="csc")).tocoo()
+                rows, cols, vals = [Jn.row], [Jn.col], [Jn.data]
             if self.free_T:
-                Jn = Jn + sp.csc_matrix((gT, (np.arange(gT.size), np.full(gT.size, self.slices["T"].start))),
-                                        shape=Jn.shape)
-            Jz = sp.vstack([Jn, to_csc(Jtz)], format="csc")
+                rows.append(np.arange(gT.size))
+                cols.append(np.full(gT.size, self.slices["T"].start))
+                vals.append(gT)
+            rows.append(tail.row + gT.size)
+            cols.append(tail.col)
+            vals.append(tail.data)
+            Jz = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                               shape=(self.nr, self.nz))
         Jp = np.vstack([Jpn, np.asarray(Jtp.full(), float)])
         return r, Jz, Jp
 
