@@ -103,7 +103,7 @@ def main(args) -> int:
             target, instance = cmp.resolve_target(args.problem, params)
     except (ValueError, TypeError, RuntimeWarning) as exc:  # TypeError: a builder rejecting a value
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        if args.param and not any(name in msg for name in params):
+        if args.param and not any(f"`{name}`" in msg for name in params):
             msg += f" (in --param {' '.join(args.param)})"
         raise UsageError(f"compare: problem {args.problem!r}: {msg}") from None
     try:

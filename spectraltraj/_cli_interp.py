@@ -89,7 +89,7 @@ def _main(args) -> int:
             row["error"] = str(exc)
         except ValueError as exc:
             msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            raise UsageError(f"{args.case}/{args.basis}/{args.scheme} with --nodes {N}: {msg}") from None
+            raise UsageError(f"{args.case}/{args.basis}/{args.scheme}, N = {N}: {msg}") from None
         results.append(row)
     rates = {k: fitted_rate(Ns, [r[k] for r in results]) for k in MEASURES}
     out = {"case": args.case, "basis": args.basis, "scheme": args.scheme, "results": results,

@@ -120,7 +120,7 @@ def run(args) -> int:
             problem = builder(**params)
     except (ValueError, TypeError, RuntimeWarning) as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        if not any(name in msg for name in params):  # e.g. float() on a list: say which --param
+        if not any(f"`{name}`" in msg for name in params):  # e.g. float() on a list: say which --param
             msg += f" (in --param {' '.join(args.param)})"
         raise UsageError(f"{args.problem}: {msg}") from None
     if cont is not None:

@@ -144,10 +144,12 @@ def _xfail(reason):
     return pytest.mark.xfail(strict=True, reason=reason)
 
 
-_H_OSC = ("core: the covector mapping nu / w of the differentiation form (Lagrange, eq. 42 kinematics) is not "
-          "unique for bang-bang slews with fixed end states: at LGL nodes the top mode P_N solves the interior "
-          "adjoint equations (D P_N = 0 there) and H oscillates node to node; not the CGL grid, LGL gives "
-          "|H+1| 21 (20 x 2) and 9.9 with switch-refined knots ({})")
+#: measured (20 x 2 Lagrange): the active-constraint Jacobian of the differentiation form at the bang-bang optimum
+#: is nearly rank deficient (smallest singular values 1e-6 of the largest, CGL and LGL alike; LGL one exactly
+#: null), so the multipliers nu and the covector estimate nu / w are ill-determined; pure Birkhoff: 3e-4, |H+1| 0.01
+_H_OSC = ("core: the differentiation-form constraints (Lagrange dynamics, eq. 42 kinematics) have a nearly rank "
+          "deficient active Jacobian at the bang-bang optimum, so nu / w oscillates node to node; not the CGL grid: "
+          "LGL gives |H+1| 21 (20 x 2) and 9.9 with switch-refined knots ({})")
 
 
 @pytest.mark.parametrize("kind, attitude", [
@@ -162,6 +164,26 @@ def test_bilimoria_wie_hamiltonian_constant(kind, attitude):
     problem, sol = _solve("bilimoria-wie", kind, attitude, nodes, segments)
     assert sol.success
     assert np.max(np.abs(sol.hamiltonian + 1.0)) < 0.03
+
+
+@pytest.mark.parametrize("kind", ["birkhoff", "lagrange"])
+@pytest.mark.parametrize("attitude", ["quaternion", "matrix"])
+def test_hamiltonian_quadrature_is_tf_stationarity(kind, attitude):
+    """Exact KKT identity: d/dt_f of the Lagrangian is 1 + sum_s dtau_s sum_j w_j H_j = 0.
+
+    Holds only if ``Solution.hamiltonian`` carries the transcription's own kinematics term (matrix attitude:
+    pi^T omega with pi the multipliers of eq. 42 over the weights); dropping it breaks the identity by O(1).
+    """
+    nodes, segments = (12, 4) if kind == "birkhoff" else (20, 2)
+    problem, sol = _solve("bilimoria-wie", kind, attitude, nodes, segments)
+    assert sol.success
+    w = np.asarray(sol.transcription.basis().weights)
+    H = sol.hamiltonian.reshape(segments, -1)
+    mean = np.sum(np.diff(sol.knots)[:, None] * w[None, :] * H)
+    assert abs(mean + 1.0) < 1e-7
+    if attitude == "matrix":
+        kin = np.einsum("ni,ni->n", sol.attitude_costate, sol.omega).reshape(segments, -1)
+        assert abs(np.sum(np.diff(sol.knots)[:, None] * w[None, :] * (H - kin)) + 1.0) > 0.1
 
 
 @pytest.mark.parametrize("kind, attitude", [

@@ -13,6 +13,13 @@ is node-major and the KKT matrix stays banded for node-local parts.
   unless ``pure``, its top Chebyshev/Legendre mode is constrained to zero);
 * ``A`` (9 or 4, S N + 1): node attitudes (``matrix``: vec(R); ``velocity``:
   unit quaternion);
+* ``W`` (3, S N (2 M + 1)): ``attitude="velocity"`` only, omega at the RK
+  stage points of every interval (M = ``velocity_steps``), tied to the node
+  rates by one linear constraint per segment (``W = Omega I^T``, I the
+  interpolation matrix); the interval links then depend on their own samples
+  only, so the Hessian stays block-sparse (measured, Bilimoria-Wie, CGL:
+  N = 64 one segment, NLP build 6.6 s -> 0.64 s, solve 6.6 s -> 1.6 s;
+  4 x 12: build 1.2 s -> 0.52 s; identical t_f and iterations);
 * ``tf`` (free final time), ``knots`` (free interior knots), ``p``.
 
 Time: ``t = t0 + (tf - t0) tau``, segment s covers ``tau in [k_s, k_{s+1}]``
@@ -120,6 +127,11 @@ class Transcribed:
         A = b.add("A", self.na, self.nun) if self.na else ca.MX(0, self.nun)
         if self.att in ("velocity", "quaternion-metric"):
             b.lb["A"][:], b.ub["A"][:] = -1.0 - 1e-9, 1.0 + 1e-9
+        if self.att == "velocity":
+            # omega at the RK stage points, lifted into variables (see the module docstring: without
+            # them every link depends on all node rates and the exact Hessian is dense and slow to build)
+            self.nsamp = N * (2 * tr.velocity_steps + 1)
+            W = b.add("W", 3, S * self.nsamp)
         # boundary values as bounds
         xi, xf = problem.x_initial, problem.x_final
         for vec, col in ((xi, 0), (xf, self.nun - 1)):
@@ -160,7 +172,8 @@ class Transcribed:
         if self.att == "velocity":
             M = tr.velocity_steps
             pts = np.concatenate([velocity_sample_points(self.sigma[k], self.sigma[k + 1], M) for k in range(N)])
-            Wt = ca.DM(basis.interpolation_matrix(pts).T)
+            self.Wt = np.asarray(basis.interpolation_matrix(pts), float).T   # (n, N (2M + 1))
+            Wt = ca.DM(self.Wt)
             vstep = velocity_step(M).map(N)
             link = self._link_function().map(N)
             dsig = ca.DM(np.diff(self.sigma)).T
@@ -193,8 +206,9 @@ class Transcribed:
             if self.att in ("matrix", "quaternion-metric"):
                 self._add(("kin", s), h * Om - gom(As), 0.0, 0.0)
             elif self.att == "velocity":
-                samples = ca.mtimes(Om, Wt)
-                pk = vstep(samples, h * dsig)
+                Ws = W[:, s * self.nsamp:(s + 1) * self.nsamp]
+                self._add(("samples", s), Ws - ca.mtimes(Om, Wt), 0.0, 0.0)
+                pk = vstep(Ws, h * dsig)
                 self._add(("link", s), link(As[:, :-1], As[:, 1:], pk), 0.0, 0.0)
         # unit norm / orthonormality at the unique nodes
         free_nodes = [j for j in range(self.nun) if j not in fixed_att_nodes]
@@ -367,16 +381,22 @@ class Transcribed:
             x0["p"] = np.asarray(p, float).reshape(-1, 1)
         if "A" in b.names:
             x0["A"] = A
-        if "V" in b.names:
+        if "V" in b.names or "W" in b.names:
             V = np.zeros((self.nxs, self.S * self.n))
+            Ws = np.zeros((3, self.S * self.nsamp)) if "W" in b.names else None
             node = self.node.map(self.n)
             for s in range(self.S):
                 h = (tf - self.t0) * (taus[s + 1] - taus[s])
                 cx = slice(s * self.N, s * self.N + self.n)
-                F = node(X[:, cx], U[:, s * self.n:(s + 1) * self.n], np.asarray(p, float).reshape(-1, 1),
-                         tseg[s][None, :], A[:, cx] if self.na else np.zeros((0, self.n)))[0]
-                V[:, s * self.n:(s + 1) * self.n] = h * np.asarray(F)
-            x0["V"] = V
+                out = node(X[:, cx], U[:, s * self.n:(s + 1) * self.n], np.asarray(p, float).reshape(-1, 1),
+                           tseg[s][None, :], A[:, cx] if self.na else np.zeros((0, self.n)))
+                V[:, s * self.n:(s + 1) * self.n] = h * np.asarray(out[0])
+                if Ws is not None:
+                    Ws[:, s * self.nsamp:(s + 1) * self.nsamp] = np.asarray(out[3]) @ self.Wt
+            if "V" in b.names:
+                x0["V"] = V
+            if Ws is not None:
+                x0["W"] = Ws
         full = {n: x0.get(n, b.x0[n]) for n in b.names}
         w0 = b.flat(full)
         lb, ub = b.flat(b.lb), b.flat(b.ub)
