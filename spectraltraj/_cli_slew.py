@@ -15,7 +15,13 @@ import sys
 
 import numpy as np
 
-from spectraltraj.cli import UsageError
+from spectraltraj.cli import UsageError, check_output
+
+#: sizes beyond these are user mistakes on a workstation, not problems (a single dense Birkhoff
+#: segment of 2048 nodes already needs minutes per IPOPT iteration; see docs/design.md)
+MAX_NODES = 2048
+MAX_SEGMENTS = 1000
+MAX_ITER = 2 ** 31 - 1
 
 #: recommended defaults, chosen by measurement (scripts/bench_slew.py, docs/benchmarks.md): four
 #: segments of degree 12 (Birkhoff, quaternion) reach t_f within 1e-4 relative of the Hermite-Simpson
@@ -83,13 +89,15 @@ def _floats(text, option, sizes):
     return np.array(vals)
 
 
-def _int(text, option, minimum):
+def _int(text, option, minimum, maximum=None):
     try:
         val = int(str(text))
     except ValueError:
         raise UsageError(f"{option} expects an integer, got {text!r}") from None
     if val < minimum:
         raise UsageError(f"{option} must be >= {minimum}, got {val}")
+    if maximum is not None and val > maximum:
+        raise UsageError(f"{option} must be <= {maximum}, got {val}")
     return val
 
 
@@ -120,6 +128,8 @@ def _build_problem(args):
         kw["angle"] = math.radians(float(_floats(args.angle, "--angle", (1,))[0]))
     if args.initial_rate is not None:
         w0 = _floats(args.initial_rate, "--initial-rate", (3,))
+        if np.max(np.abs(w0)) > 1e6:
+            raise UsageError(f"--initial-rate entries must be below 1e6 rad/s in magnitude, got {args.initial_rate}")
         return slew.motion_to_rest(initial_rate=w0, **kw)
     if "axis" not in kw and "target_quaternion" not in kw:
         kw["axis"], kw["angle"] = (0.0, 0.0, 1.0), math.pi
@@ -130,8 +140,8 @@ def _build_transcription(args):
     from spectraltraj.ocp import BirkhoffPS, LagrangePS
 
     cls = BirkhoffPS if args.transcription == "birkhoff" else LagrangePS
-    return cls(grid=args.grid, nodes=_int(args.nodes, "--nodes", 1),
-               segments=_int(args.segments, "--segments", 1), free_knots=args.free_knots,
+    return cls(grid=args.grid, nodes=_int(args.nodes, "--nodes", 1, MAX_NODES),
+               segments=_int(args.segments, "--segments", 1, MAX_SEGMENTS), free_knots=args.free_knots,
                attitude=args.attitude)
 
 
@@ -141,13 +151,22 @@ def _usage(exc: Exception) -> UsageError:
 
 # ----------------------------------------------------------------------------- run
 def run(args) -> int:
+    # every output path is checked before any work, so a typo never costs a solve
+    check_output(args.json, "--json")
+    if not args.no_plot:
+        check_output(args.plot, "--plot", figure=True)
     try:
-        problem = _build_problem(args)
+        with np.errstate(all="ignore"):  # absurd magnitudes end in one ValueError below, not warnings
+            problem = _build_problem(args)
         transcription = _build_transcription(args)
-        perturbation = None if args.perturbation is None else float(_floats(args.perturbation, "--perturbation", (1,))[0])
-        seed = _int(args.seed, "--seed", 0)
-        opts = {} if args.max_iter is None else {"max_iter": _int(args.max_iter, "--max-iter", 0)}
-        refine_nodes = _int(args.refine_nodes, "--refine-nodes", 2)
+        perturbation = None
+        if args.perturbation is not None:
+            perturbation = float(_floats(args.perturbation, "--perturbation", (1,))[0])
+            if not 0.0 <= perturbation <= math.pi:
+                raise UsageError(f"--perturbation must be in [0, pi] rad, got {args.perturbation}")
+        seed = _int(args.seed, "--seed", 0, 2 ** 32 - 1)
+        opts = {} if args.max_iter is None else {"max_iter": _int(args.max_iter, "--max-iter", 0, MAX_ITER)}
+        refine_nodes = _int(args.refine_nodes, "--refine-nodes", 2, MAX_NODES)
     except ValueError as exc:
         raise _usage(exc) from None
     from problems.slew import eigenaxis_guess

@@ -25,7 +25,12 @@ MISSING = "{tmp}/no-such-dir/out"  # a path inside a directory that does not exi
 # (argv, text the single error line must contain: the offending argument or value)
 CASES = [
     (["foo"], "foo"),
-    # ---- slew (only what is rejected before the solve; see the xfail rows below)
+    # ---- slew (all rejected before the solve)
+    (["slew", "--nodes", "100000"], "--nodes"),
+    (["slew", "--max-iter", "100000000000000000000"], "--max-iter"),
+    (["slew", "--perturbation=-0.1"], "--perturbation"),
+    (["slew", "--perturbation", "1e300"], "--perturbation"),
+    (["slew", "--initial-rate", "1e300,0,0"], "--initial-rate"),
     (["slew", "--nodes", "8,x"], "--nodes"),
     (["slew", "--nodes", "0"], "--nodes"),
     (["slew", "--nodes", "1"], "nodes"),
@@ -52,7 +57,7 @@ CASES = [
     (["slew", "--refine-nodes", "1"], "--refine-nodes"),
     (["slew", "--seed", "-1"], "--seed"),
     (["slew", "--max-iter", "x"], "--max-iter"),
-    (["slew", "--json", MISSING + ".json", "--nodes", "0"], "--nodes"),
+    (["slew", "--json", MISSING + ".json", "--nodes", "0"], "--json"),  # paths are checked first
     (["slew", "--json", "/proc/x.json", "--max-iter", "0"], "--json"),  # one line, but after the solve
     (["slew", "--bogus"], "--bogus"),
     # ---- periodic
@@ -169,7 +174,6 @@ def test_usage_error_is_one_line_exit_2(tmp_path, index, argv, needle):
 
 
 @pytest.mark.parametrize("argv, needle", SLEW_BUGS, ids=_ids(SLEW_BUGS))
-@pytest.mark.xfail(strict=True, reason="_cli_slew.py checks --json/--plot only after the solve (reported)")
 def test_slew_output_paths_checked_before_solve(tmp_path, argv, needle):
     # --max-iter 0: no real solve; a fixed CLI rejects the path before building the NLP
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv] + ["--max-iter", "0"]
