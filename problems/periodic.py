@@ -283,6 +283,8 @@ def torque_free(inertia=(1.0, 2.0, 3.0), omega0=(1.0, 0.1, 0.5), attitude: bool 
         raise ValueError(f"Expected `inertia` to be 3 positive values, got {inertia}")
     if w0.shape != (3,) or not np.all(np.isfinite(w0)):
         raise ValueError(f"Expected `omega0` to be 3 finite values, got {omega0}")
+    if not np.any(w0 != 0.0):
+        raise ValueError("`omega0` must be non-zero: a body at rest has no periodic motion (got 0, 0, 0)")
     pr = Problem("torque-free")
     w = pr.state("omega", 3)
     lam = pr.parameter("lam", 2, guess=[0.0, 0.0])

@@ -302,3 +302,14 @@ def test_periodic_optimal_control_tracking_closed_form():
     assert abs(s.extra["objective"] - np.pi / 2) < 1e-9
     with pytest.raises(ValueError, match="ipopt"):
         FourierCollocation(points=15).solve(pr)
+
+
+def test_bad_sizes_and_rest_body_are_rejected():
+    from spectraltraj.periodic import FourierCollocation
+    from spectraltraj.periodic.collocation import MAX_POINTS
+    from problems.periodic import torque_free
+
+    with pytest.raises(ValueError, match="`points` <= "):
+        FourierCollocation(points=MAX_POINTS + 1)
+    with pytest.raises(ValueError, match="`omega0` must be non-zero"):
+        torque_free(omega0=(0.0, 0.0, 0.0))

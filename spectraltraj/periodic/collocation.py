@@ -71,6 +71,10 @@ _ATTITUDES = ("matrix", "quaternion", "quaternion2T")
 _DENSE_MAX = 2000  # Newton uses dense LU up to this many unknowns
 
 
+#: upper bound on the grid size: the Newton/IPOPT systems are (n M) x (n M) with dense Fourier blocks
+MAX_POINTS = 10001
+
+
 class FourierCollocation:
     """Harmonic-balance transcription on M equispaced points of one period.
 
@@ -113,6 +117,8 @@ class FourierCollocation:
         points = int(points)
         if points < 3:
             raise ValueError(f"Expected `points` >= 3, got {points}")
+        if points > MAX_POINTS:
+            raise ValueError(f"Expected `points` <= {MAX_POINTS}, got {points}")
         if form not in ("differentiation", "birkhoff"):
             raise ValueError(f"Expected `form` in ('differentiation', 'birkhoff'), got {form!r}")
         if attitude not in _ATTITUDES:
