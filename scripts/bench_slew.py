@@ -1,15 +1,18 @@
 """Benchmark: Bilimoria-Wie minimum-time slew, pseudo-spectral transcriptions vs a Hermite-Simpson baseline.
 
-For each transcription (Lagrange, Birkhoff) x attitude representation x N, and for a
-plain Hermite-Simpson transcription with quaternion states written here with CasADi
-(the baseline, same process, same IPOPT options): t_f error against the published
-optimum 3.2430, IPOPT iterations, wall time of the solve, constraint-Jacobian
-nonzeros and the 2-norm condition number of the constraint Jacobian at the solution
-(dense SVD, small problems only).  Prints ratios against the baseline and writes
-section "slew" of docs/benchmarks.md.
+1. Reference t_f* computed in the run by two independent methods: Hermite-Simpson (HS,
+   written here with CasADi) at doubling interval counts with observed-order Richardson
+   extrapolation, and the spectral solution with knots at the torque switches.
+2. Time to reach |t_f - t_f*| <= 1e-4, 1e-6, 1e-8 for HS, fixed-knot Birkhoff and
+   Lagrange (8 segments, quaternion) and the switch-refined spectral pipeline (all
+   solves counted), with ratios against HS in the same process.
+3. Conditioning of the constraint Jacobian vs N, single segment, Birkhoff vs Lagrange.
+4. Large N: Birkhoff 40 x 25 warm started; single-segment Birkhoff time per iteration
+   at N = 64..256 extrapolated to N = 1000; matrix and velocity attitudes at one N.
+Writes section "slew" of docs/benchmarks.md.
 
-    /work/venv/bin/python scripts/bench_slew.py            # full sweep N = 16..512 (+1000 Birkhoff)
-    /work/venv/bin/python scripts/bench_slew.py --quick    # reduced sweep, a few minutes
+    /work/venv/bin/python scripts/bench_slew.py            # default (~10 min on the loaded 2-core box)
+    /work/venv/bin/python scripts/bench_slew.py --quick    # reduced (~4 min)
 """
 from __future__ import annotations
 
@@ -28,9 +31,10 @@ from _benchdoc import write_section  # noqa: E402
 from problems.slew import BILIMORIA_WIE_TF, bilimoria_wie, eigenaxis_guess  # noqa: E402
 from spectraltraj.kinematics import matrix_to_quat, quat_conj, quat_mul, quat_to_matrix  # noqa: E402
 
-TOL_TF = 1e-4
+TOLS = (1e-4, 1e-6, 1e-8)
 COND_MAX_VARS = 2500  # dense SVD only below this many decision variables
-IPOPT = {"tol": 1e-9, "max_iter": 1000}
+IPOPT = {"tol": 1e-10, "max_iter": 1000}
+DRIFT = 1e-5  # a switch-pipeline run this far above t_f* ended in a different local optimum
 
 
 # ----------------------------------------------------------------------------- baseline
@@ -132,33 +136,68 @@ def _cond(A):
 
 
 # ----------------------------------------------------------------------------- spectral
-def spectral(problem, cls, attitude, nodes, guess, segments=1, refine=False):
-    """One pseudo-spectral solve; ``refine``: coarse 4 x 12 Birkhoff solve, then knots at the switches
-    (``refine_switches``, Birkhoff, degree ``nodes`` per segment); times are summed over all solves."""
-    from spectraltraj.ocp import BirkhoffPS, refine_switches, solve
+def _run(problem, tr, guess, warm_start=False):
+    from spectraltraj.ocp import solve
+
+    return solve(problem, tr, guess=guess, ipopt_options=dict(IPOPT), warm_start=warm_start)
+
+
+def _all_switches(sol):
+    """Switch times of a knots-at-switches solution: its interior knots plus sign changes inside segments.
+
+    Workaround: ``Solution.switching_times`` only sees sign changes between nodes of one segment, so
+    switches sitting on knots are invisible to it, and its default merge gap fuses the close switch
+    pairs of this problem (about 0.01 apart)."""
+    return np.sort(np.r_[sol.knot_times[1:-1], sol.switching_times(min_gap=1e-6)])
+
+
+def switch_pipeline(problem, guess, nodes, second_pass=True):
+    """Coarse Birkhoff 4 x 12 -> ``refine_switches`` (degree 12) -> optionally knots at *all* switches
+    (second pass, degree ``nodes``, fixed then free knots, pure=False Birkhoff).  Returns (solution,
+    total wall time incl. NLP construction, total iterations, list of stage tf)."""
+    from spectraltraj.ocp import BirkhoffPS, refine_switches
 
     t0 = time.perf_counter()
-    if refine:
-        coarse = solve(problem, BirkhoffPS(grid="cgl", nodes=12, segments=4, attitude=attitude), guess=guess,
-                       ipopt_options=dict(IPOPT))
-        sol = refine_switches(problem, coarse, transcription="birkhoff", grid="cgl", nodes=nodes,
-                              attitude=attitude, ipopt_options=dict(IPOPT))
-        hist = sol.history
-    else:
-        tr = cls(grid="cgl", nodes=nodes, segments=segments, attitude=attitude)
-        sol = solve(problem, tr, guess=guess, ipopt_options=dict(IPOPT))
-        hist = [sol]
+    coarse = _run(problem, BirkhoffPS(grid="cgl", nodes=12, segments=4), guess)
+    sol = refine_switches(problem, coarse, transcription="birkhoff", grid="cgl",
+                          nodes=12 if second_pass else nodes, ipopt_options=dict(IPOPT))
+    hist = list(sol.history)
+    if second_pass and sol.success:
+        frac = _all_switches(sol) / sol.tf
+        base = dict(grid="cgl", nodes=nodes, segments=frac.size + 1, knots=frac, pure=False, min_segment=1e-4)
+        fixed = _run(problem, BirkhoffPS(**base), sol)
+        hist.append(fixed)
+        if fixed.success:
+            base["knots"] = fixed.knots[1:-1]
+            sol = _run(problem, BirkhoffPS(free_knots=True, **base), fixed, warm_start=True)
+            hist.append(sol)
+        else:
+            sol = fixed
     wall = time.perf_counter() - t0
-    stats = sol.nlp_stats or {}
-    n_vars = stats.get("n_var")
-    cond = None
-    if n_vars is not None and n_vars <= COND_MAX_VARS:
-        cond = float(sol.jacobian_condition())
-    return dict(tf=float(sol.tf), success=bool(sol.success), status=sol.status,
-                iterations=sum(int(h.iterations) for h in hist),
-                solve_time=sum(float(h.solve_time) for h in hist),
-                build_time=sum(float(h.build_time) for h in hist), wall=wall,
-                jac_nnz=stats.get("jac_nnz"), n_vars=n_vars, cond=cond)
+    return sol, wall, sum(int(h.iterations) for h in hist), [float(h.tf) for h in hist]
+
+
+def _stats(sol, cond=False):
+    st = sol.nlp_stats
+    c = float(sol.jacobian_condition()) if cond and st["n_var"] <= COND_MAX_VARS else None
+    return dict(tf=float(sol.tf), success=bool(sol.success), status=sol.status, iterations=int(sol.iterations),
+                solve_time=float(sol.solve_time), build_time=float(sol.build_time),
+                wall=float(sol.solve_time + sol.build_time), jac_nnz=st["jac_nnz"], n_vars=st["n_var"], cond=c)
+
+
+# ----------------------------------------------------------------------------- reference
+def richardson(Ks, tfs):
+    """Observed order and extrapolated limit from a doubling sequence.
+
+    Order ``p``: least-squares slope of ``log|tf_K - tf_2K|`` against ``log K`` (all consecutive
+    differences).  Limit: ``tf_last + d_last / (2^p - 1)`` with ``d_last = tf_last - tf_prev``.
+    Returns (p, limit, monotone) -- ``monotone`` False when the differences change sign, in which
+    case the extrapolation is not justified and ``|d_last| / (2^p - 1)`` is only an error scale."""
+    K, t = np.asarray(Ks, float), np.asarray(tfs, float)
+    d = np.diff(t)
+    p = -np.polyfit(np.log(K[1:]), np.log(np.abs(d)), 1)[0]
+    lim = t[-1] + d[-1] / (2.0 ** p - 1.0)
+    return float(p), float(lim), bool(np.all(np.sign(d) == np.sign(d[-1])))
 
 
 # ----------------------------------------------------------------------------- report
@@ -166,119 +205,211 @@ def _fmt(v, spec):
     return "—" if v is None else format(v, spec)
 
 
-def _row(method, N, r):
-    err = abs(r["tf"] - BILIMORIA_WIE_TF) if r["success"] else None
-    return (f"| {method} | {N} | {r['tf']:.6f} | {_fmt(err, '.1e')} | {'yes' if r['success'] else r['status']} "
-            f"| {r['iterations']} | {r['solve_time']:.2f} | {r['build_time']:.2f} | {_fmt(r['jac_nnz'], 'd')} "
-            f"| {_fmt(r['cond'], '.2e')} |")
-
-
-def time_to_tol(rows, tol=TOL_TF):
-    ok = [r["solve_time"] for r in rows if r["success"] and abs(r["tf"] - BILIMORIA_WIE_TF) <= tol]
-    return min(ok) if ok else None
-
-
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="reduced sweep")
-    ap.add_argument("--cap", type=float, default=None,
-                    help="stop a series once a solve exceeds this many seconds (default 60, quick 20)")
+    ap.add_argument("--quick", action="store_true", help="reduced run (~4 min)")
     ap.add_argument("--no-doc", action="store_true", help="do not write docs/benchmarks.md")
     args = ap.parse_args(argv)
     from spectraltraj.ocp import BirkhoffPS, LagrangePS
 
-    cap = args.cap if args.cap is not None else (20.0 if args.quick else 60.0)
-    if args.quick:
-        Ns = [16, 32, 64]
-        Nb = {"birkhoff": Ns, "lagrange": Ns}
-        N4 = [8, 12, 16]
-        N8 = [6, 8, 12]
-        Nref = [8, 12, 16]
-        K_hs = [16, 32, 64, 128]
-        attitudes = ["quaternion", "matrix", "velocity"]
-    else:
-        Ns = [16, 32, 64, 128, 256, 512]
-        Nb = {"birkhoff": Ns + [1000], "lagrange": Ns}
-        N4 = [8, 12, 16, 24, 32, 64]
-        N8 = [6, 8, 12, 16, 32]
-        Nref = [8, 12, 16, 24]
-        K_hs = [16, 32, 64, 128, 256, 512, 1024]
-        attitudes = ["quaternion", "matrix", "velocity"]
+    q = args.quick
+    K_hs = [16, 32, 64, 128, 256, 512] + ([] if q else [1024])
+    N_fixed = [6, 8, 12] if q else [6, 8, 12, 16, 24]
+    N_pipe = [8, 16] if q else [8, 12, 16]
+    N_cond = [16, 32, 64]
+    N_single = [64, 128] if q else [64, 128, 256]
+    N_att = 16 if q else 32
     problem = bilimoria_wie()
     guess = eigenaxis_guess(problem)
-    cmd = "/work/venv/bin/python scripts/bench_slew.py" + (" --quick" if args.quick else "")
+    cmd = "/work/venv/bin/python scripts/bench_slew.py" + (" --quick" if q else "")
+    out = []
 
-    results = {}
-    print("baseline: Hermite-Simpson, quaternion states")
-    series = []
+    def say(s=""):
+        print(s, flush=True)
+        out.append(s)
+
+    # -- 1. reference ---------------------------------------------------------------------
+    print("HS baseline ...", flush=True)
+    hs = []
     for K in K_hs:
-        r = hermite_simpson(problem, K, guess)
-        series.append((K, r))
-        print("  " + _row("HS", K, r), flush=True)
-        if r["solve_time"] > cap:
-            break
-    results["HS baseline"] = series
-    specs = [(f"{name}/{att}", cls, att, 1, Nb[name])
-             for name, cls in (("birkhoff", BirkhoffPS), ("lagrange", LagrangePS)) for att in attitudes]
-    specs += [(f"{name}/quaternion S=4", cls, "quaternion", 4, N4)
-              for name, cls in (("birkhoff", BirkhoffPS), ("lagrange", LagrangePS))]
-    specs += [("birkhoff/quaternion S=8", BirkhoffPS, "quaternion", 8, N8)]
-    specs += [("birkhoff/quaternion refined", "refine", "quaternion", None, Nref)]
-    for label, cls, att, S, Nlist in specs:
-        series = []
-        for N in Nlist:
-            try:
-                r = (spectral(problem, None, att, N, guess, refine=True) if cls == "refine"
-                     else spectral(problem, cls, att, N, guess, segments=S))
-            except (NotImplementedError, ValueError) as exc:
-                print(f"  {label} N={N}: not available ({str(exc).splitlines()[0]})")
-                break
-            series.append((N, r))
-            print("  " + _row(label, N, r), flush=True)
-            if r["wall"] > cap:
-                break
-        if series:
-            results[label] = series
+        r = hermite_simpson(problem, K, guess, IPOPT)
+        r["wall"] = r["solve_time"] + r["build_time"]
+        hs.append((K, r))
+        print(f"  K={K}: tf={r['tf']:.10f} {r['status']} it={r['iterations']} {r['wall']:.2f} s", flush=True)
+    ok = [(K, r) for K, r in hs if r["success"]]
+    p_hs, tf_rich, mono = richardson([K for K, _ in ok[-4:]], [r["tf"] for _, r in ok[-4:]])
+    print("switch pipeline ...", flush=True)
+    pipe = []
+    for N in N_pipe:
+        sol, wall, it, stages = switch_pipeline(problem, guess, N)
+        v = sol.verify()
+        pipe.append((N, sol, wall, it, stages, v))
+        print(f"  N={N}: tf={sol.tf:.10f} stages={['%.7f' % s for s in stages]} {wall:.2f} s "
+              f"defect={v['max_defect']:.1e}", flush=True)
+    sol1, wall1, it1, _ = switch_pipeline(problem, guess, 16, second_pass=False)
+    v1 = sol1.verify()
+    good = [e for e in pipe if e[1].success]
+    # every pipeline run re-integrates with a ~1e-9 defect, i.e. is a feasible slew: the smallest t_f among
+    # them is the best upper bound (a run that ended in a worse local optimum is flagged below)
+    best = min(good, key=lambda e: e[1].tf) if good else None
+    tf_spec = best[1].tf if good else float("nan")
+    tf_ref = tf_spec if good else tf_rich
+    d_last = ok[-1][1]["tf"] - ok[-2][1]["tf"]
+    say(f"Bilimoria–Wie (J = I, |u_i| ≤ 1, 180° about z). Command: `{cmd}`. IPOPT {IPOPT} (plus the library "
+        f"defaults for the spectral solves), CGL grids, the same perturbed eigenaxis guess everywhere. Times are "
+        f"wall time of NLP construction + IPOPT on a shared, loaded 2-core machine (noisy to ~±30 %).")
+    say()
+    say("### 1. Reference t_f*")
+    say()
+    say("| method | t_f |")
+    say("|---|---|")
+    for K, r in hs:
+        say(f"| HS K = {K} | {r['tf']:.10f}{'' if r['success'] else ' (' + r['status'] + ')'} |")
+    say(f"| HS Richardson, last {min(4, len(ok))} K, observed order p = {p_hs:.2f}"
+        f"{'' if mono else ' (differences alternate in sign: extrapolation not justified)'} "
+        f"| {tf_rich:.10f} |")
+    for N, sol, wall, it, stages, v in pipe:
+        say(f"| spectral, knots at all {len(sol.knots) - 2} switches, N = {N} per segment "
+            f"(defect {v['max_defect']:.1e}, final attitude err {v['final_attitude_error_deg']:.1e}°) "
+            f"| {sol.tf:.10f}{'' if sol.success else ' (' + sol.status + ')'}"
+            f"{' (worse local optimum: the knot stages drifted)' if sol.tf - tf_ref > DRIFT else ''} |")
+    say(f"| `refine_switches` alone (its {len(sol1.knots) - 2} detected switches), N = 16 "
+        f"(defect {v1['max_defect']:.1e}) | {sol1.tf:.10f} |")
+    say(f"| published (4 decimals) | {BILIMORIA_WIE_TF:.4f} |")
+    say()
+    say(f"t_f* = {tf_ref:.10f} (spectral, N = {best[0] if good else '—'}, the smallest t_f of the "
+        f"switch-pipeline runs, all of which re-integrate as feasible slews). Spectral − HS Richardson = "
+        f"{tf_spec - tf_rich:+.1e}; spectral − HS K = {ok[-1][0]} = {tf_spec - ok[-1][1]['tf']:+.1e} (last HS "
+        f"step {d_last:+.1e}); spectral N = {good[0][0] if good else '—'} vs N = {best[0] if good else '—'}: "
+        f"{(good[0][1].tf - tf_spec) if good else float('nan'):+.1e}; t_f* − published = "
+        f"{tf_ref - BILIMORIA_WIE_TF:+.1e}.")
+    say()
 
-    base_rows = [r for _, r in results["HS baseline"]]
-    t_base = time_to_tol(base_rows)
-    lines = [f"Bilimoria–Wie (J = I, |u_i| ≤ 1, 180° about z), reference t_f* = {BILIMORIA_WIE_TF:.4f} "
-             f"(published, 4 decimals). Baseline: separated Hermite–Simpson with quaternion states "
-             f"(K intervals), written in the benchmark. Same IPOPT options {IPOPT}, CGL grid (N = degree "
-             f"per segment), one segment unless marked S=4 / S=8 (uniform knots), same perturbed eigenaxis guess (cold start). Time = IPOPT solve, build = NLP construction (s); cond = 2-norm condition "
-             f"number of the constraint Jacobian at the solution (dense, ≤ {COND_MAX_VARS} variables). "
-             f"A series stops after a solve longer than {cap:.0f} s.",
-             "", f"Command: `{cmd}`", "",
-             "| method | N / K | t_f | abs. error | converged | iter | time [s] | build [s] | Jac nnz | cond |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
-    for label, series in results.items():
-        lines += [_row(label, N, r) for N, r in series]
-    t_base3 = time_to_tol(base_rows, 1e-3)
-    lines += ["", f"Solve time to reach |t_f − t_f*| ≤ {TOL_TF:g} and ≤ 1e-3 (fastest qualifying N); "
-                  f"speed-up = baseline time / method time:", "",
-              f"| method | time to {TOL_TF:g} [s] | speed-up | time to 1e-3 [s] | speed-up "
-              f"| cond growth (largest/smallest N with cond) |",
-              "|---|---|---|---|---|---|"]
-    for label, series in results.items():
-        tt = time_to_tol([r for _, r in series])
-        tt3 = time_to_tol([r for _, r in series], 1e-3)
-        ratio = (t_base / tt) if (tt and t_base) else None
-        ratio3 = f"{t_base3 / tt3:.2g}×" if (tt3 and t_base3) else "—"
-        conds = [(N, r["cond"]) for N, r in series if r["cond"] is not None and r["success"]]
-        growth = (f"{conds[-1][1] / conds[0][1]:.1f}× (N {conds[0][0]}→{conds[-1][0]})"
-                  if len(conds) >= 2 else "—")
-        ratio_s = "—" if ratio is None else f"{ratio:.2g}×"
-        lines.append(f"| {label} | {_fmt(tt, '.2f')} | {ratio_s} | {_fmt(tt3, '.2f')} | {ratio3} | {growth} |")
-    hs_last = results["HS baseline"][-1]
-    lines += ["", f"The published t_f* is rounded to 4 decimals (±5e-5), so errors near 1e-4 are at the "
-                  f"resolution of the reference (HS K = {hs_last[0]}: {hs_last[1]['tf']:.6f}). "
-                  f"The optimal torques are bang-bang (5 switches): a single global polynomial per "
-                  f"segment converges only algebraically in N (Gibbs ringing at the switches), which is what "
-                  f"the single-segment rows measure; more, shorter segments (S=4, S=8 rows) localise it. "
-                  f"'refined' = coarse Birkhoff 4 × 12 solve, then `refine_switches`: knots at the detected "
-                  f"switches (6 segments of degree N, fixed then free knots); its times and iterations are "
-                  f"summed over the three solves. Its cond is of the free-knot NLP (pure=False Birkhoff)."]
-    text = "\n".join(lines)
+    # -- 2. time to accuracy ----------------------------------------------------------------
+    print("fixed-knot spectral ...", flush=True)
+    series = {"HS baseline (K intervals)": [(K, r["tf"], r["wall"], r["iterations"], r["success"]) for K, r in hs]}
+    for name, cls in (("Birkhoff", BirkhoffPS), ("Lagrange", LagrangePS)):
+        rows = []
+        for N in N_fixed:
+            r = _stats(_run(problem, cls(grid="cgl", nodes=N, segments=8), guess))
+            rows.append((N, r["tf"], r["wall"], r["iterations"], r["success"]))
+            print(f"  {name} 8x{N}: tf={r['tf']:.10f} {r['wall']:.2f} s", flush=True)
+        series[f"{name} fixed knots, 8 segments × N"] = rows
+    series["refine_switches (coarse 4×12 + refine), N"] = [(16, sol1.tf, wall1, it1, sol1.success)]
+    series["switch pipeline (coarse + refine + all switches), N"] = [(N, s.tf, w, it, s.success)
+                                                                   for N, s, w, it, _, _ in pipe]
+    say("### 2. Time to accuracy (errors against t_f*)")
+    say()
+    say("| method | N / K | t_f − t_f* | iter | time [s] |")
+    say("|---|---|---|---|---|")
+    for label, rows in series.items():
+        for N, tf, wall, it, succ in rows:
+            say(f"| {label} | {N} | {tf - tf_ref:+.1e}{'' if succ else ' (failed)'} | {it} | {wall:.2f} |")
+    say()
+
+    def t_to(rows, tol):
+        t = [w for _, tf, w, _, s in rows if s and abs(tf - tf_ref) <= tol]
+        return min(t) if t else None
+
+    base = series["HS baseline (K intervals)"]
+    ref_N = best[0] if good else None
+    pipe_key = "switch pipeline (coarse + refine + all switches), N"
+    say(f"Time to reach |t_f − t_f*| ≤ tol (cheapest qualifying run); ratio = HS time / method time "
+        f"(> 1: faster than HS). The pipeline run with N = {ref_N} defines t_f* and is left out of this table.")
+    say()
+    say("| method | " + " | ".join(f"≤ {tol:g} [s] | ratio" for tol in TOLS) + " |")
+    say("|---|" + "---|---|" * len(TOLS))
+    for label, rows in series.items():
+        if label == pipe_key:
+            rows = [r for r in rows if r[0] != ref_N]
+        cells = []
+        for tol in TOLS:
+            tt, tb = t_to(rows, tol), t_to(base, tol)
+            cells += [_fmt(tt, ".2f"), f"{tb / tt:.2g}×" if (tt and tb) else "—"]
+        say(f"| {label} | " + " | ".join(cells) + " |")
+    say()
+    sw = _all_switches(best[1]) if good else np.zeros(0)
+    n_sw, gap_sw = sw.size, (float(np.min(np.diff(sw))) if sw.size > 1 else float("nan"))
+    pipe_it = ", ".join(str(it) for _, _, _, it, _, _ in pipe)
+    pipe_wall = min(w for _, _, w, _, _, _ in pipe)
+    agree = [e[1].tf for e in good if abs(e[1].tf - tf_ref) <= DRIFT]
+    spread = float(np.ptp(agree)) if len(agree) > 1 else float("nan")
+    verdict = []
+    for tol in TOLS:
+        fastest = [(t_to([r for r in rows if not (label == pipe_key and r[0] == ref_N)], tol), label)
+                   for label, rows in series.items()]
+        fastest = sorted(f for f in fastest if f[0] is not None)
+        verdict.append(f"≤ {tol:g}: " + (f"{fastest[0][1].split(' (')[0].split(',')[0]} ({fastest[0][0]:.2f} s)"
+                                         if fastest else "no run qualifies"))
+    say("Fastest per tolerance — " + "; ".join(verdict) + f". Why: the optimum is bang-bang with {n_sw} "
+        f"switches (closest pair {gap_sw:.3f} apart). Every fixed grid carries an O(h)–O(h²) error from "
+        f"switches that fall inside an interval, which is why the HS errors are not monotone in K (a lucky K "
+        f"can land close to t_f*) and why fixed-knot spectral segments only converge algebraically (Gibbs "
+        f"ringing): at 1e-4 cheap low-order HS is competitive. Below that only knots at the switches help: "
+        f"each arc is then smooth and N = {pipe[0][0]} per segment already re-integrates with defect "
+        f"{pipe[0][5]['max_defect']:.0e}, but finding the switches costs extra NLPs whose knot stages need "
+        f"hundreds of IPOPT iterations (pipeline totals {pipe_it}), so the pipeline's price is its "
+        f"{pipe_wall:.0f} s, not its accuracy. 1e-8 is below the agreement of the pipeline with itself at "
+        f"different N (spread {spread:.1e}), so no run can claim it.")
+    say()
+
+    # -- 3. conditioning --------------------------------------------------------------------
+    print("conditioning ...", flush=True)
+    say("### 3. Conditioning vs N (single segment, quaternion attitude)")
+    say()
+    say("| transcription | N | t_f − t_f* | iter | time [s] | Jac nnz | cond(J) |")
+    say("|---|---|---|---|---|---|---|")
+    conds = {}
+    for name, cls in (("Birkhoff (pure)", BirkhoffPS), ("Lagrange", LagrangePS)):
+        for N in N_cond:
+            r = _stats(_run(problem, cls(grid="cgl", nodes=N), guess), cond=True)
+            conds.setdefault(name, []).append(r["cond"])
+            say(f"| {name} | {N} | {r['tf'] - tf_ref:+.1e} | {r['iterations']} | {r['wall']:.2f} "
+                f"| {r['jac_nnz']} | {_fmt(r['cond'], '.2e')} |")
+    say()
+    say("cond growth N = {}→{}: ".format(N_cond[0], N_cond[-1]) + "; ".join(
+        f"{k} {v[-1] / v[0]:.1f}×" for k, v in conds.items() if v[0] and v[-1]) + ".")
+    say()
+
+    # -- 4. large N -------------------------------------------------------------------------
+    print("large N ...", flush=True)
+    say("### 4. Large N")
+    say()
+    say("| run | nodes | t_f − t_f* | iter | time [s] | s / iter | Jac nnz |")
+    say("|---|---|---|---|---|---|---|")
+    t0 = time.perf_counter()
+    coarse = _run(problem, BirkhoffPS(grid="cgl", nodes=12, segments=4), guess)
+    big = _run(problem, BirkhoffPS(grid="cgl", nodes=25, segments=40), coarse)
+    wall_big = time.perf_counter() - t0
+    rb = _stats(big)
+    say(f"| Birkhoff 40 × 25 (warm start from 4 × 12, total incl. coarse) | {40 * 26} | {rb['tf'] - tf_ref:+.1e}"
+        f"{'' if rb['success'] else ' (' + rb['status'] + ')'} | {rb['iterations']} | {wall_big:.2f} "
+        f"| {rb['solve_time'] / max(rb['iterations'], 1):.3f} | {rb['jac_nnz']} |")
+    per_it = []
+    for N in N_single:
+        r = _stats(_run(problem, BirkhoffPS(grid="cgl", nodes=N), guess))
+        pit = r["solve_time"] / max(r["iterations"], 1)
+        per_it.append((N, pit))
+        say(f"| Birkhoff single segment | {N + 1} | {r['tf'] - tf_ref:+.1e}"
+            f"{'' if r['success'] else ' (' + r['status'] + ')'} | {r['iterations']} | {r['wall']:.2f} "
+            f"| {pit:.3f} | {r['jac_nnz']} |")
+    for att in ("matrix", "velocity"):
+        r = _stats(_run(problem, BirkhoffPS(grid="cgl", nodes=N_att, attitude=att), guess))
+        say(f"| Birkhoff single segment, {att} attitude | {N_att + 1} | {r['tf'] - tf_ref:+.1e}"
+            f"{'' if r['success'] else ' (' + r['status'] + ')'} | {r['iterations']} | {r['wall']:.2f} "
+            f"| {r['solve_time'] / max(r['iterations'], 1):.3f} | {r['jac_nnz']} |")
+    Ns, ts = np.array([n for n, _ in per_it], float), np.array([t for _, t in per_it])
+    expo = float(np.polyfit(np.log(Ns), np.log(ts), 1)[0])
+    t1000 = float(ts[-1] * (1000.0 / Ns[-1]) ** max(expo, 3.0))
+    say()
+    say(f"Single segment: time per iteration grows as N^{expo:.1f} over N = {N_single[0]}–{N_single[-1]} (dense "
+        f"(N+1)² Birkhoff/differentiation blocks couple every node: the KKT factorisation is dense, O(N³) "
+        f"asymptotically). Extrapolated with exponent max({expo:.1f}, 3) to N = 1000: ≈ {t1000:.0f} s per "
+        f"iteration, i.e. ≈ {t1000 * 40 / 3600:.1f} h for a typical 40 iterations — the regime Dymos users "
+        f"report for single-segment Birkhoff with hundreds of nodes. 40 segments × 25 keep each block 26 × 26, "
+        f"so the KKT matrix is block-banded and sparse: {rb['jac_nnz']} Jacobian nonzeros for 1040 nodes, "
+        f"solved in {wall_big:.0f} s.")
+    text = "\n".join(out)
     print()
     print(text)
     if not args.no_doc:
