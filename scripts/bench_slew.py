@@ -5,14 +5,14 @@
    extrapolation, and the spectral solution with knots at the torque switches.
 2. Time to reach |t_f - t_f*| <= 1e-4, 1e-6, 1e-8 for HS, fixed-knot Birkhoff and
    Lagrange (8 segments, quaternion) and the switch-refined spectral pipeline (all
-   solves counted), with ratios against HS in the same process.
+   solves counted) and Birkhoff 40 x N warm started, with ratios against HS in the same process.
 3. Conditioning of the constraint Jacobian vs N, single segment, Birkhoff vs Lagrange.
 4. Large N: Birkhoff 40 x 25 warm started; single-segment Birkhoff time per iteration
    at N = 64..256 extrapolated to N = 1000; matrix and velocity attitudes at one N.
 Writes section "slew" of docs/benchmarks.md.
 
-    /work/venv/bin/python scripts/bench_slew.py            # default (~10 min on the loaded 2-core box)
-    /work/venv/bin/python scripts/bench_slew.py --quick    # reduced (~4 min)
+    /work/venv/bin/python scripts/bench_slew.py            # default (~6 min on the loaded 2-core box)
+    /work/venv/bin/python scripts/bench_slew.py --quick    # reduced (~3 min)
 """
 from __future__ import annotations
 
@@ -207,7 +207,7 @@ def _fmt(v, spec):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="reduced run (~4 min)")
+    ap.add_argument("--quick", action="store_true", help="reduced run (~3 min)")
     ap.add_argument("--no-doc", action="store_true", help="do not write docs/benchmarks.md")
     args = ap.parse_args(argv)
     from spectraltraj.ocp import BirkhoffPS, LagrangePS
@@ -219,6 +219,7 @@ def main(argv=None):
     N_cond = [16, 32, 64]
     N_single = [64, 128] if q else [64, 128, 256]
     N_att = 16 if q else 32
+    N_40 = [15, 25] if q else [15, 20, 25]
     problem = bilimoria_wie()
     guess = eigenaxis_guess(problem)
     cmd = "/work/venv/bin/python scripts/bench_slew.py" + (" --quick" if q else "")
@@ -295,6 +296,17 @@ def main(argv=None):
             rows.append((N, r["tf"], r["wall"], r["iterations"], r["success"]))
             print(f"  {name} 8x{N}: tf={r['tf']:.10f} {r['wall']:.2f} s", flush=True)
         series[f"{name} fixed knots, 8 segments × N"] = rows
+    print("Birkhoff 40 x N warm started ...", flush=True)
+    rows, coarse = [], None
+    for N in N_40:
+        t0 = time.perf_counter()
+        coarse = _run(problem, BirkhoffPS(grid="cgl", nodes=12, segments=4), guess)
+        big = _run(problem, BirkhoffPS(grid="cgl", nodes=N, segments=40), coarse)
+        wall_big = time.perf_counter() - t0
+        rows.append((N, big.tf, wall_big, int(coarse.iterations + big.iterations), big.success))
+        print(f"  40x{N}: tf={big.tf:.10f} {wall_big:.2f} s", flush=True)
+    k40 = "Birkhoff fixed knots, 40 segments × N (warm start from 4×12)"
+    series[k40] = rows
     series["refine_switches (coarse 4×12 + refine), N"] = [(16, sol1.tf, wall1, it1, sol1.success)]
     series["switch pipeline (coarse + refine + all switches), N"] = [(N, s.tf, w, it, s.success)
                                                                    for N, s, w, it, _, _ in pipe]
@@ -328,10 +340,9 @@ def main(argv=None):
             cells += [_fmt(tt, ".2f"), f"{tb / tt:.2g}×" if (tt and tb) else "—"]
         say(f"| {label} | " + " | ".join(cells) + " |")
     say()
-    sw = _all_switches(best[1]) if good else np.zeros(0)
-    n_sw, gap_sw = sw.size, (float(np.min(np.diff(sw))) if sw.size > 1 else float("nan"))
+    n_sw = len(best[1].knots) - 2 if good else 0
     pipe_it = ", ".join(str(it) for _, _, _, it, _, _ in pipe)
-    pipe_wall = min(w for _, _, w, _, _, _ in pipe)
+    pipe_wall = min([w for _, s_, w, _, _, _ in pipe if s_.success and abs(s_.tf - tf_ref) <= DRIFT] or [np.nan])
     agree = [e[1].tf for e in good if abs(e[1].tf - tf_ref) <= DRIFT]
     spread = float(np.ptp(agree)) if len(agree) > 1 else float("nan")
     verdict = []
@@ -339,18 +350,24 @@ def main(argv=None):
         fastest = [(t_to([r for r in rows if not (label == pipe_key and r[0] == ref_N)], tol), label)
                    for label, rows in series.items()]
         fastest = sorted(f for f in fastest if f[0] is not None)
-        verdict.append(f"≤ {tol:g}: " + (f"{fastest[0][1].split(' (')[0].split(',')[0]} ({fastest[0][0]:.2f} s)"
+        verdict.append(f"≤ {tol:g}: " + (f"{fastest[0][1].split(' (')[0]} ({fastest[0][0]:.2f} s)"
                                          if fastest else "no run qualifies"))
-    say("Fastest per tolerance — " + "; ".join(verdict) + f". Why: the optimum is bang-bang with {n_sw} "
-        f"switches (closest pair {gap_sw:.3f} apart). Every fixed grid carries an O(h)–O(h²) error from "
-        f"switches that fall inside an interval, which is why the HS errors are not monotone in K (a lucky K "
-        f"can land close to t_f*) and why fixed-knot spectral segments only converge algebraically (Gibbs "
-        f"ringing): at 1e-4 cheap low-order HS is competitive. Below that only knots at the switches help: "
-        f"each arc is then smooth and N = {pipe[0][0]} per segment already re-integrates with defect "
-        f"{pipe[0][5]['max_defect']:.0e}, but finding the switches costs extra NLPs whose knot stages need "
-        f"hundreds of IPOPT iterations (pipeline totals {pipe_it}), so the pipeline's price is its "
-        f"{pipe_wall:.0f} s, not its accuracy. 1e-8 is below the agreement of the pipeline with itself at "
-        f"different N (spread {spread:.1e}), so no run can claim it.")
+    e_hs = ", ".join(f"{r['tf'] - tf_ref:+.0e}" for _, r in hs)
+    e40 = ", ".join(f"{tf - tf_ref:+.0e}" for _, tf, _, _, _ in series[k40])
+    say("Fastest per tolerance — " + "; ".join(verdict) + f". Why: the optimum is bang-bang ({n_sw} "
+        f"switch knots in the pipeline, incl. close pairs). On a fixed grid every switch that falls inside "
+        f"an interval leaves an O(h)–O(h²) error whose size depends on where it falls, so the errors are "
+        f"erratic in K or N (HS, K = {K_hs[0]}…{K_hs[-1]}: {e_hs}; "
+        f"Birkhoff 40 × N for N = {', '.join(map(str, N_40))}: {e40}) and fixed-knot spectral segments converge only "
+        f"algebraically (Gibbs ringing). At 1e-4 cheap low-order HS wins; at 1e-6 many short Birkhoff "
+        f"segments warm started from a coarse solve win (sparse, ~80 iterations), though their accuracy "
+        f"is not monotone in N and must be checked against t_f*. Knots at the switches make every arc "
+        f"smooth, so the error is set by N (N = {pipe[0][0]} per segment re-integrates with defect "
+        f"{pipe[0][5]['max_defect']:.0e}; N = {good[0][0] if good else '—'} and {ref_N} agree to "
+        f"{spread:.1e}); this is the only route whose accuracy is verifiable by its own convergence, but "
+        f"finding the switches costs extra NLPs whose knot stages need hundreds of IPOPT iterations "
+        f"(pipeline totals {pipe_it}) and can end in a worse local optimum (flagged in table 1), so it "
+        f"costs {pipe_wall:.0f} s. 1e-8 is below that self-agreement, so no run can claim it.")
     say()
 
     # -- 3. conditioning --------------------------------------------------------------------
@@ -377,12 +394,8 @@ def main(argv=None):
     say()
     say("| run | nodes | t_f − t_f* | iter | time [s] | s / iter | Jac nnz |")
     say("|---|---|---|---|---|---|---|")
-    t0 = time.perf_counter()
-    coarse = _run(problem, BirkhoffPS(grid="cgl", nodes=12, segments=4), guess)
-    big = _run(problem, BirkhoffPS(grid="cgl", nodes=25, segments=40), coarse)
-    wall_big = time.perf_counter() - t0
-    rb = _stats(big)
-    say(f"| Birkhoff 40 × 25 (warm start from 4 × 12, total incl. coarse) | {40 * 26} | {rb['tf'] - tf_ref:+.1e}"
+    rb = _stats(big)  # the last 40 x N run of section 2 (N = 25)
+    say(f"| Birkhoff 40 × {N_40[-1]} (warm start from 4 × 12, total incl. coarse) | {40 * (N_40[-1] + 1)} | {rb['tf'] - tf_ref:+.1e}"
         f"{'' if rb['success'] else ' (' + rb['status'] + ')'} | {rb['iterations']} | {wall_big:.2f} "
         f"| {rb['solve_time'] / max(rb['iterations'], 1):.3f} | {rb['jac_nnz']} |")
     per_it = []
@@ -405,9 +418,11 @@ def main(argv=None):
     say(f"Single segment: time per iteration grows as N^{expo:.1f} over N = {N_single[0]}–{N_single[-1]} (dense "
         f"(N+1)² Birkhoff/differentiation blocks couple every node: the KKT factorisation is dense, O(N³) "
         f"asymptotically). Extrapolated with exponent max({expo:.1f}, 3) to N = 1000: ≈ {t1000:.0f} s per "
-        f"iteration, i.e. ≈ {t1000 * 40 / 3600:.1f} h for a typical 40 iterations — the regime Dymos users "
-        f"report for single-segment Birkhoff with hundreds of nodes. 40 segments × 25 keep each block 26 × 26, "
-        f"so the KKT matrix is block-banded and sparse: {rb['jac_nnz']} Jacobian nonzeros for 1040 nodes, "
+        f"iteration, i.e. ≈ {t1000 * 40 / 3600:.1f} h for a typical 40 iterations (more with a slower linear solver or "
+        f"more iterations) — the regime of the hours Dymos users report for single-segment Birkhoff with "
+        f"hundreds of nodes. 40 segments × {N_40[-1]} keep each dense block {N_40[-1] + 1} × {N_40[-1] + 1}, "
+        f"so the KKT matrix is block-banded and sparse: {rb['jac_nnz']} Jacobian nonzeros for {40 * (N_40[-1] + 1)} "
+        f"nodes, "
         f"solved in {wall_big:.0f} s.")
     text = "\n".join(out)
     print()

@@ -59,9 +59,19 @@ def fmax(x, y):
 
 
 def where(cond, x, y):
-    """``cond ? x : y`` elementwise (numpy ``where``, CasADi ``if_else``; both sides evaluated)."""
+    """``cond ? x : y`` elementwise (numpy ``where``, CasADi ``if_else``; both sides evaluated).
+
+    numpy: when ``cond`` is uniform and the selected side is already a float array of the
+    result shape, that array itself is returned (same values as ``np.where``, no copy; the
+    layer never writes in place).
+    """
     if is_casadi(cond, x, y):
         return ca.if_else(cond, x, y)
+    if isinstance(cond, np.ndarray) and cond.size:
+        pick = y if not cond.any() else (x if cond.all() else None)
+        if (isinstance(pick, np.ndarray) and pick.dtype == np.float64
+                and pick.shape == np.broadcast_shapes(cond.shape, np.shape(x), np.shape(y))):
+            return pick
     return np.where(cond, x, y)
 
 
@@ -104,13 +114,18 @@ def mcomps(A, n, m=None):
 
 
 def _np_stack_last(cs):
-    """Stack scalar components along a new last axis (fast path for equal-shape arrays)."""
+    """Stack scalar components along a new last axis.
+
+    The components are copied once, as contiguous rows of a ``(n, ...)`` buffer, and a
+    view with that axis moved last is returned (not C-contiguous for batches; results of
+    :func:`apply_chunked` are copied into a contiguous output anyway).
+    """
     arrs = [c if isinstance(c, np.ndarray) and c.dtype == np.float64 else np.asarray(c, dtype=float)
             for c in cs]
     shape = arrs[0].shape
     if any(a.shape != shape for a in arrs):
         arrs = np.broadcast_arrays(*arrs)
-    return np.ascontiguousarray(np.moveaxis(np.stack(arrs, axis=0), 0, -1))
+    return np.moveaxis(np.stack(arrs, axis=0), 0, -1)
 
 
 def vec(cs):
@@ -171,12 +186,22 @@ def shape_of(x):
 CHUNK = 8192
 
 
-def apply_chunked(kernel, args, cores, core_out):
+def _rows_layout(x):
+    """Same values as the ``(m, *core)`` array ``x``, stored with the batch axis last.
+
+    One copy; :func:`comps` / :func:`mcomps` of the result are then free views (the
+    components are contiguous rows), for the check and the kernel alike.
+    """
+    perm = tuple(range(1, x.ndim)) + (0,)
+    return np.ascontiguousarray(x.transpose(perm)).transpose(np.argsort(perm))
+
+
+def apply_chunked(kernel, args, cores, core_out, check=None):
     """Run ``kernel(*args)`` on numpy batches in chunks of :data:`CHUNK` elements.
 
     Same kernel, same results: only memory locality changes (the many small temporaries of
-    a componentwise kernel then stay in cache).  Non-numpy arguments (CasADi, Dual) and small
-    batches call ``kernel`` directly.
+    a componentwise kernel then stay in cache).  Non-numpy arguments (CasADi, Dual) call
+    ``kernel`` directly; numpy results are returned C-contiguous.
 
     Parameters
     ----------
@@ -184,6 +209,15 @@ def apply_chunked(kernel, args, cores, core_out):
     args : sequence of arrays with trailing core shapes ``cores``
     cores : sequence of tuples, the core (non-batch) shape of each argument
     core_out : tuple, core shape of the result
+    check : callable, optional
+        ``check(*chunk_args) -> bool`` run on each chunk before the kernel (validation while
+        the chunk is in cache).  If it returns False, ``None`` is returned at once and the
+        caller runs its full (slow, message-producing) validation.
+
+    Returns
+    -------
+    array of shape ``lead + core_out`` (or the kernel's own result for non-numpy
+    arguments), or ``None`` when ``check`` failed
     """
     if not all(isinstance(a, np.ndarray) for a in args):
         return kernel(*args)
@@ -191,9 +225,14 @@ def apply_chunked(kernel, args, cores, core_out):
     lead = np.broadcast_shapes(*leads)
     n = int(np.prod(lead)) if lead else 1
     if n <= CHUNK:
-        return kernel(*args)
+        if check is not None and not check(*args):
+            return None
+        return np.ascontiguousarray(kernel(*args))
     flat = [np.broadcast_to(a, lead + tuple(c)).reshape((n,) + tuple(c)) for a, c in zip(args, cores)]
     out = np.empty((n,) + tuple(core_out))
     for s in range(0, n, CHUNK):
-        out[s:s + CHUNK] = kernel(*[f[s:s + CHUNK] for f in flat])
+        chunk = [_rows_layout(f[s:s + CHUNK]) for f in flat]
+        if check is not None and not check(*chunk):
+            return None
+        out[s:s + CHUNK] = kernel(*chunk)
     return out.reshape(lead + tuple(core_out))

@@ -16,6 +16,14 @@ def _fmt_shape(shape):
     return "(..., " + ", ".join(str(s) for s in shape) + ")"
 
 
+def _check_shape(x, shape, name):
+    """Trailing-shape check of a numpy part; returns it as a float array."""
+    x = np.asarray(x, dtype=float)
+    if x.ndim < len(shape) or tuple(x.shape[x.ndim - len(shape):]) != tuple(shape):
+        raise ValueError(f"Expected `{name}` to have shape {_fmt_shape(shape)}, got {x.shape}")
+    return x
+
+
 def _check_part(x, shape, name):
     """Shape and finiteness check of one raw part; returns the part (CasADi vectors as columns)."""
     x = B.as_input(x)
@@ -35,9 +43,7 @@ def _check_part(x, shape, name):
             if not np.all(np.isfinite(a)):
                 raise ValueError(f"`{name}` contains NaN or inf")
         return x
-    x = np.asarray(x, dtype=float)
-    if x.ndim < len(shape) or tuple(x.shape[x.ndim - len(shape):]) != tuple(shape):
-        raise ValueError(f"Expected `{name}` to have shape {_fmt_shape(shape)}, got {x.shape}")
+    x = _check_shape(x, shape, name)
     if not np.all(np.isfinite(x)):
         bad = int(np.size(x) - np.count_nonzero(np.isfinite(x)))
         raise ValueError(f"`{name}` contains {bad} NaN or inf entries")
@@ -86,6 +92,37 @@ def check_quat(q, name="q", normalize=False, tol=UNIT_TOL):
                 raise ValueError(f"`{name}` is not a unit dual quaternion: |q̂ᵀq̂°| = {worst:.1e} > "
                                  f"{tol:.0e} (pass normalize=True to normalize)")
     return q
+
+
+_ONES4 = np.ones(4)
+
+
+def check_quat_deferred(q, name="q", normalize=False, tol=UNIT_TOL):
+    """Like :func:`check_quat`, but for plain numpy input return ``(q, chunk_check)``.
+
+    Only the shape is checked here; ``chunk_check(chunk) -> bool`` is meant for
+    :func:`~spectraltraj.kinematics._backend.apply_chunked`, so that the unit-norm and
+    finiteness test runs on each chunk while it is in cache.  It is a cheap conservative
+    pre-test ``|q·q − 1| <= tol (2 − tol)`` (no square root; NaN/inf fail it): every chunk that
+    passes it satisfies ``|‖q‖ − 1| <= tol``.  When a chunk fails it, the caller must run the
+    full :func:`check_quat`, which raises with the measured deviation (or accepts the input if
+    the pre-test was only pessimistic).  Other input (CasADi, Dual, ``normalize=True``) is
+    checked at once and returned with ``chunk_check = None``.
+    """
+    if normalize or isinstance(q, Dual) or B.is_casadi(q):
+        return check_quat(q, name, normalize=normalize, tol=tol), None
+    q = _check_shape(q, (4,), name)
+    # |n − 1| > tol  implies  |n² − 1| = |n − 1|(n + 1) > tol (2 − tol); margin for rounding
+    thr = tol * (2.0 - tol) - 1e-15
+
+    def chunk_check(c):
+        if not c.size:
+            return True
+        rows = np.moveaxis(c, -1, 0)  # (4, m): contiguous inside apply_chunked
+        ss = _ONES4 @ (rows * rows).reshape(4, -1)
+        return bool(1.0 - thr <= np.min(ss)) and bool(np.max(ss) <= 1.0 + thr)
+
+    return q, chunk_check
 
 
 def check_rotation(R, name="R", orthogonalize=False, tol=ORTHO_TOL):

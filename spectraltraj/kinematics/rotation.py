@@ -14,7 +14,8 @@ import numpy as np
 from . import _backend as B
 from . import dual as K
 from ._backend import apply_chunked
-from ._validate import ORTHO_TOL, UNIT_TOL, check_array, check_quat, check_rotation
+from ._validate import (ORTHO_TOL, UNIT_TOL, check_array, check_quat, check_quat_deferred,
+                        check_rotation)
 
 __all__ = [
     "skew", "axial", "quat_mul", "quat_conj", "quat_to_matrix", "matrix_to_quat", "exp_so3",
@@ -149,8 +150,12 @@ def quat_to_matrix(q, normalize=False, tol=UNIT_TOL):
     -------
     (..., 3, 3) rotation matrix (or Dual motion tensor)
     """
-    q = check_quat(q, "q", normalize=normalize, tol=tol)
-    return apply_chunked(_q2m, (q,), ((4,),), (3, 3))
+    q, chunk_check = check_quat_deferred(q, "q", normalize=normalize, tol=tol)
+    R = apply_chunked(_q2m, (q,), ((4,),), (3, 3), check=chunk_check)
+    if R is None:  # a chunk failed the cheap unit test: full check (raises with the deviation)
+        q = check_quat(q, "q", tol=tol)
+        R = apply_chunked(_q2m, (q,), ((4,),), (3, 3))
+    return R
 
 
 def _m2q(R):
@@ -225,8 +230,9 @@ def _exp_coeffs(th2):
     ths = K.where(small, 1.0, th2)
     th = K.sqrt(ths)
     s_half = K.sin(0.5 * th) / th
-    a = K.where(small, 1.0 - th2 / 6.0 + th2 * th2 / 120.0, K.sin(th) / th)
-    b = K.where(small, 0.5 - th2 / 24.0 + th2 * th2 / 720.0, 2.0 * s_half * s_half)
+    th4 = th2 * th2
+    a = K.where(small, 1.0 - th2 / 6.0 + th4 / 120.0, K.sin(th) / th)
+    b = K.where(small, 0.5 - th2 / 24.0 + th4 / 720.0, 2.0 * s_half * s_half)
     return a, b
 
 
@@ -235,10 +241,13 @@ def _exp(phi):
     th2 = p1 * p1 + p2 * p2 + p3 * p3
     a, b = _exp_coeffs(th2)
     c = 1.0 - b * th2
+    bp1, bp2, bp3 = b * p1, b * p2, b * p3
+    ap1, ap2, ap3 = a * p1, a * p2, a * p3
+    b12, b13, b23 = bp1 * p2, bp1 * p3, bp2 * p3  # shared by the symmetric pairs
     return K.mat([
-        [c + b * p1 * p1, b * p1 * p2 - a * p3, b * p1 * p3 + a * p2],
-        [b * p1 * p2 + a * p3, c + b * p2 * p2, b * p2 * p3 - a * p1],
-        [b * p1 * p3 - a * p2, b * p2 * p3 + a * p1, c + b * p3 * p3],
+        [c + bp1 * p1, b12 - ap3, b13 + ap2],
+        [b12 + ap3, c + bp2 * p2, b23 - ap1],
+        [b13 - ap2, b23 + ap1, c + bp3 * p3],
     ])
 
 
