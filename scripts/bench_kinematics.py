@@ -62,13 +62,19 @@ def main(argv=None):
         line = f"| {name} | {1e3 * t_o:.1f} | {1e3 * t_r:.1f} | {t_r / t_o:.2f} |"
         print(line)
         rows.append(line)
-    notes = ("\nCommand: `/work/venv/bin/python scripts/bench_kinematics.py --n %d --repeat %d`. "
+    notes = ("\nCommand: `OPENBLAS_NUM_THREADS=1 /work/venv/bin/python scripts/bench_kinematics.py --n %d --repeat %d`. "
              "Best of %d runs in one process on a shared, loaded 2-core machine (absolute times "
              "are noisy; compare ratios). Ours always includes input validation (unit norm, "
              "orthogonality, det, NaN checks). scipy: `as_matrix()` of an existing `Rotation` "
              "(no validation), `from_matrix` (includes scipy's own orthogonalisation), "
              "`r1 * r2` composition of `Rotation` objects; rows with a scipy constructor time "
-             "construction + conversion on both sides."
+             "construction + conversion on both sides. "
+             "Why quat → matrix stays below parity: scipy's `as_matrix` is one compiled loop "
+             "over already-normalised quaternions writing the output once; ours is the shared "
+             "numpy/CasADi kernel, i.e. ~26 ufunc passes per chunk of `_backend.CHUNK` "
+             "rotations plus one transposing copy into the contiguous (n, 3, 3) output and the "
+             "(sqrt-free, in-chunk) unit-norm check; exp_so3 is bounded by the two `np.sin` "
+             "passes and the same output copy."
              % (n, a.repeat, a.repeat))
     text = "\n".join(rows) + "\n" + notes
     if not a.no_write:

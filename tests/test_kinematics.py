@@ -469,3 +469,46 @@ def test_numpy_chunking_gives_identical_results(monkeypatch):
     R[3, 50] *= 1.5  # one bad element in the last chunk is still found
     with pytest.raises(ValueError, match=r"not orthogonal: ‖RᵀR − I‖ = 2.\de\+00"):
         kin.log_so3(R)
+
+
+def test_chunked_unit_check_is_exact_and_finds_bad_elements(monkeypatch):
+    """The cheap per-chunk test |q·q − 1| decides exactly like |‖q‖ − 1| <= tol."""
+    from spectraltraj.kinematics import _backend
+    monkeypatch.setattr(_backend, "CHUNK", 37)
+    q = random_quats(1000, 41)
+    ok = q.copy()
+    ok[900] *= 1.0 + 0.9e-9  # inside the tolerance: accepted, same result as the exact path
+    np.testing.assert_array_equal(kin.quat_to_matrix(ok)[:900], kin.quat_to_matrix(q)[:900])
+    for dev, msg in [(2.0e-9, r"\|‖q‖ − 1\| = 2.0e-09 > 1e-09"), (-3.0e-9, r"\|‖q‖ − 1\| = 3.0e-09 > 1e-09")]:
+        bad = q.copy()
+        bad[950] *= 1.0 + dev  # one element in a late chunk
+        with pytest.raises(ValueError, match="`q` is not a unit quaternion: " + msg):
+            kin.quat_to_matrix(bad)
+    # boundary of a loose tolerance on both sides
+    for f, raises in [(1.0 + 0.999e-3, False), (1.0 + 1.001e-3, True), (1.0 - 0.999e-3, False),
+                      (1.0 - 1.001e-3, True)]:
+        x = q.copy()
+        x[500] *= f
+        if raises:
+            with pytest.raises(ValueError, match="not a unit quaternion"):
+                kin.quat_to_matrix(x, tol=1e-3)
+        else:
+            assert kin.quat_to_matrix(x, tol=1e-3).shape == (1000, 3, 3)
+    for v in (np.nan, np.inf):
+        x = q.copy()
+        x[600, 2] = v
+        with pytest.raises(ValueError, match="`q` contains 1 NaN or inf entries"):
+            kin.quat_to_matrix(x)
+
+
+def test_chunked_exp_with_uniform_and_mixed_small_angle_chunks(monkeypatch):
+    """Chunks that are all-small, all-large or mixed (where fast path vs np.where) agree bitwise."""
+    from spectraltraj.kinematics import _backend
+    rng = np.random.default_rng(43)
+    phi = rng.normal(size=(400, 3))
+    phi[:100] *= 1e-5   # chunks of 37 entirely on the series branch
+    phi[250:260] *= 1e-6  # a mixed chunk
+    one_pass = kin.exp_so3(phi)  # 400 <= CHUNK: one mixed batch, np.where everywhere
+    monkeypatch.setattr(_backend, "CHUNK", 37)
+    np.testing.assert_array_equal(kin.exp_so3(phi), one_pass)
+    np.testing.assert_allclose(one_pass, Rot.from_rotvec(phi).as_matrix(), atol=2e-15, rtol=0)

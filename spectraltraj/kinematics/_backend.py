@@ -183,7 +183,7 @@ def shape_of(x):
 
 
 #: Batch size of the numpy chunking in :func:`apply_chunked` (temporaries stay in cache).
-CHUNK = 8192
+CHUNK = 16384
 
 
 def _rows_layout(x):

@@ -9,17 +9,35 @@ from .transcription import BirkhoffPS, LagrangePS
 __all__ = ["refine_switches"]
 
 
+def _spaced(frac, min_seg):
+    """Sorted fractions in ``(0, 1)`` at least ``2 min_seg`` apart (and from the ends), first kept."""
+    kept = []
+    for f in np.sort(np.asarray(frac, float)):
+        if (kept[-1] if kept else 0.0) + 2 * min_seg <= f <= 1.0 - 2 * min_seg:
+            kept.append(float(f))
+    return kept
+
+
 def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lgl", attitude="quaternion",
-                    free_knots=True, margin=0.02, ipopt_options=None, **kwargs):
+                    free_knots=True, margin=0.02, rounds=2, ipopt_options=None, **kwargs):
     """Place segment knots at the switches of a coarse solution and re-solve.
 
     1. ``coarse.switching_times()`` (sign changes of bounded controls about the
-       middle of their range), dropping those within ``margin * tf`` of the
-       ends and merging those closer than twice the minimum segment length;
+       middle of their range, inside segments and across knots), dropping those
+       within ``margin * tf`` of the ends and those closer than twice the
+       minimum segment length to the previous one;
     2. solve with those fixed knots (warm start from ``coarse``);
     3. with ``free_knots``, re-solve with the knots free (warm start from 2 with
        a small initial barrier; from a cold barrier the knots drift to worse
-       local optima).
+       local optima);
+    4. if the result still has switches inside segments (farther than twice the
+       minimum segment length from every knot), add knots there, keeping the
+       current ones, and repeat 2-3 (at most ``rounds`` passes in all).
+
+    Step 4 matters on Bilimoria-Wie: the coarse 4 x 12 Birkhoff solution shows
+    the 5 sign changes of the torque, but the free-knot optimum with 5 knots is
+    a local one (t_f 7e-5 too high) with two switches left inside segments; the
+    second pass with 7 knots reaches t_f* to ~1e-8.
 
     Parameters
     ----------
@@ -32,10 +50,13 @@ def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lg
     free_knots : bool
     margin : float
         Fraction of the horizon near the ends where switches are ignored.
+    rounds : int
+        Maximum number of knot-placement passes (>= 1).
     ipopt_options : dict, optional
     **kwargs
         Extra transcription arguments; for Birkhoff ``pure`` defaults to False
-        here (see :class:`BirkhoffPS`).
+        here (see :class:`BirkhoffPS`); ``min_segment`` (fraction of the
+        horizon) defaults to ``1e-3 / S`` with S the first pass's segments.
 
     Returns
     -------
@@ -48,32 +69,42 @@ def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lg
     margin = float(margin)
     if not 0.0 <= margin < 0.5:
         raise ValueError(f"Expected `margin` in [0, 0.5), got {margin}")
-    t0, tf = coarse.knot_times[0], coarse.tf
-    frac = (np.asarray(coarse.switching_times(), float) - t0) / (tf - t0)
-    frac = frac[(frac > margin) & (frac < 1.0 - margin)]
-    S = len(frac) + 1
-    min_seg = kwargs.pop("min_segment", 1e-3 / S)
-    kept = []
-    for f in frac:
-        if (kept[-1] if kept else 0.0) + 2 * min_seg <= f <= 1.0 - 2 * min_seg:
-            kept.append(f)
-    S = len(kept) + 1
+    if isinstance(rounds, bool) or not isinstance(rounds, (int, np.integer)) or rounds < 1:
+        raise ValueError(f"Expected `rounds` to be an int >= 1, got {rounds!r}")
+
+    def switch_fractions(sol):
+        t0, tf = sol.knot_times[0], sol.tf
+        frac = (np.asarray(sol.switching_times(), float) - t0) / (tf - t0)
+        return frac[(frac > margin) & (frac < 1.0 - margin)]
+
+    frac = switch_fractions(coarse)
+    min_seg = kwargs.pop("min_segment", 1e-3 / (len(frac) + 1))
+    kept = _spaced(frac, min_seg)
     Tr = kinds[transcription]
     if Tr is BirkhoffPS:
         # the pure form's invisible top mode makes bang-bang optima non-isolated (measured on
         # Bilimoria-Wie: free knots drift to tf = 3.24336 instead of 3.2430835)
         kwargs.setdefault("pure", False)
     history = [coarse]
-    base = dict(grid=grid, nodes=nodes, attitude=attitude, segments=S, **kwargs)
-    if S > 1:
-        base["knots"] = kept
-        base["min_segment"] = min(min_seg, 0.5 / S)
-    sol = solve(problem, Tr(**base), guess=coarse, ipopt_options=ipopt_options)
-    history.append(sol)
-    if free_knots and S > 1 and sol.success:
-        base["knots"] = sol.knots[1:-1]
-        sol = solve(problem, Tr(free_knots=True, **base), guess=sol, ipopt_options=ipopt_options,
-                    warm_start=True)
+    sol = coarse
+    for _ in range(int(rounds)):
+        S = len(kept) + 1
+        base = dict(grid=grid, nodes=nodes, attitude=attitude, segments=S, **kwargs)
+        if S > 1:
+            base["knots"] = kept
+            base["min_segment"] = min(min_seg, 0.5 / S)
+        sol = solve(problem, Tr(**base), guess=sol, ipopt_options=ipopt_options)
         history.append(sol)
+        if free_knots and S > 1 and sol.success:
+            base["knots"] = sol.knots[1:-1]
+            sol = solve(problem, Tr(free_knots=True, **base), guess=sol, ipopt_options=ipopt_options,
+                        warm_start=True)
+            history.append(sol)
+        if not sol.success:
+            break
+        knots, frac = sol.knots[1:-1], switch_fractions(sol)
+        if all(np.any(np.abs(knots - f) < 2 * min_seg) for f in frac):
+            break
+        kept = _spaced(frac, min_seg)
     sol.history = history
     return sol

@@ -15,6 +15,26 @@ def _angle_deg(Ra, Rb):
     return np.degrees(np.linalg.norm(np.asarray(log_so3(np.swapaxes(Ra, -1, -2) @ Rb)), axis=-1))
 
 
+def _collapse_blips(pos, times):
+    """Collapse runs of sign changes at consecutive positions of the signed-node list (one-node blips).
+
+    ``pos`` (increasing) are the positions ``p`` of sign changes between signed
+    nodes ``p`` and ``p + 1``; changes at consecutive positions enclose
+    single-node runs.  Each such group nets one change (odd count: kept at its
+    median time) or none (even count: dropped).
+    """
+    out, group = [], []
+    for p, t in zip(pos, times):
+        if group and p != group[-1][0] + 1:
+            if len(group) % 2:
+                out.append(group[len(group) // 2][1])
+            group = []
+        group.append((p, t))
+    if group and len(group) % 2:
+        out.append(group[len(group) // 2][1])
+    return out
+
+
 class Solution:
     """Solution of a transcribed optimal-control problem.
 
@@ -222,37 +242,78 @@ class Solution:
             out[i] = Rn[k] @ np.asarray(param_to_matrix(p, "tangent", 2), float).reshape(3, 3)
         return out
 
-    def switching_times(self, component=None, min_gap=None) -> np.ndarray:
+    def switching_times(self, component=None, min_gap=None, rel_gap=1e-3, atol=1e-9,
+                        drop_blips=True) -> np.ndarray:
         """Estimated switch times of bounded controls (bang-bang structure).
 
-        A switch is a sign change of ``u_i - (lower_i + upper_i) / 2`` between
-        consecutive nodes (located by linear interpolation); only components
-        with finite bounds count.
+        A switch of component ``i`` is a sign change of the centred control
+        ``c_i = u_i - (lower_i + upper_i) / 2`` along the node sequence of all
+        segments in order, so both kinds are found:
+
+        * between two nodes of one segment, located where the linear
+          interpolant of ``c_i`` vanishes;
+        * across a knot (last node of segment ``s`` against the first of
+          ``s + 1``, which share their time), located at the knot.
+
+        Nodes with ``|c_i| <= atol * (upper_i - lower_i) / 2`` have no sign and
+        are skipped (the switch is interpolated between the neighbouring signed
+        nodes).  Only components with finite bounds count.
 
         Parameters
         ----------
         component : int, optional
             One control component (default: all, merged and sorted).
         min_gap : float, optional
-            Merge switches closer than this (default ``tf / (4 n)``).
+            Merge switches (of any components) closer than this [time units];
+            default ``rel_gap`` times the shortest segment.  Consecutive sign
+            changes of one component lie in different node intervals, so a
+            small gap keeps close switch pairs apart and only fuses
+            simultaneous switches of different components.
+        rel_gap : float
+            Default merge gap as a fraction of the shortest segment.
+        atol : float
+            Relative dead band around the middle of the control range.
+        drop_blips : bool
+            Treat single nodes whose sign differs from both signed neighbours
+            as ringing (typically the duplicated node at a knot next to a
+            switch): a run of sign changes enclosing only such nodes counts
+            as one switch at its median (odd count) or none (even count).
 
         Returns
         -------
         ndarray, shape (k,)
         """
-        lo, hi = self.problem.u_lower, self.problem.u_upper
-        comps = range(self._tp.nu) if component is None else [int(component)]
+        lo, hi = np.asarray(self.problem.u_lower, float), np.asarray(self.problem.u_upper, float)
+        nu = self._tp.nu
+        if component is None:
+            comps = range(nu)
+        else:
+            if not (isinstance(component, (int, np.integer)) and 0 <= component < nu):
+                raise ValueError(f"Expected `component` to be an int in [0, {nu}), got {component!r}")
+            comps = [int(component)]
+        t = self._seg_t.reshape(-1)
+        seg = np.repeat(np.arange(self._tp.S), self._seg_t.shape[1])
         out = []
         for i in comps:
             if not (np.isfinite(lo[i]) and np.isfinite(hi[i])):
                 continue
-            for s in range(self._tp.S):
-                t = self._seg_t[s]
-                c = self._Us[s][:, i] - 0.5 * (lo[i] + hi[i])
-                for k in np.where(np.sign(c[:-1]) * np.sign(c[1:]) < 0)[0]:
-                    out.append(t[k] + (t[k + 1] - t[k]) * c[k] / (c[k] - c[k + 1]))
+            c = self._Us[:, :, i].reshape(-1) - 0.5 * (lo[i] + hi[i])
+            signed = np.where(np.abs(c) > atol * 0.5 * (hi[i] - lo[i]))[0]
+            pos, times = [], []
+            for p, (j, k) in enumerate(zip(signed[:-1], signed[1:])):
+                if c[j] * c[k] >= 0:
+                    continue
+                pos.append(p)
+                if k == j + 1 and seg[j] != seg[k]:
+                    times.append(t[j])          # across a knot: both nodes sit at the knot time
+                else:
+                    times.append(t[j] + (t[k] - t[j]) * c[j] / (c[j] - c[k]))
+            out += _collapse_blips(pos, times) if drop_blips else times
         out = np.sort(np.asarray(out, float))
-        gap = self.tf / (4 * self.t.size) if min_gap is None else float(min_gap)
+        if min_gap is None:
+            gap = float(rel_gap) * float(np.min(np.diff(self.knot_times)))
+        else:
+            gap = float(min_gap)
         merged = []
         for v in out:
             if merged and v - merged[-1][-1] < gap:
