@@ -143,12 +143,9 @@ def _run(problem, tr, guess, warm_start=False):
 
 
 def _all_switches(sol):
-    """Switch times of a knots-at-switches solution: its interior knots plus sign changes inside segments.
-
-    Workaround: ``Solution.switching_times`` only sees sign changes between nodes of one segment, so
-    switches sitting on knots are invisible to it, and its default merge gap fuses the close switch
-    pairs of this problem (about 0.01 apart)."""
-    return np.sort(np.r_[sol.knot_times[1:-1], sol.switching_times(min_gap=1e-6)])
+    """Switch times of a knots-at-switches solution (``Solution.switching_times`` sees switches inside
+    segments and on knots, and keeps close pairs apart)."""
+    return np.sort(np.asarray(sol.switching_times(), float))
 
 
 def switch_pipeline(problem, guess, nodes, second_pass=True):

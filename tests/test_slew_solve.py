@@ -72,9 +72,9 @@ def test_bilimoria_wie_switch_refined_matches_independent_answer():
     assert sol.success, sol.status
     assert sol.transcription.segments == 6  # 5 switches (u1, u2 twice, u3 once)
     assert sol.tf < coarse.tf
-    # 3.243083 when the free knots settle at the time-symmetric switches; the free-knot stage can also stop
-    # at a nearby stationary point with one knot displaced (3.243152, measured), hence 2e-4 here
-    assert abs(sol.tf - 3.243083) < 2e-4
+    # accurate optimum 3.2430832650: knots at all switches, N = 8..16, agreeing with Hermite-Simpson K = 1024
+    # to 4.5e-7 (docs/benchmarks.md, slew section); refine_switches re-places knots until none is off a switch
+    assert abs(sol.tf - 3.2430832650) < 1e-6
     assert abs(sol.tf - 3.2430) < 2e-4
     ver = sol.verify()
     assert ver["final_attitude_error_deg"] < 1e-6

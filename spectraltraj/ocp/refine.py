@@ -19,7 +19,7 @@ def _spaced(frac, min_seg):
 
 
 def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lgl", attitude="quaternion",
-                    free_knots=True, margin=0.02, rounds=2, ipopt_options=None, **kwargs):
+                    free_knots=True, margin=0.02, rounds=4, ipopt_options=None, **kwargs):
     """Place segment knots at the switches of a coarse solution and re-solve.
 
     1. ``coarse.switching_times()`` (sign changes of bounded controls about the
@@ -30,14 +30,15 @@ def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lg
     3. with ``free_knots``, re-solve with the knots free (warm start from 2 with
        a small initial barrier; from a cold barrier the knots drift to worse
        local optima);
-    4. if the result still has switches inside segments (farther than twice the
-       minimum segment length from every knot), add knots there, keeping the
-       current ones, and repeat 2-3 (at most ``rounds`` passes in all).
+    4. if the result (the free-knot solve, or the fixed-knot one when that
+       failed) still has switches farther than twice the minimum segment length
+       from every knot, repeat 2-3 with knots at the switches of that result, until every
+       switch sits on a knot (at most ``rounds`` passes in all).
 
     Step 4 matters on Bilimoria-Wie: the coarse 4 x 12 Birkhoff solution shows
-    the 5 sign changes of the torque, but the free-knot optimum with 5 knots is
-    a local one (t_f 7e-5 too high) with two switches left inside segments; the
-    second pass with 7 knots reaches t_f* to ~1e-8.
+    the 5 torque switches, but the first free-knot solve stops in a local
+    optimum (t_f 7e-5 too high) with knots next to, not at, two switches; the
+    second pass (CGL; the fourth on LGL) reaches t_f* = 3.24308327 to ~2e-9.
 
     Parameters
     ----------
@@ -61,7 +62,9 @@ def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lg
     Returns
     -------
     Solution
-        The last solve; ``.history`` lists every solution (coarse first).
+        The last successful solve (a failed free-knot solve falls back to its
+        fixed-knot solution; a failed fixed-knot solve ends the passes and is
+        returned); ``.history`` lists every solution (coarse first).
     """
     kinds = {"lagrange": LagrangePS, "birkhoff": BirkhoffPS}
     if transcription not in kinds:
@@ -93,13 +96,16 @@ def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lg
         if S > 1:
             base["knots"] = kept
             base["min_segment"] = min(min_seg, 0.5 / S)
-        sol = solve(problem, Tr(**base), guess=sol, ipopt_options=ipopt_options)
-        history.append(sol)
-        if free_knots and S > 1 and sol.success:
-            base["knots"] = sol.knots[1:-1]
-            sol = solve(problem, Tr(free_knots=True, **base), guess=sol, ipopt_options=ipopt_options,
-                        warm_start=True)
-            history.append(sol)
+        fixed = solve(problem, Tr(**base), guess=sol, ipopt_options=ipopt_options)
+        history.append(fixed)
+        sol = fixed
+        if free_knots and S > 1 and fixed.success:
+            base["knots"] = fixed.knots[1:-1]
+            free = solve(problem, Tr(free_knots=True, **base), guess=fixed, ipopt_options=ipopt_options,
+                         warm_start=True)
+            history.append(free)
+            if free.success:   # else go on from the fixed-knot solution
+                sol = free
         if not sol.success:
             break
         knots, frac = sol.knots[1:-1], switch_fractions(sol)

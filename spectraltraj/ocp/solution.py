@@ -15,17 +15,18 @@ def _angle_deg(Ra, Rb):
     return np.degrees(np.linalg.norm(np.asarray(log_so3(np.swapaxes(Ra, -1, -2) @ Rb)), axis=-1))
 
 
-def _collapse_blips(pos, times):
-    """Collapse runs of sign changes at consecutive positions of the signed-node list (one-node blips).
+def _collapse_blips(pos, times, ringing):
+    """Collapse runs of sign changes that enclose only one-node runs at knots (ringing).
 
     ``pos`` (increasing) are the positions ``p`` of sign changes between signed
-    nodes ``p`` and ``p + 1``; changes at consecutive positions enclose
-    single-node runs.  Each such group nets one change (odd count: kept at its
-    median time) or none (even count: dropped).
+    nodes ``p`` and ``p + 1``; two changes at positions ``p - 1`` and ``p``
+    enclose the single node ``p``, and are grouped when ``ringing[p]`` (the
+    node is one of the two nodes at a knot).  Each group nets one change (odd
+    count: kept at its median time) or none (even count: dropped).
     """
     out, group = [], []
     for p, t in zip(pos, times):
-        if group and p != group[-1][0] + 1:
+        if group and not (p == group[-1][0] + 1 and ringing[p]):
             if len(group) % 2:
                 out.append(group[len(group) // 2][1])
             group = []
@@ -274,10 +275,11 @@ class Solution:
         atol : float
             Relative dead band around the middle of the control range.
         drop_blips : bool
-            Treat single nodes whose sign differs from both signed neighbours
-            as ringing (typically the duplicated node at a knot next to a
-            switch): a run of sign changes enclosing only such nodes counts
-            as one switch at its median (odd count) or none (even count).
+            Treat a node at an interior knot whose sign differs from both
+            signed neighbours as ringing (seen next to a switch close to a
+            knot): a run of sign changes enclosing only such nodes counts as
+            one switch at its median (odd count) or none (even count).  A
+            single interior node of the other sign is kept (a close pair).
 
         Returns
         -------
@@ -292,7 +294,10 @@ class Solution:
                 raise ValueError(f"Expected `component` to be an int in [0, {nu}), got {component!r}")
             comps = [int(component)]
         t = self._seg_t.reshape(-1)
-        seg = np.repeat(np.arange(self._tp.S), self._seg_t.shape[1])
+        S, n = self._seg_t.shape
+        seg = np.repeat(np.arange(S), n)
+        at_knot = np.zeros(S * n, bool)                  # the two nodes of every interior knot
+        at_knot[n - 1:-1:n] = at_knot[n:-1:n] = True
         out = []
         for i in comps:
             if not (np.isfinite(lo[i]) and np.isfinite(hi[i])):
@@ -308,7 +313,7 @@ class Solution:
                     times.append(t[j])          # across a knot: both nodes sit at the knot time
                 else:
                     times.append(t[j] + (t[k] - t[j]) * c[j] / (c[j] - c[k]))
-            out += _collapse_blips(pos, times) if drop_blips else times
+            out += _collapse_blips(pos, times, at_knot[signed]) if drop_blips else times
         out = np.sort(np.asarray(out, float))
         if min_gap is None:
             gap = float(rel_gap) * float(np.min(np.diff(self.knot_times)))
