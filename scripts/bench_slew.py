@@ -342,13 +342,18 @@ def main(argv=None):
     pipe_wall = min([w for _, s_, w, _, _, _ in pipe if s_.success and abs(s_.tf - tf_ref) <= DRIFT] or [np.nan])
     agree = [e[1].tf for e in good if abs(e[1].tf - tf_ref) <= DRIFT]
     spread = float(np.ptp(agree)) if len(agree) > 1 else float("nan")
-    verdict = []
+    verdict, winners = [], {}
     for tol in TOLS:
         fastest = [(t_to([r for r in rows if not (label == pipe_key and r[0] == ref_N)], tol), label)
                    for label, rows in series.items()]
         fastest = sorted(f for f in fastest if f[0] is not None)
-        verdict.append(f"≤ {tol:g}: " + (f"{fastest[0][1].split(' (')[0]} ({fastest[0][0]:.2f} s)"
-                                         if fastest else "no run qualifies"))
+        winners[tol] = fastest[0][1].split(' (')[0] if fastest else None
+        if fastest and np.isfinite(spread) and tol < spread:
+            verdict.append(f"≤ {tol:g}: not verifiable (below the {spread:.1e} self-agreement of the "
+                           f"switch-pipeline runs that define t_f*)")
+        else:
+            verdict.append(f"≤ {tol:g}: " + (f"{winners[tol]} ({fastest[0][0]:.2f} s)"
+                                             if fastest else "no run qualifies"))
     e_hs = ", ".join(f"{r['tf'] - tf_ref:+.0e}" for _, r in hs)
     e40 = ", ".join(f"{tf - tf_ref:+.0e}" for _, tf, _, _, _ in series[k40])
     say("Fastest per tolerance — " + "; ".join(verdict) + f". Why: the optimum is bang-bang ({n_sw} "
@@ -356,15 +361,15 @@ def main(argv=None):
         f"an interval leaves an O(h)–O(h²) error whose size depends on where it falls, so the errors are "
         f"erratic in K or N (HS, K = {K_hs[0]}…{K_hs[-1]}: {e_hs}; "
         f"Birkhoff 40 × N for N = {', '.join(map(str, N_40))}: {e40}) and fixed-knot spectral segments converge only "
-        f"algebraically (Gibbs ringing). At 1e-4 cheap low-order HS wins; at 1e-6 many short Birkhoff "
-        f"segments warm started from a coarse solve win (sparse, ~80 iterations), though their accuracy "
-        f"is not monotone in N and must be checked against t_f*. Knots at the switches make every arc "
+        f"algebraically (Gibbs ringing). At 1e-4 the winner is {winners.get(1e-4)}; at 1e-6 {winners.get(1e-6)}. "
+        f"Many short Birkhoff segments warm started from a coarse solve are sparse (~80 iterations), but "
+        f"their accuracy is not monotone in N and must be checked against t_f*. Knots at the switches make every arc "
         f"smooth, so the error is set by N (N = {pipe[0][0]} per segment re-integrates with defect "
         f"{pipe[0][5]['max_defect']:.0e}; N = {good[0][0] if good else '—'} and {ref_N} agree to "
         f"{spread:.1e}); this is the only route whose accuracy is verifiable by its own convergence, but "
         f"finding the switches costs extra NLPs whose knot stages need hundreds of IPOPT iterations "
         f"(pipeline totals {pipe_it}) and can end in a worse local optimum (flagged in table 1), so it "
-        f"costs {pipe_wall:.0f} s. 1e-8 is below that self-agreement, so no run can claim it.")
+        f"costs {pipe_wall:.0f} s. A tolerance below that self-agreement cannot be claimed by any run.")
     say()
 
     # -- 3. conditioning --------------------------------------------------------------------
