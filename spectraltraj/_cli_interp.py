@@ -52,17 +52,6 @@ def _parse_nodes(text, default):
 
 
 def main(args) -> int:
-    # Report user mistakes here (one line, exit 2) rather than relying on cli.main's handler:
-    # under ``python -m spectraltraj.cli`` that module runs as __main__ and its UsageError is a
-    # different class from the one imported here.
-    try:
-        return _main(args)
-    except UsageError as exc:
-        print(f"spectraltraj: error: {exc}", file=sys.stderr)
-        return 2
-
-
-def _main(args) -> int:
     from problems.paper_cases import fitted_rate, get_case, run
     from spectraltraj.interpolation import InterpolationError
     case = get_case(args.case)

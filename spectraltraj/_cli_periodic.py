@@ -19,10 +19,7 @@ import warnings
 
 import numpy as np
 
-from spectraltraj.cli import UsageError, check_output
-
-#: largest collocation grid accepted on the command line (dense M x M operators)
-MAX_POINTS = 10001
+from spectraltraj.cli import UsageError, check_output, jsonable, parse_int
 
 
 def register(subparsers) -> None:
@@ -38,8 +35,8 @@ def register(subparsers) -> None:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--harmonics", metavar="H", help="number of harmonics, M = 2H + 1 points (default: "
                    "the problem's grid, refined until the highest harmonic is below 1e-10)")
-    g.add_argument("--points", metavar="M", help=f"number of collocation points (odd recommended, "
-                   f"at most {MAX_POINTS})")
+    g.add_argument("--points", metavar="M", help="number of collocation points (odd recommended; "
+                   "at most spectraltraj.periodic.collocation.MAX_POINTS)")
     p.add_argument("--continue", dest="cont", metavar="NAME=START:STOP",
                    help="pseudo-arclength continuation of NAME from START to STOP")
     p.add_argument("--steps", metavar="K", default="40", help="initial continuation step |STOP-START|/K")
@@ -71,19 +68,10 @@ def _builder_params(builder) -> list:
     return [n for n, prm in inspect.signature(builder).parameters.items() if n != "attitude"]
 
 
-def _positive_int(text, name):
-    try:
-        v = int(text)
-    except (TypeError, ValueError):
-        raise UsageError(f"--{name} must be an integer, got {text!r}") from None
-    if v < 1:
-        raise UsageError(f"--{name} must be >= 1, got {v}")
-    return v
-
-
 def run(args) -> int:
     from problems.periodic import PROBLEMS
     from spectraltraj.periodic import FourierCollocation
+    from spectraltraj.periodic.collocation import MAX_POINTS
 
     if args.problem not in PROBLEMS:
         raise UsageError(f"unknown problem {args.problem!r}; valid: {', '.join(PROBLEMS)}")
@@ -111,7 +99,7 @@ def run(args) -> int:
         cont = (name, a, b)
         if name in valid:
             params[name] = a
-    steps = _positive_int(args.steps, "steps")
+    steps = parse_int(args.steps, "--steps")
     check_output(args.json, "--json")
     check_output(args.plot, "--plot", figure=True)
     try:
@@ -130,9 +118,9 @@ def run(args) -> int:
                              f"{', '.join(cnames) if cnames else '(none)'}")
     user_grid = args.harmonics is not None or args.points is not None
     if args.harmonics is not None:
-        M = 2 * _positive_int(args.harmonics, "harmonics") + 1
+        M = 2 * parse_int(args.harmonics, "--harmonics") + 1
     elif args.points is not None:
-        M = _positive_int(args.points, "points")
+        M = parse_int(args.points, "--points")
     else:
         M = int(problem.meta.get("default_points", 33))
     if M < 3:
@@ -188,7 +176,7 @@ def _solve(args, problem, method, cont, params, M, steps, user_grid) -> int:
             br.plot(args.plot, measure=problem.meta.get("branch_measure", "amplitude"))
     if args.json is not None:
         with open(args.json, "w") as fh:
-            json.dump(_jsonable(record), fh, indent=1)
+            json.dump(jsonable(record), fh, indent=1)
     return 0 if ok else 1
 
 
@@ -227,18 +215,3 @@ def _plot_orbit(sol, path) -> None:
     plt.close(fig)
 
 
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, (np.floating, float)):
-        v = float(obj)
-        return v if math.isfinite(v) else None
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj

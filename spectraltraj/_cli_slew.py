@@ -15,7 +15,7 @@ import sys
 
 import numpy as np
 
-from spectraltraj.cli import UsageError, check_output
+from spectraltraj.cli import UsageError, check_output, jsonable, parse_floats, parse_int as _int
 
 #: sizes beyond these are user mistakes on a workstation, not problems (a single dense Birkhoff
 #: segment of 2048 nodes already needs minutes per IPOPT iteration; see docs/design.md)
@@ -78,27 +78,7 @@ def register(subparsers) -> None:
 
 # ----------------------------------------------------------------------------- argument parsing
 def _floats(text, option, sizes):
-    try:
-        vals = [float(v) for v in str(text).replace(" ", "").split(",") if v != ""]
-    except ValueError:
-        raise UsageError(f"{option} expects comma-separated numbers, got {text!r}") from None
-    if len(vals) not in sizes:
-        raise UsageError(f"{option} expects {' or '.join(map(str, sizes))} values, got {len(vals)}")
-    if not all(math.isfinite(v) for v in vals):
-        raise UsageError(f"{option} values must be finite, got {text!r}")
-    return np.array(vals)
-
-
-def _int(text, option, minimum, maximum=None):
-    try:
-        val = int(str(text))
-    except ValueError:
-        raise UsageError(f"{option} expects an integer, got {text!r}") from None
-    if val < minimum:
-        raise UsageError(f"{option} must be >= {minimum}, got {val}")
-    if maximum is not None and val > maximum:
-        raise UsageError(f"{option} must be <= {maximum}, got {val}")
-    return val
+    return np.array(parse_floats(text, option, sizes))
 
 
 def _build_problem(args):
@@ -237,23 +217,7 @@ def result_record(problem, sol) -> dict:
         rec["tf_error"] = None
         rec["max_defect"] = None
         rec["final_attitude_error_deg"] = None
-    return _jsonable(rec)
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, (np.floating, float)):
-        return float(obj) if math.isfinite(float(obj)) else None
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
+    return jsonable(rec)
 
 
 def _write_json(path, record) -> None:

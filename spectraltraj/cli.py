@@ -6,6 +6,7 @@ interp, compare).  User mistakes print one line and exit 2; failed solves exit 1
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import pathlib
 import sys
@@ -13,6 +14,57 @@ import sys
 
 class UsageError(Exception):
     """A user mistake on the command line: printed as one line, exit code 2."""
+
+
+def parse_floats(text, option, sizes=None):
+    """Comma-separated finite numbers of an option; ``sizes`` lists the admissible counts.
+
+    Returns
+    -------
+    list of float
+    """
+    try:
+        vals = [float(v) for v in str(text).replace(" ", "").split(",") if v != ""]
+    except ValueError:
+        raise UsageError(f"{option} expects comma-separated numbers, got {text!r}") from None
+    if sizes is not None and len(vals) not in sizes:
+        raise UsageError(f"{option} expects {' or '.join(map(str, sizes))} values, got {len(vals)}")
+    if not all(math.isfinite(v) for v in vals):
+        raise UsageError(f"{option} values must be finite, got {text!r}")
+    return vals
+
+
+def parse_int(text, option, minimum=1, maximum=None):
+    """An integer option value within ``[minimum, maximum]``."""
+    try:
+        val = int(str(text))
+    except ValueError:
+        raise UsageError(f"{option} expects an integer, got {text!r}") from None
+    if val < minimum:
+        raise UsageError(f"{option} must be >= {minimum}, got {val}")
+    if maximum is not None and val > maximum:
+        raise UsageError(f"{option} must be <= {maximum}, got {val}")
+    return val
+
+
+def jsonable(obj):
+    """Nested dicts/lists/arrays of numpy values -> plain JSON types; non-finite floats -> None."""
+    import numpy as np
+
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, (np.bool_, bool)):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, (np.floating, float)):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    return obj
 
 
 def check_output(path, option, *, directory=False, make_parents=False, figure=False):
