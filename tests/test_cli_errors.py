@@ -135,7 +135,7 @@ CASES = [
     (DI + ["--json", ""], "--json"),
 ]
 
-# Known bugs of spectraltraj/_cli_slew.py (reported; remove the mark when fixed): an output path
+# Known bugs of spectraltraj/cli/slew.py (reported; remove the mark when fixed): an output path
 # is only used after the solve, so a bad one gives a traceback (or a silently wrong file).
 SLEW_BUGS = [
     (["slew", "--plot", MISSING + ".png", "--json", "out.json"], "--plot"),

@@ -134,8 +134,7 @@ def test_fitted_rate():
 
 
 def _cli(*args):
-    # through spectraltraj.cli.main (``python -m spectraltraj.cli`` would load cli.py twice,
-    # as __main__ and as spectraltraj.cli, so a sub-command's UsageError would not be caught)
+    # through spectraltraj.cli.main
     code = "import sys; from spectraltraj.cli import main; sys.exit(main(sys.argv[1:]))"
     return subprocess.run([sys.executable, "-c", code, "interp", *args],
                           capture_output=True, text=True)

@@ -18,7 +18,7 @@ RANK = {
     "periodic": 4,
     "compare": 5,
 }
-TOP_LEVEL = {"cli"}  # the CLI (and _cli_* modules) may import anything
+TOP_LEVEL = {"cli"}  # the CLI package (main + one module per sub-command) may import anything
 
 
 def _layer_of(module: str):
@@ -53,7 +53,7 @@ def _violations(layer, path, root=ROOT):
         other = _layer_of(mod)
         if other in RANK and RANK[other] > RANK[layer]:
             bad.append(mod)
-        elif other is not None and (other.startswith("_cli") or other in TOP_LEVEL):
+        elif other in TOP_LEVEL:
             bad.append(mod)
         elif mod.split(".")[0] == "problems" and RANK[layer] < RANK["compare"]:
             bad.append(mod)
@@ -84,4 +84,17 @@ def test_detector_catches_upward_imports(tmp_path):
 
 def test_layer_table_covers_every_package():
     packages = {p.name for p in ROOT.iterdir() if p.is_dir() and (p / "__init__.py").exists()}
-    assert packages == set(RANK)
+    assert packages == set(RANK) | TOP_LEVEL
+
+
+def test_no_loose_modules():
+    # all code lives in a layer or in the cli package (no spectraltraj/_cli_*.py side modules)
+    loose = {p.name for p in ROOT.glob("*.py")} - {"__init__.py", "__main__.py"}
+    assert not loose
+
+
+def test_cli_registry_lists_every_subcommand_module():
+    from spectraltraj.cli import _commands
+
+    modules = {p.stem for p in (ROOT / "cli").glob("*.py") if not p.stem.startswith("_")}
+    assert {m.__name__.rsplit(".", 1)[-1] for m in _commands()} == modules

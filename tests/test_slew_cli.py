@@ -11,8 +11,7 @@ REQUIRED_KEYS = {"problem", "transcription", "grid", "attitude", "nodes", "segme
                  "status", "iterations", "solve_time_s", "max_defect", "final_attitude_error_deg"}
 
 
-#: the installed console script (``python -m spectraltraj.cli`` imports cli.py twice, as ``__main__``
-#: and as ``spectraltraj.cli``, so sub-commands' UsageError would not be caught there)
+#: the installed console script
 SCRIPT = os.path.join(os.path.dirname(sys.executable), "spectraltraj")
 
 

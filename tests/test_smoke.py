@@ -1,7 +1,11 @@
-import subprocess, sys
+import subprocess
+import sys
+
+import pytest
 
 
-def test_cli_help():
-    r = subprocess.run([sys.executable, "-m", "spectraltraj.cli", "--help"], capture_output=True, text=True)
+@pytest.mark.parametrize("module", ["spectraltraj.cli", "spectraltraj"])
+def test_cli_help(module):
+    r = subprocess.run([sys.executable, "-m", module, "--help"], capture_output=True, text=True)
     assert r.returncode == 0
     assert "spectraltraj" in r.stdout

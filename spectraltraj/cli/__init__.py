@@ -1,7 +1,8 @@
-"""The ``spectraltraj`` console script.
+"""The ``spectraltraj`` console script (``spectraltraj.cli:main``, ``python -m spectraltraj``).
 
-Sub-commands are registered by the layers that implement them (slew, periodic,
-interp, compare).  User mistakes print one line and exit 2; failed solves exit 1.
+One module per sub-command (``slew``, ``periodic``, ``interp``, ``compare`` in this package),
+listed in :func:`_commands`; this module holds ``main``, the parser and the helpers they share.
+User mistakes print one line and exit 2; failed solves exit 1.
 """
 from __future__ import annotations
 
@@ -134,23 +135,30 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
-#: each sub-command lives in ``spectraltraj/_cli_<name>.py`` with ``register(subparsers)``;
-#: ``register`` adds a parser and sets ``func=handler`` (handler(args) -> exit code).
-_COMMANDS = ("slew", "periodic", "interp", "compare")
+def _commands():
+    """The sub-command registry, in ``--help`` order.
+
+    Each entry is a module ``spectraltraj/cli/<name>.py`` whose ``register(subparsers)`` adds
+    its parser and sets ``func=handler`` (``handler(args) -> exit code``, may raise
+    :class:`UsageError`).  Imported here rather than at the top because those modules import
+    the helpers above from ``spectraltraj.cli``.
+    """
+    from . import compare, interp, periodic, slew
+
+    return (
+        slew,
+        periodic,
+        interp,
+        compare,
+        # motion,  <- a new sub-command: spectraltraj/cli/motion.py, this line, its name in the import
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="spectraltraj",
                      description="Pseudo-spectral trajectory planning on the motion manifold.")
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
-    import importlib
-    for name in _COMMANDS:
-        try:
-            mod = importlib.import_module(f"spectraltraj._cli_{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"spectraltraj._cli_{name}":
-                continue
-            raise
+    for mod in _commands():
         mod.register(sub)
     return parser
 
@@ -166,11 +174,3 @@ def main(argv=None) -> int:
     except UsageError as exc:
         print(f"spectraltraj: error: {exc}", file=sys.stderr)
         return 2
-
-
-if __name__ == "__main__":  # pragma: no cover
-    # `python -m spectraltraj.cli` loads this file as __main__; dispatch through the package module so
-    # that sub-commands raising spectraltraj.cli.UsageError are caught (one class, not two)
-    from spectraltraj.cli import main as _main
-
-    sys.exit(_main())
