@@ -289,7 +289,7 @@ def test_bad_arguments(Tr):
         Tr(nodes=1)
     with pytest.raises(ValueError, match="`nodes`"):
         Tr(nodes=4.5)
-    with pytest.raises(ValueError, match="attitude.*quaternion, matrix, velocity, quaternion-metric"):
+    with pytest.raises(ValueError, match="attitude.*quaternion, matrix, quaternion-metric, vector, geodesic, velocity"):
         Tr(attitude="euler")
     with pytest.raises(ValueError, match="`segments`"):
         Tr(segments=0)

@@ -5,17 +5,18 @@ Layout
 Node data are stored column-wise (one column per node), so the decision vector
 is node-major and the KKT matrix stays banded for node-local parts.
 
-* ``X`` (nxs, S N + 1): states at the unique nodes (junctions shared); with
-  ``attitude="quaternion"`` the last 4 rows are the quaternion;
+* ``X`` (nxs, S N + 1): states at the unique nodes (junctions shared); the
+  rows of bodies whose representation is of kind ``state`` (quaternion,
+  dual quaternion, quaternion + position) follow the problem's states;
 * ``U`` (nus, S (N + 1)): controls per segment node (they may jump at
   junctions);
 * ``V`` (nxs, S (N + 1)): Birkhoff derivative values (``BirkhoffPS`` only;
   unless ``pure``, its top Chebyshev/Legendre mode is constrained to zero);
-* ``A`` (9 or 4, S N + 1): node attitudes (``matrix``: vec(R); ``velocity``:
-  unit quaternion);
-* ``W`` (3, S N (2 M + 1)): ``attitude="velocity"`` only, omega at the RK
-  stage points of every interval (M = ``velocity_steps``), tied to the node
-  rates by one linear constraint per segment (``W = Omega I^T``, I the
+* ``A`` (na, S N + 1): node data of the bodies of kind ``grid`` / ``link``
+  (each body's :attr:`Representation.rows`, stacked in body order);
+* ``W<i>`` (twist rows, S N ns): velocity-based bodies only, the twist at
+  the integrator's ns sample points of every interval, tied to the node
+  twists by one linear constraint per segment (``W = Omega I^T``, I the
   interpolation matrix); the interval links then depend on their own samples
   only, so the Hessian stays block-sparse (measured, Bilimoria-Wie, CGL:
   N = 64 one segment, NLP build 6.6 s -> 0.64 s, solve 6.6 s -> 1.6 s;
@@ -33,12 +34,11 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from spectraltraj.kinematics import matrix_to_quat, quat_conj, quat_mul, quat_to_matrix, axial, \
-    param_to_matrix, exp_so3, log_so3
-from spectraltraj.interpolation.symbolic import grid_omega_matrix, grid_omega_quaternion, \
-    velocity_sample_points, velocity_step
+from dataclasses import dataclass
+from typing import Optional
 
-_TRIU = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]
+from spectraltraj.kinematics import exp_so3, log_so3, matrix_to_quat, quat_sign_continuous, quat_to_matrix
+from spectraltraj.interpolation.representation import Representation
 
 
 class _Blocks:
@@ -77,29 +77,60 @@ class _Blocks:
         return out
 
 
+@dataclass
+class BodyLayout:
+    """Where one body of the problem lives in the NLP.
+
+    Attributes
+    ----------
+    body : spectraltraj.ocp.problem.Body
+    rep : Representation
+    x_rows : slice or None
+        Rows of ``X`` (``state`` kind).
+    a_rows : slice or None
+        Rows of ``A`` (``grid`` / ``link`` kinds).
+    w_block : str or None
+        Name of the twist-sample block (``link`` kind).
+    twist : slice
+        Rows of the body in the stacked twist vector.
+    pose : slice
+        Rows of the body in the stacked pose vector.
+    q0 : ndarray, shape (4,) or None
+        Quaternion of the fixed initial attitude (sign reference of the guess).
+    """
+
+    body: object
+    rep: Representation
+    x_rows: Optional[slice]
+    a_rows: Optional[slice]
+    w_block: Optional[str]
+    twist: slice
+    pose: slice
+    q0: Optional[np.ndarray] = None
+
+    def node_data(self, X, A):
+        """The body's node data from the ``X`` / ``A`` blocks (columns = nodes)."""
+        return X[self.x_rows, :] if self.x_rows is not None else A[self.a_rows, :]
+
+
 class Transcribed:
     """A problem transcribed on a grid: the NLP and the maps back to trajectories."""
 
     def __init__(self, problem, tr):
         self.problem, self.tr = problem, tr
         self.pf = pf = problem.functions()
-        att = problem.attitude_state
-        self.att = tr.attitude if att is not None else None
         self.basis = basis = tr.basis()
         self.sigma = np.asarray(basis.nodes, float)
         self.w = np.asarray(basis.weights, float)
-        D, Bm = np.asarray(basis.D, float), None
+        D = np.asarray(basis.D, float)
         N, S = tr.nodes, tr.segments
         n = N + 1
         self.N, self.S, self.n = N, S, n
         self.nun = S * N + 1
         nx, nu, npar = problem.nx, problem.nu, problem.np
         self.nx, self.nu, self.npar = nx, nu, npar
-        self.nq = 4 if self.att == "quaternion" else 0
-        self.nxs = nx + self.nq
-        self.nus = nu
-        self.na = {"matrix": 9, "velocity": 4, "quaternion-metric": 4}.get(self.att, 0)
         self.t0 = float(problem.t0_value)
+        self._layout_bodies()
         self.node = self._node_function()
 
         b = self.blocks = _Blocks()
@@ -119,40 +150,49 @@ class Transcribed:
         X = b.add("X", self.nxs, self.nun)
         b.lb["X"][:nx, :] = problem.x_lower[:, None]
         b.ub["X"][:nx, :] = problem.x_upper[:, None]
-        U = b.add("U", self.nus, S * n) if self.nus else ca.MX(0, S * n)
+        U = b.add("U", self.nu, S * n) if self.nu else ca.MX(0, S * n)
         if nu:
             b.lb["U"][:nu, :] = problem.u_lower[:, None]
             b.ub["U"][:nu, :] = problem.u_upper[:, None]
         V = b.add("V", self.nxs, S * n) if tr.kind == "birkhoff" else None
         A = b.add("A", self.na, self.nun) if self.na else ca.MX(0, self.nun)
-        if self.att in ("velocity", "quaternion-metric"):
-            b.lb["A"][:], b.ub["A"][:] = -1.0 - 1e-9, 1.0 + 1e-9
-        if self.att == "velocity":
-            # omega at the RK stage points, lifted into variables (see the module docstring: without
-            # them every link depends on all node rates and the exact Hessian is dense and slow to build)
-            self.nsamp = N * (2 * tr.velocity_steps + 1)
-            W = b.add("W", 3, S * self.nsamp)
+        for L in self.layout:
+            if L.rep.kind != "state" and L.rep.storage == "quaternion":
+                b.lb["A"][L.a_rows.start:L.a_rows.start + 4] = -1.0 - 1e-9
+                b.ub["A"][L.a_rows.start:L.a_rows.start + 4] = 1.0 + 1e-9
+        Wb = {}
+        for L in self.layout:
+            if L.w_block is not None:
+                # twist at the integrator's sample points, lifted into variables (see the module
+                # docstring: without them every link depends on all node rates, a dense Hessian)
+                Wb[L.w_block] = b.add(L.w_block, L.rep.twist_rows, S * N * len(L.rep.offsets))
         # boundary values as bounds
         xi, xf = problem.x_initial, problem.x_final
         for vec, col in ((xi, 0), (xf, self.nun - 1)):
             m = ~np.isnan(vec)
             b.lb["X"][:nx, col][m] = vec[m]
             b.ub["X"][:nx, col][m] = vec[m]
-        self.q0_fixed = None
-        fixed_att_nodes = set()
-        if att is not None and att.initial is not None:
-            fixed_att_nodes.add(0)
-            if self.att == "matrix":
-                b.lb["A"][:, 0] = b.ub["A"][:, 0] = att.initial.reshape(-1, order="F")
-            else:
-                q0 = matrix_to_quat(att.initial)
-                self.q0_fixed = q0
-                blk, rows = ("X", slice(nx, nx + 4)) if self.att == "quaternion" else ("A", slice(0, 4))
-                b.lb[blk][rows, 0] = b.ub[blk][rows, 0] = q0
-        if att is not None and att.final is not None and self.att == "matrix":
-            fixed_att_nodes.add(self.nun - 1)
-            b.lb["A"][:, -1] = b.ub["A"][:, -1] = att.final.reshape(-1, order="F")
+        # boundary poses: pinned rows by bounds, the rest as residual equations (below)
+        self._pinned_rot = {}          # (body index, node) -> rotation rows pinned
+        residuals = []
+        for i, L in enumerate(self.layout):
+            bd, rep = L.body, L.rep
+            for which, col in (("initial", 0), ("final", self.nun - 1)):
+                Rb = getattr(bd, which)
+                rb = getattr(bd, "r_" + which) if bd.is_pose else None
+                rows, vals = rep.pins(Rb, rb, q0=L.q0, final=(which == "final"))
+                blk = "X" if L.x_rows is not None else "A"
+                base = (L.x_rows if L.x_rows is not None else L.a_rows).start
+                if rows.size:
+                    b.lb[blk][base + rows, col] = vals
+                    b.ub[blk][base + rows, col] = vals
+                rot_pinned = bool(rows.size) and bool(np.any(rows < rep.rot_rows))
+                self._pinned_rot[(i, col)] = rot_pinned
+                pos_pinned = rb is not None and rep.position_rows() is not None and rows.size > 0
+                residuals.append((i, col, which, None if rot_pinned else Rb,
+                                  None if (pos_pinned or rb is None) else rb))
         self.X, self.U, self.V, self.A, self.T, self.P, self.taus = X, U, V, A, T, P, taus
+        self.W = Wb
 
         # ---- constraints
         self.g, self.lbg, self.ubg, self.tags = [], [], [], {}
@@ -165,20 +205,17 @@ class Transcribed:
             B1t = ca.DM(Bm[1:, :].T)
             top = np.asarray(basis.to_coefficients(np.eye(n)), float)[-1]
             top_col = ca.DM(top / np.max(np.abs(top)))
-        if self.att == "matrix":
-            gom = grid_omega_matrix(D)
-        elif self.att == "quaternion-metric":
-            gom = grid_omega_quaternion(D)
-        if self.att == "velocity":
-            M = tr.velocity_steps
-            pts = np.concatenate([velocity_sample_points(self.sigma[k], self.sigma[k + 1], M) for k in range(N)])
-            self.Wt = np.asarray(basis.interpolation_matrix(pts), float).T   # (n, N (2M + 1))
-            Wt = ca.DM(self.Wt)
-            vstep = velocity_step(M).map(N)
-            link = self._link_function().map(N)
-            dsig = ca.DM(np.diff(self.sigma)).T
-        self.seg_fun_out = []
-        R0v = Rfv = None
+        self.Wt = {}
+        link_parts = {}
+        dsig = ca.DM(np.diff(self.sigma)).T
+        for L in self.layout:
+            if L.rep.kind == "link":
+                off = L.rep.offsets
+                pts = np.concatenate([self.sigma[k] + (self.sigma[k + 1] - self.sigma[k]) * off for k in range(N)])
+                self.Wt[L.w_block] = np.asarray(basis.interpolation_matrix(pts), float).T   # (n, N ns)
+                link_parts[L.w_block] = (ca.DM(self.Wt[L.w_block]), L.rep.step_function().map(N),
+                                         L.rep.link_function().map(N))
+        Pv0 = Pvf = None
         for s in range(S):
             cx = slice(s * N, s * N + n)
             cu = slice(s * n, (s + 1) * n)
@@ -186,11 +223,11 @@ class Transcribed:
             h = (T - self.t0) * (tb - ta)
             tn = self.t0 + (T - self.t0) * (ta + (tb - ta) * sig_row)
             Xs, Us, As = X[:, cx], U[:, cu], A[:, cx]
-            F, L, G, Om, Rv = self.node.map(n)(Xs, Us, P, tn, As)
+            F, Lc, G, Om, Pv = self.node.map(n)(Xs, Us, P, tn, As)
             if s == 0:
-                R0v = Rv[:, 0]
+                Pv0 = Pv[:, 0]
             if s == S - 1:
-                Rfv = Rv[:, -1]
+                Pvf = Pv[:, -1]
             if tr.kind == "lagrange":
                 self._add(("dyn", s), h * F - ca.mtimes(Xs, Dt), 0.0, 0.0)
             else:
@@ -202,37 +239,52 @@ class Transcribed:
             if G.numel():
                 self._add(("path", s), G, np.tile(pf.path_lower[:, None], (1, n)),
                           np.tile(pf.path_upper[:, None], (1, n)))
-            J = J + h * ca.mtimes(L, w_col)
-            if self.att in ("matrix", "quaternion-metric"):
-                self._add(("kin", s), h * Om - gom(As), 0.0, 0.0)
-            elif self.att == "velocity":
-                Ws = W[:, s * self.nsamp:(s + 1) * self.nsamp]
-                self._add(("samples", s), Ws - ca.mtimes(Om, Wt), 0.0, 0.0)
-                pk = vstep(Ws, h * dsig)
-                self._add(("link", s), link(As[:, :-1], As[:, 1:], pk), 0.0, 0.0)
-        # unit norm / orthonormality at the unique nodes
-        free_nodes = [j for j in range(self.nun) if j not in fixed_att_nodes]
-        if self.att == "quaternion" and 0 not in fixed_att_nodes:
-            self._add("norm", ca.sum1(X[nx:, 0] ** 2) - 1.0, 0.0, 0.0)
-        elif self.att in ("velocity", "quaternion-metric"):
-            self._add("norm", ca.sum1(A[:, 1:] ** 2) - 1.0 if 0 in fixed_att_nodes else ca.sum1(A ** 2) - 1.0,
-                      0.0, 0.0)
-        elif self.att == "matrix":
-            orth = self._ortho_function().map(len(free_nodes))
-            self._add("orth", orth(ca.horzcat(*[A[:, j] for j in free_nodes]))
-                      if len(free_nodes) < self.nun else orth(A), 0.0, 0.0)
-        # final attitude (quaternion storage: sign free, 3 equations)
-        if att is not None and att.final is not None and self.att in ("quaternion", "velocity",
-                                                                      "quaternion-metric"):
-            qf = X[nx:, -1] if self.att == "quaternion" else A[:, -1]
-            qref = ca.DM(matrix_to_quat(att.final))
-            self._add("att_final", quat_mul(quat_conj(qref), qf)[1:4], 0.0, 0.0)
+            J = J + h * ca.mtimes(Lc, w_col)
+            for i, L in enumerate(self.layout):
+                if L.rep.kind == "grid":
+                    self._add(("kin", i, s), h * Om[L.twist, :] - L.rep.grid_velocity(As[L.a_rows, :], D), 0.0, 0.0)
+                elif L.rep.kind == "link":
+                    Wt, vstep, link = link_parts[L.w_block]
+                    ns = N * len(L.rep.offsets)
+                    Ws = Wb[L.w_block][:, s * ns:(s + 1) * ns]
+                    self._add(("samples", i, s), Ws - ca.mtimes(Om[L.twist, :], Wt), 0.0, 0.0)
+                    pk = vstep(Ws, h * dsig)
+                    Ab = As[L.a_rows, :]
+                    self._add(("link", i, s), link(Ab[:, :-1], Ab[:, 1:], pk), 0.0, 0.0)
+        # group constraints of the node data (unit norm / orthonormality) at the free nodes
+        for i, L in enumerate(self.layout):
+            rep = L.rep
+            Ab = L.node_data(X, A)
+            if rep.kind == "state":
+                cols = [] if self._pinned_rot[(i, 0)] else [0]
+            else:
+                cols = [j for j in range(self.nun)
+                        if not ((j == 0 and self._pinned_rot[(i, 0)])
+                                or (j == self.nun - 1 and self._pinned_rot[(i, self.nun - 1)]))]
+            if cols:
+                a = ca.SX.sym("a", rep.rows)
+                fun = ca.Function("group", [a], [rep.node_constraints(a)]).map(len(cols))
+                Ac = Ab if len(cols) == self.nun else ca.horzcat(*[Ab[:, j] for j in cols])
+                self._add(("group", i), fun(Ac), 0.0, 0.0)
+        # boundary poses not pinned by bounds (sign-free quaternion rotation, derived positions)
+        for i, col, which, Rb, rb in residuals:
+            L = self.layout[i]
+            a = L.node_data(X, A)[:, col]
+            parts = []
+            if Rb is not None:
+                parts.append(L.rep.final_rotation_residual(_sx_fun(L.rep.rows), Rb))
+            if rb is not None:
+                parts.append(L.rep.position(_sx_fun(L.rep.rows)) - ca.DM(np.asarray(rb, float).reshape(3)))
+            if parts:
+                sym = _sx_fun(L.rep.rows)
+                fun = ca.Function("bnd", [sym], [ca.vertcat(*parts)])
+                self._add(("pose_" + which, i), fun(a), 0.0, 0.0)
         # free knots ordering
         if tr.free_knots:
             self._add("knots", taus[1:] - taus[:-1], tr.min_segment, np.inf)
         # events and Mayer cost
         x0s, xfs = X[:nx, 0], X[:nx, -1]
-        bargs = [x0s, xfs, ca.MX(self.t0), T, P, R0v, Rfv]
+        bargs = [x0s, xfs, ca.MX(self.t0), T, P, Pv0, Pvf]
         if pf.event_lower.size:
             self._add("events", pf.boundary(*bargs), pf.event_lower, pf.event_upper)
         J = J + pf.mayer(*bargs)
@@ -244,6 +296,43 @@ class Transcribed:
         self.unpack = ca.Function("unpack", [self.wsym], [T, taus, P])
         self._node_times = ca.Function("node_times", [self.wsym], [ca.horzcat(*[
             self.t0 + (T - self.t0) * (taus[s] + (taus[s + 1] - taus[s]) * sig_row) for s in range(S)])])
+
+    # ------------------------------------------------------------------ layout
+    def _layout_bodies(self):
+        pr, tr = self.problem, self.tr
+        self.layout = []
+        xr, ar, tw, po = self.nx, 0, 0, 0
+        for i, bd in enumerate(pr.bodies):
+            rep = tr.representation(bd)
+            x_rows = a_rows = w_block = None
+            if rep.kind == "state":
+                x_rows = slice(xr, xr + rep.rows)
+                xr += rep.rows
+            else:
+                a_rows = slice(ar, ar + rep.rows)
+                ar += rep.rows
+            if rep.kind == "link":
+                w_block = f"W{i}"
+            q0 = None
+            if bd.initial is not None and rep.storage == "quaternion":
+                q0 = np.asarray(matrix_to_quat(bd.initial), float).reshape(4)
+            L = BodyLayout(bd, rep, x_rows, a_rows, w_block, slice(tw, tw + rep.twist_rows),
+                           slice(po, po + rep.pose_rows), q0)
+            tw += rep.twist_rows
+            po += rep.pose_rows
+            self.layout.append(L)
+        self.nxs = xr
+        self.na = ar
+        self.ntwist = tw
+        self.npose = po if self.layout else 9
+        self.has_link = any(L.rep.kind == "link" for L in self.layout)
+
+    @property
+    def att(self):
+        """Scheme name of the only body (None without bodies; backward-compatible summary)."""
+        if not self.layout:
+            return None
+        return self.layout[0].rep.describe()
 
     # ------------------------------------------------------------------ helpers
     def _add(self, tag, expr, lo, up):
@@ -263,45 +352,24 @@ class Transcribed:
         return np.asarray(values, float).reshape(-1)[off:off + m].reshape(shape, order="F")
 
     def _node_function(self):
+        """``(xs, us, p, t, a) -> (f, L, g, twist, pose)`` at one node."""
         pf, nx, nu = self.pf, self.nx, self.nu
         xs = ca.SX.sym("xs", self.nxs)
-        us = ca.SX.sym("us", self.nus)
+        us = ca.SX.sym("us", self.nu)
         p = ca.SX.sym("p", self.npar)
         t = ca.SX.sym("t")
         a = ca.SX.sym("a", self.na)
         x, u = xs[:nx], us[:nu]
-        if self.att == "quaternion":
-            q = xs[nx:]
-            R = quat_to_matrix(q) / ca.sumsqr(q)   # exact rotation for any non-zero q
-        elif self.att == "matrix":
-            R = ca.reshape(a, 3, 3)
-        elif self.att in ("velocity", "quaternion-metric"):
-            R = quat_to_matrix(a)
-        else:
-            R = ca.SX.zeros(3, 3)
-        Rv = ca.vec(R)
-        f = pf.f(x, u, p, t, Rv)
-        om = pf.omega(x, u, p, t, Rv) if pf.omega is not None else ca.SX.zeros(3, 1)
-        if self.att == "quaternion":
-            f = ca.vertcat(f, 0.5 * quat_mul(q, ca.vertcat(0, om)))
-        L = pf.lagrange(x, u, p, t, Rv)
-        g = pf.path(x, u, p, t, Rv)
-        return ca.Function("node", [xs, us, p, t, a], [f, L, g, om, Rv],
+        poses = [L.rep.pose(xs[L.x_rows] if L.x_rows is not None else a[L.a_rows]) for L in self.layout]
+        Pv = ca.vertcat(*poses) if poses else ca.SX.zeros(9, 1)
+        f = pf.f(x, u, p, t, Pv)
+        tw = pf.omega(x, u, p, t, Pv) if pf.omega is not None else ca.SX.zeros(0, 1)
+        rates = [L.rep.rate(xs[L.x_rows], tw[L.twist]) for L in self.layout if L.rep.kind == "state"]
+        f = ca.vertcat(f, *rates)
+        Lc = pf.lagrange(x, u, p, t, Pv)
+        g = pf.path(x, u, p, t, Pv)
+        return ca.Function("node", [xs, us, p, t, a], [f, Lc, g, tw, Pv],
                            ["xs", "us", "p", "t", "a"], ["f", "L", "g", "omega", "R"])
-
-    @staticmethod
-    def _ortho_function():
-        a = ca.SX.sym("a", 9)
-        R = ca.reshape(a, 3, 3)
-        E = ca.mtimes(R.T, R) - ca.DM.eye(3)
-        return ca.Function("ortho", [a], [ca.vertcat(*[E[i, j] for i, j in _TRIU])])
-
-    @staticmethod
-    def _link_function():
-        qa, qb, p = ca.SX.sym("qa", 4), ca.SX.sym("qb", 4), ca.SX.sym("p", 3)
-        Rrel = quat_to_matrix(quat_mul(quat_conj(qa), qb))
-        res = axial(ca.mtimes(param_to_matrix(p, "tangent", 2).T, Rrel))
-        return ca.Function("link", [qa, qb, p], [res])
 
     # ------------------------------------------------------------------ guesses
     def node_times(self, tf, knots):
@@ -334,7 +402,7 @@ class Transcribed:
             if "p" in guess:
                 p = np.asarray(guess["p"], float).reshape(-1)
             if "t" in guess:
-                fun = _table_guess(guess)
+                fun = _table_guess(guess, [L.body.name for L in self.layout])
         elif callable(guess):
             fun = guess
         elif guess is not None:
@@ -344,9 +412,11 @@ class Transcribed:
             tf = float(np.clip(tf, lo, hi))
         tseg, taus = self.node_times(tf, knots)
         default = self._default_guess(tf)
+        nb = len(self.layout)
         X = np.zeros((self.nxs, self.nun))
-        U = np.zeros((self.nus, self.S * self.n))
-        Rn = np.zeros((self.S * self.n, 3, 3))
+        U = np.zeros((self.nu, self.S * self.n))
+        Rn = np.zeros((nb, self.S * self.n, 3, 3))
+        rn = np.zeros((nb, self.S * self.n, 3))
         for s in range(self.S):
             for j, tj in enumerate(tseg[s]):
                 d = dict(default(tj))
@@ -355,23 +425,24 @@ class Transcribed:
                 col = s * self.N + j
                 X[:self.nx, col] = np.asarray(d["x"], float).reshape(-1)[:self.nx] if self.nx else []
                 U[:self.nu, s * self.n + j] = np.asarray(d["u"], float).reshape(-1)[:self.nu] if self.nu else []
-                Rn[s * self.n + j] = d["R"]
+                for i, L in enumerate(self.layout):
+                    Ri, ri = _body_guess(d, L.body, nb)
+                    Rn[i, s * self.n + j] = Ri
+                    if ri is not None:
+                        rn[i, s * self.n + j] = ri
         if self.nu:
             U[:self.nu] = np.clip(U[:self.nu], pr.u_lower[:, None], pr.u_upper[:, None])
         if self.nx:
             X[:self.nx] = np.clip(X[:self.nx], pr.x_lower[:, None], pr.x_upper[:, None])
-        # unique-node attitudes
-        Ru = np.stack([Rn[s * self.n + j] for s in range(self.S) for j in range(self.N if s < self.S - 1
-                                                                                 else self.n)])
+        # unique-node poses, encoded by each body's representation
+        uniq = [s * self.n + j for s in range(self.S) for j in range(self.N if s < self.S - 1 else self.n)]
         A = np.zeros((self.na, self.nun))
-        if self.att in ("quaternion", "velocity", "quaternion-metric"):
-            Q = _continuous_quats(Ru, self.q0_fixed)
-            if self.att == "quaternion":
-                X[self.nx:] = Q.T
+        for i, L in enumerate(self.layout):
+            enc = L.rep.encode(Rn[i, uniq], rn[i, uniq] if L.body.is_pose else None, q0=L.q0).T
+            if L.x_rows is not None:
+                X[L.x_rows] = enc
             else:
-                A[:] = Q.T
-        elif self.att == "matrix":
-            A[:] = np.stack([r.reshape(-1, order="F") for r in Ru]).T
+                A[L.a_rows] = enc
         x0 = {"X": X, "U": U}
         if "tf" in b.names:
             x0["tf"] = np.array([[tf]])
@@ -381,9 +452,9 @@ class Transcribed:
             x0["p"] = np.asarray(p, float).reshape(-1, 1)
         if "A" in b.names:
             x0["A"] = A
-        if "V" in b.names or "W" in b.names:
+        if "V" in b.names or self.has_link:
             V = np.zeros((self.nxs, self.S * self.n))
-            Ws = np.zeros((3, self.S * self.nsamp)) if "W" in b.names else None
+            Ws = {L.w_block: np.zeros(b.syms[L.w_block].shape) for L in self.layout if L.w_block}
             node = self.node.map(self.n)
             for s in range(self.S):
                 h = (tf - self.t0) * (taus[s + 1] - taus[s])
@@ -391,13 +462,14 @@ class Transcribed:
                 out = node(X[:, cx], U[:, s * self.n:(s + 1) * self.n], np.asarray(p, float).reshape(-1, 1),
                            tseg[s][None, :], A[:, cx] if self.na else np.zeros((0, self.n)))
                 V[:, s * self.n:(s + 1) * self.n] = h * np.asarray(out[0])
-                if Ws is not None:
-                    Ws[:, s * self.nsamp:(s + 1) * self.nsamp] = np.asarray(out[3]) @ self.Wt
+                for L in self.layout:
+                    if L.w_block:
+                        ns = self.N * len(L.rep.offsets)
+                        Ws[L.w_block][:, s * ns:(s + 1) * ns] = np.asarray(out[3])[L.twist] @ self.Wt[L.w_block]
             if "V" in b.names:
                 x0["V"] = V
-            if Ws is not None:
-                x0["W"] = Ws
-        full = {n: x0.get(n, b.x0[n]) for n in b.names}
+            x0.update(Ws)
+        full = {nm: x0.get(nm, b.x0[nm]) for nm in b.names}
         w0 = b.flat(full)
         lb, ub = b.flat(b.lb), b.flat(b.ub)
         fixed = lb == ub
@@ -407,23 +479,62 @@ class Transcribed:
     def _default_guess(self, tf):
         pr = self.problem
         xi, xf, xg = pr.x_initial, pr.x_final, pr.x_guess
-        att = pr.attitude_state
-        R0 = att.initial if att is not None and att.initial is not None else np.eye(3)
-        Rf = att.final if att is not None and att.final is not None else R0
-        phi = log_so3(R0.T @ Rf)
         t0 = self.t0
         ug = pr.u_guess
+        geo = []
+        for L in self.layout:
+            bd = L.body
+            R0 = bd.initial if bd.initial is not None else (bd.final if bd.final is not None else np.eye(3))
+            Rf = bd.final if bd.final is not None else R0
+            r0 = rf = None
+            if bd.is_pose:
+                r0 = bd.r_initial if bd.r_initial is not None else (bd.r_final if bd.r_final is not None
+                                                                    else np.zeros(3))
+                rf = bd.r_final if bd.r_final is not None else r0
+            geo.append((R0, np.asarray(log_so3(R0.T @ Rf), float).reshape(3), r0, rf))
 
         def fun(t):
             s = (t - t0) / (tf - t0) if tf > t0 else 0.0
             x = np.where(np.isnan(xi), np.where(np.isnan(xf), xg, xf),
                          np.where(np.isnan(xf), xi, (1 - s) * np.nan_to_num(xi) + s * np.nan_to_num(xf)))
-            return dict(x=x, u=ug, R=R0 @ exp_so3(s * phi))
+            out = dict(x=x, u=ug)
+            for L, (R0, phi, r0, rf) in zip(self.layout, geo):
+                R = R0 @ np.asarray(exp_so3(s * phi), float).reshape(3, 3)
+                out[L.body.name] = (R, None if r0 is None else (1 - s) * r0 + s * rf)
+            if len(self.layout) == 1:
+                out["R"] = out[self.layout[0].body.name][0]
+            return out
         return fun
 
     # ------------------------------------------------------------------ solution maps
     def bounds(self):
         return self.blocks.flat(self.blocks.lb), self.blocks.flat(self.blocks.ub)
+
+
+def _sx_fun(rows):
+    """A cached SX symbol of ``rows`` entries (boundary residual construction)."""
+    key = int(rows)
+    if key not in _SX_CACHE:
+        _SX_CACHE[key] = ca.SX.sym("a", key)
+    return _SX_CACHE[key]
+
+
+_SX_CACHE: dict = {}
+
+
+def _body_guess(d, body, nbodies):
+    """``(R, r)`` of ``body`` in a guess dict (keys: the body name, or ``R``/``r`` for one body)."""
+    v = d.get(body.name)
+    if v is None and nbodies == 1 and d.get("R") is not None:
+        v = (d["R"], d.get("r"))
+    if isinstance(v, (tuple, list)):
+        R, r = v
+    else:
+        R, r = v, None
+    R = np.asarray(R, float).reshape(3, 3)
+    if body.is_pose and r is None:
+        r = d.get("r") if nbodies == 1 else None
+    return R, (None if r is None else np.asarray(r, float).reshape(3))
 
 
 def _flat_bound(v, m):
@@ -435,17 +546,7 @@ def _flat_bound(v, m):
     return v
 
 
-def _continuous_quats(Rs, q0=None):
-    Q = np.asarray(matrix_to_quat(np.asarray(Rs)), float).reshape(-1, 4)
-    if q0 is not None and np.dot(Q[0], q0) < 0:
-        Q[0] = -Q[0]
-    for k in range(1, len(Q)):
-        if np.dot(Q[k], Q[k - 1]) < 0:
-            Q[k] = -Q[k]
-    return Q
-
-
-def _table_guess(d):
+def _table_guess(d, names=()):
     t = np.asarray(d["t"], float).reshape(-1)
     order = np.argsort(t, kind="stable")
     t = t[order]
@@ -455,14 +556,31 @@ def _table_guess(d):
             a = np.asarray(d[key], float)
             a = a.reshape(len(t), -1)[order]
             cols[key] = a
-    Q = None
-    if "R" in d and d["R"] is not None:
-        Q = _continuous_quats(np.asarray(d["R"], float).reshape(len(t), 3, 3)[order])
+    quats = {}
+    for key in ("R",) + tuple(names):
+        v = d.get(key)
+        if v is None:
+            continue
+        R, r = (v if isinstance(v, (tuple, list)) else (v, None))
+        Q = np.asarray(quat_sign_continuous(np.asarray(matrix_to_quat(
+            np.asarray(R, float).reshape(len(t), 3, 3)[order]), float)), float)
+        quats[key] = (Q, None if r is None else np.asarray(r, float).reshape(len(t), 3)[order])
+    if "r" in d and d["r"] is not None and "R" in quats:
+        quats["R"] = (quats["R"][0], np.asarray(d["r"], float).reshape(len(t), 3)[order])
+
+    def interp(a, tt):
+        return np.array([np.interp(tt, t, a[:, i]) for i in range(a.shape[1])])
 
     def fun(tt):
-        out = {k: np.array([np.interp(tt, t, a[:, i]) for i in range(a.shape[1])]) for k, a in cols.items()}
-        if Q is not None:
-            q = np.array([np.interp(tt, t, Q[:, i]) for i in range(4)])
-            out["R"] = np.asarray(quat_to_matrix(q / np.linalg.norm(q)), float).reshape(3, 3)
+        out = {k: interp(a, tt) for k, a in cols.items()}
+        for key, (Q, r) in quats.items():
+            q = interp(Q, tt)
+            R = np.asarray(quat_to_matrix(q / np.linalg.norm(q)), float).reshape(3, 3)
+            if key == "R":
+                out["R"] = R
+                if r is not None:
+                    out["r"] = interp(r, tt)
+            else:
+                out[key] = (R, None if r is None else interp(r, tt))
         return out
     return fun

@@ -9,12 +9,16 @@ Symbols
 -------
 * states ``x`` (stacked in declaration order), controls ``u``, parameters
   ``p``, time ``t``;
-* at most one **attitude** on SO(3): the problem sees it as a 3x3 SX symbol
-  ``R`` (material frame -> inertial frame columns, paper convention) whose
-  kinematics ``R' = R skew(omega)`` are known to the library; ``omega`` is an
-  expression of states/controls given by the user.  Each transcription picks
-  its own representation (quaternion, matrix metric, velocity based) and
-  substitutes ``R``;
+* rigid **bodies**: any number of attitudes on SO(3) (:meth:`Problem.attitude`)
+  and poses on SE(3) (:meth:`Problem.pose`).  The problem sees an attitude as
+  a 3x3 SX symbol ``R`` (material frame -> reference frame columns, paper
+  convention) with kinematics ``R' = R skew(omega) - skew(omega_F) R``, and a
+  pose as ``(R, r)`` with, in addition, ``r' = R v`` (``v`` the body-frame
+  velocity); ``omega``, ``v`` are expressions of states/controls given by the
+  user and ``omega_F`` the (constant) rate of a rotating reference frame.
+  Each transcription picks the body's representation (a scheme object of
+  :mod:`spectraltraj.interpolation.representation`) and substitutes ``R``,
+  ``r``;
 * boundary symbols: :meth:`Problem.initial` / :meth:`Problem.final` return
   symbols standing for a state at t0 / tf, usable in event constraints and
   the Mayer cost, together with :attr:`Problem.t0` and :attr:`Problem.tf`.
@@ -41,7 +45,7 @@ from typing import Optional, Sequence
 import casadi as ca
 import numpy as np
 
-__all__ = ["Problem", "Variable", "Attitude", "ProblemFunctions"]
+__all__ = ["Problem", "Variable", "Body", "Attitude", "ProblemFunctions"]
 
 
 def _as_bounds(value, n: int, default: float, name: str) -> np.ndarray:
@@ -90,21 +94,33 @@ class Variable:
 
 
 @dataclass
-class Attitude:
-    """The attitude state R in SO(3) of a rigid body.
+class Body:
+    """A rigid body: an attitude R in SO(3) or a pose (R, r) in SE(3).
 
     Attributes
     ----------
     name : str
     R : casadi.SX, shape (3, 3)
-        Symbol standing for the rotation matrix in problem expressions.
+        Symbol standing for the rotation matrix (body -> reference frame).
     omega : casadi.SX, shape (3, 1)
-        Body-frame angular velocity, an expression of states, controls,
-        parameters and time: ``R' = R skew(omega)``.
+        Body-frame angular velocity (inertial rate when ``frame_rate`` is
+        given), an expression of states, controls, parameters, time and body
+        symbols.
+    r : casadi.SX, shape (3, 1) or None
+        Position symbol (poses only), reference-frame components.
+    velocity : casadi.SX, shape (3, 1) or None
+        Body-frame velocity ``v`` with ``r' = R v`` (poses only).
+    frame_rate : ndarray, shape (3,) or None
+        Angular velocity ``omega_F`` of the reference frame in its own axes:
+        ``R' = R skew(omega) - skew(omega_F) R``.
     initial, final : ndarray, shape (3, 3) or None
         Fixed boundary attitudes (None when free).
+    r_initial, r_final : ndarray, shape (3,) or None
+        Fixed boundary positions (poses; None when free).
     R0, Rf : casadi.SX, shape (3, 3)
         Boundary symbols usable in event constraints and the Mayer cost.
+    r0, rf : casadi.SX, shape (3, 1) or None
+        Boundary position symbols (poses).
     """
 
     name: str
@@ -114,6 +130,38 @@ class Attitude:
     final: Optional[np.ndarray] = None
     R0: ca.SX = None
     Rf: ca.SX = None
+    r: Optional[ca.SX] = None
+    velocity: Optional[ca.SX] = None
+    frame_rate: Optional[np.ndarray] = None
+    r_initial: Optional[np.ndarray] = None
+    r_final: Optional[np.ndarray] = None
+    r0: Optional[ca.SX] = None
+    rf: Optional[ca.SX] = None
+
+    @property
+    def is_pose(self) -> bool:
+        """True for a pose on SE(3), False for an attitude on SO(3)."""
+        return self.r is not None
+
+    @property
+    def size(self) -> int:
+        """Entries of the body in the stacked pose vector: vec(R) (9) and r (3, poses)."""
+        return 12 if self.is_pose else 9
+
+    @property
+    def twist_size(self) -> int:
+        """Entries of the body in the stacked twist vector: omega (3) and v (3, poses)."""
+        return 6 if self.is_pose else 3
+
+    def relative_omega(self) -> ca.SX:
+        """Angular velocity relative to the reference frame, body axes: ``omega - R^T omega_F``."""
+        if self.frame_rate is None:
+            return self.omega
+        return self.omega - ca.mtimes(self.R.T, ca.DM(self.frame_rate))
+
+
+#: former name of :class:`Body` (one attitude)
+Attitude = Body
 
 
 @dataclass
@@ -122,14 +170,18 @@ class ProblemFunctions:
 
     Every pointwise function has the signature ``(x, u, p, t, R)`` with
     ``x`` (nx,1), ``u`` (nu,1), ``p`` (np,1), ``t`` scalar and ``R`` the
-    attitude flattened column-major to (9,1) (zeros(9) if no attitude).
+    stacked body poses: per body (declaration order) ``vec(R)`` column-major
+    (9) and, for a pose, ``r`` (3); zeros(9) without bodies.  Boundary
+    functions take the same stacking at t0 (``R0``) and tf (``Rf``).
 
     Attributes
     ----------
     f : casadi.Function
         ``xdot = f(x, u, p, t, R)``, (nx, 1).
     omega : casadi.Function or None
-        Body angular velocity ``omega(x, u, p, t, R)``, (3, 1).
+        Stacked body twists relative to the reference frame
+        ``omega(x, u, p, t, R)``: per body ``omega - R^T omega_F`` (3) and,
+        for a pose, ``v`` (3); None without bodies.
     lagrange : casadi.Function
         Running cost integrand, scalar.
     path : casadi.Function
@@ -175,7 +227,7 @@ class Problem:
         self._final: dict[str, np.ndarray] = {}
         self._x0_syms: dict[str, ca.SX] = {}
         self._xf_syms: dict[str, ca.SX] = {}
-        self.attitude_state: Optional[Attitude] = None
+        self._bodies: list[Body] = []
         self.t = ca.SX.sym("t")
         self.t0 = ca.SX.sym("t0")
         self.tf = ca.SX.sym("tf")
@@ -226,8 +278,33 @@ class Problem:
         """Declare a static optimisation parameter; returns its SX symbol (n, 1)."""
         return self._add(self._params, name, n, lower, upper, guess)
 
-    def attitude(self, name: str, omega, initial=None, final=None) -> ca.SX:
-        """Declare the attitude R in SO(3) with kinematics ``R' = R skew(omega)``.
+    def _check_body_name(self, name):
+        if not isinstance(name, str) or not name:
+            raise ValueError(f"`name` must be a non-empty string, got {name!r}")
+        if any(b.name == name for b in self._bodies) or \
+                any(v.name == name for v in self._states + self._controls + self._params):
+            raise ValueError(f"`name` {name!r} is already used")
+
+    @staticmethod
+    def _check_vector3(value, name):
+        value = ca.SX(value)
+        if value.shape == (1, 3):
+            value = value.T
+        if value.shape != (3, 1):
+            raise ValueError(f"Expected `{name}` to have shape (3, 1), got {value.shape}")
+        return value
+
+    @staticmethod
+    def _check_frame_rate(frame_rate):
+        if frame_rate is None:
+            return None
+        w = np.asarray(frame_rate, dtype=float).reshape(-1)
+        if w.shape != (3,) or not np.all(np.isfinite(w)):
+            raise ValueError(f"Expected `frame_rate` to be 3 finite numbers, got {frame_rate!r}")
+        return w
+
+    def attitude(self, name: str, omega, initial=None, final=None, frame_rate=None) -> ca.SX:
+        """Declare an attitude R in SO(3) with ``R' = R skew(omega) - skew(omega_F) R``.
 
         Parameters
         ----------
@@ -236,34 +313,112 @@ class Problem:
             Body-frame angular velocity as an expression of declared symbols.
         initial, final : array_like, shape (3, 3), optional
             Fixed boundary attitudes (rotation matrices).
+        frame_rate : array_like, shape (3,), optional
+            Constant angular velocity ``omega_F`` of the reference frame (e.g.
+            a Hill frame); ``omega`` is then the inertial body rate.
 
         Returns
         -------
         casadi.SX, shape (3, 3)
             The symbol R to use in dynamics, costs and constraints.
         """
-        if self.attitude_state is not None:
-            raise ValueError("only one attitude state is supported per problem")
-        omega = ca.SX(omega)
-        if omega.shape != (3, 1):
-            raise ValueError(f"Expected `omega` to have shape (3, 1), got {omega.shape}")
+        self._check_body_name(name)
+        omega = self._check_vector3(omega, "omega")
         R = ca.SX.sym(name, 3, 3)
-        self.attitude_state = Attitude(name, R, omega, R0=ca.SX.sym(name + "_0", 3, 3),
-                                       Rf=ca.SX.sym(name + "_f", 3, 3))
+        body = Body(name, R, omega, R0=ca.SX.sym(name + "_0", 3, 3), Rf=ca.SX.sym(name + "_f", 3, 3),
+                    frame_rate=self._check_frame_rate(frame_rate))
         if initial is not None:
-            self.attitude_state.initial = _check_rotation(initial, "initial")
+            body.initial = _check_rotation(initial, "initial")
         if final is not None:
-            self.attitude_state.final = _check_rotation(final, "final")
+            body.final = _check_rotation(final, "final")
+        self._bodies.append(body)
         return R
 
-    def set_attitude_boundary(self, initial=None, final=None) -> None:
-        """Fix the attitude at t0 and/or tf (rotation matrices, shape (3, 3))."""
-        if self.attitude_state is None:
+    def pose(self, name: str, omega, velocity, initial=None, final=None, frame_rate=None):
+        """Declare a rigid-body pose (R, r) on SE(3).
+
+        Kinematics ``R' = R skew(omega) - skew(omega_F) R`` and ``r' = R v``
+        (``v`` = ``velocity``, body frame; ``r`` in reference-frame
+        components).
+
+        Parameters
+        ----------
+        name : str
+        omega : casadi.SX, shape (3, 1)
+            Body-frame angular velocity (the inertial body rate when
+            ``frame_rate`` is given).
+        velocity : casadi.SX, shape (3, 1)
+            Body-frame velocity ``v = R^T r'``.
+        initial, final : tuple (R, r), optional
+            Fixed boundary pose: ``R`` (3, 3) rotation and ``r`` (3,)
+            position; either part may be None (free).
+        frame_rate : array_like, shape (3,), optional
+            Constant angular velocity of the reference frame, its own axes.
+
+        Returns
+        -------
+        R : casadi.SX, shape (3, 3)
+        r : casadi.SX, shape (3, 1)
+        """
+        self._check_body_name(name)
+        omega = self._check_vector3(omega, "omega")
+        velocity = self._check_vector3(velocity, "velocity")
+        R = ca.SX.sym(name + "_R", 3, 3)
+        r = ca.SX.sym(name + "_r", 3)
+        body = Body(name, R, omega, R0=ca.SX.sym(name + "_R0", 3, 3), Rf=ca.SX.sym(name + "_Rf", 3, 3),
+                    r=r, velocity=velocity, frame_rate=self._check_frame_rate(frame_rate),
+                    r0=ca.SX.sym(name + "_r0", 3), rf=ca.SX.sym(name + "_rf", 3))
+        self._bodies.append(body)
+        self.set_pose_boundary(name, initial=initial, final=final)
+        return R, r
+
+    def set_pose_boundary(self, name: str, initial=None, final=None) -> None:
+        """Fix the pose of body ``name`` at t0 and/or tf (tuples ``(R, r)``, parts may be None)."""
+        body = self.body(name)
+        if not body.is_pose:
+            raise ValueError(f"body {name!r} is an attitude, not a pose; use `set_attitude_boundary`")
+        for which, value in (("initial", initial), ("final", final)):
+            if value is None:
+                continue
+            if not isinstance(value, (tuple, list)) or len(value) != 2:
+                raise ValueError(f"Expected `{which}` to be a tuple (R, r), got {type(value).__name__}")
+            Rv, rv = value
+            if Rv is not None:
+                setattr(body, which, _check_rotation(Rv, which))
+            if rv is not None:
+                rv = np.asarray(rv, dtype=float).reshape(-1)
+                if rv.shape != (3,) or not np.all(np.isfinite(rv)):
+                    raise ValueError(f"Expected the `{which}` position to be 3 finite numbers, got {value[1]!r}")
+                setattr(body, "r_" + which, rv)
+
+    def set_attitude_boundary(self, initial=None, final=None, name=None) -> None:
+        """Fix an attitude at t0 and/or tf (rotation matrices, shape (3, 3)); default the first body."""
+        if not self._bodies:
             raise ValueError("no attitude declared; call `attitude()` first")
+        body = self._bodies[0] if name is None else self.body(name)
         if initial is not None:
-            self.attitude_state.initial = _check_rotation(initial, "initial")
+            body.initial = _check_rotation(initial, "initial")
         if final is not None:
-            self.attitude_state.final = _check_rotation(final, "final")
+            body.final = _check_rotation(final, "final")
+
+    @property
+    def bodies(self) -> list[Body]:
+        """The declared attitudes and poses, in declaration order."""
+        return list(self._bodies)
+
+    def body(self, name: str) -> Body:
+        """The attitude or pose called ``name``."""
+        for b in self._bodies:
+            if b.name == name:
+                return b
+        raise ValueError(f"unknown body {name!r}; valid: {[b.name for b in self._bodies]}")
+
+    @property
+    def attitude_state(self) -> Optional[Body]:
+        """The first body when it is the problem's only attitude (None otherwise)."""
+        if len(self._bodies) == 1 and not self._bodies[0].is_pose:
+            return self._bodies[0]
+        return None
 
     # ------------------------------------------------------------------ time
     def set_time(self, t0: float = 0.0, tf: Optional[float] = None, tf_bounds=(0.0, np.inf),
@@ -430,7 +585,7 @@ class Problem:
 
     def validate(self) -> None:
         """Check that every state has dynamics; raise ValueError otherwise."""
-        if not self._states and self.attitude_state is None:
+        if not self._states and not self._bodies:
             raise ValueError("the problem has no states")
         missing = [v.name for v in self._states if v.name not in self._dyn]
         if missing:
@@ -442,14 +597,20 @@ class Problem:
         x = ca.vertcat(*[v.sym for v in self._states]) if self._states else ca.SX(0, 1)
         u = ca.vertcat(*[v.sym for v in self._controls]) if self._controls else ca.SX(0, 1)
         p = ca.vertcat(*[v.sym for v in self._params]) if self._params else ca.SX(0, 1)
-        att = self.attitude_state
-        Rsym = att.R if att is not None else ca.SX.sym("R_unused", 3, 3)
-        Rv = ca.vec(Rsym)
+        bodies = self._bodies
+        if bodies:
+            Rv = ca.vertcat(*[ca.vertcat(ca.vec(b.R), b.r) if b.is_pose else ca.vec(b.R) for b in bodies])
+        else:
+            Rv = ca.vec(ca.SX.sym("R_unused", 3, 3))
         args = [x, u, p, self.t, Rv]
         names = ["x", "u", "p", "t", "R"]
         xdot = ca.vertcat(*[self._dyn[v.name] for v in self._states]) if self._states else ca.SX(0, 1)
         f = ca.Function("f", args, [xdot], names, ["xdot"])
-        omega = ca.Function("omega", args, [att.omega], names, ["omega"]) if att is not None else None
+        omega = None
+        if bodies:
+            tw = ca.vertcat(*[ca.vertcat(b.relative_omega(), b.velocity) if b.is_pose else b.relative_omega()
+                              for b in bodies])
+            omega = ca.Function("omega", args, [tw], names, ["omega"])
         L = ca.Function("L", args, [self._lagrange], names, ["L"])
         if self._path:
             g = ca.vertcat(*[e for e, _, _ in self._path])
@@ -460,9 +621,13 @@ class Problem:
         path = ca.Function("path", args, [g], names, ["g"])
         x0 = ca.vertcat(*[self._x0_syms[v.name] for v in self._states]) if self._states else ca.SX(0, 1)
         xf = ca.vertcat(*[self._xf_syms[v.name] for v in self._states]) if self._states else ca.SX(0, 1)
-        R0 = att.R0 if att is not None else ca.SX.sym("R0_unused", 3, 3)
-        Rf = att.Rf if att is not None else ca.SX.sym("Rf_unused", 3, 3)
-        bargs = [x0, xf, self.t0, self.tf, p, ca.vec(R0), ca.vec(Rf)]
+        if bodies:
+            R0 = ca.vertcat(*[ca.vertcat(ca.vec(b.R0), b.r0) if b.is_pose else ca.vec(b.R0) for b in bodies])
+            Rf = ca.vertcat(*[ca.vertcat(ca.vec(b.Rf), b.rf) if b.is_pose else ca.vec(b.Rf) for b in bodies])
+        else:
+            R0 = ca.vec(ca.SX.sym("R0_unused", 3, 3))
+            Rf = ca.vec(ca.SX.sym("Rf_unused", 3, 3))
+        bargs = [x0, xf, self.t0, self.tf, p, R0, Rf]
         bnames = ["x0", "xf", "t0", "tf", "p", "R0", "Rf"]
         if self._events:
             e = ca.vertcat(*[e for e, _, _ in self._events])
@@ -476,7 +641,7 @@ class Problem:
 
     def __repr__(self) -> str:
         return (f"Problem({self.name!r}, nx={self.nx}, nu={self.nu}, np={self.np}, "
-                f"attitude={'yes' if self.attitude_state is not None else 'no'}, "
+                f"bodies={[b.name for b in self._bodies]}, "
                 f"tf={'free' if self.free_final_time else self.tf_value})")
 
 

@@ -4,8 +4,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from spectraltraj.kinematics import log_so3, matrix_to_quat, quat_conj, quat_mul, quat_to_matrix
-from spectraltraj.interpolation.symbolic import velocity_sample_points, velocity_step
+from spectraltraj.kinematics import log_so3, matrix_to_quat, quat_mul, quat_to_matrix
 
 __all__ = ["Solution"]
 
@@ -50,7 +49,13 @@ class Solution:
     p : ndarray, shape (np,)
     tf : float
     R : ndarray, shape (n, 3, 3) or None
-        Node attitudes (None without an attitude state).
+        Node attitudes of the problem's only body (None without bodies or
+        with several: see ``poses``).
+    r : ndarray, shape (n, 3) or None
+        Node positions of the only body when it is a pose.
+    poses : dict
+        Per body name: ``dict(R=(n, 3, 3), r=(n, 3) or None, twist=(n, 3 or 6),
+        costate=(n, 3 or 6) or None)``.
     knots : ndarray, shape (S + 1,)
         Segment boundaries as fractions of the horizon; ``knot_times`` in time.
     success : bool
@@ -66,14 +71,15 @@ class Solution:
     costates : ndarray, shape (n, nx)
         Costate estimates ``lambda_j = nu_j / w_j`` from the multipliers of the
         dynamics constraints (covector mapping), for ``H = L + lambda^T f``.
-    attitude_costate : ndarray, shape (n, 3) or None
-        Body-frame attitude costate ``pi`` with ``H`` containing ``pi^T omega``
-        (quaternion: ``pi = 1/2 vect(q^c (x) lambda_q)``; matrix: multipliers
-        of eq. 42 over the weights; None for the velocity scheme).
+    attitude_costate : ndarray, shape (n, 3 or 6) or None
+        Body-frame costate ``pi`` of the only body, with ``H`` containing
+        ``pi^T omega`` (poses: ``pi_omega^T omega + pi_v^T v``); quaternion:
+        ``pi = 1/2 vect(q^c (x) lambda_q)``; grid schemes: multipliers of the
+        grid-velocity equations over the weights; None for the velocity
+        scheme (its multipliers live on intervals).
     hamiltonian : ndarray, shape (n,) or None
-        ``H = L + lambda^T f (+ pi^T omega)`` at the nodes (None for the
-        velocity attitude scheme, whose attitude multipliers live on
-        intervals).
+        ``H = L + lambda^T f (+ pi^T omega)`` at the nodes (None with a
+        velocity-based body).
     nlp_stats : dict
         ``n_var, n_con, jac_nnz, hess_nnz``.
     """
@@ -110,28 +116,27 @@ class Solution:
         U = blocks.get("U", np.zeros((0, S * n)))
         A = blocks.get("A", np.zeros((0, tp.nun)))
         self._Xs = np.stack([X[:, s * N:s * N + n].T for s in range(S)])          # (S, n, nxs)
-        self._Us = np.stack([U[:, s * n:(s + 1) * n].T for s in range(S)])        # (S, n, nus)
+        self._Us = np.stack([U[:, s * n:(s + 1) * n].T for s in range(S)])        # (S, n, nu)
         self._As = np.stack([A[:, s * N:s * N + n].T for s in range(S)])          # (S, n, na)
         self.t = self._seg_t.reshape(-1)
         self.x = self._Xs[:, :, :nx].reshape(S * n, nx)
         self.u = self._Us[:, :, :nu].reshape(S * n, nu)
-        att = tp.att
-        self.quaternion_norm_error = None
-        if att == "quaternion":
-            self._Qs = self._Xs[:, :, nx:]
-        elif att in ("velocity", "quaternion-metric"):
-            self._Qs = self._As
-        else:
-            self._Qs = None
-        if att in ("quaternion", "velocity", "quaternion-metric"):
-            Q = self._Qs.reshape(-1, 4)
-            self.quaternion_norm_error = float(np.max(np.abs(np.linalg.norm(Q, axis=1) - 1.0)))
-            Q = Q / np.linalg.norm(Q, axis=1, keepdims=True)
-            self.R = np.asarray(quat_to_matrix(Q), float).reshape(-1, 3, 3)
-        elif att == "matrix":
-            self.R = self._As.reshape(-1, 9).reshape(-1, 3, 3, order="F")
-        else:
-            self.R = None
+        # per body node data (S, n, rows) and decoded poses
+        self._body_data = []
+        self.poses = {}
+        qerr = []
+        for L in tp.layout:
+            src = self._Xs[:, :, L.x_rows] if L.x_rows is not None else self._As[:, :, L.a_rows]
+            self._body_data.append(src)
+            Rb, rb = L.rep.decode(src.reshape(S * n, -1))
+            self.poses[L.body.name] = dict(R=Rb, r=rb)
+            if L.rep.storage == "quaternion":
+                qerr.append(L.rep.norm_error(src.reshape(S * n, -1)))
+        #: largest | |q| - 1 | over the quaternion-stored bodies (None if none)
+        self.quaternion_norm_error = float(max(qerr)) if qerr else None
+        single = tp.layout[0].body.name if len(tp.layout) == 1 else None
+        self.R = self.poses[single]["R"] if single else None
+        self.r = self.poses[single]["r"] if single else None
         self._node_eval()
         self._verify_cache = {}
         self._nlp_stats = None
@@ -147,27 +152,31 @@ class Solution:
                        self._As[s].T if tp.na else np.zeros((0, n)))
             F.append(np.asarray(out[0]).T)
             L.append(np.asarray(out[1]).reshape(-1))
-            Om.append(np.asarray(out[3]).T)
+            Om.append(np.asarray(out[3]).T.reshape(n, -1))
         F, L, Om = np.stack(F), np.stack(L), np.stack(Om)
         lam = np.stack([tp.constraint_block(self._lam_g, ("dyn", s)).T / tp.w[:, None] for s in range(S)])
         self.costates = lam[:, :, :nx].reshape(S * n, nx)
         self._lam_full = lam
-        pi = None
-        if tp.att == "quaternion":
-            lq = lam[:, :, nx:].reshape(-1, 4)
-            q = self._Qs.reshape(-1, 4)
-            pi = 0.5 * np.asarray(quat_mul(quat_conj(q), lq), float)[:, 1:]
-        elif tp.att in ("matrix", "quaternion-metric"):
-            pi = np.concatenate([tp.constraint_block(self._lam_g, ("kin", s)).T / tp.w[:, None] for s in range(S)])
-        self.attitude_costate = pi
-        if tp.att == "velocity":
-            self.hamiltonian = None
-        else:
-            H = L + np.einsum("sni,sni->sn", lam, F)
-            if tp.att in ("matrix", "quaternion-metric"):
-                H = H + np.einsum("ni,ni->n", pi, Om.reshape(-1, 3)).reshape(S, n)
-            self.hamiltonian = H.reshape(-1)
-        self.omega = Om.reshape(-1, 3) if tp.att is not None else None
+        H = L + np.einsum("sni,sni->sn", lam, F)
+        has_H = True
+        for i, Lb in enumerate(tp.layout):
+            tw = Om[:, :, Lb.twist].reshape(S * n, -1)
+            rep = Lb.rep
+            if rep.kind == "state":
+                pi = rep.body_costate(self._body_data[i].reshape(S * n, -1),
+                                      lam=lam[:, :, Lb.x_rows].reshape(S * n, -1))
+            elif rep.kind == "grid":
+                pi = np.concatenate([tp.constraint_block(self._lam_g, ("kin", i, s)).T / tp.w[:, None]
+                                     for s in range(S)])
+                H = H + np.einsum("ni,ni->n", pi, tw).reshape(S, n)
+            else:
+                pi = None
+                has_H = False
+            self.poses[Lb.body.name].update(twist=tw, costate=pi)
+        single = tp.layout[0].body.name if len(tp.layout) == 1 else None
+        self.attitude_costate = self.poses[single]["costate"] if single else None
+        self.hamiltonian = H.reshape(-1) if has_H else None
+        self.omega = self.poses[single]["twist"] if single else None
 
     # ------------------------------------------------------------------ dense output
     def _locate(self, t):
@@ -186,13 +195,15 @@ class Solution:
         Returns
         -------
         dict
-            ``x`` (m, nx), ``u`` (m, nu), ``R`` (m, 3, 3) or None (leading
-            axis dropped for a scalar ``t``).  States and controls use the
-            segment's polynomial interpolant, the attitude the matching scheme
-            (quaternion: normalised polynomial quaternion, i.e. the
-            quaternion-metric interpolant; matrix: matrix-metric interpolant;
-            velocity: RK integration of the interpolated angular velocity from
-            the preceding node).
+            ``x`` (m, nx), ``u`` (m, nu); per body name a tuple ``(R (m, 3, 3),
+            r (m, 3) or None)``; for a single body also ``R`` (and ``r`` for a
+            pose); leading axis dropped for a scalar ``t``.  States and
+            controls use the segment's polynomial interpolant, every body its
+            representation's own interpolant
+            (:meth:`~spectraltraj.interpolation.representation.Representation.dense`:
+            quaternion states -- normalised polynomial (dual) quaternion;
+            matrix -- polar projection; vector/geodesic -- Newton on the
+            metric; velocity -- the scheme's integrator from the preceding node).
         """
         scalar = np.ndim(t) == 0
         t = np.atleast_1d(np.asarray(t, float))
@@ -200,47 +211,29 @@ class Solution:
         s_idx, sig = self._locate(t)
         x = np.zeros((t.size, tp.nx))
         u = np.zeros((t.size, tp.nu))
-        R = np.zeros((t.size, 3, 3)) if tp.att else None
+        poses = {L.body.name: (np.zeros((t.size, 3, 3)), np.zeros((t.size, 3)) if L.body.is_pose else None)
+                 for L in tp.layout}
         for s in np.unique(s_idx):
             m = s_idx == s
             Im = tp.basis.interpolation_matrix(sig[m])
             x[m] = Im @ self._Xs[s][:, :tp.nx]
             u[m] = Im @ self._Us[s][:, :tp.nu]
-            if tp.att is not None:
-                R[m] = self._attitude(s, sig[m], Im)
-        out = dict(x=x, u=u, R=R)
+            h = self.knot_times[s + 1] - self.knot_times[s]
+            for i, L in enumerate(tp.layout):
+                tw = self.poses[L.body.name]["twist"].reshape(tp.S, tp.n, -1)[s]
+                Rm, rm = L.rep.dense(tp.basis, self._body_data[i][s], tw, sig[m], h)
+                poses[L.body.name][0][m] = Rm
+                if rm is not None:
+                    poses[L.body.name][1][m] = rm
+        out = dict(x=x, u=u, R=None)
+        out.update(poses)
+        if len(tp.layout) == 1:
+            out["R"], r = poses[tp.layout[0].body.name]
+            if r is not None:
+                out["r"] = r
         if scalar:
-            out = {k: (v[0] if v is not None else None) for k, v in out.items()}
-        return out
-
-    def _attitude(self, s, sig, Im):
-        tp = self._tp
-        if tp.att in ("quaternion", "quaternion-metric"):
-            q = Im @ self._Qs[s]
-            q /= np.linalg.norm(q, axis=1, keepdims=True)
-            return np.asarray(quat_to_matrix(q), float).reshape(-1, 3, 3)
-        if tp.att == "matrix":
-            from spectraltraj.interpolation import interpolate
-            Rn = self._As[s].reshape(-1, 3, 3, order="F")
-            return np.asarray(interpolate(tp.basis, Rn, scheme="matrix")(sig), float).reshape(-1, 3, 3)
-        # velocity: integrate from the node at or before sigma with the scheme's RK steps
-        nodes = tp.sigma
-        M = tp.tr.velocity_steps
-        step = velocity_step(M)
-        h = self.knot_times[s + 1] - self.knot_times[s]
-        Om = self.omega.reshape(tp.S, tp.n, 3)[s]
-        out = np.zeros((len(sig), 3, 3))
-        Rn = np.asarray(quat_to_matrix(self._Qs[s]), float).reshape(-1, 3, 3)
-        from spectraltraj.kinematics import param_to_matrix
-        for i, si in enumerate(sig):
-            k = min(int(np.searchsorted(nodes, si, side="right") - 1), tp.N)
-            if nodes[k] == si:
-                out[i] = Rn[k]
-                continue
-            pts = velocity_sample_points(nodes[k], si, M)
-            W = tp.basis.interpolation_matrix(pts) @ Om
-            p = np.asarray(step(W.T, h * (si - nodes[k])), float).reshape(3)
-            out[i] = Rn[k] @ np.asarray(param_to_matrix(p, "tangent", 2), float).reshape(3, 3)
+            out = {k: (tuple(None if p is None else p[0] for p in v) if isinstance(v, tuple)
+                       else (v[0] if v is not None else None)) for k, v in out.items()}
         return out
 
     def switching_times(self, component=None, min_gap=None, rel_gap=1e-3, atol=1e-9,
@@ -329,25 +322,28 @@ class Solution:
 
     # ------------------------------------------------------------------ verification
     def verify(self, rtol: float = 1e-10, clip_controls: bool = False) -> dict:
-        """Re-integrate the dynamics with the interpolated control.
+        """Re-integrate the dynamics and every body's kinematics with the interpolated control.
 
-        Integrates ``x' = f(x, u(t), p, t, R)`` (and ``q' = 1/2 q (x) (0, omega)``
-        for the attitude) from the solution's initial state with scipy's
-        ``solve_ivp`` (DOP853, ``rtol``, ``atol = rtol``), segment by segment
-        (controls may jump at knots), with ``u(t)`` the dense control output
-        (clipped to the control bounds when ``clip_controls``; by default not,
-        since the collocated solution satisfies the dynamics with the
-        unclipped interpolant, which may overshoot the bounds between nodes).
+        Integrates ``x' = f(x, u(t), p, t, poses)`` together with, per body,
+        ``q' = 1/2 q (x) (0, omega)`` (and ``r' = R v`` for a pose) -- the
+        baseline kinematics, independent of the representation -- from the
+        solution's initial state with scipy's ``solve_ivp`` (DOP853,
+        ``rtol``, ``atol = rtol``), segment by segment (controls may jump at
+        knots), with ``u(t)`` the dense control output (clipped to the
+        control bounds when ``clip_controls``; by default not, since the
+        collocated solution satisfies the dynamics with the unclipped
+        interpolant, which may overshoot the bounds between nodes).
 
         Returns
         -------
         dict
             ``max_defect`` (largest |x_int - x| over nodes and states),
-            ``max_attitude_defect_deg`` (largest node attitude difference),
-            ``final_attitude_error_deg`` (re-integrated final attitude against
-            the prescribed final attitude, or the solution's if free),
-            ``final_state_error`` (against the prescribed final state entries),
-            ``success`` (integrator).
+            ``max_attitude_defect_deg`` (largest node attitude difference over
+            the bodies), ``max_position_defect`` (poses), ``final_attitude_error_deg``
+            (re-integrated final attitudes against the prescribed ones, or the
+            solution's if free; largest over bodies), ``final_position_error``
+            (poses, likewise), ``final_state_error`` (against the prescribed
+            final state entries), ``success`` (integrator).
         """
         key = (float(rtol), bool(clip_controls))
         if key in self._verify_cache:
@@ -355,26 +351,42 @@ class Solution:
         from scipy.integrate import solve_ivp
         tp, pr = self._tp, self.problem
         nx = tp.nx
-        has_att = tp.att is not None
-        z = ca.SX.sym("z", nx + (4 if has_att else 0))
+        layout = tp.layout
+        sizes = [4 + (3 if L.body.is_pose else 0) for L in layout]
+        nz = nx + sum(sizes)
+        z = ca.SX.sym("z", nz)
         u = ca.SX.sym("u", tp.nu)
         p = ca.SX.sym("p", tp.npar)
         t = ca.SX.sym("t")
-        if has_att:
-            q = z[nx:] / ca.norm_2(z[nx:])
+        poses, off, parts = [], nx, []
+        for L, m in zip(layout, sizes):
+            q = z[off:off + 4] / ca.norm_2(z[off:off + 4])
             Rv = ca.vec(quat_to_matrix(q))
-        else:
-            Rv = ca.SX.zeros(9, 1)
-        f = tp.pf.f(z[:nx], u, p, t, Rv)
-        if has_att:
-            om = tp.pf.omega(z[:nx], u, p, t, Rv)
-            f = ca.vertcat(f, 0.5 * quat_mul(z[nx:], ca.vertcat(0, om)))
-        rhs = ca.Function("rhs", [t, z, u, p], [f])
+            poses.append(ca.vertcat(Rv, z[off + 4:off + 7]) if L.body.is_pose else Rv)
+            off += m
+        Pv = ca.vertcat(*poses) if poses else ca.SX.zeros(9, 1)
+        f = [tp.pf.f(z[:nx], u, p, t, Pv)]
+        if layout:
+            tw = tp.pf.omega(z[:nx], u, p, t, Pv)
+            off = nx
+            for L, m in zip(layout, sizes):
+                qz = z[off:off + 4]
+                om = tw[L.twist][0:3]
+                f.append(0.5 * quat_mul(qz, ca.vertcat(0, om)))
+                if L.body.is_pose:
+                    q = qz / ca.norm_2(qz)
+                    f.append(ca.mtimes(quat_to_matrix(q), tw[L.twist][3:6]))
+                off += m
+        rhs = ca.Function("rhs", [t, z, u, p], [ca.vertcat(*f)])
         lo, hi = pr.u_lower, pr.u_upper
-        z0 = self.x[0].copy()
-        if has_att:
-            z0 = np.concatenate([z0, np.asarray(matrix_to_quat(self.R[0]), float).reshape(4)])
-        defects, att_def, ok = [0.0], [0.0], True
+        z0 = [self.x[0].copy()]
+        for L in layout:
+            P = self.poses[L.body.name]
+            z0.append(np.asarray(matrix_to_quat(P["R"][0]), float).reshape(4))
+            if L.body.is_pose:
+                z0.append(P["r"][0])
+        z0 = np.concatenate(z0) if z0 else np.zeros(0)
+        defects, att_def, pos_def, ok = [0.0], [0.0], [0.0], True
         zs = z0
         for s in range(tp.S):
             ta, tb = self.knot_times[s], self.knot_times[s + 1]
@@ -393,22 +405,37 @@ class Solution:
                 break
             Y = sol.y.T
             defects.append(np.max(np.abs(Y[:, :nx] - self._Xs[s][:, :nx])) if nx else 0.0)
-            if has_att:
-                Q = Y[:, nx:] / np.linalg.norm(Y[:, nx:], axis=1, keepdims=True)
+            off = nx
+            for L, m in zip(layout, sizes):
+                Q = Y[:, off:off + 4] / np.linalg.norm(Y[:, off:off + 4], axis=1, keepdims=True)
                 Ri = np.asarray(quat_to_matrix(Q), float).reshape(-1, 3, 3)
-                att_def.append(np.max(_angle_deg(Ri, self.R.reshape(tp.S, tp.n, 3, 3)[s])))
+                P = self.poses[L.body.name]
+                att_def.append(np.max(_angle_deg(Ri, P["R"].reshape(tp.S, tp.n, 3, 3)[s])))
+                if L.body.is_pose:
+                    pos_def.append(np.max(np.abs(Y[:, off + 4:off + 7] - P["r"].reshape(tp.S, tp.n, 3)[s])))
+                off += m
             zs = Y[-1]
+        has_att = bool(layout)
+        has_pose = any(L.body.is_pose for L in layout)
         out = dict(success=bool(ok), max_defect=float(np.max(defects)),
-                   max_attitude_defect_deg=float(np.max(att_def)) if has_att else None)
+                   max_attitude_defect_deg=float(np.max(att_def)) if has_att else None,
+                   max_position_defect=float(np.max(pos_def)) if has_pose else None)
         xf = pr.x_final
         m = ~np.isnan(xf)
         out["final_state_error"] = float(np.max(np.abs(zs[:nx][m] - xf[m]))) if m.any() else 0.0
-        if has_att:
-            Rf_target = pr.attitude_state.final if pr.attitude_state.final is not None else self.R[-1]
-            Rint = np.asarray(quat_to_matrix(zs[nx:] / np.linalg.norm(zs[nx:])), float).reshape(3, 3)
-            out["final_attitude_error_deg"] = float(_angle_deg(Rint, Rf_target))
-        else:
-            out["final_attitude_error_deg"] = None
+        fa, fp = [], []
+        off = nx
+        for L, mm in zip(layout, sizes):
+            bd, P = L.body, self.poses[L.body.name]
+            Rf_target = bd.final if bd.final is not None else P["R"][-1]
+            Rint = np.asarray(quat_to_matrix(zs[off:off + 4] / np.linalg.norm(zs[off:off + 4])), float).reshape(3, 3)
+            fa.append(float(_angle_deg(Rint, Rf_target)))
+            if bd.is_pose:
+                rt = bd.r_final if bd.r_final is not None else P["r"][-1]
+                fp.append(float(np.max(np.abs(zs[off + 4:off + 7] - rt))))
+            off += mm
+        out["final_attitude_error_deg"] = max(fa) if fa else None
+        out["final_position_error"] = max(fp) if fp else None
         if not ok:
             out["max_defect"] = float("inf")
         self._verify_cache[key] = out
@@ -462,7 +489,8 @@ class Solution:
             v = self.verify()
             d.update(max_defect=v["max_defect"], final_attitude_error_deg=v["final_attitude_error_deg"],
                      max_attitude_defect_deg=v["max_attitude_defect_deg"],
-                     final_state_error=v["final_state_error"])
+                     final_state_error=v["final_state_error"],
+                     final_position_error=v["final_position_error"])
         else:
             d.update(max_defect=None, final_attitude_error_deg=None)
         d.update(self.nlp_stats)

@@ -92,7 +92,7 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         # SX expansion of the dense D / B products costs S n^2 nx nodes
         # (measured: Birkhoff 40 x 25 nodes expanded build 7.8 s + solve 5.8 s, MX 1.3 s + 6.2 s;
         #  Lagrange N = 100 expanded build 15 s)
-        expand = tp.S * tp.n <= 400 and tp.S * tp.n ** 2 * tp.nxs <= 4e4 and tp.att != "velocity"
+        expand = tp.S * tp.n <= 400 and tp.S * tp.n ** 2 * tp.nxs <= 4e4 and not tp.has_link
     nlp = {"x": tp.wsym, "f": tp.J, "g": tp.gsym}
     solver = ca.nlpsol("solver", "ipopt", nlp, {"ipopt": opts, "print_time": bool(verbose),
                                                 "expand": bool(expand), "error_on_fail": False})

@@ -41,12 +41,17 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["LagrangePS", "BirkhoffPS", "GRIDS", "ATTITUDES"]
+from spectraltraj.interpolation.representation import (ATTITUDE_SCHEMES, MOTION_SCHEMES, Representation,
+                                                       VelocityBased, make_representation)
+
+__all__ = ["LagrangePS", "BirkhoffPS", "GRIDS", "ATTITUDES", "MOTIONS"]
 
 #: valid grid names
 GRIDS = ("cgl", "lgl")
-#: valid attitude representations
-ATTITUDES = ("quaternion", "matrix", "velocity", "quaternion-metric")
+#: valid attitude representations (SO(3) bodies); ``"vector:FAMILY:M"`` selects a vector metric
+ATTITUDES = ATTITUDE_SCHEMES
+#: valid motion representations (SE(3) bodies, :meth:`Problem.pose`)
+MOTIONS = MOTION_SCHEMES
 #: smallest polynomial degree per segment
 MIN_NODES = 2
 
@@ -55,8 +60,8 @@ class _PseudoSpectral:
     kind = "abstract"
 
     def __init__(self, grid: str = "cgl", nodes: int = 16, segments: int = 1, free_knots: bool = False,
-                 attitude: str = "quaternion", min_segment: float | None = None, velocity_steps: int = 4,
-                 knots=None):
+                 attitude="quaternion", min_segment: float | None = None, velocity_steps: int = 4,
+                 knots=None, motion="quaternion+position", velocity_integrator: str = "rk4"):
         if not isinstance(grid, str) or grid.lower() not in GRIDS:
             raise ValueError(f"unknown `grid` {grid!r}; valid: {', '.join(GRIDS)}")
         self.grid = grid.lower()
@@ -71,9 +76,10 @@ class _PseudoSpectral:
         self.free_knots = bool(free_knots)
         if self.free_knots and self.segments < 2:
             raise ValueError("`free_knots` needs `segments` >= 2 (interior knots are the free variables)")
-        if not isinstance(attitude, str) or attitude.lower() not in ATTITUDES:
-            raise ValueError(f"unknown `attitude` {attitude!r}; valid: {', '.join(ATTITUDES)}")
-        self.attitude = attitude.lower()
+        self._attitude_rep = self._check_rep(attitude, False)
+        self._motion_rep = self._check_rep(motion, True)
+        self.attitude = self._attitude_rep.describe() if isinstance(attitude, Representation) else attitude.lower()
+        self.motion = self._motion_rep.describe() if isinstance(motion, Representation) else motion.lower()
         if min_segment is None:
             min_segment = 1e-3 / self.segments
         min_segment = float(min_segment)
@@ -85,6 +91,19 @@ class _PseudoSpectral:
                 or velocity_steps < 1:
             raise ValueError(f"Expected `velocity_steps` to be an integer >= 1, got {velocity_steps!r}")
         self.velocity_steps = int(velocity_steps)
+        if velocity_integrator not in ("rk4", "gauss"):
+            raise ValueError(f"unknown `velocity_integrator` {velocity_integrator!r}; valid: rk4, gauss")
+        self.velocity_integrator = velocity_integrator
+        # the velocity scheme's options act on named (string) representations
+        for motion_flag in (False, True):
+            rep = self._motion_rep if motion_flag else self._attitude_rep
+            src = motion if motion_flag else attitude
+            if isinstance(rep, VelocityBased) and not isinstance(src, Representation):
+                rep = VelocityBased(motion_flag, integrator=velocity_integrator, steps=self.velocity_steps)
+                if motion_flag:
+                    self._motion_rep = rep
+                else:
+                    self._attitude_rep = rep
         self.knots_given = knots is not None
         if knots is None:
             self.knots = np.linspace(0.0, 1.0, self.segments + 1)[1:-1]
@@ -99,6 +118,25 @@ class _PseudoSpectral:
                                  f"{self.min_segment:g}, got {k.tolist()}")
             self.knots = k
 
+    @staticmethod
+    def _check_rep(value, motion):
+        what = "motion" if motion else "attitude"
+        if isinstance(value, Representation):
+            if value.motion != motion:
+                raise ValueError(f"`{what}`: {value!r} is for {'SE(3)' if value.motion else 'SO(3)'} bodies")
+            return value
+        if not isinstance(value, str):
+            raise ValueError(f"unknown `{what}` {value!r}; valid: "
+                             f"{', '.join(MOTION_SCHEMES if motion else ATTITUDE_SCHEMES)}")
+        try:
+            return make_representation(value.lower(), motion)
+        except ValueError as exc:
+            raise ValueError(str(exc)) from None
+
+    def representation(self, body) -> Representation:
+        """The representation object used for ``body`` (attitude or pose)."""
+        return self._motion_rep if body.is_pose else self._attitude_rep
+
     def basis(self):
         """The segment basis on the native interval (0, 1)."""
         from spectraltraj.basis import make_basis
@@ -111,7 +149,7 @@ class _PseudoSpectral:
     def describe(self) -> dict:
         """JSON-able description (used by :meth:`Solution.to_dict`)."""
         return dict(transcription=self.kind, grid=self.grid, nodes=self.nodes, segments=self.segments,
-                    free_knots=self.free_knots, attitude=self.attitude)
+                    free_knots=self.free_knots, attitude=self.attitude, motion=self.motion)
 
     def __repr__(self) -> str:
         extra = ", free_knots=True" if self.free_knots else ""
@@ -134,13 +172,25 @@ class LagrangePS(_PseudoSpectral):
     free_knots : bool
         Interior segment boundaries become decision variables (ordered, with a
         minimum length ``min_segment`` as a fraction of the horizon).
-    attitude : {"quaternion", "matrix", "velocity", "quaternion-metric"}
-        Representation of the problem's attitude state (ignored without one).
+    attitude : str or Representation
+        Representation of the problem's attitudes (SO(3) bodies): one of
+        :data:`ATTITUDES` ("quaternion", "matrix", "quaternion-metric",
+        "vector[:FAMILY:M]", "geodesic", "velocity") or a
+        :class:`~spectraltraj.interpolation.representation.Representation`.
+    motion : str or Representation
+        Representation of the problem's poses (SE(3) bodies): one of
+        :data:`MOTIONS` ("quaternion+position" -- rotation plus displacement,
+        the baseline --, "dualquat", "matrix" -- motion tensors --,
+        "quaternion-metric", "vector[:FAMILY:M]", "geodesic", "velocity" --
+        screw velocity-based).
     min_segment : float, optional
         Minimum segment length as a fraction of the horizon (free knots);
         default ``1e-3 / segments``.
     velocity_steps : int
-        RK4 steps per interval for ``attitude="velocity"``.
+        Integrator steps per interval for the velocity-based scheme.
+    velocity_integrator : {"rk4", "gauss"}
+        Integrator of the velocity-based scheme (classical RK4, or 2-stage
+        Gauss-Legendre with unrolled fixed-point sweeps).
     knots : array_like, shape (segments - 1,), optional
         Interior segment boundaries as fractions of the horizon (fixed knots,
         or the initial guess of free knots); default uniform.
