@@ -344,11 +344,14 @@ class Problem:
         Parameters
         ----------
         name : str
-        omega : casadi.SX, shape (3, 1)
+        omega : casadi.SX, shape (3, 1), or callable
             Body-frame angular velocity (the inertial body rate when
-            ``frame_rate`` is given).
-        velocity : casadi.SX, shape (3, 1)
-            Body-frame velocity ``v = R^T r'``.
+            ``frame_rate`` is given).  A callable ``(R, r) -> expression``
+            receives the pose symbols (e.g. ``lambda R, r: R.T @ w_ref``).
+        velocity : casadi.SX, shape (3, 1), or callable
+            Body-frame velocity ``v = R^T r'``; a callable ``(R, r) ->
+            expression`` receives the pose symbols (e.g. ``lambda R, r:
+            R.T @ v`` for a reference-frame velocity state ``v``).
         initial, final : tuple (R, r), optional
             Fixed boundary pose: ``R`` (3, 3) rotation and ``r`` (3,)
             position; either part may be None (free).
@@ -361,10 +364,10 @@ class Problem:
         r : casadi.SX, shape (3, 1)
         """
         self._check_body_name(name)
-        omega = self._check_vector3(omega, "omega")
-        velocity = self._check_vector3(velocity, "velocity")
         R = ca.SX.sym(name + "_R", 3, 3)
         r = ca.SX.sym(name + "_r", 3)
+        omega = self._check_vector3(omega(R, r) if callable(omega) else omega, "omega")
+        velocity = self._check_vector3(velocity(R, r) if callable(velocity) else velocity, "velocity")
         body = Body(name, R, omega, R0=ca.SX.sym(name + "_R0", 3, 3), Rf=ca.SX.sym(name + "_Rf", 3, 3),
                     r=r, velocity=velocity, frame_rate=self._check_frame_rate(frame_rate),
                     r0=ca.SX.sym(name + "_r0", 3), rf=ca.SX.sym(name + "_rf", 3))

@@ -1,0 +1,390 @@
+"""Six-degree-of-freedom rigid-body problems on SE(3), each exactly as specified.
+
+Conventions: ``R`` maps body to reference-frame components, ``omega`` is the
+inertial body rate in body axes, Euler's equations ``J omega' = tau - omega x J
+omega``, quaternions scalar first.  Every builder returns a :class:`MotionCase`:
+the grid-free :class:`spectraltraj.ocp.Problem` plus typed data (reference
+values, length scale, path-constraint geometry) used by tests, the CLI and the
+benchmark.
+
+Problems
+--------
+``decoupled``
+    m = 1, J = I, force in the reference frame ``|F_i| <= 1``, body torque
+    ``|tau_i| <= 1``; rest to rest from ``r = 0, R = I`` to ``r = (d, 0, 0)``,
+    ``R`` = 180 deg about z; minimum time.  Known answer
+    ``max(2 sqrt(d), 3.2430832775)`` (translation and rotation decouple; the second
+    is the Bilimoria-Wie optimum).
+``body-thrust``
+    m = 1, J = I, force in **body** axes ``|f_i| <= 1``, ``|tau_i| <= 1``,
+    ``r' = v``, ``v' = R f / m``; rest to rest from ``r = 0`` to ``r = (10, 0, 0)``,
+    ``R = I`` at both ends; minimum time (the body turns to thrust along a
+    diagonal).
+``docking`` / ``docking-min-time``
+    Clohessy-Wiltshire relative motion in the Hill frame (x radial, y along
+    track, z orbit normal), ``n = 0.0011 rad/s``, attitude relative to the
+    rotating Hill frame (``frame_rate = (0, 0, n)``), m = 500 kg,
+    J = diag(50, 60, 70) kg m^2, ``|f_i| <= 2 N`` (body), ``|tau_i| <= 0.2 N m``;
+    from ``r = (10, -100, 5) m`` at rest, body x along +y, to ``r = (0, -2, 0)``,
+    ``v = (0, 0.05, 0) m/s``, same attitude, at rest relative to the Hill frame;
+    approach cone ``-y >= cos 30 deg |r|`` and line of sight
+    ``(R e_x) . (-r/|r|) >= cos 20 deg`` at all times.  ``docking``: fixed
+    ``tf`` (default 400 s), minimise ``int f'f + tau'tau dt``;
+    ``docking-min-time``: minimise ``tf``.
+``helix-tracking``
+    Follow the paper's §7.1 helix motion (position and Frenet frame) in least
+    squares, ``int |r - r_e|^2 + |R - R_e|_F^2 dt`` over ``[0, 3 pi]``, with the
+    body twist ``(omega, v)`` as states and bounded body accelerations as
+    controls, starting on the exact motion: a smooth problem whose exact
+    solution is the helix itself (cost 0), so the spectral convergence of each
+    SE(3) scheme can be measured against it.
+
+Examples
+--------
+>>> from problems.motion import build
+>>> case = build("decoupled", distance=4.0)
+>>> case.reference_tf
+4.0
+>>> [b.name for b in case.problem.bodies]
+['body']
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable, Optional
+
+import casadi as ca
+import numpy as np
+
+from spectraltraj.ocp import Problem
+
+__all__ = ["MotionCase", "PROBLEMS", "PARAMETERS", "build", "decoupled", "body_thrust", "docking",
+           "docking_min_time", "helix_tracking", "BILIMORIA_WIE_TF_STAR", "cone_margin_deg",
+           "los_margin_deg", "rot_z"]
+
+#: Bilimoria-Wie time-optimal 180 deg rest-to-rest slew, J = I, |u_i| <= 1 (switch-time shooting on
+#: its 5-switch bang-bang structure, residual 5e-16)
+BILIMORIA_WIE_TF_STAR = 3.2430832775
+
+
+def rot_z(angle: float) -> np.ndarray:
+    """Rotation by ``angle`` [rad] about z, (3, 3)."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+@dataclass
+class MotionCase:
+    """A 6-DOF problem and the data needed to check its solutions.
+
+    Attributes
+    ----------
+    name : str
+    problem : spectraltraj.ocp.Problem
+    body : str
+        Name of the pose in the problem.
+    params : dict
+        The parameter values the case was built with.
+    length_scale : float
+        Length used to make position errors relative [m].
+    reference_tf : float or None
+        Known minimum time (``decoupled``).
+    cone_half_angle_deg, los_half_angle_deg : float or None
+        Approach-cone and line-of-sight half angles (docking problems).
+    guess : callable or None
+        ``t -> dict`` initial guess for :func:`spectraltraj.ocp.solve` (None: the
+        library default).
+    exact : callable or None
+        ``t -> (R (m, 3, 3), r (m, 3))``, the exact motion (``helix-tracking``).
+    """
+
+    name: str
+    problem: Problem
+    body: str = "body"
+    params: dict = field(default_factory=dict)
+    length_scale: float = 1.0
+    reference_tf: Optional[float] = None
+    cone_half_angle_deg: Optional[float] = None
+    los_half_angle_deg: Optional[float] = None
+    guess: Optional[Callable] = None
+    exact: Optional[Callable] = None
+
+
+def _euler(J, w, tau):
+    Jw = ca.mtimes(ca.DM(J), w)
+    return ca.solve(ca.DM(J), tau - ca.cross(w, Jw)) if not np.allclose(J, np.diag(np.diag(J))) \
+        else (tau - ca.cross(w, Jw)) / ca.DM(np.diag(J))
+
+
+def _positive(value, name):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"Expected `{name}` to be a number, got {value!r}") from None
+    if not math.isfinite(v) or v <= 0:
+        raise ValueError(f"`{name}` must be finite and > 0, got {value!r}")
+    return v
+
+
+def _inertia(J, name="inertia"):
+    J = np.asarray(J, dtype=float)
+    if J.shape == (3,):
+        J = np.diag(J)
+    if J.shape != (3, 3) or not np.all(np.isfinite(J)):
+        raise ValueError(f"Expected `{name}` to be 3 diagonal values or a 3x3 matrix, got shape {J.shape}")
+    if np.max(np.abs(J - J.T)) > 1e-12 * np.max(np.abs(J)) or np.linalg.eigvalsh(J).min() <= 0:
+        raise ValueError(f"`{name}` must be symmetric positive definite, got {J.tolist()}")
+    return J
+
+
+# ----------------------------------------------------------------------------- decoupled
+def decoupled(distance: float = 4.0) -> MotionCase:
+    """Decoupled translation (reference-frame force) and rotation (Bilimoria-Wie slew)."""
+    d = _positive(distance, "distance")
+    if d > 1e4:
+        raise ValueError(f"`distance` must be <= 1e4, got {distance!r}")
+    ocp = Problem("decoupled")
+    v = ocp.state("v", 3)                    # reference-frame velocity
+    w = ocp.state("w", 3)                    # body rate
+    F = ocp.control("F", 3, lower=-1.0, upper=1.0)
+    tau = ocp.control("tau", 3, lower=-1.0, upper=1.0)
+    R, r = ocp.pose("body", omega=w, velocity=lambda R, r: ca.mtimes(R.T, v),
+                    initial=(np.eye(3), np.zeros(3)), final=(rot_z(math.pi), np.array([d, 0.0, 0.0])))
+    ocp.dynamics(v, F)
+    ocp.dynamics(w, _euler(np.eye(3), w, tau))
+    for s in (v, w):
+        ocp.boundary(s, initial=np.zeros(3), final=np.zeros(3))
+    ref = max(2.0 * math.sqrt(d), BILIMORIA_WIE_TF_STAR)
+    ocp.set_time(tf=None, tf_bounds=(0.5, 10.0 * ref), tf_guess=1.1 * ref)
+    ocp.minimize_mayer(ocp.tf)
+    return MotionCase("decoupled", ocp, params=dict(distance=d), length_scale=max(d, 1.0),
+                      reference_tf=ref, guess=_rest_to_rest_guess(np.zeros(3), np.array([d, 0, 0]),
+                                                                  np.eye(3), rot_z(math.pi), 1.1 * ref,
+                                                                  perturbation=0.05))
+
+
+# ----------------------------------------------------------------------------- body thrust
+def body_thrust(distance: float = 10.0) -> MotionCase:
+    """Body-axes thrust: rotation and translation coupled through ``v' = R f / m``."""
+    d = _positive(distance, "distance")
+    if d > 1e4:
+        raise ValueError(f"`distance` must be <= 1e4, got {distance!r}")
+    ocp = Problem("body-thrust")
+    v = ocp.state("v", 3)
+    w = ocp.state("w", 3)
+    f = ocp.control("f", 3, lower=-1.0, upper=1.0)
+    tau = ocp.control("tau", 3, lower=-1.0, upper=1.0)
+    R, r = ocp.pose("body", omega=w, velocity=lambda R, r: ca.mtimes(R.T, v),
+                    initial=(np.eye(3), np.zeros(3)), final=(np.eye(3), np.array([d, 0.0, 0.0])))
+    ocp.dynamics(v, ca.mtimes(R, f))
+    ocp.dynamics(w, _euler(np.eye(3), w, tau))
+    for s in (v, w):
+        ocp.boundary(s, initial=np.zeros(3), final=np.zeros(3))
+    t_axis = 2.0 * math.sqrt(d)                     # thrust along one body axis, no rotation
+    ocp.set_time(tf=None, tf_bounds=(0.5, 10.0 * t_axis), tf_guess=t_axis)
+    ocp.minimize_mayer(ocp.tf)
+    return MotionCase("body-thrust", ocp, params=dict(distance=d), length_scale=d,
+                      guess=_rest_to_rest_guess(np.zeros(3), np.array([d, 0, 0]), np.eye(3), np.eye(3),
+                                                t_axis, perturbation=0.05, thrust=True))
+
+
+def _rest_to_rest_guess(r0, rf, R0, Rf, tf, perturbation=0.0, thrust=False):
+    """Bang-bang-like translation profile along the straight line, geodesic attitude, a small
+    deterministic perturbation of the rates (breaks the symmetric saddle)."""
+    from spectraltraj.kinematics import exp_so3, log_so3
+    phi = np.asarray(log_so3(R0.T @ Rf), float).reshape(3)
+    dr = np.asarray(rf, float) - np.asarray(r0, float)
+    pert = perturbation * np.array([0.3, -0.2, 0.1])
+
+    def fun(t):
+        s = min(max(t / tf, 0.0), 1.0)
+        sm = 3 * s ** 2 - 2 * s ** 3
+        dsm = (6 * s - 6 * s ** 2) / tf
+        R = R0 @ np.asarray(exp_so3(sm * phi), float).reshape(3, 3)
+        wv = dsm * phi + pert * math.sin(math.pi * s)
+        x = np.concatenate([dsm * dr, wv])
+        return dict(x=x, R=R, r=np.asarray(r0) + sm * dr, body=(R, np.asarray(r0) + sm * dr))
+    return fun
+
+
+# ----------------------------------------------------------------------------- docking
+_N_ORBIT = 0.0011
+
+
+def _docking(name, tf, min_time, n=_N_ORBIT, mass=500.0, inertia=(50.0, 60.0, 70.0), fmax=2.0, taumax=0.2,
+             cone_deg=30.0, los_deg=20.0, r0=(10.0, -100.0, 5.0), rf=(0.0, -2.0, 0.0),
+             vf=(0.0, 0.05, 0.0)) -> MotionCase:
+    n = float(n)
+    if not math.isfinite(n) or n < 0:
+        raise ValueError(f"`n` must be finite and >= 0, got {n!r}")
+    m = _positive(mass, "mass")
+    J = _inertia(inertia)
+    fmax = _positive(fmax, "fmax")
+    taumax = _positive(taumax, "taumax")
+    r0, rf, vf = (np.asarray(a, float).reshape(3) for a in (r0, rf, vf))
+    ca_c, cl_c = math.cos(math.radians(cone_deg)), math.cos(math.radians(los_deg))
+    for nm, rr in (("start", r0), ("end", rf)):
+        if cone_margin_deg(rr[None], cone_deg)[0] < 0:
+            raise ValueError(f"the {nm} position {rr.tolist()} is outside the {cone_deg:g} deg approach cone")
+    Rb = rot_z(math.pi / 2)                         # body x along Hill +y
+    if los_margin_deg(Rb[None], r0[None], los_deg)[0] < 0:
+        raise ValueError(f"the start attitude does not see the target within {los_deg:g} deg")
+    ocp = Problem(name)
+    vH = ocp.state("v", 3)                          # Hill-frame velocity r'
+    w = ocp.state("w", 3)                           # inertial body rate, body axes
+    f = ocp.control("f", 3, lower=-fmax, upper=fmax)
+    tau = ocp.control("tau", 3, lower=-taumax, upper=taumax)
+    wH = np.array([0.0, 0.0, n])
+    R, r = ocp.pose("chaser", omega=w, velocity=lambda R, r: ca.mtimes(R.T, vH),
+                    initial=(Rb, r0), final=(Rb, rf), frame_rate=wH)
+    acc = ca.mtimes(R, f) / m
+    x, y, z = r[0], r[1], r[2]
+    cw = ca.vertcat(3 * n ** 2 * x + 2 * n * vH[1], -2 * n * vH[0], -n ** 2 * z)
+    ocp.dynamics(vH, cw + acc)
+    ocp.dynamics(w, _euler(J, w, tau))
+    w_rest = Rb.T @ wH                              # at rest relative to the Hill frame
+    ocp.boundary(vH, initial=np.zeros(3), final=vf)
+    ocp.boundary(w, initial=w_rest, final=w_rest)
+    # approach cone, smooth form: -y >= 0 and y^2 >= cos^2 |r|^2
+    ocp.path_constraint(-y, lower=0.0)
+    ocp.path_constraint(y ** 2 - ca_c ** 2 * ca.sumsqr(r), lower=0.0)
+    # line of sight: (R e_x) . (-r) >= cos(los) |r|
+    ex = R[:, 0]
+    ocp.path_constraint(-ca.dot(ex, r) - cl_c * ca.sqrt(ca.sumsqr(r) + 1e-12), lower=0.0)
+    L = float(np.linalg.norm(r0 - rf))
+    if min_time:
+        t_guess = 2.0 * math.sqrt(L * m / fmax)
+        ocp.set_time(tf=None, tf_bounds=(10.0, 20.0 * t_guess), tf_guess=t_guess)
+        ocp.minimize_mayer(ocp.tf)
+        T = t_guess
+    else:
+        T = _positive(tf, "tf")
+        ocp.set_time(tf=T)
+        ocp.minimize_lagrange(ca.sumsqr(f) + ca.sumsqr(tau))
+
+    def guess(t):
+        s = min(max(t / T, 0.0), 1.0)
+        sm = 3 * s ** 2 - 2 * s ** 3
+        dsm = (6 * s - 6 * s ** 2) / T
+        rr = r0 + sm * (rf - r0)
+        vv = dsm * (rf - r0) + s * vf
+        return dict(x=np.concatenate([vv, w_rest]), chaser=(Rb, rr), R=Rb, r=rr)
+    return MotionCase(name, ocp, body="chaser",
+                      params=dict(tf=None if min_time else T, n=n, mass=m),
+                      length_scale=L, cone_half_angle_deg=cone_deg, los_half_angle_deg=los_deg, guess=guess)
+
+
+def docking(tf: float = 400.0) -> MotionCase:
+    """Fixed-time (``tf`` s) minimum-effort docking in the Hill frame."""
+    tf = _positive(tf, "tf")
+    if not 50.0 <= tf <= 1e5:
+        raise ValueError(f"`tf` must be in [50, 1e5] s (the thrust bound makes shorter times infeasible), got {tf}")
+    return _docking("docking", tf, False)
+
+
+def docking_min_time() -> MotionCase:
+    """Minimum-time docking in the Hill frame."""
+    return _docking("docking-min-time", None, True)
+
+
+def cone_margin_deg(r, half_angle_deg: float = 30.0) -> np.ndarray:
+    """Approach-cone margin: half angle minus the angle between ``r`` (m, 3) and -y, degrees."""
+    r = np.asarray(r, float).reshape(-1, 3)
+    c = -r[:, 1] / np.maximum(np.linalg.norm(r, axis=1), 1e-300)
+    return half_angle_deg - np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
+
+
+def los_margin_deg(R, r, half_angle_deg: float = 20.0) -> np.ndarray:
+    """Line-of-sight margin: half angle minus the angle between body x and -r, degrees."""
+    R = np.asarray(R, float).reshape(-1, 3, 3)
+    r = np.asarray(r, float).reshape(-1, 3)
+    ex = R[:, :, 0]
+    c = -np.einsum("ni,ni->n", ex, r) / np.maximum(np.linalg.norm(r, axis=1), 1e-300)
+    return half_angle_deg - np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
+
+
+# ----------------------------------------------------------------------------- helix tracking
+def _helix_sym(t, T):
+    """Exact helix position and Frenet frame of the paper's §7.1 as CasADi expressions of ``t``."""
+    u = 2 * t / T - 1
+    b = 11 / T
+    rho = 1 + u ** 2 / 3 + (1 - ca.cos(b * t)) / 5
+    rho1 = (4 / (3 * T)) * u + (b / 5) * ca.sin(b * t)
+    rho2 = 8 / (3 * T ** 2) + (b ** 2 / 5) * ca.cos(b * t)
+    a = 7 * t / T
+    h = 2 * t + (2 / 11) * t ** 2 / T + t * ca.sin(a) / 7
+    h1 = 2 + (4 / 11) * t / T + ca.sin(a) / 7 + (t / T) * ca.cos(a)
+    h2 = 4 / (11 * T) + (2 / T) * ca.cos(a) - 7 * t / T ** 2 * ca.sin(a)
+    c, s = ca.cos(t), ca.sin(t)
+    r0 = ca.vertcat(rho * c, rho * s, h)
+    r1 = ca.vertcat(rho1 * c - rho * s, rho1 * s + rho * c, h1)
+    r2 = ca.vertcat(rho2 * c - 2 * rho1 * s - rho * c, rho2 * s + 2 * rho1 * c - rho * s, h2)
+    tv = r1 / ca.norm_2(r1)
+    bv = ca.cross(r1, r2)
+    bn = bv / ca.norm_2(bv)
+    nv = ca.cross(bn, tv)
+    return r0, ca.horzcat(tv, nv, bn)
+
+
+def helix_tracking(amax: float = 50.0) -> MotionCase:
+    """Least-squares tracking of the paper's helix motion with bounded body accelerations."""
+    from problems.paper_cases import Helix
+    amax = _positive(amax, "amax")
+    hx = Helix()
+    T = float(hx.T)
+    ocp = Problem("helix-tracking")
+    w = ocp.state("w", 3)
+    v = ocp.state("v", 3)
+    a = ocp.control("a", 6, lower=-amax, upper=amax)
+    R0 = hx.rotation(np.array([0.0]))[0]
+    rr0 = hx.position(np.array([0.0]))[0]
+    R, r = ocp.pose("body", omega=w, velocity=v, initial=(R0, rr0))
+    ocp.dynamics(w, a[0:3])
+    ocp.dynamics(v, a[3:6])
+    ocp.boundary(w, initial=hx.angular_velocity(np.array([0.0]))[0])
+    ocp.boundary(v, initial=hx.velocity(np.array([0.0]))[0])
+    re, Re = _helix_sym(ocp.t, T)
+    ocp.minimize_lagrange(ca.sumsqr(r - re) + ca.sumsqr(R - Re))
+    ocp.set_time(tf=T)
+
+    def guess(t):
+        tt = np.array([float(t)])
+        Rg, rg = hx.rotation(tt)[0], hx.position(tt)[0]
+        return dict(x=np.concatenate([hx.angular_velocity(tt)[0], hx.velocity(tt)[0]]), body=(Rg, rg),
+                    R=Rg, r=rg)
+
+    def exact(t):
+        t = np.atleast_1d(np.asarray(t, float))
+        return hx.rotation(t), hx.position(t)
+    return MotionCase("helix-tracking", ocp, params=dict(amax=amax), length_scale=1.0, guess=guess, exact=exact)
+
+
+# ----------------------------------------------------------------------------- registry
+PROBLEMS = {
+    "decoupled": decoupled,
+    "body-thrust": body_thrust,
+    "docking": docking,
+    "docking-min-time": docking_min_time,
+    "helix-tracking": helix_tracking,
+}
+
+#: parameters each problem accepts (name -> default)
+PARAMETERS = {
+    "decoupled": {"distance": 4.0},
+    "body-thrust": {"distance": 10.0},
+    "docking": {"tf": 400.0},
+    "docking-min-time": {},
+    "helix-tracking": {"amax": 50.0},
+}
+
+
+def build(name: str, **params) -> MotionCase:
+    """Build the problem ``name`` of :data:`PROBLEMS` with keyword parameters (validated)."""
+    if name not in PROBLEMS:
+        raise ValueError(f"unknown problem {name!r}; valid: {', '.join(PROBLEMS)}")
+    unknown = sorted(set(params) - set(PARAMETERS[name]))
+    if unknown:
+        valid = ", ".join(PARAMETERS[name]) or "none"
+        raise ValueError(f"unknown parameter {unknown[0]!r} for problem {name!r}; valid: {valid}")
+    return PROBLEMS[name](**params)
