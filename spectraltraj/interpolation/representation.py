@@ -473,7 +473,36 @@ class QuaternionPosition(QuaternionKinematics):
 
 # ----------------------------------------------------------------------------- grid kind
 class _GridScheme(Representation):
+    """Grid-velocity schemes; ``max_step_deg`` bounds the rotation between neighbouring nodes.
+
+    The grid velocity of a scheme is a consistent estimate only while the node rotations
+    resolve the motion.  Without a bound an optimiser can exploit the aliasing: measured on
+    the ``docking`` problem (matrix metric, LGL 2 x 16) IPOPT converged to a cost of 3.87
+    instead of 384.68 by spinning the body 110-170 deg between neighbouring nodes, where the
+    dual part of eq. 42 loses rank and the position decouples from the velocity (re-integrated
+    position error 89 m).  The bound (default 60 deg) is the scheme's domain, inactive on
+    resolved solutions.
+    """
+
     kind = "grid"
+
+    def __init__(self, motion: bool = False, max_step_deg: float = 60.0):
+        super().__init__(motion)
+        max_step_deg = float(max_step_deg)
+        if not 0.0 < max_step_deg <= 180.0:
+            raise ValueError(f"Expected `max_step_deg` in (0, 180], got {max_step_deg}")
+        self.max_step_deg = max_step_deg
+
+    def interval_constraint(self, a, b):
+        """``(expr, lower)`` with ``expr >= lower`` iff nodes ``a``, ``b`` are at most
+        ``max_step_deg`` apart (None when the bound is 180 deg)."""
+        if self.max_step_deg >= 180.0:
+            return None
+        c = float(np.cos(np.radians(self.max_step_deg)))
+        if self.storage == "matrix":
+            Ra, Rb = ca.reshape(a[0:9], 3, 3), ca.reshape(b[0:9], 3, 3)
+            return ca.trace(ca.mtimes(Ra.T, Rb)), 1.0 + 2.0 * c
+        return ca.dot(a[0:4], b[0:4]) ** 2, 0.5 * (1.0 + c)      # cos^2(theta / 2)
 
     def grid_velocity(self, A, D):
         """Grid (dual) velocity per unit basis variable at every node.
@@ -593,8 +622,8 @@ class VectorMetric(_GridScheme):
 
     name = "vector"
 
-    def __init__(self, motion: bool = False, family: str = "tangent", m: int = 4):
-        super().__init__(motion)
+    def __init__(self, motion: bool = False, family: str = "tangent", m: int = 4, max_step_deg: float = 60.0):
+        super().__init__(motion, max_step_deg)
         if family not in ("tangent", "sine", "geodesic"):
             raise ValueError(f"unknown vector-metric `family` {family!r}; valid: tangent, sine")
         if family != "geodesic":
@@ -645,8 +674,8 @@ class Geodesic(VectorMetric):
 
     name = "geodesic"
 
-    def __init__(self, motion: bool = False):
-        super().__init__(motion, "geodesic", 2)
+    def __init__(self, motion: bool = False, max_step_deg: float = 60.0):
+        super().__init__(motion, "geodesic", 2, max_step_deg)
 
     def describe(self):
         return "geodesic"

@@ -215,6 +215,14 @@ class Transcribed:
                 self.Wt[L.w_block] = np.asarray(basis.interpolation_matrix(pts), float).T   # (n, N ns)
                 link_parts[L.w_block] = (ca.DM(self.Wt[L.w_block]), L.rep.step_function().map(N),
                                          L.rep.link_function().map(N))
+        domain = {}
+        for i, L in enumerate(self.layout):
+            domain[i] = None
+            if L.rep.kind == "grid":
+                sa, sb = ca.SX.sym("a", L.rep.rows), ca.SX.sym("b", L.rep.rows)
+                con = L.rep.interval_constraint(sa, sb)
+                if con is not None:
+                    domain[i] = (ca.Function("domain", [sa, sb], [con[0]]).map(N), con[1])
         Pv0 = Pvf = None
         for s in range(S):
             cx = slice(s * N, s * N + n)
@@ -243,6 +251,9 @@ class Transcribed:
             for i, L in enumerate(self.layout):
                 if L.rep.kind == "grid":
                     self._add(("kin", i, s), h * Om[L.twist, :] - L.rep.grid_velocity(As[L.a_rows, :], D), 0.0, 0.0)
+                    if domain[i] is not None:
+                        Ab = As[L.a_rows, :]
+                        self._add(("domain", i, s), domain[i][0](Ab[:, :-1], Ab[:, 1:]), domain[i][1], np.inf)
                 elif L.rep.kind == "link":
                     Wt, vstep, link = link_parts[L.w_block]
                     ns = N * len(L.rep.offsets)

@@ -19,7 +19,7 @@ def _spaced(frac, min_seg):
 
 
 def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lgl", attitude="quaternion",
-                    free_knots=True, margin=0.02, rounds=4, ipopt_options=None, **kwargs):
+                    free_knots=True, margin=0.02, rounds=4, ipopt_options=None, controls=None, **kwargs):
     """Place segment knots at the switches of a coarse solution and re-solve.
 
     1. ``coarse.switching_times()`` (sign changes of bounded controls about the
@@ -53,6 +53,11 @@ def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lg
         Fraction of the horizon near the ends where switches are ignored.
     rounds : int
         Maximum number of knot-placement passes (>= 1).
+    controls : list of str, optional
+        Names of the control blocks whose switches place the knots (default
+        all bounded controls).  Use it to leave out controls with singular
+        (non-unique) arcs, e.g. the force of a problem whose time is set by
+        its rotation.
     ipopt_options : dict, optional
     **kwargs
         Extra transcription arguments; for Birkhoff ``pure`` defaults to False
@@ -75,9 +80,26 @@ def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lg
     if isinstance(rounds, bool) or not isinstance(rounds, (int, np.integer)) or rounds < 1:
         raise ValueError(f"Expected `rounds` to be an int >= 1, got {rounds!r}")
 
+    comps = None
+    if controls is not None:
+        comps = []
+        for name in controls:
+            sl = problem.control_slice(name)
+            comps += list(range(sl.start, sl.stop))
+
     def switch_fractions(sol):
         t0, tf = sol.knot_times[0], sol.tf
-        frac = (np.asarray(sol.switching_times(), float) - t0) / (tf - t0)
+        if comps is None:
+            st = sol.switching_times()
+        else:
+            st = np.sort(np.concatenate([sol.switching_times(component=c) for c in comps]))
+            if st.size:   # merge simultaneous switches of different components like switching_times
+                gap = 1e-3 * float(np.min(np.diff(sol.knot_times)))
+                groups = [[st[0]]]
+                for v in st[1:]:
+                    (groups[-1].append(v) if v - groups[-1][-1] < gap else groups.append([v]))
+                st = np.array([np.mean(g) for g in groups])
+        frac = (np.asarray(st, float) - t0) / (tf - t0)
         return frac[(frac > margin) & (frac < 1.0 - margin)]
 
     frac = switch_fractions(coarse)
