@@ -110,6 +110,8 @@ def test_finest_converged_run_is_the_default_reference():
     (["--problem", "double-integrator", "--param", "mass=2"], "valid: distance, amax"),
     (["--problem", "double-integrator", "--nodes", "8,x"], "positive integers"),
     (["--problem", "double-integrator", "--attitude", "quaternion"], "has no attitude"),
+    (["--problem", "double-integrator", "--motions", "dualquat"], "has no pose; drop `--motions`"),
+    (["--problems", "double-integrator,double-integrator"], "listed twice in `--problems`"),
 ])
 def test_cli_bad_input_exit_2(argv, needle, capsys, tmp_path):
     js = tmp_path / "out.json"
@@ -211,3 +213,84 @@ def test_dask_local_matches_sequential_to_the_last_bit_on_a_slew():
     par = compare("bilimoria-wie", dask="local", dask_workers=1, **kw)
     assert strip_timings(par.runs[0]) == strip_timings(seq.runs[0])
     assert seq.runs[0]["success"] and seq.runs[0]["jacobian_condition"] > 0
+
+
+def test_motion_sweep_problems_x_motions_x_nodes(tmp_path):
+    """6-DOF: `--problems` x `--motions` x `--nodes`; the decoupled optimum is max(2 sqrt(d), 3.243) = 4."""
+    motion = pytest.importorskip("problems.motion")
+    from spectraltraj.ocp import LagrangePS, solve
+    js, figs = tmp_path / "runs.json", tmp_path / "figs"
+    # N = 20 and 28 on LGL: dualquat is off by 2e-5..5e-5 in t_f at N = 12, 16 (LGL) and at N = 20, 24 on CGL
+    code = cli_main(["compare", "--problems", "double-integrator,decoupled", "--param", "distance=4",
+                     "--transcriptions", "lagrange:lgl", "--motions", "quaternion+position,dualquat",
+                     "--nodes", "20,28", "--segments", "2", "--condition-limit", "0", "--json", str(js),
+                     "--plot-dir", str(figs), "--quiet"])
+    assert code == 0
+    runs = json.loads(js.read_text())["runs"]
+    assert [(r["problem"], r["motion"], r["nodes"]) for r in runs] == \
+        [("double-integrator", None, 20), ("double-integrator", None, 28)] + \
+        [("decoupled", m, n) for m in ("quaternion+position", "dualquat") for n in (20, 28)]
+    for r in runs:
+        assert list(r)[:len(RECORD_KEYS)] == list(RECORD_KEYS)
+        assert r["success"] and r["attitude"] is None and r["segments"] == 2
+        assert r["reference"] == 4.0 and r["reference_source"] == "problem"   # both: t_f = 4 for distance 4
+        assert abs(r["tf"] - 4.0) < 1e-6 and r["error"] == abs(r["tf"] - 4.0)
+    for r in runs[2:]:
+        assert r["final_position_error"] < 1e-6 and r["final_attitude_error_deg"] < 1e-4
+    assert runs[0]["final_position_error"] is None
+    # the motion reaches the transcription: other variables, and the record equals a direct solve
+    assert runs[2]["n_var"] != runs[4]["n_var"]
+    case = motion.build("decoupled", distance=4.0)
+    sol = solve(case.problem, LagrangePS(grid="lgl", nodes=20, segments=2, motion="quaternion+position"),
+                guess=case.guess)
+    assert runs[2]["tf"] == float(sol.tf) and runs[2]["iterations"] == sol.iterations
+    assert runs[2]["final_position_error"] == sol.verify()["final_position_error"]
+    # one figure directory per problem; the pose's quaternion and position in the histories
+    assert sorted(p.name for p in figs.iterdir()) == ["decoupled", "double-integrator"]
+    assert (figs / "decoupled" / "histories.png").read_bytes()[:8] == PNG
+
+
+def test_motion_table_and_combined_result():
+    pytest.importorskip("problems.motion")
+    from spectraltraj.compare import SweepResult, plan_specs, resolve_targets
+    resolved = resolve_targets("double-integrator,decoupled")
+    specs = plan_specs(resolved, "lagrange:cgl,birkhoff:cgl", [8, 12], None, [1, 2], "dualquat,matrix")
+    assert [len(s) for s in specs] == [2 * 2 * 2, 2 * 2 * 2 * 2]
+    assert {s.motion for s in specs[0]} == {None} and specs[1][0].label == "lagrange:cgl/dualquat"
+    assert [s.motion for s in specs[1][:8]] == ["dualquat"] * 4 + ["matrix"] * 4
+    with pytest.raises(ValueError, match="none of the problems .* has a pose; drop `motions`"):
+        plan_specs([resolved[0], resolved[0]], None, None, None, [1], "dualquat")
+    # the default motion axis of a pose problem, and the table columns
+    assert {s.motion for s in plan_specs(resolved[1:], "lagrange", [8])[0]} == {"quaternion+position"}
+    recs = [dict(problem="a", transcription="lagrange", motion="dualquat", nodes=8, success=True, status="ok",
+                 final_position_error=1e-3),
+            dict(problem="b", transcription="lagrange", nodes=8, success=True, status="ok")]
+    head = SweepResult.combine([SweepResult(recs[:1], [], [], 1.0, "problem", "ocp", "t_f"),
+                                SweepResult(recs[1:], [], [], 2.0, "problem", "ocp", "t_f")])
+    assert head.reference is None and head.reference_source == "per problem" and len(head.parts) == 2
+    assert head.table().splitlines()[0] == "| problem | transcription | motion | N | status | pos err |"
+    assert head.parts[0].table().splitlines()[0] == "| transcription | motion | N | status | pos err |"
+
+
+def test_motion_names_match_the_library():
+    from spectraltraj.compare import KINDS
+    from spectraltraj.ocp.transcription import MOTIONS
+    assert KINDS["ocp"].motions == tuple(MOTIONS)
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--problems", "decoupled", "--motions", "quaternion+position,dualquad"],
+     "unknown motion 'dualquad' in `--motions`; valid: quaternion+position, dualquat, matrix"),
+    (["--problems", "decoupled,docking", "--motions", ","], "`--motions`"),
+    (["--problems", "decoupled", "--attitude", "matrix"], "has no attitude"),
+    (["--problems", "decoupled,docking", "--param", "mass=2"],
+     "mass for problems decoupled, docking; valid: distance"),
+    (["--problems", "decoupled,docking", "--reference", "4"], "--reference applies to one problem"),
+])
+def test_cli_motion_bad_input_exit_2(argv, needle, capsys, tmp_path):
+    pytest.importorskip("problems.motion")
+    js = tmp_path / "out.json"
+    assert cli_main(["compare", *argv, "--nodes", "8", "--json", str(js), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and needle in err, err
+    assert not js.exists()

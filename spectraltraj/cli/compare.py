@@ -1,9 +1,9 @@
-"""``spectraltraj compare``: sweep transcriptions x attitudes x N on one problem.
+"""``spectraltraj compare``: sweep problems x transcriptions x attitudes x motions x N.
 
 Prints the Markdown table; ``--json`` writes ``{"runs": [...]}``, ``--table`` the table,
-``--plot-dir`` the figures.  Exit codes: 0 when at least one run converged, 1 when none
-did, 2 for a user mistake (unknown name, bad value, unreachable Dask scheduler); in
-the last two cases nothing is written.
+``--plot-dir`` the figures (one sub-directory per problem when there are several).  Exit
+codes: 0 when at least one run converged, 1 when none did, 2 for a user mistake (unknown
+name, bad value, unreachable Dask scheduler); in the last two cases nothing is written.
 """
 from __future__ import annotations
 
@@ -21,26 +21,35 @@ EXAMPLES = """examples:
       --attitude quaternion,matrix,velocity --nodes 16,32,64 --jobs 2 --json runs.json --plot-dir figs
   spectraltraj compare --problem helix --transcriptions matrix,quaternion,velocity --nodes 8,16,32,64
   spectraltraj compare --problem vanderpol --transcriptions differentiation,birkhoff --nodes 9,17,33,65
+  spectraltraj compare --problems decoupled,docking --transcriptions lagrange:lgl,birkhoff:cgl \
+      --motions quaternion+position,dualquat,matrix --nodes 16,24 --segments 2
   spectraltraj compare --list
 """
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
-        "compare", help="compare transcriptions, grids, attitude representations and N on one problem",
-        description="Run a sweep (problem x transcription x attitude x N), verify each run, and report "
-                    "accuracy, cost and conditioning.", epilog=EXAMPLES,
+        "compare", help="compare transcriptions, grids, attitude/motion representations and N on problems",
+        description="Run a sweep (problem x transcription x attitude x motion x N), verify each run, and "
+                    "report accuracy, cost and conditioning.", epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--problem", help="registered problem name (see --list)")
+    p.add_argument("--problems", "--problem", dest="problem", metavar="NAMES",
+                   help="comma-separated registered problem names (see --list), swept one after the other")
     p.add_argument("--param", action="append", default=[], metavar="K=V",
-                   help="builder parameter of the problem (repeatable), e.g. --param axis=x")
+                   help="builder parameter (repeatable), e.g. --param axis=x; with several problems it "
+                        "goes to those that accept it")
     p.add_argument("--transcriptions", help="comma-separated NAME[:GRID], e.g. birkhoff:cgl,lagrange:lgl "
                                             "(interpolation: schemes such as matrix:chebyshev; periodic: differentiation,birkhoff)")
-    p.add_argument("--attitude", help="comma-separated attitude representations: quaternion,matrix,velocity")
+    p.add_argument("--attitude", "--attitudes", dest="attitude",
+                   help="comma-separated attitude representations (problems with an attitude): "
+                        "quaternion,matrix,velocity")
+    p.add_argument("--motions", help="comma-separated motion representations (problems with a pose, 6-DOF): "
+                                     "quaternion+position (default), dualquat, matrix, quaternion-metric, "
+                                     "vector, geodesic, velocity")
     p.add_argument("--nodes", help="comma-separated resolutions, e.g. 16,32,64")
     p.add_argument("--segments", default="1", help="comma-separated segment counts (default 1)")
-    p.add_argument("--reference", type=float, help="reference objective (default: the problem's known "
-                                                   "optimum, else the finest converged run)")
+    p.add_argument("--reference", type=float, help="reference objective, one problem only (default: the "
+                                                   "problem's known optimum, else the finest converged run)")
     ex = p.add_mutually_exclusive_group()
     ex.add_argument("--jobs", type=int, default=1, help="local worker processes (default 1: sequential)")
     ex.add_argument("--dask", metavar="ADDRESS", help="Dask scheduler address, or 'local' for a LocalCluster "
@@ -73,6 +82,20 @@ def _list() -> int:
     return 0
 
 
+#: library argument names -> the options that set them, in error messages
+_OPTION_NAMES = (("`motions`", "`--motions`"), ("`attitude`", "`--attitude`"), ("`problems`", "`--problems`"),
+                 ("`transcriptions`", "`--transcriptions`"), ("`nodes`", "`--nodes`"),
+                 ("`segments`", "`--segments`"))
+
+
+def _options(exc) -> str:
+    """A library error's first line, naming the command-line options instead of the arguments."""
+    msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    for arg, option in _OPTION_NAMES:
+        msg = msg.replace(arg, option)
+    return msg
+
+
 def main(args) -> int:
     from spectraltraj import compare as cmp
     from spectraltraj.compare.spec import parse_params
@@ -80,7 +103,7 @@ def main(args) -> int:
     if args.list:
         return _list()
     if not args.problem:
-        raise UsageError("compare: --problem is required (see --list for the valid names)")
+        raise UsageError("compare: --problems is required (see --list for the valid names)")
     if args.jobs < 1:
         raise UsageError(f"compare: --jobs must be >= 1, got {args.jobs}")
     if args.condition_limit < 0:
@@ -95,21 +118,29 @@ def main(args) -> int:
         raise UsageError(f"compare: --dask-timeout must be finite and > 0 seconds, got {args.dask_timeout}")
     try:  # every name and value is checked before anything runs or is written
         params = parse_params(args.param)
+        names = cmp.problem_list(args.problem)
+        if args.reference is not None and len(names) > 1:
+            raise ValueError("--reference applies to one problem; drop it to use each problem's own")
+        split = cmp.split_params(names, params)
     except ValueError as exc:
-        raise UsageError(f"compare: {exc}") from None
+        raise UsageError(f"compare: {_options(exc)}") from None
+    resolved = []
+    for name, own in zip(names, split):
+        try:
+            with warnings.catch_warnings():  # NaN from the user's values (e.g. omega0=[0,0,0]): a usage error
+                warnings.simplefilter("error", RuntimeWarning)
+                resolved.append(cmp.resolve_target(name, own))
+        except (ValueError, TypeError, RuntimeWarning) as exc:  # TypeError: a builder rejecting a value
+            msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            if own and not any(f"`{key}`" in msg for key in own):
+                mine = [item for item in args.param if item.split("=", 1)[0].strip() in own]
+                msg += f" (in --param {' '.join(mine)})"
+            raise UsageError(f"compare: problem {name!r}: {msg}") from None
     try:
-        with warnings.catch_warnings():  # NaN from the user's values (e.g. omega0=[0,0,0]): a usage error
-            warnings.simplefilter("error", RuntimeWarning)
-            target, instance = cmp.resolve_target(args.problem, params)
-    except (ValueError, TypeError, RuntimeWarning) as exc:  # TypeError: a builder rejecting a value
-        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        if args.param and not any(f"`{name}`" in msg for name in params):
-            msg += f" (in --param {' '.join(args.param)})"
-        raise UsageError(f"compare: problem {args.problem!r}: {msg}") from None
-    try:
-        cmp.build_specs(target, instance, args.transcriptions, args.nodes, args.attitude, args.segments)
+        cmp.check_unique(resolved)
+        cmp.plan_specs(resolved, args.transcriptions, args.nodes, args.attitude, args.segments, args.motions)
     except ValueError as exc:
-        raise UsageError(f"compare: {exc}") from None
+        raise UsageError(f"compare: {_options(exc)}") from None
     check_output(args.json, "--json", make_parents=True)
     check_output(args.table, "--table", make_parents=True)
     check_output(args.plot_dir, "--plot-dir", directory=True, make_parents=True)
@@ -120,8 +151,8 @@ def main(args) -> int:
         except cmp.DaskConnectionError as exc:
             raise UsageError(str(exc)) from None
     try:
-        res = cmp.compare(args.problem, args.transcriptions, args.nodes, args.attitude, args.segments,
-                          params=params, reference=args.reference, jobs=args.jobs,
+        res = cmp.compare(names, args.transcriptions, args.nodes, args.attitude, args.segments,
+                          motions=args.motions, params=params, reference=args.reference, jobs=args.jobs,
                           dask=client, dask_workers=args.workers,
                           dask_connect_timeout=args.dask_timeout, timeout=args.timeout, quiet=args.quiet,
                           condition_limit=args.condition_limit,
@@ -135,8 +166,10 @@ def main(args) -> int:
             cluster.close()
     if not args.quiet:
         print(res.table(), end="")
-        print(f"reference: {res.reference} ({res.reference_source})" if res.reference is not None
-              else "reference: none")
+        for part in res.parts:
+            label = f"reference ({part.specs[0].problem}): " if len(res.parts) > 1 and part.specs else "reference: "
+            print(f"{label}{part.reference} ({part.reference_source})" if part.reference is not None
+                  else f"{label}none")
     if args.json is not None:
         path = res.to_json(args.json)
         if not args.quiet:

@@ -1,8 +1,11 @@
-"""Compare transcriptions, grids, attitude representations and resolutions on one problem.
+"""Compare transcriptions, grids, attitude and motion representations and resolutions on problems.
 
-One call runs a sweep (problem x transcription x attitude x segments x N), verifies
-every run and returns one flat record per run (:class:`SweepResult`), with the
-Markdown table, the JSON file ``{"runs": [...]}`` and the figures.
+One call runs a sweep (problem x transcription x attitude x motion x segments x N),
+verifies every run and returns one flat record per run (:class:`SweepResult`), with
+the Markdown table, the JSON file ``{"runs": [...]}`` and the figures.  The attitude
+axis applies to problems with an SO(3) body (``Problem.attitude``), the motion axis
+to problems with an SE(3) body (``Problem.pose``, e.g. the 6-DOF ``problems.motion``
+entries ``decoupled``, ``docking``...); several problems are swept one after the other.
 
 Examples
 --------
@@ -20,11 +23,14 @@ from typing import Any, Callable, Optional
 
 from .execute import (RECORD_KEYS, TIMING_KEYS, DaskConnectionError, RunSettings, Target, connect_dask,
                       execute_one, run_specs)
-from .registry import KINDS, Kind, ProblemEntry, check_params, get_problem, problem_names, register_problem
+from .registry import (KINDS, Kind, ProblemEntry, builder_parameters, check_params, get_problem, problem_names,
+                       register_problem)
 from .report import SweepResult, attach_errors, markdown_table, strip_timings, write_json
+from .runners import has_attitude, has_pose
 from .spec import RunSpec, parse_int_list, parse_name_list, parse_transcriptions
 
-__all__ = ["compare", "build_specs", "resolve_target", "SweepResult", "RunSpec", "RunSettings", "Target",
+__all__ = ["compare", "build_specs", "resolve_target", "resolve_targets", "plan_specs", "problem_list", "check_unique",
+           "split_params", "SweepResult", "RunSpec", "RunSettings", "Target",
            "register_problem", "problem_names", "get_problem", "ProblemEntry", "Kind", "KINDS", "RECORD_KEYS",
            "TIMING_KEYS",
            "DaskConnectionError", "connect_dask", "execute_one", "run_specs", "markdown_table", "write_json",
@@ -101,18 +107,29 @@ def resolve_target(problem, params: Optional[dict] = None, kind: Optional[str] =
     return target, (target.build() if instance is None else instance)
 
 
+def _axis(values, valid: tuple, default, what: str) -> list[str]:
+    """Parse and check an attitude or motion list against the kind's valid names."""
+    items = parse_name_list(default if values is None else values, f"{what}s" if what == "motion" else what)
+    for a in items:
+        if a not in valid:
+            where = " in `motions`" if what == "motion" else ""
+            raise ValueError(f"unknown {what} {a!r}{where}; valid: {', '.join(valid)}")
+    return items
+
+
 def build_specs(target: Target, instance, transcriptions=None, nodes=None, attitudes=None,
-                segments=(1,)) -> list[RunSpec]:
-    """The sweep's specs: transcriptions x attitudes x segments x nodes (nodes innermost).
+                segments=(1,), motions=None) -> list[RunSpec]:
+    """The sweep's specs: transcriptions x attitudes x motions x segments x nodes (nodes innermost).
 
     ``None`` arguments take the kind's defaults.  For problems without an attitude
-    (and kinds where it does not apply) the attitude axis is ``[None]``.
+    (SO(3) body) the attitude axis is ``[None]``, for problems without a pose (SE(3)
+    body) the motion axis is ``[None]``, and likewise for kinds where they do not apply.
 
     Raises
     ------
     ValueError
-        Unknown transcription, grid or attitude (listing the valid ones), or an
-        attitude list for a problem that has none.
+        Unknown transcription, grid, attitude or motion (listing the valid ones), or an
+        attitude (motion) list for a problem that has no attitude (pose).
     """
     kind: Kind = KINDS[target.kind]
     default_grid = dict(kind.default_grid)
@@ -122,25 +139,117 @@ def build_specs(target: Target, instance, transcriptions=None, nodes=None, attit
                                  kind.transcriptions, default_grid)
     nodes = parse_int_list(kind.defaults["nodes"] if nodes is None else nodes, "nodes")
     segments = parse_int_list(segments if segments is not None else [1], "segments")
-    has_attitude = bool(kind.attitudes) and getattr(instance, "attitude_state", None) is not None
-    if not has_attitude:
+    if not (kind.attitudes and has_attitude(instance)):
         if attitudes is not None:
             raise ValueError(f"problem {target.name!r} has no attitude; drop `attitude` "
                              f"(valid only for problems with an attitude state)")
         atts = [None]
     else:
-        atts = parse_name_list(kind.defaults["attitudes"] if attitudes is None else attitudes, "attitude")
-        for a in atts:
-            if a not in kind.attitudes:
-                raise ValueError(f"unknown attitude {a!r}; valid: {', '.join(kind.attitudes)}")
+        atts = _axis(attitudes, kind.attitudes, kind.defaults["attitudes"], "attitude")
+    if not (kind.motions and has_pose(instance)):
+        if motions is not None:
+            raise ValueError(f"problem {target.name!r} has no pose; drop `motions` "
+                             f"(valid only for problems with a pose, Problem.pose)")
+        mots = [None]
+    else:
+        mots = _axis(motions, kind.motions, kind.defaults["motions"], "motion")
     specs = []
-    for (name, grid, opts), att, seg, n in itertools.product(trans, atts, segments, nodes):
-        specs.append(RunSpec(target.name, name, grid, att, n, seg, opts, len(specs)))
+    for (name, grid, opts), att, mot, seg, n in itertools.product(trans, atts, mots, segments, nodes):
+        specs.append(RunSpec(target.name, name, grid, att, n, seg, opts, len(specs), motion=mot))
     return specs
 
 
+def problem_list(problem) -> list:
+    """The problems of a sweep: ``"a,b"`` or ``["a", "b"]`` -> ``["a", "b"]``; one problem -> ``[problem]``."""
+    if isinstance(problem, str):
+        return parse_name_list(problem, "problems")
+    if isinstance(problem, (list, tuple)):
+        if not problem:
+            raise ValueError("Expected `problems` to list at least one problem")
+        return list(problem)
+    return [problem]
+
+
+def _accepted(problem) -> Optional[list[str]]:
+    """Builder parameters of a name or builder (None: any; [] for a problem object)."""
+    if isinstance(problem, str):
+        return builder_parameters(get_problem(problem).builder)
+    if hasattr(problem, "functions") or hasattr(problem, "rotation") or not callable(problem):
+        return []
+    return builder_parameters(problem)
+
+
+def split_params(problems: list, params: Optional[dict]) -> list[dict]:
+    """The builder parameters of each problem of a sweep.
+
+    One problem takes all of ``params`` (checked against it later).  With several, each
+    problem takes the parameters its builder accepts; a parameter no problem accepts
+    is an error.
+
+    Raises
+    ------
+    ValueError
+        Unknown problem name, or a parameter accepted by none of the problems.
+    """
+    params = dict(params or {})
+    if len(problems) == 1:
+        return [params]
+    accepted = [_accepted(p) for p in problems]
+    unused = sorted(k for k in params if not any(a is None or k in a for a in accepted))
+    if unused:
+        valid = sorted({k for a in accepted if a for k in a})
+        raise ValueError(f"unknown parameter(s) {', '.join(unused)} for problems "
+                         f"{', '.join(map(_name, problems))}; valid: {', '.join(valid) if valid else '(none)'}")
+    return [{k: v for k, v in params.items() if a is None or k in a} for a in accepted]
+
+
+def _name(problem) -> str:
+    return problem if isinstance(problem, str) else str(getattr(problem, "name", None)
+                                                        or getattr(problem, "__name__", "problem"))
+
+
+def resolve_targets(problems, params: Optional[dict] = None, kind: Optional[str] = None,
+                    guess: Optional[Callable] = None) -> list[tuple[Target, Any]]:
+    """:func:`resolve_target` for each problem of :func:`problem_list`, parameters split by
+    :func:`split_params`; ValueError on a problem listed twice."""
+    items = problem_list(problems)
+    out = [resolve_target(p, q, kind, guess) for p, q in zip(items, split_params(items, params))]
+    check_unique(out)
+    return out
+
+
+def check_unique(resolved: list[tuple[Target, Any]]) -> None:
+    """ValueError naming a problem listed twice."""
+    names = [t.name for t, _ in resolved]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ValueError(f"problem(s) {', '.join(twice)} listed twice in `problems`")
+
+
+def plan_specs(resolved: list[tuple[Target, Any]], transcriptions=None, nodes=None, attitudes=None,
+               segments=(1,), motions=None) -> list[list[RunSpec]]:
+    """:func:`build_specs` of each resolved problem.
+
+    One problem: exactly :func:`build_specs`.  Several: the attitude (motion) list goes to
+    the problems that have an attitude (pose), the others sweep ``[None]``; it is an error
+    only when none of them has one.
+    """
+    if len(resolved) == 1:
+        target, instance = resolved[0]
+        return [build_specs(target, instance, transcriptions, nodes, attitudes, segments, motions)]
+    names = ", ".join(t.name for t, _ in resolved)
+    with_att = [KINDS[t.kind].attitudes and has_attitude(i) for t, i in resolved]
+    with_pose = [KINDS[t.kind].motions and has_pose(i) for t, i in resolved]
+    if attitudes is not None and not any(with_att):
+        raise ValueError(f"none of the problems {names} has an attitude; drop `attitude`")
+    if motions is not None and not any(with_pose):
+        raise ValueError(f"none of the problems {names} has a pose; drop `motions`")
+    return [build_specs(t, i, transcriptions, nodes, attitudes if a else None, segments, motions if m else None)
+            for (t, i), a, m in zip(resolved, with_att, with_pose)]
+
+
 def compare(problem, transcriptions=None, nodes=None, attitudes=None, segments=(1,), *,
-            params: Optional[dict] = None, reference: Optional[float] = None, jobs: int = 1,
+            motions=None, params: Optional[dict] = None, reference: Optional[float] = None, jobs: int = 1,
             dask: Any = None, timeout: Optional[float] = None, quiet: bool = True,
             condition_limit: int = 2500, ipopt_options: Optional[dict] = None, kind: Optional[str] = None,
             guess: Optional[Callable] = None, keep_trajectories: bool = True,
@@ -149,9 +258,11 @@ def compare(problem, transcriptions=None, nodes=None, attitudes=None, segments=(
 
     Parameters
     ----------
-    problem : str, object or callable
-        Registered name (``"bilimoria-wie"``, ``"double-integrator"``, ...; see
-        :func:`problem_names`), a problem object, or a builder ``f(**params)``.
+    problem : str, object, callable, or a list of them
+        Registered name (``"bilimoria-wie"``, ``"double-integrator"``, ``"decoupled"``, ...; see
+        :func:`problem_names`), a problem object, or a builder ``f(**params)``.  Several
+        problems (a list, or names separated by commas: ``"decoupled,docking"``) are swept
+        one after the other into one combined :class:`SweepResult` (``parts``: one per problem).
     transcriptions : str or list of str, optional
         Specs ``NAME[:GRID][:KEY=VALUE]``, e.g. ``"birkhoff:cgl,lagrange:lgl"``
         (``"ocp"``), ``"matrix:chebyshev,velocity:bspline"`` (``"interp"``), ``"fourier"``.
@@ -160,11 +271,15 @@ def compare(problem, transcriptions=None, nodes=None, attitudes=None, segments=(
     attitudes : str or list of str, optional
         ``"quaternion"``, ``"matrix"``, ``"velocity"`` (problems with an attitude).
     segments : list of int
+    motions : str or list of str, optional
+        Motion representations of problems with a pose, from :data:`spectraltraj.ocp.MOTIONS`:
+        ``"quaternion+position"`` (default), ``"dualquat"``, ``"matrix"``, ``"quaternion-metric"``,
+        ``"vector"``, ``"geodesic"``, ``"velocity"``.
     params : dict, optional
-        Builder keyword arguments.
+        Builder keyword arguments (with several problems, each takes those its builder accepts).
     reference : float, optional
-        Reference objective; default: the problem's known optimum
-        (``meta["reference_tf"]``) or else the finest converged run.
+        Reference objective (one problem only); default: the problem's known optimum
+        (``meta["reference_tf"]``) or else the finest converged run, per problem.
     jobs : int
         Local worker processes (1: sequential).
     dask : str or distributed.Client, optional
@@ -198,21 +313,36 @@ def compare(problem, transcriptions=None, nodes=None, attitudes=None, segments=(
     DaskConnectionError
         Unreachable scheduler (before anything runs).
     """
-    target, instance = resolve_target(problem, params, kind, guess)
-    specs = build_specs(target, instance, transcriptions, nodes, attitudes, segments)
+    resolved = resolve_targets(problem, params, kind, guess)
+    plans = plan_specs(resolved, transcriptions, nodes, attitudes, segments, motions)
+    if reference is not None and len(resolved) > 1:
+        raise ValueError("`reference` applies to one problem; drop it to use each problem's own")
     settings = RunSettings(timeout=None if timeout is None else float(timeout),
                            condition_limit=int(condition_limit), ipopt_options=ipopt_options,
                            keep_trajectory=keep_trajectories)
     if timeout is not None and not float(timeout) > 0:
         raise ValueError(f"Expected `timeout` > 0 seconds, got {timeout}")
-    if dask is not None and isinstance(target.builder, _Fixed):
+    if dask is not None and any(isinstance(t.builder, _Fixed) for t, _ in resolved):
         raise ValueError("a problem object cannot be sent to Dask workers; pass a registered name or "
                          "a module-level builder function")
-    results = run_specs(target, specs, settings, jobs=jobs, dask=dask, quiet=quiet,
-                        connect_timeout=dask_connect_timeout, n_workers=int(dask_workers))
-    records = [r for r, _ in results]
-    trajectories = [t for _, t in results]
-    kd = KINDS[target.kind]
-    known = kd.known_reference(getattr(instance, "meta", None) or {})
-    ref, source = attach_errors(records, specs, reference, known)
-    return SweepResult(records, specs, trajectories, ref, source, target.kind, kd.objective)
+    client = cluster = None
+    if isinstance(dask, str) and len(resolved) > 1:  # one connection (one LocalCluster) for all problems
+        client, cluster = connect_dask(dask, dask_connect_timeout, int(dask_workers))
+        dask = client
+    parts = []
+    try:
+        for (target, instance), specs in zip(resolved, plans):
+            results = run_specs(target, specs, settings, jobs=jobs, dask=dask, quiet=quiet,
+                                connect_timeout=dask_connect_timeout, n_workers=int(dask_workers))
+            records = [r for r, _ in results]
+            trajectories = [t for _, t in results]
+            kd = KINDS[target.kind]
+            known = kd.known_reference(getattr(instance, "meta", None) or {})
+            ref, source = attach_errors(records, specs, reference, known)
+            parts.append(SweepResult(records, specs, trajectories, ref, source, target.kind, kd.objective))
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    return parts[0] if len(parts) == 1 else SweepResult.combine(parts)

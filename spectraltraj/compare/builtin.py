@@ -11,7 +11,7 @@ import numpy as np
 
 from .registry import ProblemEntry
 
-__all__ = ["double_integrator", "eigenaxis_guess", "entries"]
+__all__ = ["double_integrator", "eigenaxis_guess", "entries", "MotionBuilder", "motion_problem", "motion_guess"]
 
 
 def double_integrator(distance: float = 1.0, amax: float = 1.0):
@@ -83,6 +83,9 @@ def entries() -> list[ProblemEntry]:
     periodic = _optional("periodic")
     if periodic is not None:
         out.extend(_periodic_entries(periodic))
+    motion = _optional("motion")
+    if motion is not None:
+        out.extend(_motion_entries(motion))
     return out
 
 
@@ -117,4 +120,54 @@ def _periodic_entries(periodic) -> list[ProblemEntry]:
     for name, fn in getattr(periodic, "PROBLEMS", {}).items():
         doc = (fn.__doc__ or "").strip().splitlines()
         out.append(ProblemEntry(name, "periodic", fn, doc[0] if doc else f"periodic problem {name}"))
+    return out
+
+
+# ----------------------------------------------------------------------------- 6-DOF motion problems
+def motion_problem(case):
+    """The :class:`spectraltraj.ocp.Problem` of a ``problems.motion.MotionCase``, ready for the harness.
+
+    Sets ``problem.meta["reference_tf"]`` to the case's known minimum time (when it has
+    one: the ``"ocp"`` kind's reference) and keeps the case as ``problem.meta["motion_case"]``
+    (its guess is used by :func:`motion_guess`).
+    """
+    problem = case.problem
+    if case.reference_tf is not None:
+        problem.meta["reference_tf"] = float(case.reference_tf)
+    problem.meta["motion_case"] = case
+    return problem
+
+
+def motion_guess(problem, spec):
+    """Guess hook of the motion entries: the case's own initial guess (None: the library default)."""
+    case = problem.meta.get("motion_case")
+    return None if case is None else case.guess
+
+
+class MotionBuilder:
+    """Builder of the ``problems.motion`` problem ``name``: ``builder(**params)`` -> Problem.
+
+    Picklable by reference (Dask, process pools); its signature is that of the case
+    builder, so ``--param`` names are checked (and listed by ``--list``) up front.
+    """
+
+    def __init__(self, name: str):
+        from problems.motion import PROBLEMS
+        self.name = name
+        self.__wrapped__ = PROBLEMS[name]  # for inspect.signature
+
+    def __call__(self, **params):
+        from problems.motion import build
+        return motion_problem(build(self.name, **params))
+
+    def __repr__(self) -> str:
+        return f"MotionBuilder({self.name!r})"
+
+
+def _motion_entries(motion) -> list[ProblemEntry]:
+    out = []
+    for name, fn in getattr(motion, "PROBLEMS", {}).items():
+        doc = (fn.__doc__ or "").strip().splitlines()
+        out.append(ProblemEntry(name, "ocp", MotionBuilder(name),
+                                "6-DOF: " + (doc[0] if doc else f"motion problem {name}"), guess=motion_guess))
     return out

@@ -26,10 +26,10 @@ __all__ = ["Target", "RunSettings", "execute_one", "run_specs", "connect_dask", 
            "TIMING_KEYS"]
 
 #: the record keys every run carries, in this order (kind-specific extras follow)
-RECORD_KEYS = ("problem", "kind", "params", "transcription", "grid", "attitude", "nodes", "segments",
+RECORD_KEYS = ("problem", "kind", "params", "transcription", "grid", "attitude", "motion", "nodes", "segments",
                "options", "success", "converged", "status", "message", "objective", "tf", "reference", "reference_source",
                "error", "iterations", "wall_time_s", "solve_time_s", "n_var", "n_con", "jac_nnz", "hess_nnz",
-               "jacobian_condition", "max_defect", "final_attitude_error_deg")
+               "jacobian_condition", "max_defect", "final_attitude_error_deg", "final_position_error")
 #: keys whose values are timings (the only ones that differ between repeated runs)
 TIMING_KEYS = ("wall_time_s", "solve_time_s", "build_time_s")
 
@@ -105,7 +105,7 @@ def base_record(target: Target, spec: RunSpec) -> dict:
     rec = dict.fromkeys(RECORD_KEYS)
     rec.update(problem=spec.problem, kind=target.kind, params=target.params_text,
                transcription=spec.transcription, grid=spec.grid, attitude=spec.attitude,
-               nodes=int(spec.nodes), segments=int(spec.segments),
+               motion=spec.motion, nodes=int(spec.nodes), segments=int(spec.segments),
                options=",".join(f"{k}={v}" for k, v in spec.options), success=False, converged=False)
     return rec
 
@@ -176,7 +176,8 @@ class _Progress:
         self.n += 1
         if self.quiet:
             return
-        label = f"{rec['transcription']}:{rec['grid'] or ''} {rec['attitude'] or ''} N={rec['nodes']}"
+        label = " ".join(str(v) for v in (f"{rec['transcription']}:{rec['grid'] or ''}", rec["attitude"],
+                                          rec["motion"], f"N={rec['nodes']}") if v)
         if self.bar is not None:
             self.bar.set_postfix_str(label.strip(), refresh=False)
             self.bar.update(1)

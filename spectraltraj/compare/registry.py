@@ -1,8 +1,8 @@
 """The problem registry of the comparison harness.
 
 A *kind* (``"ocp"``, ``"interp"``, ``"periodic"``) says what is compared and how one
-run is executed (its runner) and which transcriptions, grids and attitude
-representations are valid.  A *problem entry* maps a name used on the command
+run is executed (its runner) and which transcriptions, grids, attitude (SO(3))
+and motion (SE(3)) representations are valid.  A *problem entry* maps a name used on the command
 line (``bilimoria-wie``, ``double-integrator``, ``helix``...) to its kind and to a
 builder taking the ``--param`` values as keyword arguments.
 
@@ -37,7 +37,7 @@ class Kind:
     attitudes : tuple of str
         Valid attitude representations (empty: not applicable to this kind).
     defaults : dict
-        Default ``transcriptions``, ``attitudes``, ``nodes`` of a sweep.
+        Default ``transcriptions``, ``attitudes``, ``motions``, ``nodes`` of a sweep.
     objective : str
         Name of the objective in plots and tables.
     reference_key : str or None
@@ -47,6 +47,9 @@ class Kind:
         Default grid for periodic problem instances (``instance.periodic``), e.g. ``"fourier"``.
     resolution : str
         What ``nodes`` means, for axis labels.
+    motions : tuple of str
+        Valid motion representations of problems with a pose (``Problem.pose``, SE(3)
+        bodies); empty: not applicable to this kind.
     """
 
     name: str
@@ -59,6 +62,7 @@ class Kind:
     reference_key: Optional[str] = None
     periodic_grid: Optional[str] = None
     resolution: str = "N"
+    motions: tuple = ()
 
     def known_reference(self, meta: dict) -> Optional[float]:
         """The problem's known optimum from ``meta`` (None when absent)."""
@@ -83,10 +87,13 @@ KINDS: dict[str, Kind] = {
         default_grid={"lagrange": "cgl", "birkhoff": "cgl"},
         attitudes=("quaternion", "matrix", "velocity"),
         defaults={"transcriptions": ["birkhoff:cgl", "lagrange:cgl", "lagrange:lgl"],
-                  "attitudes": ["quaternion"], "nodes": [16, 32, 64]},
+                  "attitudes": ["quaternion"], "motions": ["quaternion+position"], "nodes": [16, 32, 64]},
         objective="t_f",
         reference_key="reference_tf",
         resolution="N (polynomial degree per segment)",
+        # spectraltraj.ocp.MOTIONS (kept literal: the kind table imports nothing heavy; a test checks it)
+        motions=("quaternion+position", "dualquat", "matrix", "quaternion-metric", "vector", "geodesic",
+                 "velocity"),
     ),
     "interp": Kind(
         name="interp",
@@ -153,7 +160,7 @@ def register_problem(name: str, builder: Callable, kind: str = "ocp", descriptio
     Parameters
     ----------
     name : str
-        Name used with ``--problem``.
+        Name used with ``--problems``.
     builder : callable
         ``builder(**params)`` returning the problem object.
     kind : {"ocp", "interp", "periodic"}

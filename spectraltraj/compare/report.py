@@ -5,6 +5,7 @@ import json
 import math
 import os
 import pathlib
+import re
 import tempfile
 from typing import Optional, Sequence
 
@@ -69,25 +70,30 @@ def _fmt(value, key: str) -> str:
             return f"{value:.8g}"
         if key.endswith("_s"):
             return f"{value:.3g}"
-        if key in ("error", "max_defect", "jacobian_condition") or key.startswith("E_"):
+        if key in ("error", "max_defect", "jacobian_condition", "final_position_error") or key.startswith("E_"):
             return f"{value:.2e}"
         return f"{value:.4g}"
     return str(value).replace("|", "\\|")
 
 
-#: (record key, column title) of the Markdown table, in order; empty columns are dropped
-TABLE_COLUMNS = (("transcription", "transcription"), ("grid", "grid"), ("attitude", "attitude"),
-                 ("nodes", "N"), ("segments", "seg"), ("options", "options"), ("status", "status"),
+#: (record key, column title) of the Markdown table, in order; empty columns are dropped, and the
+#: ``problem`` column is shown only when the records come from several problems
+TABLE_COLUMNS = (("problem", "problem"), ("transcription", "transcription"), ("grid", "grid"),
+                 ("attitude", "attitude"), ("motion", "motion"), ("nodes", "N"), ("segments", "seg"),
+                 ("options", "options"), ("status", "status"),
                  ("objective", "objective"), ("error", "error"), ("E_R", "E_R"), ("E_omega", "E_omega"),
                  ("E_r", "E_r"), ("E_v", "E_v"), ("iterations", "iter"), ("wall_time_s", "wall [s]"),
                  ("n_var", "n_var"), ("n_con", "n_con"), ("jac_nnz", "jac nnz"), ("hess_nnz", "hess nnz"),
                  ("jacobian_condition", "cond(J)"), ("max_defect", "max defect"),
-                 ("final_attitude_error_deg", "att err [deg]"))
+                 ("final_attitude_error_deg", "att err [deg]"), ("final_position_error", "pos err"))
 
 
 def markdown_table(records: Sequence[dict], columns=TABLE_COLUMNS) -> str:
-    """A Markdown table of the records (columns that are empty in every record are left out)."""
-    cols = [(k, t) for k, t in columns if any(r.get(k) not in (None, "") for r in records)]
+    """A Markdown table of the records (columns that are empty in every record are left out, and
+    the ``problem`` column when all records are of one problem)."""
+    several = len({r.get("problem") for r in records}) > 1
+    cols = [(k, t) for k, t in columns if any(r.get(k) not in (None, "") for r in records)
+            and (k != "problem" or several)]
     lines = ["| " + " | ".join(t for _, t in cols) + " |",
              "|" + "|".join("---" for _ in cols) + "|"]
     for r in records:
@@ -132,10 +138,15 @@ class SweepResult:
     reference : float or None
     reference_source : str or None
     kind : str
+        ``"mixed"`` for a combined result over problems of different kinds.
     objective_name : str
+    parts : list of SweepResult
+        One result per problem (``[self]`` for a single-problem sweep); each record
+        carries its own ``reference``.
     """
 
-    def __init__(self, runs, specs, trajectories, reference, reference_source, kind, objective_name):
+    def __init__(self, runs, specs, trajectories, reference, reference_source, kind, objective_name,
+                 parts=None):
         self.runs = list(runs)
         self.specs = list(specs)
         self.trajectories = list(trajectories)
@@ -143,6 +154,28 @@ class SweepResult:
         self.reference_source = reference_source
         self.kind = kind
         self.objective_name = objective_name
+        self.parts = [self] if parts is None else list(parts)
+
+    @classmethod
+    def combine(cls, parts: Sequence["SweepResult"]) -> "SweepResult":
+        """One result over several problems' sweeps (in order; ``parts`` keeps them).
+
+        ``reference``, ``reference_source``, ``kind`` and ``objective_name`` are the parts'
+        when they all agree, else None, ``"per problem"``, ``"mixed"``, ``"objective"``.
+        """
+        parts = list(parts)
+        if len(parts) == 1:
+            return parts[0]
+
+        def common(attr, other):
+            values = {getattr(p, attr) for p in parts}
+            return values.pop() if len(values) == 1 else other
+
+        refs = {(p.reference, p.reference_source) for p in parts}
+        ref, source = refs.pop() if len(refs) == 1 else (None, "per problem")
+        return cls([r for p in parts for r in p.runs], [s for p in parts for s in p.specs],
+                   [t for p in parts for t in p.trajectories], ref, source,
+                   common("kind", "mixed"), common("objective_name", "objective"), parts=parts)
 
     def __len__(self) -> int:
         return len(self.runs)
@@ -182,7 +215,14 @@ class SweepResult:
     def plot(self, directory, fmt: str = "png") -> list[pathlib.Path]:
         """Write the comparison figures into ``directory``; returns their paths.
 
-        See :func:`spectraltraj.compare.plots.plot_sweep`.
+        A sweep over several problems writes each problem's figures into
+        ``directory/<problem>/``.  See :func:`spectraltraj.compare.plots.plot_sweep`.
         """
         from .plots import plot_sweep
-        return plot_sweep(self, directory, fmt=fmt)
+        if len(self.parts) == 1:
+            return plot_sweep(self, directory, fmt=fmt)
+        out = []
+        for part in self.parts:
+            name = part.specs[0].problem if part.specs else "problem"
+            out += plot_sweep(part, pathlib.Path(directory) / re.sub(r"[^\w+-]", "_", name), fmt=fmt)
+        return out

@@ -4,14 +4,27 @@ Every runner has the signature ``runner(problem, spec, settings, target) -> (rec
 where ``record`` holds (a subset of) :data:`spectraltraj.compare.execute.RECORD_KEYS` plus
 kind-specific keys, and ``trajectory`` is ``None`` or a dict with ``t`` (n,), ``x`` (n, k),
 ``u`` (n, nu) or None, ``state_names``, ``control_names`` (lists of per-column labels; the
-attitude of an ``"ocp"`` run is appended to ``x`` as quaternion columns).
+attitudes and poses of an ``"ocp"`` run are appended to ``x`` as quaternion columns, and
+position columns for a pose).
 Runners may raise: :func:`spectraltraj.compare.execute.execute_one` records the failure.
 """
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["run_ocp", "run_interp", "run_periodic", "column_names"]
+__all__ = ["run_ocp", "run_interp", "run_periodic", "column_names", "has_attitude", "has_pose"]
+
+
+def has_attitude(problem) -> bool:
+    """The problem has an SO(3) body (``Problem.attitude``): the ``attitude`` axis applies."""
+    if getattr(problem, "attitude_state", None) is not None:
+        return True
+    return any(not getattr(b, "is_pose", False) for b in (getattr(problem, "bodies", None) or ()))
+
+
+def has_pose(problem) -> bool:
+    """The problem has an SE(3) body (``Problem.pose``): the ``motion`` axis applies."""
+    return any(getattr(b, "is_pose", False) for b in (getattr(problem, "bodies", None) or ()))
 
 
 def column_names(variables) -> list[str]:
@@ -47,9 +60,10 @@ def run_ocp(problem, spec, settings, target):
     """Transcribe and solve a :class:`spectraltraj.ocp.Problem`, verify by re-integration.
 
     Record keys: the ``Solution.to_dict()`` keys (problem, transcription, grid, attitude,
-    nodes, segments, tf, success, status, iterations, solve_time_s, max_defect,
-    final_attitude_error_deg) plus objective, n_var, n_con, jac_nnz, hess_nnz,
-    jacobian_condition.
+    motion, nodes, segments, tf, success, status, iterations, solve_time_s, max_defect,
+    final_attitude_error_deg, final_position_error) plus objective, n_var, n_con, jac_nnz,
+    hess_nnz, jacobian_condition.  ``attitude`` is None for problems without an attitude,
+    ``motion`` and ``final_position_error`` are None for problems without a pose.
     """
     from spectraltraj.ocp import BirkhoffPS, LagrangePS, solve
 
@@ -57,8 +71,11 @@ def run_ocp(problem, spec, settings, target):
     if spec.transcription not in classes:
         raise ValueError(f"unknown transcription {spec.transcription!r}; valid: {', '.join(classes)}")
     kwargs = dict(grid=spec.grid, nodes=int(spec.nodes), segments=int(spec.segments))
-    if problem.attitude_state is not None:
+    attitude, pose = has_attitude(problem), has_pose(problem)
+    if attitude and spec.attitude is not None:
         kwargs["attitude"] = spec.attitude
+    if pose and spec.motion is not None:
+        kwargs["motion"] = spec.motion
     kwargs.update(spec.option_dict())
     transcription = classes[spec.transcription](**kwargs)
     guess = target.guess(problem, spec) if target.guess is not None else None
@@ -66,7 +83,8 @@ def run_ocp(problem, spec, settings, target):
 
     rec = {k: v for k, v in sol.to_dict().items() if np.isscalar(v) or v is None}
     rec["problem"] = spec.problem  # the registry name, not the Problem's own label
-    rec["attitude"] = spec.attitude if problem.attitude_state is not None else None
+    rec["attitude"] = spec.attitude if attitude else None
+    rec["motion"] = spec.motion if pose else None
     rec["success"] = bool(sol.success)
     rec["status"] = str(sol.status)
     rec["objective"] = float(sol.objective)
@@ -76,6 +94,7 @@ def run_ocp(problem, spec, settings, target):
     ver = sol.verify()
     rec["max_defect"] = ver.get("max_defect")
     rec["final_attitude_error_deg"] = ver.get("final_attitude_error_deg")
+    rec["final_position_error"] = ver.get("final_position_error") if pose else None
     sizes = _nlp_stats(sol)
     rec.update(sizes)
     rec["jacobian_condition"] = _condition(sol, sizes, settings.condition_limit)
@@ -83,16 +102,25 @@ def run_ocp(problem, spec, settings, target):
 
 
 def _ocp_trajectory(problem, sol) -> dict:
-    """Node histories of a Solution; the attitude as sign-continuous quaternion columns q0..q3."""
+    """Node histories of a Solution; each attitude or pose appended as sign-continuous quaternion
+    columns ``<body> q0..q3`` (and ``<body> r[0..2]`` for a pose)."""
     from spectraltraj.kinematics import matrix_to_quat, quat_sign_continuous
 
     t = np.asarray(sol.t, float).reshape(-1)
     x = np.asarray(sol.x, float).reshape(t.size, -1)
     names = column_names(problem.states)
-    if getattr(sol, "R", None) is not None:
-        q = np.asarray(quat_sign_continuous(matrix_to_quat(np.asarray(sol.R, float))), float)
-        x = np.hstack([x, q.reshape(t.size, 4)])
-        names += [f"{problem.attitude_state.name} q{k}" for k in range(4)]
+    blocks = [x]
+    for body in getattr(problem, "bodies", None) or ():
+        pose = (getattr(sol, "poses", None) or {}).get(body.name)
+        if pose is None or pose.get("R") is None:
+            continue
+        q = np.asarray(quat_sign_continuous(matrix_to_quat(np.asarray(pose["R"], float))), float)
+        blocks.append(q.reshape(t.size, 4))
+        names += [f"{body.name} q{k}" for k in range(4)]
+        if body.is_pose and pose.get("r") is not None:
+            blocks.append(np.asarray(pose["r"], float).reshape(t.size, 3))
+            names += [f"{body.name} r[{k}]" for k in range(3)]
+    x = np.hstack(blocks)
     u = np.asarray(sol.u, float).reshape(t.size, -1) if sol.u is not None and np.size(sol.u) else None
     return {"t": t, "x": x, "u": u, "state_names": names, "control_names": column_names(problem.controls)}
 

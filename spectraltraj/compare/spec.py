@@ -1,4 +1,4 @@
-"""Run specifications: one point of a sweep (problem x transcription x grid x attitude x N).
+"""Run specifications: one point of a sweep (problem x transcription x grid x attitude x motion x N).
 
 A :class:`RunSpec` is small, hashable and picklable, so it can be shipped to a
 process pool or a Dask worker, which rebuilds the problem from it.
@@ -34,6 +34,10 @@ class RunSpec:
         Extra keyword options for the transcription (sorted, hashable), e.g. ``(("free_knots", True),)``.
     index : int
         Position in the sweep (records keep this order).
+    motion : str or None
+        Motion representation of the problem's poses (SE(3) bodies), one of
+        :data:`spectraltraj.ocp.MOTIONS` (``"quaternion+position"``, ``"dualquat"``, ``"matrix"``...),
+        or None for problems without a pose.  Last, so that positional construction keeps working.
     """
 
     problem: str
@@ -44,13 +48,16 @@ class RunSpec:
     segments: int = 1
     options: tuple = field(default_factory=tuple)
     index: int = 0
+    motion: Optional[str] = None
 
     @property
     def label(self) -> str:
-        """Line label in plots: ``transcription:grid[/attitude][xS]``."""
+        """Line label in plots: ``transcription:grid[/attitude][/motion][ xS]``."""
         out = self.transcription + (f":{self.grid}" if self.grid else "")
         if self.attitude:
             out += f"/{self.attitude}"
+        if self.motion:
+            out += f"/{self.motion}"
         if self.segments != 1:
             out += f" x{self.segments}"
         for k, v in self.options:
