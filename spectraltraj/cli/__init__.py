@@ -1,7 +1,8 @@
 """The ``spectraltraj`` console script (``spectraltraj.cli:main``, ``python -m spectraltraj``).
 
-One module per sub-command (``slew``, ``periodic``, ``interp``, ``compare`` in this package),
-listed in :func:`_commands`; this module holds ``main``, the parser and the helpers they share.
+One module per sub-command (``slew``, ``periodic``, ``interp``, ``compare``, ``motion`` in this
+package), listed in :func:`_commands`; this module holds ``main``, the parser and the helpers
+they share.
 User mistakes print one line and exit 2; failed solves exit 1.
 """
 from __future__ import annotations
@@ -143,14 +144,15 @@ def _commands():
     :class:`UsageError`).  Imported here rather than at the top because those modules import
     the helpers above from ``spectraltraj.cli``.
     """
-    from . import compare, interp, periodic, slew
+    from . import compare, interp, motion, periodic, slew
 
     return (
         slew,
         periodic,
         interp,
         compare,
-        # motion,  <- a new sub-command: spectraltraj/cli/motion.py, this line, its name in the import
+        motion,
+        # a new sub-command: spectraltraj/cli/<name>.py, a line here, its name in the import
     )
 
 

@@ -1,0 +1,180 @@
+"""``spectraltraj motion``: exit codes, JSON record, PNG, path margins between nodes, bad input.
+
+Most runs call :func:`spectraltraj.cli.main` in-process (no interpreter start-up per case);
+the forced failure and one bad input go through the installed console script, so the real
+program is covered end to end (exit code, no traceback).
+"""
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from spectraltraj.cli import main
+
+REQUIRED_KEYS = {"problem", "motion", "transcription", "grid", "nodes", "segments", "params", "tf",
+                 "objective", "success", "status", "iterations", "solve_time_s", "build_time_s",
+                 "max_defect", "final_position_error", "final_attitude_error_deg", "min_cone_margin_deg",
+                 "min_los_margin_deg", "reference_tf"}
+
+SCRIPT = os.path.join(os.path.dirname(sys.executable), "spectraltraj")
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def _main(argv, capsys):
+    rc = main(["motion", *argv])
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def _run(*args, cwd):
+    env = dict(os.environ, MPLBACKEND="Agg")
+    return subprocess.run([SCRIPT, "motion", *args], capture_output=True, text=True, cwd=cwd, env=env,
+                          timeout=300)
+
+
+def test_decoupled_minimum_time_is_4(tmp_path, monkeypatch, capsys):
+    # d = 4: translation 2 sqrt(d) = 4 > Bilimoria-Wie 3.2431, so t_f* = 4 exactly
+    monkeypatch.chdir(tmp_path)
+    rc, out, err = _main(["--problem", "decoupled", "--param", "distance=4", "--nodes", "20",
+                          "--segments", "2", "--json", "dec.json"], capsys)
+    assert rc == 0, out + err
+    rec = json.loads((tmp_path / "dec.json").read_text())
+    assert REQUIRED_KEYS <= set(rec), REQUIRED_KEYS - set(rec)
+    assert rec["success"] is True and rec["problem"] == "decoupled"
+    assert abs(rec["tf"] - 4.0) < 1e-6 and rec["reference_tf"] == 4.0
+    assert rec["params"]["distance"] == 4.0
+    assert (rec["motion"], rec["transcription"], rec["grid"], rec["nodes"], rec["segments"]) == \
+        ("quaternion+position", "lagrange", "lgl", 20, 2)
+    assert rec["min_cone_margin_deg"] is None and rec["min_los_margin_deg"] is None
+    assert rec["max_defect"] < 1e-6 and rec["final_position_error"] < 1e-6
+    assert "t_f       : 4.000000" in out and "plot      : motion.png" in out and err == ""
+    png = tmp_path / "motion.png"  # default plot path
+    assert png.read_bytes()[:8] == PNG and png.stat().st_size > 10_000
+
+
+def test_docking_margins_and_representations_agree(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    recs = {}
+    for motion, plot in (("quaternion+position", ["--plot", "dock.png"]), ("dualquat", ["--no-plot"])):
+        rc, out, err = _main(["--problem", "docking", "--param", "tf=400", "--nodes", "16", "--segments", "2",
+                              "--motion", motion, "--json", f"{motion}.json", *plot], capsys)
+        assert rc == 0, out + err
+        rec = recs[motion] = json.loads((tmp_path / f"{motion}.json").read_text())
+        assert REQUIRED_KEYS <= set(rec)
+        assert rec["success"] is True and rec["motion"] == motion and rec["tf"] == pytest.approx(400.0)
+        assert rec["min_cone_margin_deg"] >= 0.0 and rec["min_los_margin_deg"] >= 0.0
+        assert rec["final_position_error"] < 1e-6 and rec["final_attitude_error_deg"] < 1e-6
+        assert "margins   : cone >=" in out
+    a, b = recs["quaternion+position"]["objective"], recs["dualquat"]["objective"]
+    assert abs(a - b) <= 1e-5 * abs(a)
+    assert a == pytest.approx(384.676, rel=1e-5)  # measured, both representations
+    assert (tmp_path / "dock.png").read_bytes()[:8] == PNG
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dock.png", "dualquat.json",
+                                                         "quaternion+position.json"]
+
+
+def test_margin_violated_between_nodes_is_not_a_solution(tmp_path, monkeypatch, capsys):
+    # minimum-time docking rides the line-of-sight bound: satisfied at the 16 x 2 nodes, violated
+    # by about 2 deg between them (measured) -> a failure, not an answer
+    monkeypatch.chdir(tmp_path)
+    rc, out, err = _main(["--problem", "docking-min-time", "--json", "m.json"], capsys)
+    assert rc == 1, out + err
+    rec = json.loads((tmp_path / "m.json").read_text())
+    assert REQUIRED_KEYS <= set(rec)
+    assert rec["success"] is False and rec["ipopt_status"] == "Solve_Succeeded"
+    assert rec["status"].startswith("path constraint violated between nodes (LOS margin -")
+    assert rec["min_los_margin_deg"] < -1e-6 and rec["min_cone_margin_deg"] >= 0.0
+    assert rec["tf"] is None and rec["objective"] is None and rec["last_iterate_tf"] > 0
+    assert "FAILED" in out and rec["status"] in out and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.json"]  # no plot of a non-solution
+
+
+def test_violation_text():
+    from spectraltraj.cli.motion import _violation
+
+    t = np.linspace(0.0, 10.0, 11)
+    ok = dict(t=t, cone=np.ones(11), los=None, cone_nodes=1.0, los_nodes=None)
+    assert _violation(ok) is None
+    assert _violation(dict(ok, cone=np.full(11, -5e-7))) is None  # within the node tolerance
+    cone = np.ones(11)
+    cone[3] = -2.1
+    assert _violation(dict(ok, cone=cone)) == "path constraint violated between nodes (cone margin -2.1 deg at t = 3)"
+    assert "at the nodes" in _violation(dict(ok, cone=cone, cone_nodes=-2.1))
+
+
+def test_ipopt_failure_exit_1_json_success_false(tmp_path):
+    r = _run("--problem", "docking", "--max-iter", "1", "--json", "fail.json", cwd=tmp_path)
+    assert r.returncode == 1, r.stdout + r.stderr
+    rec = json.loads((tmp_path / "fail.json").read_text())
+    assert REQUIRED_KEYS <= set(rec)
+    assert rec["success"] is False and rec["status"] == "Maximum_Iterations_Exceeded" and rec["tf"] is None
+    assert rec["max_defect"] is None and rec["min_cone_margin_deg"] is None
+    assert "FAILED" in r.stdout and rec["status"] in r.stdout
+    assert "Traceback" not in r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fail.json"]
+
+
+MISSING = "{tmp}/no-such-dir/out"
+DEC = ["--problem", "decoupled"]
+BAD = [
+    ([], "--problem"),
+    (["--problem", "foo"], "--problem 'foo'"),
+    (["--problem", ""], "--problem"),
+    (DEC + ["--param", "distance"], "--param"),
+    (DEC + ["--param", "mass=1"], "'mass'"),
+    (["--problem", "docking-min-time", "--param", "tf=300"], "'tf'"),
+    (DEC + ["--param", "distance=abc"], "distance=abc"),
+    (DEC + ["--param", "distance=1,2"], "distance=1,2"),
+    (DEC + ["--param", "distance=inf"], "distance"),
+    (DEC + ["--param", "distance=-1"], "`distance`"),
+    (DEC + ["--param", "distance=1e9"], "`distance`"),
+    (DEC + ["--param", "distance=4", "--param", "distance=5"], "distance"),
+    (["--problem", "docking", "--param", "tf=10"], "`tf`"),
+    (["--problem", "helix-tracking", "--param", "amax=0"], "`amax`"),
+    (DEC + ["--nodes", "1"], "--nodes"),
+    (DEC + ["--nodes", "x"], "--nodes"),
+    (DEC + ["--nodes", "100000"], "--nodes"),
+    (DEC + ["--segments", "0"], "--segments"),
+    (DEC + ["--motion", "foo"], "--motion"),
+    (DEC + ["--motion", "vector:foo:2"], "--motion"),
+    (DEC + ["--grid", "foo"], "--grid"),
+    (DEC + ["--transcription", "foo"], "--transcription"),
+    (DEC + ["--max-iter", "x"], "--max-iter"),
+    (DEC + ["--json", MISSING + ".json"], "--json"),
+    (DEC + ["--json", ""], "--json"),
+    (DEC + ["--plot", MISSING + ".png", "--json", "out.json"], "--plot"),
+    (DEC + ["--plot", "out.foo"], "--plot"),
+    (DEC + ["--json", MISSING + ".json", "--nodes", "1"], "--json"),  # paths are checked first
+]
+
+
+@pytest.mark.parametrize("argv, needle", BAD, ids=[" ".join(a)[:60] or "<none>" for a, _ in BAD])
+def test_bad_input_one_line_exit_2(tmp_path, monkeypatch, capsys, argv, needle):
+    monkeypatch.chdir(tmp_path)
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    rc, out, err = _main(argv, capsys)
+    assert rc == 2, (rc, out, err)
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("spectraltraj: error: "), err
+    assert needle in lines[0], (needle, lines[0])
+    assert out == "" and not list(tmp_path.iterdir())  # nothing solved, nothing written
+
+
+def test_bad_input_console_script(tmp_path):
+    r = _run("--problem", "decoupled", "--param", "distance=0", "--json", "x.json", cwd=tmp_path)
+    assert r.returncode == 2 and r.stdout == ""
+    assert r.stderr.strip().count("\n") == 0 and "`distance`" in r.stderr and "Traceback" not in r.stderr
+    assert not list(tmp_path.iterdir())
+
+
+def test_help(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["motion", "--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage: spectraltraj motion")
+    for option in ("--problem", "--param", "--motion", "--no-plot", "docking-min-time"):
+        assert option in out
