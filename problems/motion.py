@@ -139,9 +139,34 @@ def _inertia(J, name="inertia"):
 
 
 # ----------------------------------------------------------------------------- decoupled
-def decoupled(distance: float = 4.0) -> MotionCase:
-    """Decoupled translation (reference-frame force) and rotation (Bilimoria-Wie slew)."""
+def _effort(value):
+    try:
+        e = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"Expected `effort` to be a number, got {value!r}") from None
+    if not (math.isfinite(e) and 0.0 <= e <= 0.1):
+        raise ValueError(f"`effort` must be in [0, 0.1], got {value!r}")
+    return e
+
+
+def decoupled(distance: float = 4.0, effort: float = 0.0) -> MotionCase:
+    """Decoupled translation (reference-frame force) and rotation (Bilimoria-Wie slew).
+
+    Parameters
+    ----------
+    distance : float
+        Translation ``d`` along x.
+    effort : float
+        Weight ``e`` of ``e int (F'F + tau'tau) dt`` added to ``tf`` (default 0: minimum time as
+        specified).  One of the two channels has slack (rotation for ``d > 2.63``, translation
+        below), so its controls are not unique; a small weight selects the minimum-effort
+        controls there without changing ``tf`` (``tf`` is set by the other channel and the cost
+        increases with it), which keeps the coupled SE(3) representations from trading their
+        discretisation error through the slack channel (measured, LGL 2 x 20, d = 4, e = 0:
+        matrix ``tf - 4 = -1.2e-4``, quaternion metric ``-1.6e-5``).
+    """
     d = _positive(distance, "distance")
+    e = _effort(effort)
     if d > 1e4:
         raise ValueError(f"`distance` must be <= 1e4, got {distance!r}")
     ocp = Problem("decoupled")
@@ -158,7 +183,9 @@ def decoupled(distance: float = 4.0) -> MotionCase:
     ref = max(2.0 * math.sqrt(d), BILIMORIA_WIE_TF_STAR)
     ocp.set_time(tf=None, tf_bounds=(0.5, 10.0 * ref), tf_guess=1.1 * ref)
     ocp.minimize_mayer(ocp.tf)
-    return MotionCase("decoupled", ocp, params=dict(distance=d), length_scale=max(d, 1.0),
+    if e:
+        ocp.minimize_lagrange(e * (ca.sumsqr(F) + ca.sumsqr(tau)))
+    return MotionCase("decoupled", ocp, params=dict(distance=d, effort=e), length_scale=max(d, 1.0),
                       reference_tf=ref, guess=_rest_to_rest_guess(np.zeros(3), np.array([d, 0, 0]),
                                                                   np.eye(3), rot_z(math.pi), 1.1 * ref,
                                                                   perturbation=0.05))
@@ -371,7 +398,7 @@ PROBLEMS = {
 
 #: parameters each problem accepts (name -> default)
 PARAMETERS = {
-    "decoupled": {"distance": 4.0},
+    "decoupled": {"distance": 4.0, "effort": 0.0},
     "body-thrust": {"distance": 10.0},
     "docking": {"tf": 400.0},
     "docking-min-time": {},

@@ -178,9 +178,21 @@ def _check_norm(p, family, m, name, need_T=False, need_Tinv=False):
                              f"T and T⁻¹ are singular")
 
 
+def _rodrigues_coeffs(s, names):
+    """Exact rational coefficients of the tangent family with m = 2 (Gibbs-Rodrigues vector
+    ``p = 2 tan(d/2) n̄``): ``c1 = 4/(4+s)``, ``c2 = 2/(4+s)``, ``a0 = 1 + s/4``, ``a2 = 1/4``,
+    ``c3 = 0``; no branches, so CasADi graphs (and their Hessians) stay small."""
+    q = 4.0 + s
+    table = {"c1": lambda: 4.0 / q, "c2": lambda: 2.0 / q, "a0": lambda: 1.0 + 0.25 * s,
+             "a2": lambda: 0.25 + 0.0 * s, "c3": lambda: 0.0 * s}
+    return [table[nm]() for nm in names]
+
+
 def _coeffs(p, family, m, names):
     """Coefficient functions of s = pᵀp (guarded series / closed forms)."""
     s = K.dot(p, p)
+    if family == "tangent" and m == 2:
+        return _rodrigues_coeffs(s, names)
     small = K.primal(s) < SMALL_P2
     ss = K.where(small, 1.0, s)
     pn = K.sqrt(ss)

@@ -3,11 +3,11 @@
 >>> from spectraltraj.ocp import Problem, LagrangePS, BirkhoffPS, solve
 """
 from .problem import Problem, ProblemFunctions, Variable, Attitude
-from .transcription import LagrangePS, BirkhoffPS, GRIDS, ATTITUDES
+from .transcription import LagrangePS, BirkhoffPS, GRIDS, ATTITUDES, MOTIONS
 from .solution import Solution
 from .solve import solve, DEFAULT_IPOPT_OPTIONS, WARM_START_OPTIONS
 from .refine import refine_switches
 
 __all__ = ["Problem", "ProblemFunctions", "Variable", "Attitude", "LagrangePS", "BirkhoffPS",
-           "GRIDS", "ATTITUDES", "Solution", "solve", "DEFAULT_IPOPT_OPTIONS", "WARM_START_OPTIONS",
+           "GRIDS", "ATTITUDES", "MOTIONS", "Solution", "solve", "DEFAULT_IPOPT_OPTIONS", "WARM_START_OPTIONS",
            "refine_switches"]

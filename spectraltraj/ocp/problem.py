@@ -327,10 +327,9 @@ class Problem:
         R = ca.SX.sym(name, 3, 3)
         body = Body(name, R, omega, R0=ca.SX.sym(name + "_0", 3, 3), Rf=ca.SX.sym(name + "_f", 3, 3),
                     frame_rate=self._check_frame_rate(frame_rate))
-        if initial is not None:
-            body.initial = _check_rotation(initial, "initial")
-        if final is not None:
-            body.final = _check_rotation(final, "final")
+        Ri = _check_rotation(initial, "initial") if initial is not None else None
+        Rf = _check_rotation(final, "final") if final is not None else None
+        body.initial, body.final = Ri, Rf
         self._bodies.append(body)
         return R
 
@@ -371,8 +370,8 @@ class Problem:
         body = Body(name, R, omega, R0=ca.SX.sym(name + "_R0", 3, 3), Rf=ca.SX.sym(name + "_Rf", 3, 3),
                     r=r, velocity=velocity, frame_rate=self._check_frame_rate(frame_rate),
                     r0=ca.SX.sym(name + "_r0", 3), rf=ca.SX.sym(name + "_rf", 3))
+        self._pose_boundary(body, initial, final)
         self._bodies.append(body)
-        self.set_pose_boundary(name, initial=initial, final=final)
         return R, r
 
     def set_pose_boundary(self, name: str, initial=None, final=None) -> None:
@@ -380,6 +379,12 @@ class Problem:
         body = self.body(name)
         if not body.is_pose:
             raise ValueError(f"body {name!r} is an attitude, not a pose; use `set_attitude_boundary`")
+        self._pose_boundary(body, initial, final)
+
+    @staticmethod
+    def _pose_boundary(body, initial, final):
+        """Validate both boundary poses, then set them (nothing is set on an error)."""
+        new = {}
         for which, value in (("initial", initial), ("final", final)):
             if value is None:
                 continue
@@ -387,12 +392,14 @@ class Problem:
                 raise ValueError(f"Expected `{which}` to be a tuple (R, r), got {type(value).__name__}")
             Rv, rv = value
             if Rv is not None:
-                setattr(body, which, _check_rotation(Rv, which))
+                new[which] = _check_rotation(Rv, which)
             if rv is not None:
                 rv = np.asarray(rv, dtype=float).reshape(-1)
                 if rv.shape != (3,) or not np.all(np.isfinite(rv)):
                     raise ValueError(f"Expected the `{which}` position to be 3 finite numbers, got {value[1]!r}")
-                setattr(body, "r_" + which, rv)
+                new["r_" + which] = rv
+        for k, v in new.items():
+            setattr(body, k, v)
 
     def set_attitude_boundary(self, initial=None, final=None, name=None) -> None:
         """Fix an attitude at t0 and/or tf (rotation matrices, shape (3, 3)); default the first body."""

@@ -58,8 +58,8 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
     expand : bool, optional
         Expand the MX graph to SX before solving (faster evaluation, slower
         construction for large grids).  Default: for small grids (at most 400
-        nodes and ``S n^2 nx <= 4e4``), never for the velocity attitude scheme
-        (its expanded Hessian is slow to build).
+        nodes and ``S n^2 nx <= 4e4``; at most 64 nodes with a velocity-based
+        body, whose expanded Hessian is slow to build on large grids).
     warm_start : bool
         Add :data:`WARM_START_OPTIONS` (small initial barrier parameter) to the
         IPOPT defaults.  Pays off when the guess is (nearly) optimal for the
@@ -92,7 +92,10 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         # SX expansion of the dense D / B products costs S n^2 nx nodes
         # (measured: Birkhoff 40 x 25 nodes expanded build 7.8 s + solve 5.8 s, MX 1.3 s + 6.2 s;
         #  Lagrange N = 100 expanded build 15 s)
-        expand = tp.S * tp.n <= 400 and tp.S * tp.n ** 2 * tp.nxs <= 4e4 and not tp.has_link
+        # velocity-based bodies: expanded only on small grids (their expanded Hessian is slow to
+        # build beyond; measured SE(3) decoupled 2 x 13: MX 290 s, SX 12 s in all)
+        small = tp.S * tp.n <= 400 and tp.S * tp.n ** 2 * tp.nxs <= 4e4
+        expand = small and (not tp.has_link or tp.S * tp.n <= 64)
     nlp = {"x": tp.wsym, "f": tp.J, "g": tp.gsym}
     solver = ca.nlpsol("solver", "ipopt", nlp, {"ipopt": opts, "print_time": bool(verbose),
                                                 "expand": bool(expand), "error_on_fail": False})

@@ -1,0 +1,241 @@
+"""6-DOF optimal control on SE(3): poses in the problem, every motion representation, the
+problems of :mod:`problems.motion` against independent answers.
+
+Independent answers:
+* ``decoupled``: ``max(2 sqrt(d), t_BW*)`` (double integrator and the Bilimoria-Wie optimum
+  3.2430832775 from switch-time shooting), not imposed anywhere in the NLP;
+* ``docking``: every representation against the others (1e-5 relative), each re-integrated by
+  DOP853 with the representation-independent quaternion + position kinematics;
+* the rotating-frame kinematics against a finite-difference inertial attitude;
+* a chaser and a gimballed sensor (two bodies): the sensor's single-axis bang-bang time
+  ``2 sqrt(angle / a)``.
+"""
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from problems.motion import (BILIMORIA_WIE_TF_STAR, build, cone_margin_deg, los_margin_deg, rot_z)
+from spectraltraj.kinematics import log_so3
+from spectraltraj.ocp import BirkhoffPS, LagrangePS, MOTIONS, Problem, refine_switches, solve
+
+ALL_MOTIONS = list(MOTIONS)
+
+
+def _rel_angle_deg(Ra, Rb):
+    return np.degrees(np.linalg.norm(np.asarray(log_so3(np.swapaxes(Ra, -1, -2) @ Rb)), axis=-1))
+
+
+# ----------------------------------------------------------------------------- problem layer
+def test_pose_declaration_and_validation():
+    ocp = Problem("p")
+    v = ocp.state("v", 3)
+    w = ocp.state("w", 3)
+    R, r = ocp.pose("body", omega=w, velocity=lambda R, r: ca.mtimes(R.T, v),
+                    initial=(np.eye(3), np.zeros(3)), final=(None, [1.0, 2.0, 3.0]))
+    assert R.shape == (3, 3) and r.shape == (3, 1)
+    b = ocp.body("body")
+    assert b.is_pose and b.final is None and np.allclose(b.r_final, [1, 2, 3])
+    with pytest.raises(ValueError, match="`name` 'body' is already used"):
+        ocp.attitude("body", omega=w)
+    with pytest.raises(ValueError, match="`velocity` to have shape \\(3, 1\\)"):
+        ocp.pose("b2", omega=w, velocity=ca.SX.sym("q", 2))
+    with pytest.raises(ValueError, match="`initial` attitude is not orthogonal"):
+        ocp.pose("b3", omega=w, velocity=v, initial=(2 * np.eye(3), np.zeros(3)))
+    with pytest.raises(ValueError, match="`final` attitude has det\\(R\\)"):
+        ocp.pose("b4", omega=w, velocity=v, final=(-np.eye(3), None))
+    with pytest.raises(ValueError, match="`frame_rate` to be 3 finite numbers"):
+        ocp.pose("b5", omega=w, velocity=v, frame_rate=[0, 1])
+    with pytest.raises(ValueError, match="`initial` position to be 3 finite numbers"):
+        ocp.pose("b6", omega=w, velocity=v, initial=(None, [0, np.nan, 0]))
+    with pytest.raises(ValueError, match="tuple \\(R, r\\)"):
+        ocp.pose("b7", omega=w, velocity=v, initial=np.eye(3))
+    assert [b.name for b in ocp.bodies] == ["body"]     # failed declarations left nothing behind
+    ocp.dynamics(v, ca.SX.zeros(3))
+    ocp.dynamics(w, ca.SX.zeros(3))
+    # stacked pose argument of the problem functions: vec(R) and r per body
+    ocp.attitude("sensor", omega=w)
+    fns = ocp.functions()
+    assert fns.f.size1_in(4) == 12 + 9 and fns.omega.size1_out(0) == 6 + 3
+    assert ocp.attitude_state is None          # several bodies: no single attitude
+
+
+@pytest.mark.parametrize("name,params,match", [
+    ("decoupled", dict(distance=-1), "`distance` must be finite and > 0"),
+    ("decoupled", dict(speed=1), "unknown parameter 'speed' for problem 'decoupled'"),
+    ("decoupled", dict(effort=1.0), "`effort` must be in \\[0, 0.1\\]"),
+    ("docking", dict(tf=10.0), "`tf` must be in \\[50, 1e5\\]"),
+    ("nope", {}, "unknown problem 'nope'"),
+])
+def test_builder_errors(name, params, match):
+    with pytest.raises(ValueError, match=match):
+        build(name, **params)
+
+
+def test_docking_builder_geometry_errors():
+    from problems.motion import _docking
+    with pytest.raises(ValueError, match="`mass` must be finite and > 0"):
+        _docking("d", 400.0, False, mass=0.0)
+    with pytest.raises(ValueError, match="`inertia` must be symmetric positive definite"):
+        _docking("d", 400.0, False, inertia=(50.0, -1.0, 70.0))
+    with pytest.raises(ValueError, match="start position .* outside the 30 deg approach cone"):
+        _docking("d", 400.0, False, r0=(80.0, -100.0, 0.0))
+
+
+# ----------------------------------------------------------------------------- decoupled
+@pytest.mark.parametrize("motion", ALL_MOTIONS)
+def test_decoupled_translation_bound(motion):
+    """d = 4: t_f = 2 sqrt(d) = 4 (the translation's switch sits on the knot of 2 segments)."""
+    case = build("decoupled", distance=4.0, effort=1e-3)
+    sol = solve(case.problem, LagrangePS(grid="lgl", nodes=16, segments=2, motion=motion), guess=case.guess)
+    assert sol.success, sol.status
+    # IPOPT relaxes bounds by 1e-8 relative (|F| <= 1 + 1e-8): t_f 2e-8 low
+    assert abs(sol.tf - 4.0) < 1e-6
+    v = sol.verify()
+    assert v["final_position_error"] < 1e-4 * case.length_scale
+    assert v["final_attitude_error_deg"] < 1e-3
+    assert v["max_defect"] < 1e-6
+
+
+D2_NODES = {"matrix": 12}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("motion", ALL_MOTIONS)
+def test_decoupled_rotation_bound_bilimoria_wie(motion):
+    """d = 2: t_f = t_BW* (the rotation binds); knots placed on the torque switches."""
+    case = build("decoupled", distance=2.0, effort=1e-3)
+    coarse = solve(case.problem, BirkhoffPS(grid="cgl", nodes=12, segments=4, motion=motion), guess=case.guess)
+    assert coarse.success
+    sol = refine_switches(case.problem, coarse, transcription="lagrange", grid="lgl",
+                          nodes=D2_NODES.get(motion, 8), motion=motion, controls=["tau"])
+    assert sol.success, sol.status
+    assert abs(sol.tf - BILIMORIA_WIE_TF_STAR) < 1e-6, sol.tf
+    v = sol.verify()
+    assert v["final_position_error"] < 1e-4 * case.length_scale
+    assert v["final_attitude_error_deg"] < 1e-3
+
+
+# ----------------------------------------------------------------------------- docking
+DOCKING_GRID = {"matrix": (16, 4)}       # 2 x 16: the matrix metric finds a spurious optimum
+
+
+@pytest.fixture(scope="module")
+def docking_solutions():
+    case = build("docking")
+    out = {}
+    for motion in ALL_MOTIONS:
+        N, S = DOCKING_GRID.get(motion, (16, 2))
+        out[motion] = solve(case.problem, LagrangePS(grid="lgl", nodes=N, segments=S, motion=motion),
+                            guess=case.guess, ipopt_options=dict(max_iter=500))
+    return case, out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("motion", ALL_MOTIONS)
+def test_docking_every_representation(docking_solutions, motion):
+    case, sols = docking_solutions
+    sol, ref = sols[motion], sols["quaternion+position"]
+    assert sol.success and ref.success
+    assert abs(sol.objective - ref.objective) <= 1e-5 * abs(ref.objective)
+    v = sol.verify()
+    assert v["final_position_error"] < 1e-4 * case.length_scale
+    assert v["final_attitude_error_deg"] < 1e-3
+    t = np.linspace(0.0, sol.tf, 2001)
+    R, r = sol(t)["chaser"]
+    assert cone_margin_deg(r, case.cone_half_angle_deg).min() >= 0.0
+    assert los_margin_deg(R, r, case.los_half_angle_deg).min() >= 0.0
+
+
+@pytest.mark.slow
+def test_docking_hill_frame_kinematics(docking_solutions):
+    """R' = R w~ - w_H~ R: the inertial attitude Rz(n t) R has body rate w (finite differences)."""
+    case, sols = docking_solutions
+    sol = sols["quaternion+position"]
+    n = case.params["n"]
+    t = np.linspace(20.0, 380.0, 37)
+    dt = 1e-3
+    Rp = np.stack([rot_z(n * (tt + dt)) for tt in t]) @ sol(t + dt)["chaser"][0]
+    Rm = np.stack([rot_z(n * (tt - dt)) for tt in t]) @ sol(t - dt)["chaser"][0]
+    RI = np.stack([rot_z(n * tt) for tt in t]) @ sol(t)["chaser"][0]
+    Wt = np.swapaxes(RI, 1, 2) @ (Rp - Rm) / (2 * dt)
+    w_fd = np.stack([Wt[:, 2, 1], Wt[:, 0, 2], Wt[:, 1, 0]], 1)
+    w = sol(t)["x"][:, 3:6]
+    assert np.max(np.abs(w_fd - w)) < 1e-7 * max(1.0, np.max(np.abs(w)) / n) + 1e-8
+    # at rest relative to the Hill frame at both ends: body rate R^T (0, 0, n), not zero
+    np.testing.assert_allclose(sol(np.array([0.0]))["x"][0, 3:6], [0, 0, n], atol=1e-12)
+
+
+# ----------------------------------------------------------------------------- several bodies
+@pytest.mark.parametrize("attitude,motion", [("quaternion", "dualquat"), ("matrix", "quaternion+position"),
+                                             ("velocity", "matrix")])
+def test_chaser_and_gimballed_sensor(attitude, motion):
+    """Two bodies in one problem: the decoupled pose (t = 4) and a sensor on a single-axis gimbal
+    (|theta''| <= 0.5, 180 deg: t = 2 sqrt(pi / 0.5) = 5.0133) -- the sensor sets t_f."""
+    case = build("decoupled", distance=4.0, effort=1e-3)
+    ocp = case.problem
+    ws = ocp.state("ws", 1)
+    us = ocp.control("us", 1, lower=-0.5, upper=0.5)
+    Rs = ocp.attitude("sensor", omega=ca.vertcat(0, 0, ws), initial=np.eye(3), final=rot_z(math.pi))
+    ocp.dynamics(ws, us)
+    ocp.boundary(ws, initial=0.0, final=0.0)
+    ref = 2.0 * math.sqrt(math.pi / 0.5)
+
+    def guess(t):
+        g = case.guess(t)
+        s = min(max(t / 5.0, 0.0), 1.0)
+        g["x"] = np.concatenate([g["x"], [0.0]])
+        g["sensor"] = rot_z(math.pi * (3 * s ** 2 - 2 * s ** 3) * 0.999)
+        return g
+    ocp.set_time(tf=None, tf_bounds=(0.5, 40.0), tf_guess=5.0)
+    sol = solve(ocp, LagrangePS(grid="lgl", nodes=14, segments=2, attitude=attitude, motion=motion), guess=guess)
+    assert sol.success, sol.status
+    assert abs(sol.tf - ref) < 1e-6
+    assert set(sol.poses) == {"body", "sensor"} and sol.R is None
+    assert sol.poses["body"]["r"].shape == (len(sol.t), 3) and sol.poses["sensor"]["r"] is None
+    d = sol(np.array([0.3 * sol.tf]))
+    assert d["sensor"][0].shape == (1, 3, 3) and d["body"][1].shape == (1, 3)
+    v = sol.verify()
+    assert v["final_attitude_error_deg"] < 1e-3 and v["final_position_error"] < 1e-4
+
+
+# ----------------------------------------------------------------------------- helix tracking
+HELIX_N = (8, 16, 24)
+
+
+@pytest.fixture(scope="module")
+def helix():
+    case = build("helix-tracking")
+    t = np.linspace(0.0, case.problem.tf_value, 301)
+    Re, re = case.exact(t)
+    errs = {}
+    for motion in ("quaternion+position", "dualquat", "matrix", "velocity"):
+        e = []
+        for N in HELIX_N:
+            sol = solve(case.problem, LagrangePS(grid="lgl", nodes=N, segments=1, motion=motion), guess=case.guess)
+            assert sol.success, (motion, N, sol.status)
+            R, r = sol(t)["body"]
+            e.append(np.max(np.linalg.norm(r - re, axis=1)))
+        errs[motion] = np.array(e)
+    return errs
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("motion", ["quaternion+position", "dualquat", "matrix", "velocity"])
+def test_helix_tracking_spectral_convergence(helix, motion):
+    """Position error against the exact helix falls geometrically with N (measured rate)."""
+    e = helix[motion]
+    assert np.all(np.diff(np.log(e)) < 0), e
+    rate = -np.polyfit(HELIX_N, np.log(e), 1)[0]
+    assert rate > 0.5, (rate, e)          # >= e^0.5 per node: geometric (spectral) decay
+    assert e[-1] < 1e-5
+
+
+@pytest.mark.slow
+def test_helix_velocity_vs_baseline(helix):
+    """The screw (velocity) scheme's error against the quaternion+position baseline at equal N:
+    both converge; the ratio is reported by scripts/bench_motion.py."""
+    ratio = helix["velocity"] / helix["quaternion+position"]
+    assert np.all(np.isfinite(ratio))
+    assert ratio[-1] < 1e3 and ratio[-1] > 1e-3
