@@ -23,6 +23,11 @@ from spectraltraj.ocp import BirkhoffPS, LagrangePS, MOTIONS, Problem, refine_sw
 ALL_MOTIONS = list(MOTIONS)
 
 
+def _tr(motion, N, S, **kw):
+    """LGL Lagrange transcription; the screw scheme with 2 RK4 steps per interval (cost)."""
+    return LagrangePS(grid="lgl", nodes=N, segments=S, motion=motion, velocity_steps=2, **kw)
+
+
 def _rel_angle_deg(Ra, Rb):
     return np.degrees(np.linalg.norm(np.asarray(log_so3(np.swapaxes(Ra, -1, -2) @ Rb)), axis=-1))
 
@@ -88,7 +93,7 @@ def test_docking_builder_geometry_errors():
 def test_decoupled_translation_bound(motion):
     """d = 4: t_f = 2 sqrt(d) = 4 (the translation's switch sits on the knot of 2 segments)."""
     case = build("decoupled", distance=4.0, effort=1e-3)
-    sol = solve(case.problem, LagrangePS(grid="lgl", nodes=16, segments=2, motion=motion), guess=case.guess)
+    sol = solve(case.problem, _tr(motion, 12, 2), guess=case.guess)
     assert sol.success, sol.status
     # IPOPT relaxes bounds by 1e-8 relative (|F| <= 1 + 1e-8): t_f 2e-8 low
     assert abs(sol.tf - 4.0) < 1e-6
@@ -106,10 +111,11 @@ D2_NODES = {"matrix": 12}
 def test_decoupled_rotation_bound_bilimoria_wie(motion):
     """d = 2: t_f = t_BW* (the rotation binds); knots placed on the torque switches."""
     case = build("decoupled", distance=2.0, effort=1e-3)
-    coarse = solve(case.problem, BirkhoffPS(grid="cgl", nodes=12, segments=4, motion=motion), guess=case.guess)
+    coarse = solve(case.problem, BirkhoffPS(grid="cgl", nodes=12, segments=4, motion=motion, velocity_steps=2),
+                   guess=case.guess)
     assert coarse.success
     sol = refine_switches(case.problem, coarse, transcription="lagrange", grid="lgl",
-                          nodes=D2_NODES.get(motion, 8), motion=motion, controls=["tau"])
+                          nodes=D2_NODES.get(motion, 8), motion=motion, controls=["tau"], velocity_steps=2)
     assert sol.success, sol.status
     assert abs(sol.tf - BILIMORIA_WIE_TF_STAR) < 1e-6, sol.tf
     v = sol.verify()
@@ -127,8 +133,8 @@ def docking_solutions():
     out = {}
     for motion in ALL_MOTIONS:
         N, S = DOCKING_GRID.get(motion, (16, 2))
-        out[motion] = solve(case.problem, LagrangePS(grid="lgl", nodes=N, segments=S, motion=motion),
-                            guess=case.guess, ipopt_options=dict(max_iter=500))
+        out[motion] = solve(case.problem, _tr(motion, N, S), guess=case.guess,
+                            ipopt_options=dict(max_iter=500))
     return case, out
 
 
@@ -213,7 +219,7 @@ def helix():
     for motion in ("quaternion+position", "dualquat", "matrix", "velocity"):
         e = []
         for N in HELIX_N:
-            sol = solve(case.problem, LagrangePS(grid="lgl", nodes=N, segments=1, motion=motion), guess=case.guess)
+            sol = solve(case.problem, _tr(motion, N, 1), guess=case.guess)
             assert sol.success, (motion, N, sol.status)
             R, r = sol(t)["body"]
             e.append(np.max(np.linalg.norm(r - re, axis=1)))

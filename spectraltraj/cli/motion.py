@@ -40,7 +40,8 @@ MARGIN_POINTS = 2001
 #: a margin below -MARGIN_TOL_DEG on that grid is a violated path constraint (the nodes satisfy
 #: the constraints to IPOPT's tolerance, a few 1e-7 deg measured on docking-min-time)
 MARGIN_TOL_DEG = 1e-6
-#: verification warning: re-integrated final position error above this fraction of the problem's
+#: verification limits (above them the result is not a solution): re-integrated final position
+#: error above this fraction of the problem's
 #: length scale, or final attitude error above WARN_ATTITUDE_DEG
 WARN_POSITION_REL = 1e-3
 WARN_ATTITUDE_DEG = 0.1
@@ -238,8 +239,8 @@ def _violation(margins):
 def result_record(case, sol, transcription):
     """The JSON record of one solve and the dense output used for the margins (or None).
 
-    A result that is not a solution (IPOPT failed, or a path margin below ``-MARGIN_TOL_DEG``
-    between the nodes) has ``success: false`` and ``tf``, ``objective``, ``max_defect``,
+    A result that is not a solution (IPOPT failed, a path margin below ``-MARGIN_TOL_DEG``
+    between the nodes, or a re-integration that disagrees with the trajectory) has ``success: false`` and ``tf``, ``objective``, ``max_defect``,
     ``final_*_error`` set to None; the iterate's values are kept as ``last_iterate_tf`` and
     ``last_iterate_objective``, IPOPT's own status as ``ipopt_status``.
 
@@ -276,8 +277,10 @@ def result_record(case, sol, transcription):
                     "max_position_defect", "max_attitude_defect_deg", "final_state_error"):
             rec[key] = ver[key]
         rec["tf_error"] = None if case.reference_tf is None else sol.tf - case.reference_tf
-        rec["warning"] = _verify_warning(case, ver)
-    else:  # never report a non-solution as a solution
+        bad = _verify_warning(case, ver)
+        if bad:   # a converged NLP whose trajectory the dynamics do not reproduce is not a solution
+            rec["success"], rec["status"] = False, bad
+    if not rec["success"]:  # never report a non-solution as a solution
         rec["last_iterate_tf"], rec["last_iterate_objective"] = sol.tf, sol.objective
         rec.update(tf=None, objective=None, tf_error=None, max_defect=None, final_position_error=None,
                    final_attitude_error_deg=None)

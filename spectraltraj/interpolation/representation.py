@@ -480,14 +480,21 @@ class _GridScheme(Representation):
     the ``docking`` problem (matrix metric, LGL 2 x 16) IPOPT converged to a cost of 3.87
     instead of 384.68 by spinning the body 110-170 deg between neighbouring nodes, where the
     dual part of eq. 42 loses rank and the position decouples from the velocity (re-integrated
-    position error 89 m).  The bound (default 60 deg) is the scheme's domain, inactive on
-    resolved solutions.
+    position error 89 m).  The bound (default 60 deg on SO(3)) is the scheme's domain, inactive on
+    resolved solutions.  On SE(3) the dual part weighs the relative displacement of node k
+    seen from node j by ``(tr(Q) I - Q) / 2`` (matrix metric; ``Q = R_j^T R_k``), whose
+    eigenvalues ``cos θ`` and ``cos(θ/2)`` vanish as the relative rotation grows, and the
+    error is amplified by the distance from the origin; the default there is 20 deg
+    (measured, docking, 2 x 16: the quaternion metric finds the optimum 384.676163 with 20 deg
+    and a spurious 138.8 with 60 deg; the matrix metric still needs 4 segments).
     """
 
     kind = "grid"
 
-    def __init__(self, motion: bool = False, max_step_deg: float = 60.0):
+    def __init__(self, motion: bool = False, max_step_deg: float | None = None):
         super().__init__(motion)
+        if max_step_deg is None:
+            max_step_deg = 20.0 if self.motion else 60.0
         max_step_deg = float(max_step_deg)
         if not 0.0 < max_step_deg <= 180.0:
             raise ValueError(f"Expected `max_step_deg` in (0, 180], got {max_step_deg}")
@@ -622,7 +629,8 @@ class VectorMetric(_GridScheme):
 
     name = "vector"
 
-    def __init__(self, motion: bool = False, family: str = "tangent", m: int = 4, max_step_deg: float = 60.0):
+    def __init__(self, motion: bool = False, family: str = "tangent", m: int = 4,
+                 max_step_deg: float | None = None):
         super().__init__(motion, max_step_deg)
         if family not in ("tangent", "sine", "geodesic"):
             raise ValueError(f"unknown vector-metric `family` {family!r}; valid: tangent, sine")
@@ -674,7 +682,7 @@ class Geodesic(VectorMetric):
 
     name = "geodesic"
 
-    def __init__(self, motion: bool = False, max_step_deg: float = 60.0):
+    def __init__(self, motion: bool = False, max_step_deg: float | None = None):
         super().__init__(motion, "geodesic", 2, max_step_deg)
 
     def describe(self):
