@@ -61,7 +61,8 @@ import scipy.sparse.linalg as spla
 from scipy.integrate import solve_ivp
 
 from spectraltraj.basis import Fourier
-from spectraltraj.kinematics import axial, exp_so3, log_so3, matrix_to_quat, quat_to_matrix, skew
+from spectraltraj.kinematics import (axial, exp_so3, log_so3, matrix_to_quat, quat_sign_continuous,
+                                     quat_to_matrix, skew)
 from spectraltraj.interpolation import interpolate
 from spectraltraj.interpolation.symbolic import grid_omega_matrix, grid_omega_quaternion
 
@@ -243,15 +244,6 @@ def sparse_solve(J, b) -> np.ndarray:
         except (RuntimeError, spla.MatrixRankWarning, ValueError):
             pass
     return np.linalg.lstsq(J.toarray(), b, rcond=None)[0]
-
-
-def _quat_continuous(R):
-    """Scalar-first quaternions of (n, 3, 3) rotations with sign continuity along axis 0."""
-    q = np.array(matrix_to_quat(R))
-    for j in range(1, len(q)):
-        if q[j] @ q[j - 1] < 0:
-            q[j] = -q[j]
-    return q
 
 
 @functools.lru_cache(maxsize=32)
@@ -451,9 +443,7 @@ class Transcription:
                 Rn = ca.reshape(A, 9, M)
             else:
                 Qn = ca.reshape(A, 4, M)
-                qs = ca.SX.sym("q", 4)
-                q2m = ca.Function("q2m", [qs], [ca.vec(quat_to_matrix(qs / ca.norm_2(qs), normalize=False))])
-                Rn = q2m.map(M)(Qn)
+                Rn = _quat_matrix_function(M)(Qn)[0]
         else:
             Rn = S.zeros(9, M)
         F = fns.f.map(M)(X, U, P, t, Rn)
@@ -774,7 +764,7 @@ class Transcription:
             if self.att_kind == "matrix":
                 z[self.slices["A"]] = np.transpose(Ratt, (0, 2, 1)).reshape(M, 9).ravel()
             else:
-                z[self.slices["A"]] = _quat_continuous(Ratt).ravel()
+                z[self.slices["A"]] = np.asarray(quat_sign_continuous(matrix_to_quat(Ratt)), float).ravel()
         if self.method.form == "birkhoff":
             z[self.slices["xbar"]] = X.mean(axis=0)
         if self.free_T:
