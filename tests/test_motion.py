@@ -183,7 +183,7 @@ def test_chaser_and_gimballed_sensor(attitude, motion):
     ocp = case.problem
     ws = ocp.state("ws", 1)
     us = ocp.control("us", 1, lower=-0.5, upper=0.5)
-    Rs = ocp.attitude("sensor", omega=ca.vertcat(0, 0, ws), initial=np.eye(3), final=rot_z(math.pi))
+    ocp.attitude("sensor", omega=ca.vertcat(0, 0, ws), initial=np.eye(3), final=rot_z(math.pi))
     ocp.dynamics(ws, us)
     ocp.boundary(ws, initial=0.0, final=0.0)
     ref = 2.0 * math.sqrt(math.pi / 0.5)

@@ -21,7 +21,7 @@ from spectraltraj.basis import make_basis
 from spectraltraj.interpolation import grid_velocity, interpolate
 from spectraltraj.interpolation.representation import (ATTITUDE_SCHEMES, MOTION_SCHEMES, Geodesic,
                                                        VectorMetric, VelocityBased, make_representation)
-from spectraltraj.kinematics import Dual, axial, exp_motion, skew
+from spectraltraj.kinematics import Dual, axial, exp_motion
 
 GRID_SCHEMES = {"matrix": ("matrix", {}), "quaternion-metric": ("quaternion", {}),
                 "geodesic": ("geodesic", {}), "vector:tangent:4": ("vector", dict(family="tangent", m=4)),

@@ -69,6 +69,16 @@ def jsonable(obj):
     return obj
 
 
+def write_json(path, record, option="--json") -> None:
+    """Write a JSON record; an unwritable path is a usage error naming ``option``."""
+    import json
+    try:
+        with open(path, "w") as fh:
+            json.dump(record, fh, indent=2)
+    except OSError as exc:
+        raise UsageError(f"cannot write {option} {path}: {exc.strerror}") from None
+
+
 def check_output(path, option, *, directory=False, make_parents=False, figure=False):
     """Fail fast, before any solve, when an output path cannot be written.
 

@@ -20,13 +20,12 @@ constraint is violated between the nodes (JSON still written with ``success: fal
 """
 from __future__ import annotations
 
-import json
 import math
 import sys
 
 import numpy as np
 
-from spectraltraj.cli import UsageError, check_output, jsonable, parse_int as _int
+from spectraltraj.cli import UsageError, check_output, jsonable, parse_int as _int, write_json
 
 #: sizes beyond these are user mistakes on a workstation, not problems (as for ``slew``)
 MAX_NODES = 2048
@@ -154,13 +153,13 @@ def run(args) -> int:
         record = failure_record(case, transcription, f"solver error: {_first_line(exc)}")
         _print_summary(record)
         if args.json:
-            _write_json(args.json, record)
+            write_json(args.json, record)
         return 1
 
     record, dense = result_record(case, sol, transcription)
     _print_summary(record)
     if args.json:
-        _write_json(args.json, record)
+        write_json(args.json, record)
     if record["success"] and not args.no_plot:
         plot_motion(case, sol, dense, args.plot)
         print(f"  plot      : {args.plot}")
@@ -297,14 +296,6 @@ def _verify_warning(case, ver):
     if att is not None and att > WARN_ATTITUDE_DEG:
         bad.append(f"final attitude error {att:.3g} deg")
     return None if not bad else "re-integration disagrees with the solution: " + ", ".join(bad)
-
-
-def _write_json(path, record) -> None:
-    try:
-        with open(path, "w") as fh:
-            json.dump(record, fh, indent=2)
-    except OSError as exc:
-        raise UsageError(f"cannot write --json {path}: {exc.strerror}") from None
 
 
 def _print_summary(rec) -> None:

@@ -9,13 +9,12 @@ Exit codes: 0 converged, 1 IPOPT failed (JSON still written with
 """
 from __future__ import annotations
 
-import json
 import math
 import sys
 
 import numpy as np
 
-from spectraltraj.cli import UsageError, check_output, jsonable, parse_floats, parse_int as _int
+from spectraltraj.cli import UsageError, check_output, jsonable, parse_floats, parse_int as _int, write_json
 
 #: sizes beyond these are user mistakes on a workstation, not problems (a single dense Birkhoff
 #: segment of 2048 nodes already needs minutes per IPOPT iteration; see docs/design.md)
@@ -179,7 +178,7 @@ def run(args) -> int:
     if note:
         print("  " + note)
     if args.json:
-        _write_json(args.json, record)
+        write_json(args.json, record)
     if record["success"] and not args.no_plot:
         plot_slew(problem, sol, args.plot)
         print(f"  plot      : {args.plot}")
@@ -218,14 +217,6 @@ def result_record(problem, sol) -> dict:
         rec["max_defect"] = None
         rec["final_attitude_error_deg"] = None
     return jsonable(rec)
-
-
-def _write_json(path, record) -> None:
-    try:
-        with open(path, "w") as fh:
-            json.dump(record, fh, indent=2)
-    except OSError as exc:
-        raise UsageError(f"cannot write --json {path}: {exc.strerror}") from None
 
 
 def _print_summary(rec) -> None:

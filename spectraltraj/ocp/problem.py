@@ -39,8 +39,8 @@ Examples
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Optional, Sequence
+from dataclasses import dataclass
+from typing import Optional
 
 import casadi as ca
 import numpy as np

@@ -358,7 +358,7 @@ class Solution:
         u = ca.SX.sym("u", tp.nu)
         p = ca.SX.sym("p", tp.npar)
         t = ca.SX.sym("t")
-        poses, off, parts = [], nx, []
+        poses, off = [], nx
         for L, m in zip(layout, sizes):
             q = z[off:off + 4] / ca.norm_2(z[off:off + 4])
             Rv = ca.vec(quat_to_matrix(q))
