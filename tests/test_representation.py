@@ -174,7 +174,7 @@ def test_velocity_step_equals_numeric_interpolant(motion):
     kw = dict(positions=r, velocities=v) if motion else {}
     f = interpolate(basis, R, scheme="velocity", angular_velocity=w, family="geodesic", stages=4,
                     max_step=0.02, **kw)
-    rep = VelocityBased(motion, integrator="gauss", stages=4, steps=24, iterations=30, family="geodesic")
+    rep = VelocityBased(motion, integrator="gauss", stages=4, steps=4, iterations=10, family="geodesic")
     sig = np.array([0.013, 0.21, 0.5, 0.77, 0.98])
     Rd, rd = rep.dense(basis, rep.encode(R, r if motion else None),
                        np.concatenate([w, v], 1) if motion else w, sig, 1.0)
