@@ -8,7 +8,12 @@ Fourier differentiation matrix ``D^ = Fourier(M, period=2 pi).D`` and
 * vector states, differentiation form: ``D^ X - c F(X, p, t) = 0``;
 * Birkhoff form: ``X - xbar - c B^ F = 0`` and ``mean(F) = 0`` (``B^`` the periodic
   integration operator, ``xbar`` an extra unknown);
-* attitude, matrix metric: per node the 6 orthonormality conditions of ``R_j`` and
+* attitude: through the grid :class:`~spectraltraj.interpolation.representation.Representation`
+  of the method's ``attitude`` (:data:`ATTITUDE_SCHEMES`): node data ``a_j``, per node
+  ``rep.node_constraints(a_j) = 0`` and ``rep.grid_velocity(A, D^)_j + c nu R(a_j)^T a - c
+  omega_j = 0`` (the grid velocity with the Fourier ``D^``), the problem sees
+  ``rep.rotation(a_j)``;
+* attitude, matrix metric: node rotations ``R_j``, 6 orthonormality conditions and
   ``sum_k D^_jk axial(R_j^T R_k) + c nu R_j^T a - c omega_j = 0`` (paper eq. 42);
   ``nu`` and ``a`` are used only when ``problem.meta['attitude_axis']`` (the guess of the
   unit vector ``a``) is given: the attitude is then ``R(t) = exp(nu t skew(a)) Q(t)`` with
@@ -35,7 +40,8 @@ squares), or with IPOPT through ``casadi.nlpsol`` (``solver="ipopt"``; then the
 problem's Lagrange/Mayer cost is minimised, for periodic optimal control).
 
 The Newton Jacobian is assembled numerically (``J = kron(D^, I) - c blockdiag(df/dx)`` plus
-the period, parameter and attitude columns, see :meth:`Transcription.jacobians`) rather than
+the period, parameter and attitude columns, ``df/dR dR/da`` from the representation's
+``rotation``, see :meth:`Transcription.jacobians`) rather than
 by CasADi on the whole collocation graph, and built functions are cached per problem and grid.
 
 A solution is reported as an orbit (``success=True``) only if the residual is below
@@ -61,14 +67,53 @@ import scipy.sparse.linalg as spla
 from scipy.integrate import solve_ivp
 
 from spectraltraj.basis import Fourier
-from spectraltraj.kinematics import (axial, exp_so3, log_so3, matrix_to_quat, quat_sign_continuous,
-                                     quat_to_matrix, skew)
+from spectraltraj.kinematics import axial, exp_so3, log_so3, skew
 from spectraltraj.interpolation import interpolate
-from spectraltraj.interpolation.symbolic import grid_omega_matrix, grid_omega_quaternion
+from spectraltraj.interpolation.representation import Representation, make_representation
 
 __all__ = ["FourierCollocation", "PeriodicSolution", "solve_periodic", "clear_cache"]
 
-_ATTITUDES = ("matrix", "quaternion", "quaternion2T")
+
+
+@dataclass(frozen=True)
+class AttitudeScheme:
+    """How ``FourierCollocation(attitude=...)`` represents an attitude state.
+
+    Attributes
+    ----------
+    representation : str
+        Grid scheme of :func:`spectraltraj.interpolation.representation.make_representation`
+        (node data, ``grid_velocity``, ``node_constraints``, ``pose``, ``encode``/``decode``).
+    span : int
+        Periods covered by the M points (2: double period, where the quaternion field of a
+        full revolution, ``q(T) = -q(0)``, is periodic); every state is collocated on it.
+    precession : bool
+        Whether ``problem.meta['attitude_axis']`` (``R = exp(nu t skew(a)) Q``) is supported.
+
+    The representation's optional neighbouring-node domain bound
+    (:meth:`~spectraltraj.interpolation.representation.MatrixMetric.interval_constraint`)
+    is not imposed: Newton solves square systems of equations, and a resolved periodic
+    orbit is far inside it.
+    """
+
+    representation: str
+    span: int = 1
+    precession: bool = False
+
+
+#: attitude names of :class:`FourierCollocation`
+ATTITUDE_SCHEMES = {
+    "matrix": AttitudeScheme("matrix", span=1, precession=True),
+    "quaternion": AttitudeScheme("quaternion-metric", span=1),
+    "quaternion2T": AttitudeScheme("quaternion-metric", span=2),
+}
+_ATTITUDES = tuple(ATTITUDE_SCHEMES)
+
+
+@functools.lru_cache(maxsize=None)
+def attitude_representation(attitude: str) -> Representation:
+    """The (shared, SO(3)) :class:`Representation` of a ``FourierCollocation`` attitude name."""
+    return make_representation(ATTITUDE_SCHEMES[attitude].representation)
 _DENSE_MAX = 2000  # Newton uses dense LU up to this many unknowns
 
 
@@ -87,7 +132,8 @@ class FourierCollocation:
         Alternative to ``points``: M = 2 H + 1.
     form : {"differentiation", "birkhoff"}
     attitude : {"matrix", "quaternion", "quaternion2T"}
-        Representation of an attitude state (quaternion variants for comparison only).
+        Representation of an attitude state (:data:`ATTITUDE_SCHEMES`: matrix metric, or
+        quaternion metric on one / a double period, for comparison only).
     solver : {"newton", "ipopt"}
     tol : float
         Residual (max norm) below which Newton stops; a Newton step that no longer changes
@@ -137,6 +183,16 @@ class FourierCollocation:
     @property
     def harmonics(self) -> int:
         return (self.points - 1) // 2
+
+    @property
+    def scheme(self) -> AttitudeScheme:
+        """How an attitude state is represented (see :data:`ATTITUDE_SCHEMES`)."""
+        return ATTITUDE_SCHEMES[self.attitude]
+
+    @property
+    def representation(self) -> Representation:
+        """The attitude's :class:`~spectraltraj.interpolation.representation.Representation`."""
+        return attitude_representation(self.attitude)
 
     def __repr__(self):
         return (f"FourierCollocation(points={self.points}, form={self.form!r}, attitude={self.attitude!r}, "
@@ -284,16 +340,48 @@ def _node_function(f: ca.Function, M: int) -> ca.Function:
     return fn
 
 
-def _quat_matrix_function(M: int) -> ca.Function:
-    """``(vec R(q/|q|), d vec R / dq)`` of M node quaternions (4, M)."""
-    key = ("q2m", int(M))
+def _rep_function(rep: Representation, M: int, name: str, make) -> ca.Function:
+    """``make(a)`` -> ``(inputs, outputs)`` of one node's data ``a`` (SX, rep.rows) as a CasADi
+    function lifted to M nodes with ``map`` (cached per representation, M and ``name``)."""
+    key = (name, type(rep).__name__, rep.describe(), rep.motion, int(M))
     fn = _NODE_CACHE.get(key)
     if fn is None:
-        q = ca.SX.sym("q", 4)
-        R = ca.vec(quat_to_matrix(q / ca.norm_2(q), normalize=False))
-        fn = ca.Function("hb_q2m", [q], [R, ca.densify(ca.jacobian(R, q))]).map(int(M))
-        _NODE_CACHE[key] = fn
+        ins, outs = make(ca.SX.sym("a", rep.rows))
+        fn = _NODE_CACHE[key] = ca.Function(name, ins, outs).map(int(M))
     return fn
+
+
+def _pose_is_data(rep: Representation) -> bool:
+    """Whether the node data are the column-major rotation itself (``vec R(a) = a``)."""
+    a = ca.SX.sym("a", rep.rows)
+    dR = ca.jacobian(ca.vec(rep.rotation(a)), a)
+    return rep.rows == 9 and dR.is_constant() and np.array_equal(np.asarray(ca.evalf(dR)), np.eye(9))
+
+
+def _pose_function(rep: Representation, M: int, derivative: bool = False):
+    """``vec R(a)`` (``derivative``: ``(vec R(a), d vec R / da)``) of M node data columns
+    (rep.rows, M), or None when the node data are ``vec R`` (nothing to evaluate).  Two
+    functions: the residual graph must not evaluate the derivative."""
+    if _pose_is_data(rep):
+        return None
+
+    def make(a):
+        R = ca.vec(rep.rotation(a))
+        return [a], ([R, ca.densify(ca.jacobian(R, a))] if derivative else [R])
+    return _rep_function(rep, M, "hb_pose_jac" if derivative else "hb_pose", make)
+
+
+def _node_constraints_function(rep: Representation, M: int) -> ca.Function:
+    """``rep.node_constraints`` (unit norm / orthonormality) of M node data columns."""
+    return _rep_function(rep, M, "hb_node_constraints", lambda a: ([a], [rep.node_constraints(a)]))
+
+
+def _axis_function(rep: Representation, M: int) -> ca.Function:
+    """``R(a_j)^T axis_j`` of M node data columns and axes (3, M) (precession term)."""
+    def make(a):
+        ax = ca.SX.sym("axis", 3)
+        return [a, ax], [ca.mtimes(rep.rotation(a).T, ax)]
+    return _rep_function(rep, M, "hb_rta", make)
 
 
 def clear_cache():
@@ -310,8 +398,12 @@ class Transcription:
     Attributes
     ----------
     nz : int
-        Number of unknowns; ``z`` = [X (M, nx) row-major, attitude (M, 9 or 4), xbar, T,
+        Number of unknowns; ``z`` = [X (M, nx) row-major, attitude (M, rep.rows), xbar, T,
         free parameters, nu].
+    rep : Representation or None
+        The attitude's grid representation (``method.representation``; None without attitude).
+    span : int
+        Periods covered by the M points (``method.scheme.span`` with an attitude, else 1).
     residual : casadi.Function
         ``r = residual(z, pfix, xref)``: pfix the values of the fixed parameters, xref (M*nx)
         the reference of the integral phase condition.
@@ -346,11 +438,13 @@ class Transcription:
         att = problem.attitude_state
         self.has_att = att is not None
         self.att_kind = method.attitude if self.has_att else None
-        self.span = 2 if self.att_kind == "quaternion2T" else 1
+        self.rep = method.representation if self.has_att else None
+        self.span = method.scheme.span if self.has_att else 1
         axis = meta.get("attitude_axis") if self.has_att else None
         self.axis = None if axis is None else np.asarray(axis, float) / np.linalg.norm(axis)
-        if self.axis is not None and self.att_kind != "matrix":
-            raise ValueError("a precessing attitude (meta['attitude_axis']) needs attitude='matrix'")
+        if self.axis is not None and not method.scheme.precession:
+            ok = " or ".join(f"attitude={k!r}" for k, v in ATTITUDE_SCHEMES.items() if v.precession)
+            raise ValueError(f"a precessing attitude (meta['attitude_axis']) needs {ok}")
 
         # parameters: fixed (values) or unknown
         vals = dict(meta.get("param_values", {}))
@@ -371,7 +465,7 @@ class Transcription:
         if problem.nu:
             sizes.append(("U", M * problem.nu))
         if self.has_att:
-            sizes.append(("A", M * (9 if self.att_kind == "matrix" else 4)))
+            sizes.append(("A", M * self.rep.rows))
         if method.form == "birkhoff":
             sizes.append(("xbar", nx))
         if self.free_T:
@@ -438,12 +532,10 @@ class Transcription:
         P = ca.repmat(p, 1, M)
         U = ca.reshape(z[sl["U"]], pr.nu, M) if pr.nu else S.zeros(0, M)
         if self.has_att:
-            A = z[sl["A"]]
-            if self.att_kind == "matrix":
-                Rn = ca.reshape(A, 9, M)
-            else:
-                Qn = ca.reshape(A, 4, M)
-                Rn = _quat_matrix_function(M)(Qn)[0]
+            rep = self.rep
+            A = ca.reshape(z[sl["A"]], rep.rows, M)  # column j = node data of node j
+            pose = _pose_function(rep, M)
+            Rn = A if pose is None else pose(A)  # (9, M) column-major rotations
         else:
             Rn = S.zeros(9, M)
         F = fns.f.map(M)(X, U, P, t, Rn)
@@ -458,26 +550,14 @@ class Transcription:
         n_node = len(eqs)  # the state-collocation rows; their Jacobian is assembled numerically
         if self.has_att:
             W = fns.omega.map(M)(X, U, P, t, Rn)
-            if self.att_kind == "matrix":
-                wg = grid_omega_matrix(Dh)(Rn)
-                if self.axis is not None:
-                    nu = z[sl["nu"]]
-                    a = z[sl["axis"]]
-                    rs, As = ca.SX.sym("r", 9), ca.SX.sym("a", 3)
-                    ra = ca.Function("Rta", [rs, As], [ca.mtimes(ca.reshape(rs, 3, 3).T, As)]).map(M)(
-                        Rn, ca.repmat(a, 1, M))
-                    eqs.append(ca.sumsqr(a) - 1)
-                    wg = wg + c * nu * ra
-                eqs.append(ca.vec(wg - c * W))
-                rs = ca.SX.sym("r", 9)
-                Rm = ca.reshape(rs, 3, 3)
-                G = ca.mtimes(Rm.T, Rm) - ca.DM.eye(3)
-                orth = ca.Function("orth", [rs], [ca.vertcat(G[0, 0], G[1, 1], G[2, 2], G[0, 1], G[0, 2], G[1, 2])])
-                eqs.append(ca.vec(orth.map(M)(Rn)))
-            else:
-                wg = grid_omega_quaternion(Dh)(Qn)
-                eqs.append(ca.vec(wg - c * W))
-                eqs.append(ca.vec(ca.sum1(Qn * Qn) - 1))
+            wg = rep.grid_velocity(A, Dh)  # per unit xi: paper eq. 42 / 48 with the Fourier D^
+            if self.axis is not None:  # R = exp(nu t skew(a)) Q: omega = omega_Q + nu Q^T a
+                nu = z[sl["nu"]]
+                a = z[sl["axis"]]
+                eqs.append(ca.sumsqr(a) - 1)
+                wg = wg + c * nu * _axis_function(rep, M)(A, ca.repmat(a, 1, M))
+            eqs.append(ca.vec(wg - c * W))
+            eqs.append(ca.vec(_node_constraints_function(rep, M)(A)))
         # boundary / events (x0 = xf = X_0, attitude at node 0)
         x0 = X[:, 0]
         R0 = Rn[:, 0]
@@ -550,7 +630,7 @@ class Transcription:
         pr, M, nx, sl, nz = self.problem, self.M, self.nx, self.slices, self.nz
         self._Dh, self._xi = Dh, xi
         self._node = _node_function(self.fns.f, M)
-        self._q2m = _quat_matrix_function(M) if self.att_kind in ("quaternion", "quaternion2T") else None
+        self._pose = _pose_function(self.rep, M, derivative=True) if self.has_att else None
         idx = np.arange(pr.np)
         self._p_fix_idx = (np.concatenate([idx[v.slice] for v in self.fixed_params]) if self.fixed_params
                            else np.zeros(0, int))
@@ -586,7 +666,7 @@ class Transcription:
         if pr.nu:
             block(sl["U"].start, pr.nu)
         if self.has_att:
-            block(sl["A"].start, 9 if self.att_kind == "matrix" else 4)
+            block(sl["A"].start, self.rep.rows)
         dense = ([sl["T"].start] if self.free_T else []) + list(range(sl["pf"].start, sl["pf"].stop))
         for col in dense:
             rows.append(np.arange(nn))
@@ -608,11 +688,12 @@ class Transcription:
         dR = None
         if not self.has_att:
             Rn = np.zeros((9, M))
-        elif self.att_kind == "matrix":
+        elif self._pose is None:  # the node data are vec(R)
             Rn = z[sl["A"]].reshape(M, 9).T
         else:
-            Rq, dR = self._q2m(z[sl["A"]].reshape(M, 4).T)
-            Rn, dR = Rq.full(), dR.full().reshape(9, M, 4).transpose(1, 0, 2)
+            nr = self.rep.rows
+            Rq, dR = self._pose(z[sl["A"]].reshape(M, nr).T)
+            Rn, dR = Rq.full(), dR.full().reshape(9, M, nr).transpose(1, 0, 2)
         out = self._node(X, U, p, t[None, :], Rn)
         blk = lambda a, n: a.full().reshape(nx, M, n).transpose(1, 0, 2)  # (M, nx, n)
         nodes = {"X": X, "F": out[0].full(), "c": c, "p": p, "fx": blk(out[1], nx), "fu": blk(out[2], pr.nu),
@@ -761,10 +842,7 @@ class Transcription:
         if self.has_att:
             if self.axis is not None and guess is None:
                 Ratt = np.stack([exp_so3(-nu * (tt[j] - pr.t0_value) * self.axis) @ Ratt[j] for j in range(M)])
-            if self.att_kind == "matrix":
-                z[self.slices["A"]] = np.transpose(Ratt, (0, 2, 1)).reshape(M, 9).ravel()
-            else:
-                z[self.slices["A"]] = np.asarray(quat_sign_continuous(matrix_to_quat(Ratt)), float).ravel()
+            z[self.slices["A"]] = self.rep.encode(Ratt).ravel()  # quaternions: sign-continuous
         if self.method.form == "birkhoff":
             z[self.slices["xbar"]] = X.mean(axis=0)
         if self.free_T:
@@ -899,16 +977,17 @@ class Transcription:
         sl = self.slices
         X = z[sl["X"]].reshape(M, self.nx)
         T = float(z[sl["T"]][0]) if self.free_T else pr.tf_value - pr.t0_value
-        _, _, p, Rn = self._F(z, pfix)
+        p = self._F(z, pfix)[2]
         p = np.asarray(p).ravel()
         params = {v.name: (p[v.slice].tolist() if v.size > 1 else float(p[v.slice][0])) for v in pr.parameters}
         R = q = None
         nu = float(z[sl["nu"]][0]) if self.axis is not None else 0.0
         info["axis"] = np.array(z[sl["axis"]]) if self.axis is not None else None
         if self.has_att:
-            R = np.asarray(Rn).T.reshape(M, 3, 3).transpose(0, 2, 1)
-            if self.att_kind != "matrix":
-                q = z[sl["A"]].reshape(M, 4)
+            A = np.asarray(z, float)[sl["A"]].reshape(M, self.rep.rows)
+            R = self.rep.decode(A)[0]
+            if self.rep.storage == "quaternion":  # node data are quaternions: report them
+                q = A[:, :4].copy()
         u = z[sl["U"]].reshape(M, pr.nu) if pr.nu else None
         sol = PeriodicSolution(problem=pr, transcription=self, z=np.array(z), pfix=pfix,
                                x=X, R=R, q=q, period=T, params=params, nu=nu, u=u, **info)
