@@ -1,0 +1,248 @@
+"""A periodic solution found by harmonic balance (:class:`PeriodicSolution`): interpolants,
+harmonic content, DOP853 re-integration check, JSON record."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Optional
+
+import casadi as ca
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from spectraltraj.basis import Fourier
+from spectraltraj.interpolation import interpolate
+from spectraltraj.kinematics import exp_so3, skew
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .transcription import Transcription
+
+__all__ = ["PeriodicSolution"]
+
+
+@dataclass
+class PeriodicSolution:
+    """A periodic solution found by :class:`FourierCollocation`.
+
+    Attributes
+    ----------
+    t : ndarray, shape (M,)
+        Collocation times ``t0 + span T j / M``.
+    x : ndarray, shape (M, nx)
+    R : ndarray, shape (M, 3, 3) or None
+        Node attitudes; with a precession axis these are the periodic factors Q_j
+        (``R(t) = exp(nu t skew(a)) Q(t)``, use :meth:`attitude`).
+    q : ndarray, shape (M, 4) or None
+        Node quaternions (quaternion metrics).
+    period : float
+    params : dict
+        All problem parameters (fixed and solved for).
+    success : bool
+        Converged **and** verified periodic.
+    reason : str or None
+        Why ``success`` is False.
+    residual : float
+        Max-norm of the collocation equations.
+    defect : float or None
+        Closure of the orbit re-integrated with DOP853 (rtol 1e-12) in 8 segments
+        (see :meth:`verify`).
+    """
+
+    problem: object
+    transcription: Transcription
+    z: np.ndarray
+    pfix: np.ndarray
+    x: np.ndarray
+    R: Optional[np.ndarray]
+    q: Optional[np.ndarray]
+    period: float
+    params: dict
+    nu: float
+    residual: float
+    iterations: int
+    status: str
+    success: bool
+    reason: Optional[str]
+    solve_time: float
+    axis: Optional[np.ndarray] = None
+    u: Optional[np.ndarray] = None
+    defect: Optional[float] = None
+    floquet: Optional[np.ndarray] = None
+    extra: dict = field(default_factory=dict)
+
+    # ---------------------------------------------------------------- basics
+    @property
+    def points(self) -> int:
+        return self.transcription.M
+
+    @property
+    def span(self) -> float:
+        return self.transcription.span * self.period
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.problem.t0_value + self.span * np.arange(self.points) / self.points
+
+    @property
+    def basis(self) -> Fourier:
+        return Fourier(self.points, period=self.span)
+
+    def __call__(self, t) -> np.ndarray:
+        """Trigonometric interpolant of the states, shape (len(t), nx)."""
+        t = np.atleast_1d(np.asarray(t, float)) - self.problem.t0_value
+        return self.basis.interpolation_matrix(t) @ self.x
+
+    def attitude(self, t) -> np.ndarray:
+        """Attitude at times ``t`` (matrix-metric interpolation of the node attitudes and,
+        with a precession axis, the factor ``exp(nu t skew(a))``), shape (len(t), 3, 3)."""
+        if self.R is None:
+            raise ValueError("the problem has no attitude")
+        t = np.atleast_1d(np.asarray(t, float)) - self.problem.t0_value
+        Q = np.asarray(interpolate(self.basis, self.R, scheme="matrix")(t))
+        ax = self.axis
+        if ax is not None:
+            Q = np.stack([exp_so3(self.nu * tk * ax) @ Qk for tk, Qk in zip(t, Q)])
+        return Q
+
+    def coefficients(self) -> np.ndarray:
+        """Real Fourier coefficients of the node states, shape (M, nx) (basis layout)."""
+        return self.basis.to_coefficients(self.x)
+
+    def harmonic_content(self) -> np.ndarray:
+        """Magnitude of each harmonic, max over states, relative to the largest harmonic
+        (``|a_l, b_l|`` for l = 0..H), shape (H + 1,)."""
+        c = self.coefficients()
+        M = self.points
+        K = (M - 1) // 2
+        mags = [np.max(np.abs(c[0]))]
+        for l in range(1, K + 1):
+            mags.append(np.max(np.hypot(c[2 * l - 1], c[2 * l])))
+        if M % 2 == 0:
+            mags.append(np.max(np.abs(c[-1])))
+        mags = np.array(mags)
+        return mags / max(np.max(mags[1:]) if mags.size > 1 else 1.0, 1e-300)
+
+    @property
+    def spectral_tail(self) -> float:
+        """Relative size of the highest harmonic (accuracy estimate of the truncation)."""
+        return float(self.harmonic_content()[-1])
+
+    def amplitude(self, index: Optional[int] = None, samples: int = 2001) -> float:
+        """max |x_index| over the period (dense trigonometric interpolant)."""
+        if index is None:
+            index = int(self.problem.meta.get("amplitude_state", 0))
+        from scipy.optimize import minimize_scalar
+        tt = self.problem.t0_value + np.linspace(0, self.span, samples, endpoint=False)
+        vals = np.abs(self(tt)[:, index])
+        k = int(np.argmax(vals))
+        h = self.span / samples
+        g = lambda s: -abs(float(self(np.array([s]))[0, index]))
+        res = minimize_scalar(g, bounds=(tt[k] - h, tt[k] + h), method="bounded",
+                              options={"xatol": 1e-12 * max(1.0, self.span)})
+        return float(max(vals[k], -res.fun))
+
+    # ---------------------------------------------------------------- verification
+    def rhs(self):
+        """numpy right-hand side ``(t, y)`` of the states (and attitude, 9 column-major
+        entries after the states when the problem has one) at the solution's parameters."""
+        fns = self.transcription.fns
+        pr = self.problem
+        p = np.array([0.0] * pr.np)
+        for v in pr.parameters:
+            p[v.slice] = self.params[v.name]
+        nx = pr.nx
+        xs = ca.SX.sym("x", nx)
+        rs = ca.SX.sym("r", 9)
+        ts = ca.SX.sym("t")
+        u = ca.SX.sym("u", pr.nu)
+        rhs = fns.f(xs, u, p, ts, rs)
+        if self.R is not None:
+            w = fns.omega(xs, u, p, ts, rs)
+            Rm = ca.reshape(rs, 3, 3)
+            rhs = ca.vertcat(rhs, ca.vec(ca.mtimes(Rm, skew(w))))
+        F = ca.Function("rhs", [ts, ca.vertcat(xs, rs) if self.R is not None else xs, u], [rhs])
+        if pr.nu:  # controls: trigonometric interpolant of the node controls
+            return lambda t, y: np.asarray(F(t, y, self.control(np.array([t]))[0])).ravel()
+        return lambda t, y: np.asarray(F(t, y, np.zeros(0))).ravel()
+
+    def control(self, t) -> np.ndarray:
+        """Trigonometric interpolant of the node controls, shape (len(t), nu)."""
+        if self.u is None:
+            raise ValueError("the problem has no controls")
+        t = np.atleast_1d(np.asarray(t, float)) - self.problem.t0_value
+        return self.basis.interpolation_matrix(t) @ self.u
+
+    def initial_value(self) -> np.ndarray:
+        """State (and attitude) at t0 as a flat vector for integration."""
+        y = self.x[0].copy()
+        if self.R is not None:
+            y = np.r_[y, self.R[0].T.ravel()]
+        return y
+
+    def verify(self, rtol: float = 1e-12, atol: float = 1e-12, segments: int = 8) -> float:
+        """Re-integrate the orbit with DOP853 and set ``defect``; ``success = False`` if it
+        exceeds the method's ``verify_tol``.
+
+        The period is cut into ``segments`` equal pieces; each is integrated from the
+        trigonometric interpolant (node 0 for the first) and must land on the start of the
+        next one, the last on ``x(0)`` (and ``exp(nu T skew(a)) R(0)``).  ``defect`` is the
+        largest mismatch.  Short segments keep the check meaningful for strongly unstable
+        orbits, where one-period closure amplifies the collocation error by the largest
+        Floquet multiplier.
+        """
+        T = self.period
+        t0 = self.problem.t0_value
+        S = max(1, int(segments))
+        tk = t0 + T * np.arange(S) / S
+        Y = self(tk)
+        if self.R is not None:
+            Ra = self.attitude(tk)
+            Ra[0] = self.attitude(np.array([t0]))[0] if self.axis is not None else self.R[0]
+            Y = np.hstack([Y, np.transpose(Ra, (0, 2, 1)).reshape(S, 9)])
+        Y[0] = self.initial_value()
+        end = Y[0].copy()
+        nx = self.problem.nx
+        if self.R is not None and self.axis is not None:
+            Rend = exp_so3(self.nu * T * self.axis) @ self.R[0]
+            end[nx:] = Rend.T.ravel()
+        targets = np.vstack([Y[1:], end[None, :]])
+        rhs = self.rhs()
+        d, ok = 0.0, True
+        try:
+            for k in range(S):
+                sol = solve_ivp(rhs, (tk[k], tk[k] + T / S), Y[k], method="DOP853", rtol=rtol, atol=atol)
+                ok = ok and sol.success
+                d = max(d, float(np.max(np.abs(sol.y[:, -1] - targets[k]))))
+        except Exception as exc:  # pragma: no cover - integrator failure
+            self.defect, self.success, self.reason = np.inf, False, f"re-integration failed: {exc}"
+            return self.defect
+        self.defect = float(d)
+        if not ok or not d <= self.transcription.method.verify_tol:
+            self.success = False
+            self.reason = (f"not periodic: the re-integrated orbit misses closure by {d:.2e} "
+                           f"(> {self.transcription.method.verify_tol:.0e})")
+        return self.defect
+
+    def to_dict(self) -> dict:
+        """JSON-ready record (keys of the ``spectraltraj periodic`` command)."""
+        out = {
+            "problem": self.problem.name,
+            "params": self.params,
+            "points": self.points,
+            "period": self.period,
+            "amplitude": self.amplitude(0) if np.all(np.isfinite(self.x)) else None,
+            "residual": self.residual,
+            "success": bool(self.success),
+            "reason": self.reason,
+            "defect": self.defect,
+            "iterations": self.iterations,
+            "solve_time": self.solve_time,
+            "spectral_tail": self.spectral_tail if np.all(np.isfinite(self.x)) else None,
+            "harmonic_content": self.harmonic_content().tolist() if np.all(np.isfinite(self.x)) else None,
+        }
+        if self.floquet is not None:
+            out["floquet_multipliers"] = [[float(m.real), float(m.imag)] for m in self.floquet]
+            out["stable"] = self.extra.get("stable")
+        if self.R is not None:
+            out["attitude"] = self.transcription.att_kind
+        out.update({k: v for k, v in self.extra.items() if k not in out})
+        return out
