@@ -102,8 +102,6 @@ def test_multisegment_attitude_continuity():
     sol = solve(smooth_slew(), BirkhoffPS(grid="cgl", nodes=8, segments=3, attitude="matrix"))
     assert sol.success
     assert abs(sol.objective / (6 * THETA ** 2) - 1) < 1e-6
-    # junction nodes are shared: identical attitude on both sides
-    R = sol.R.reshape(3, 9, 3, 3)
-    np.testing.assert_allclose(R[0, -1], R[1, 0], atol=1e-14)
-    np.testing.assert_allclose(R[1, -1], R[2, 0], atol=1e-14)
+    # (junction attitudes are one shared variable: comparing both sides cannot fail; the
+    # re-integration across the junctions is the check)
     assert sol.verify()["final_attitude_error_deg"] < 1e-4

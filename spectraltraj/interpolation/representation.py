@@ -235,6 +235,17 @@ class Representation:
             vals += list(np.asarray(r, float).reshape(3))
         return np.asarray(rows, int), np.asarray(vals, float)
 
+    def pinned_parts(self, rows):
+        """``(rotation, position)``: which parts of the pose the pinned ``rows`` determine."""
+        rows = set(np.asarray(rows, int).tolist())
+        rot = set(range(self.rot_rows)) <= rows
+        pr = self.position_rows()
+        if pr is not None:
+            pos = set(pr) <= rows
+        else:   # position derived from the node data (dual quaternion): pinned with all rows
+            pos = self.motion and set(range(self.rows)) <= rows
+        return rot, pos
+
     def position_rows(self):
         """Rows holding the position (None if the position is not a node variable)."""
         if not self.motion:

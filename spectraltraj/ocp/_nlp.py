@@ -186,9 +186,8 @@ class Transcribed:
                 if rows.size:
                     b.lb[blk][base + rows, col] = vals
                     b.ub[blk][base + rows, col] = vals
-                rot_pinned = bool(rows.size) and bool(np.any(rows < rep.rot_rows))
+                rot_pinned, pos_pinned = rep.pinned_parts(rows)
                 self._pinned_rot[(i, col)] = rot_pinned
-                pos_pinned = rb is not None and rep.position_rows() is not None and rows.size > 0
                 residuals.append((i, col, which, None if rot_pinned else Rb,
                                   None if (pos_pinned or rb is None) else rb))
         self.X, self.U, self.V, self.A, self.T, self.P, self.taus = X, U, V, A, T, P, taus
