@@ -1,6 +1,8 @@
 """Optimal-control core: transcriptions, solve, Solution (problems with analytic answers)."""
 import json
 
+import casadi as ca
+
 import numpy as np
 import pytest
 
@@ -342,3 +344,79 @@ def test_parameter_without_controls(Tr):
     tol = 1e-10 if Tr is BirkhoffPS else 1e-7
     assert abs(sol.p[0] - 2.0) < tol
     np.testing.assert_allclose(sol.x[:, 0], np.exp(-2.0 * sol.t), atol=tol)
+
+
+def test_problem_validation_messages():
+    """Problem declarations: each mistake is a ValueError naming the argument."""
+    ocp = Problem("v")
+    x = ocp.state("x", 2)
+    with pytest.raises(ValueError, match="`name` 'x' is already used"):
+        ocp.control("x", 1)
+    ocp.attitude("att", omega=ca.SX.zeros(3, 1))
+    with pytest.raises(ValueError, match="`name` 'att' is already used"):
+        ocp.state("att", 1)
+    with pytest.raises(ValueError, match="`lower` > `upper` for 'u'"):
+        ocp.control("u", 2, lower=[0.0, 1.0], upper=[1.0, 0.0])
+    with pytest.raises(ValueError, match="Expected `lower` to have 3 entries, got 2"):
+        ocp.control("w", 3, lower=[0.0, 1.0])
+    with pytest.raises(ValueError, match="Expected `n` >= 1 for 'z'"):
+        ocp.state("z", 0)
+    with pytest.raises(ValueError, match="Expected `n` to be an integer for 'z'"):
+        ocp.state("z", 1.5)
+    with pytest.raises(ValueError, match="Expected `rhs` for state 'x' to have shape \\(2, 1\\)"):
+        ocp.dynamics(x, ca.SX.zeros(3, 1))
+    with pytest.raises(ValueError, match="Expected `omega` to have shape \\(3, 1\\)"):
+        ocp.attitude("att2", omega=ca.SX.zeros(2, 1))
+    with pytest.raises(ValueError, match="`tf_bounds` must be increasing"):
+        ocp.set_time(tf=None, tf_bounds=(2.0, 1.0))
+    with pytest.raises(ValueError, match="`tf` must be finite and > t0"):
+        ocp.set_time(t0=1.0, tf=0.5)
+    with pytest.raises(ValueError, match="no dynamics given for states \\['x'\\]"):
+        ocp.functions()
+    ocp.dynamics(x, ca.SX.zeros(2, 1))
+    assert ocp.functions().f.size1_out(0) == 2
+
+
+@pytest.mark.parametrize("Tr", TRANSCRIPTIONS)
+def test_nonzero_t0_and_event_constraint(Tr):
+    """t0 = 1.5 and the final position given by an event x(tf) - x(t0) = 1 instead of a bound:
+    the double integrator still takes 2 (switch at the knot of 2 segments), so tf = 3.5."""
+    ocp = Problem("di-events")
+    x = ocp.state("x", 1)
+    v = ocp.state("v", 1)
+    a = ocp.control("a", 1, lower=-1, upper=1)
+    ocp.set_time(t0=1.5, tf=None, tf_bounds=(1.6, 12.0), tf_guess=4.0)
+    ocp.dynamics(x, v)
+    ocp.dynamics(v, a)
+    ocp.boundary(x, initial=0.25)
+    ocp.boundary(v, initial=0.0, final=0.0)
+    ocp.event_constraint(ocp.final(x) - ocp.initial(x), 1.0, 1.0)
+    ocp.minimize_mayer(ocp.tf)
+    # Birkhoff in its non-pure form: the switch sits on the knot (see BirkhoffPS: the pure form's
+    # invisible top mode relaxes the bounds; measured here max_defect 2.8e-4)
+    kw = dict(pure=False) if Tr is BirkhoffPS else {}
+    sol = solve(ocp, Tr(grid="lgl", nodes=6, segments=2, **kw))
+    assert sol.success, sol.status
+    assert abs(sol.tf - 3.5) < 1e-7 and abs(sol.t[0] - 1.5) < 1e-15
+    v_ = sol.verify()
+    assert v_["max_defect"] < 1e-8
+    # the re-integrated final position obeys the event (it is not a bound of the NLP)
+    d = sol(np.array([sol.tf]))
+    assert abs(d["x"][0, 0] - 1.25) < 1e-8
+
+
+@pytest.mark.parametrize("attitude", ["quaternion", "matrix"])
+def test_free_initial_attitude_found_by_the_optimiser(attitude):
+    """Free initial attitude, fixed final attitude, minimise int |w|^2 with w a control:
+    the optimum starts at the final attitude and never moves (cost 0, R(t0) = R_f)."""
+    from scipy.spatial.transform import Rotation
+    Rf = Rotation.from_rotvec([0.3, -0.5, 0.9]).as_matrix()
+    ocp = Problem("free-start")
+    w = ocp.control("w", 3, lower=-2, upper=2)
+    ocp.attitude("R", omega=w, final=Rf)
+    ocp.set_time(tf=1.0)
+    ocp.minimize_lagrange(ca.sumsqr(w))
+    sol = solve(ocp, LagrangePS(grid="lgl", nodes=6, attitude=attitude))
+    assert sol.success and sol.objective < 1e-14
+    ang = np.degrees(np.linalg.norm(Rotation.from_matrix(sol.R[0].T @ Rf).as_rotvec()))
+    assert ang < 1e-6          # R(t0) was free: the optimiser put it on R_f

@@ -245,8 +245,11 @@ class Problem:
     def _add(self, store, name, n, lower, upper, guess, default_guess=0.0):
         if not isinstance(name, str) or not name:
             raise ValueError(f"`name` must be a non-empty string, got {name!r}")
-        if any(v.name == name for v in self._states + self._controls + self._params):
+        if any(v.name == name for v in self._states + self._controls + self._params) or \
+                any(b.name == name for b in self._bodies):
             raise ValueError(f"`name` {name!r} is already used")
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
+            raise ValueError(f"Expected `n` to be an integer for {name!r}, got {n!r}")
         n = int(n)
         if n < 1:
             raise ValueError(f"Expected `n` >= 1 for {name!r}, got {n}")
