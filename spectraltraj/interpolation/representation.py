@@ -208,14 +208,11 @@ class Representation:
             return ca.vertcat(*[E[i, j] for i, j in _TRIU])
         return ca.sumsqr(a[0:4]) - 1.0
 
-    def final_rotation_residual(self, a, R_target):
-        """Sign-free final rotation residual ``vect(q_ref^c ⊗ q)`` (3,)."""
+    def rotation_residual(self, a, R_target):
+        """Sign-free boundary rotation residual ``vect(q_ref^c ⊗ q)`` (3,) (rotations the
+        bounds do not pin: the final one of quaternion storage, partly given dual quaternions)."""
         qref = ca.DM(np.asarray(matrix_to_quat(np.asarray(R_target, float)), float).reshape(4))
         return quat_mul(quat_conj(qref), a[0:4])[1:4]
-
-    def final_position_residual(self, a, r_target):
-        """Final position residual (3,) for schemes whose position is not a node variable."""
-        return None
 
     def pins(self, R=None, r=None, q0=None, final=False):
         """Rows of the node data fixed by bounds for a boundary pose.
@@ -361,16 +358,11 @@ class QuaternionKinematics(Representation):
             return ca.vertcat(ca.sumsqr(a[0:4]) - 1.0, ca.dot(a[0:4], a[4:8]))
         return ca.sumsqr(a[0:4]) - 1.0
 
-    def final_position_residual(self, a, r_target):
-        if not self.motion:
-            return None
-        return self.position(a) - ca.DM(np.asarray(r_target, float).reshape(3))
-
     def pins(self, R=None, r=None, q0=None, final=False):
         if not self.motion:
             return super().pins(R, None, q0, final)
         if final or R is None or r is None:
-            # a partly fixed pose or the final pose: residual equations (see final_*_residual)
+            # a partly fixed pose or the final pose: residual equations (see rotation_residual and position)
             return np.zeros(0, int), np.zeros(0)
         return np.arange(8), self.encode(np.asarray(R, float)[None], np.asarray(r, float)[None], q0)[0]
 
@@ -449,9 +441,6 @@ class QuaternionPosition(QuaternionKinematics):
 
     def node_constraints(self, a):
         return ca.sumsqr(a[0:4]) - 1.0
-
-    def final_position_residual(self, a, r_target):
-        return None
 
     def pins(self, R=None, r=None, q0=None, final=False):
         return Representation.pins(self, R, r, q0, final)

@@ -280,13 +280,13 @@ class Transcribed:
         for i, col, which, Rb, rb in residuals:
             L = self.layout[i]
             a = L.node_data(X, A)[:, col]
+            sym = ca.SX.sym("a", L.rep.rows)
             parts = []
             if Rb is not None:
-                parts.append(L.rep.final_rotation_residual(_sx_fun(L.rep.rows), Rb))
+                parts.append(L.rep.rotation_residual(sym, Rb))
             if rb is not None:
-                parts.append(L.rep.position(_sx_fun(L.rep.rows)) - ca.DM(np.asarray(rb, float).reshape(3)))
+                parts.append(L.rep.position(sym) - ca.DM(np.asarray(rb, float).reshape(3)))
             if parts:
-                sym = _sx_fun(L.rep.rows)
                 fun = ca.Function("bnd", [sym], [ca.vertcat(*parts)])
                 self._add(("pose_" + which, i), fun(a), 0.0, 0.0)
         # free knots ordering
@@ -519,17 +519,6 @@ class Transcribed:
     # ------------------------------------------------------------------ solution maps
     def bounds(self):
         return self.blocks.flat(self.blocks.lb), self.blocks.flat(self.blocks.ub)
-
-
-def _sx_fun(rows):
-    """A cached SX symbol of ``rows`` entries (boundary residual construction)."""
-    key = int(rows)
-    if key not in _SX_CACHE:
-        _SX_CACHE[key] = ca.SX.sym("a", key)
-    return _SX_CACHE[key]
-
-
-_SX_CACHE: dict = {}
 
 
 def _body_guess(d, body, nbodies):
