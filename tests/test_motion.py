@@ -158,6 +158,20 @@ def test_docking_every_representation(docking_solutions, motion):
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("motion", [m for m in ALL_MOTIONS if m != "velocity"])
+def test_docking_pose_costates_hamiltonian(docking_solutions, motion):
+    """Pose costates (covector mapping of each representation: quaternion/dual-quaternion states,
+    grid-velocity multipliers) give a Hamiltonian H = L + lambda^T f + pi^T twist that is constant
+    along the autonomous problem and the same for every representation (measured -3.0021707594,
+    constant to 1e-10; the velocity scheme has no node costates)."""
+    case, sols = docking_solutions
+    H, Href = sols[motion].hamiltonian, sols["quaternion+position"].hamiltonian
+    assert sols[motion].attitude_costate.shape == (len(sols[motion].t), 6)
+    assert np.max(np.abs(H - np.median(H))) < 1e-7 * abs(np.median(Href))
+    assert abs(np.median(H) - np.median(Href)) < 1e-7 * abs(np.median(Href))
+
+
+@pytest.mark.slow
 def test_docking_hill_frame_kinematics(docking_solutions):
     """R' = R w~ - w_H~ R: the inertial attitude Rz(n t) R has body rate w (finite differences)."""
     case, sols = docking_solutions
