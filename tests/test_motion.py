@@ -127,7 +127,9 @@ def test_decoupled_rotation_bound_bilimoria_wie(motion):
 
 
 # ----------------------------------------------------------------------------- docking
-DOCKING_GRID = {"matrix": (16, 4)}       # 2 x 16: the matrix metric finds a spurious optimum
+#: 2 x 16 by default; the matrix metric finds a spurious optimum there (4 x 16 is right); the
+#: geodesic / vector metrics on 2 x 12 (same objective to 1e-12, n(n-1) log pairs build faster)
+DOCKING_GRID = {"matrix": (16, 4), "geodesic": (12, 2), "vector": (12, 2)}
 
 
 @pytest.fixture(scope="module")
