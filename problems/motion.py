@@ -213,10 +213,10 @@ def body_thrust(distance: float = 10.0) -> MotionCase:
     ocp.minimize_mayer(ocp.tf)
     return MotionCase("body-thrust", ocp, params=dict(distance=d), length_scale=d,
                       guess=_rest_to_rest_guess(np.zeros(3), np.array([d, 0, 0]), np.eye(3), np.eye(3),
-                                                t_axis, perturbation=0.05, thrust=True))
+                                                t_axis, perturbation=0.05))
 
 
-def _rest_to_rest_guess(r0, rf, R0, Rf, tf, perturbation=0.0, thrust=False):
+def _rest_to_rest_guess(r0, rf, R0, Rf, tf, perturbation=0.0):
     """Bang-bang-like translation profile along the straight line, geodesic attitude, a small
     deterministic perturbation of the rates (breaks the symmetric saddle)."""
     from spectraltraj.kinematics import exp_so3, log_so3

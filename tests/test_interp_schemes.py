@@ -338,25 +338,22 @@ def test_fast_polar_equals_svd_polar():
 
 
 def test_symbolic_grid_formulas_match_numeric():
-    """The OCP layer's CasADi grid formulas (symbolic.py) agree with the numeric ones here."""
-    symbolic = pytest.importorskip("spectraltraj.interpolation.symbolic")
-    from spectraltraj.kinematics import matrix_to_quat, param_to_matrix
+    """The transcriptions' CasADi grid formulas (representation objects) agree with the numeric ones here."""
+    from spectraltraj.interpolation.representation import (MatrixMetric, QuaternionMetric, VelocityBased,
+                                                           velocity_sample_offsets)
+    from spectraltraj.kinematics import param_to_matrix
     basis = Chebyshev(7, interval=(0.0, 1.5))
     R, _ = smooth_field(basis.nodes)
-    Rvec = R.transpose(0, 2, 1).reshape(-1, 9).T          # column-major vec per node
-    w = np.asarray(symbolic.grid_omega_matrix(basis.D)(Rvec)).T
-    assert np.abs(w - grid_velocity(basis.D, R, "matrix")).max() < 1e-13
-    Q = matrix_to_quat(R)
-    Q = Q * np.sign(np.cumprod(np.sign(np.r_[1.0, np.sum(Q[1:] * Q[:-1], 1)])))[:, None]
-    wq = np.asarray(symbolic.grid_omega_quaternion(basis.D)(Q.T)).T
-    assert np.abs(wq - grid_velocity(basis.D, R, "quaternion")).max() < 1e-13
+    for rep, scheme in ((MatrixMetric(), "matrix"), (QuaternionMetric(), "quaternion")):
+        w = rep.grid_velocity_numeric(rep.encode(R), basis.D)
+        assert np.abs(w - grid_velocity(basis.D, R, scheme)).max() < 1e-13
     # one interval of the velocity scheme: RK4 (symbolic) vs Gauss-Legendre (numeric)
     wn, _ = exact_velocities(basis.nodes)
     f = interpolate(basis, R, "velocity", angular_velocity=wn)
     a, b = basis.nodes[3], basis.nodes[4]
     steps = 40
-    pts = symbolic.velocity_sample_points(a, b, steps)
-    p = np.asarray(symbolic.velocity_step(steps, "tangent", 2)(f.angular_velocity(pts).T, b - a))
+    pts = a + (b - a) * velocity_sample_offsets("rk4", steps, 1)
+    p = np.asarray(VelocityBased(steps=steps).step_function()(f.angular_velocity(pts).T, b - a))
     Rsym = R[3] @ param_to_matrix(p[:, 0], "tangent", 2)
     Rnum = f(np.array([b - 1e-13]))[0]
     assert np.abs(Rsym - Rnum).max() < 1e-9

@@ -11,7 +11,7 @@
 Rotations are raw arrays, motions dual numbers (:class:`spectraltraj.kinematics.Dual`); every
 scheme is one code path for both (principle of transference).  Multivariable interpolation
 (eq. 100): pass a :class:`spectraltraj.basis.TensorProduct` as the basis.  Symbolic grid formulas for the
-transcriptions live in :mod:`spectraltraj.interpolation.symbolic`.
+transcriptions are the representation objects of :mod:`spectraltraj.interpolation.representation`.
 """
 from ._common import InterpolationError
 from .interpolant import (METRICS, SCHEMES, Evaluation, Interpolant, average, grid_velocity,

@@ -113,6 +113,9 @@ def velocity_sample_offsets(integrator: str, steps: int, stages: int) -> np.ndar
     ``"rk4"``: start, mid and end of each of ``steps`` steps (2 steps + 1 points);
     ``"gauss"``: the ``stages`` Gauss-Legendre stage points of every step.
     """
+    for nm, v in (("steps", steps), ("stages", stages)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+            raise ValueError(f"Expected `{nm}` to be an integer >= 1, got {v!r}")
     if integrator == "rk4":
         return np.arange(2 * steps + 1) / (2.0 * steps)
     from .velocity import gauss_legendre_tableau
@@ -314,7 +317,12 @@ class Representation:
 
     # -- costates -----------------------------------------------------------------------
     def body_costate(self, A, lam=None, kin=None):
-        """Body-frame costate of ``H ⊃ π·ω̂`` (n, twist_rows), or None."""
+        """Body-frame costate of ``H ⊃ π·ω̂`` (n, twist_rows), or None.
+
+        ``lam`` (n, rows): costates of the body's state rows (state kinds); ``kin`` (n,
+        twist_rows): multipliers of the grid-velocity equations over the quadrature weights,
+        which are the costate itself (grid kinds).
+        """
         return kin
 
 
@@ -507,6 +515,13 @@ class _GridScheme(Representation):
             return ca.trace(ca.mtimes(Ra.T, Rb)), 1.0 + 2.0 * c
         return ca.dot(a[0:4], b[0:4]) ** 2, 0.5 * (1.0 + c)      # cos^2(theta / 2)
 
+    @staticmethod
+    def _check_D(D):
+        D = np.asarray(D, dtype=float)
+        if D.ndim != 2 or D.shape[0] != D.shape[1] or D.shape[0] < 2:
+            raise ValueError(f"Expected `D` to be a square (n, n) matrix with n >= 2, got shape {D.shape}")
+        return D
+
     def grid_velocity(self, A, D):
         """Grid (dual) velocity per unit basis variable at every node.
 
@@ -549,7 +564,7 @@ class _EmbeddedGrid(_GridScheme):
         return (ca.Function("embed", [a], [e]), ca.Function("vel", [a, g], [self._vel(a, g)]), ne)
 
     def grid_velocity(self, A, D):
-        D = np.asarray(D, float)
+        D = self._check_D(D)
         n = D.shape[0]
         emb, vel, _ = self._node_functions()
         E = emb.map(n)(A)
@@ -658,7 +673,7 @@ class VectorMetric(_GridScheme):
         return ca.Function("pair", [aj, ak], [self._rel(aj, ak)])
 
     def grid_velocity(self, A, D):
-        D = np.asarray(D, float)
+        D = self._check_D(D)
         n = D.shape[0]
         jj, kk = np.nonzero(~np.eye(n, dtype=bool))
         P = self._pair_function().map(len(jj))(A[:, jj.tolist()], A[:, kk.tolist()])

@@ -9,7 +9,6 @@ motions (dual input); averaging is the case of one row of constant weights.
 """
 from __future__ import annotations
 
-import casadi as ca
 import numpy as np
 
 from spectraltraj.kinematics import (axial, exp_so3, log_so3, quat_conj, quat_mul, quat_to_matrix,
@@ -211,8 +210,6 @@ class ModifiedVector:
         if self.family == "geodesic":
             return 1.0 + 0.0 * d2, 0.0 * d2
         small = K.primal(d2) < self.SMALL          # numpy bool array or CasADi expression
-        if not isinstance(small, (ca.SX, ca.MX, ca.DM)):
-            small = np.asarray(small)
         ds = K.where(small, 1.0, d2)
         d = K.sqrt(ds)
         f = K.where(small, 1.0 + c3 * d2 + c5 * d2 * d2, self.r(d) / d)

@@ -333,16 +333,7 @@ class Transcribed:
             self.layout.append(L)
         self.nxs = xr
         self.na = ar
-        self.ntwist = tw
-        self.npose = po if self.layout else 9
         self.has_link = any(L.rep.kind == "link" for L in self.layout)
-
-    @property
-    def att(self):
-        """Scheme name of the only body (None without bodies; backward-compatible summary)."""
-        if not self.layout:
-            return None
-        return self.layout[0].rep.describe()
 
     # ------------------------------------------------------------------ helpers
     def _add(self, tag, expr, lo, up):

@@ -143,16 +143,6 @@ class Body:
         """True for a pose on SE(3), False for an attitude on SO(3)."""
         return self.r is not None
 
-    @property
-    def size(self) -> int:
-        """Entries of the body in the stacked pose vector: vec(R) (9) and r (3, poses)."""
-        return 12 if self.is_pose else 9
-
-    @property
-    def twist_size(self) -> int:
-        """Entries of the body in the stacked twist vector: omega (3) and v (3, poses)."""
-        return 6 if self.is_pose else 3
-
     def relative_omega(self) -> ca.SX:
         """Angular velocity relative to the reference frame, body axes: ``omega - R^T omega_F``."""
         if self.frame_rate is None:

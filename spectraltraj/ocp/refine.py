@@ -89,16 +89,7 @@ def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lg
 
     def switch_fractions(sol):
         t0, tf = sol.knot_times[0], sol.tf
-        if comps is None:
-            st = sol.switching_times()
-        else:
-            st = np.sort(np.concatenate([sol.switching_times(component=c) for c in comps]))
-            if st.size:   # merge simultaneous switches of different components like switching_times
-                gap = 1e-3 * float(np.min(np.diff(sol.knot_times)))
-                groups = [[st[0]]]
-                for v in st[1:]:
-                    (groups[-1].append(v) if v - groups[-1][-1] < gap else groups.append([v]))
-                st = np.array([np.mean(g) for g in groups])
+        st = sol.switching_times(component=comps)
         frac = (np.asarray(st, float) - t0) / (tf - t0)
         return frac[(frac > margin) & (frac < 1.0 - margin)]
 

@@ -162,16 +162,14 @@ class Solution:
         for i, Lb in enumerate(tp.layout):
             tw = Om[:, :, Lb.twist].reshape(S * n, -1)
             rep = Lb.rep
-            if rep.kind == "state":
-                pi = rep.body_costate(self._body_data[i].reshape(S * n, -1),
-                                      lam=lam[:, :, Lb.x_rows].reshape(S * n, -1))
-            elif rep.kind == "grid":
-                pi = np.concatenate([tp.constraint_block(self._lam_g, ("kin", i, s)).T / tp.w[:, None]
-                                     for s in range(S)])
+            lam_b = lam[:, :, Lb.x_rows].reshape(S * n, -1) if rep.kind == "state" else None
+            kin = np.concatenate([tp.constraint_block(self._lam_g, ("kin", i, s)).T / tp.w[:, None]
+                                  for s in range(S)]) if rep.kind == "grid" else None
+            pi = rep.body_costate(self._body_data[i].reshape(S * n, -1), lam=lam_b, kin=kin)
+            if pi is None:
+                has_H = False          # velocity scheme: its multipliers live on intervals
+            elif rep.kind == "grid":   # state kinds are already in lambda^T f
                 H = H + np.einsum("ni,ni->n", pi, tw).reshape(S, n)
-            else:
-                pi = None
-                has_H = False
             self.poses[Lb.body.name].update(twist=tw, costate=pi)
         single = tp.layout[0].body.name if len(tp.layout) == 1 else None
         self.attitude_costate = self.poses[single]["costate"] if single else None
@@ -255,8 +253,8 @@ class Solution:
 
         Parameters
         ----------
-        component : int, optional
-            One control component (default: all, merged and sorted).
+        component : int or sequence of int, optional
+            One control component, or several (default: all), merged and sorted.
         min_gap : float, optional
             Merge switches (of any components) closer than this [time units];
             default ``rel_gap`` times the shortest segment.  Consecutive sign
@@ -283,9 +281,12 @@ class Solution:
         if component is None:
             comps = range(nu)
         else:
-            if not (isinstance(component, (int, np.integer)) and 0 <= component < nu):
-                raise ValueError(f"Expected `component` to be an int in [0, {nu}), got {component!r}")
-            comps = [int(component)]
+            comps = [component] if isinstance(component, (int, np.integer)) else list(component)
+            if not comps or not all(isinstance(c, (int, np.integer)) and not isinstance(c, bool)
+                                    and 0 <= c < nu for c in comps):
+                raise ValueError(f"Expected `component` to be an int in [0, {nu}) or a sequence of them, "
+                                 f"got {component!r}")
+            comps = [int(c) for c in comps]
         t = self._seg_t.reshape(-1)
         S, n = self._seg_t.shape
         seg = np.repeat(np.arange(S), n)
