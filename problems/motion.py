@@ -57,6 +57,7 @@ from typing import Callable, Optional
 import casadi as ca
 import numpy as np
 
+from problems.slew import _inertia
 from spectraltraj.ocp import Problem
 
 __all__ = ["MotionCase", "PROBLEMS", "PARAMETERS", "build", "decoupled", "body_thrust", "docking",
@@ -125,17 +126,6 @@ def _positive(value, name):
     if not math.isfinite(v) or v <= 0:
         raise ValueError(f"`{name}` must be finite and > 0, got {value!r}")
     return v
-
-
-def _inertia(J, name="inertia"):
-    J = np.asarray(J, dtype=float)
-    if J.shape == (3,):
-        J = np.diag(J)
-    if J.shape != (3, 3) or not np.all(np.isfinite(J)):
-        raise ValueError(f"Expected `{name}` to be 3 diagonal values or a 3x3 matrix, got shape {J.shape}")
-    if np.max(np.abs(J - J.T)) > 1e-12 * np.max(np.abs(J)) or np.linalg.eigvalsh(J).min() <= 0:
-        raise ValueError(f"`{name}` must be symmetric positive definite, got {J.tolist()}")
-    return J
 
 
 # ----------------------------------------------------------------------------- decoupled

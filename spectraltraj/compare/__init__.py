@@ -117,6 +117,16 @@ def _axis(values, valid: tuple, default, what: str) -> list[str]:
     return items
 
 
+def _body_axis(values, valid, default, present, name, problem, body, needs):
+    """The representation axis of one body kind: ``[None]`` when the problem has no such body."""
+    if not (valid and present):
+        if values is not None:
+            opt = "motions" if name == "motion" else name
+            raise ValueError(f"problem {problem!r} has no {body}; drop `{opt}` (valid only for problems with {needs})")
+        return [None]
+    return _axis(values, valid, default, name)
+
+
 def build_specs(target: Target, instance, transcriptions=None, nodes=None, attitudes=None,
                 segments=(1,), motions=None) -> list[RunSpec]:
     """The sweep's specs: transcriptions x attitudes x motions x segments x nodes (nodes innermost).
@@ -139,20 +149,10 @@ def build_specs(target: Target, instance, transcriptions=None, nodes=None, attit
                                  kind.transcriptions, default_grid)
     nodes = parse_int_list(kind.defaults["nodes"] if nodes is None else nodes, "nodes")
     segments = parse_int_list(segments if segments is not None else [1], "segments")
-    if not (kind.attitudes and has_attitude(instance)):
-        if attitudes is not None:
-            raise ValueError(f"problem {target.name!r} has no attitude; drop `attitude` "
-                             f"(valid only for problems with an attitude state)")
-        atts = [None]
-    else:
-        atts = _axis(attitudes, kind.attitudes, kind.defaults["attitudes"], "attitude")
-    if not (kind.motions and has_pose(instance)):
-        if motions is not None:
-            raise ValueError(f"problem {target.name!r} has no pose; drop `motions` "
-                             f"(valid only for problems with a pose, Problem.pose)")
-        mots = [None]
-    else:
-        mots = _axis(motions, kind.motions, kind.defaults["motions"], "motion")
+    atts = _body_axis(attitudes, kind.attitudes, kind.defaults.get("attitudes"), has_attitude(instance),
+                      "attitude", target.name, "attitude", "an attitude state")
+    mots = _body_axis(motions, kind.motions, kind.defaults.get("motions"), has_pose(instance),
+                      "motion", target.name, "pose", "a pose, Problem.pose")
     specs = []
     for (name, grid, opts), att, mot, seg, n in itertools.product(trans, atts, mots, segments, nodes):
         specs.append(RunSpec(target.name, name, grid, att, n, seg, opts, len(specs), motion=mot))

@@ -42,7 +42,7 @@ from __future__ import annotations
 import numpy as np
 
 from spectraltraj.interpolation.representation import (ATTITUDE_SCHEMES, MOTION_SCHEMES, Representation,
-                                                       VelocityBased, make_representation)
+                                                       make_representation)
 
 __all__ = ["LagrangePS", "BirkhoffPS", "GRIDS", "ATTITUDES", "MOTIONS"]
 
@@ -76,10 +76,6 @@ class _PseudoSpectral:
         self.free_knots = bool(free_knots)
         if self.free_knots and self.segments < 2:
             raise ValueError("`free_knots` needs `segments` >= 2 (interior knots are the free variables)")
-        self._attitude_rep = self._check_rep(attitude, False)
-        self._motion_rep = self._check_rep(motion, True)
-        self.attitude = self._attitude_rep.describe() if isinstance(attitude, Representation) else attitude.lower()
-        self.motion = self._motion_rep.describe() if isinstance(motion, Representation) else motion.lower()
         if min_segment is None:
             min_segment = 1e-3 / self.segments
         min_segment = float(min_segment)
@@ -94,16 +90,10 @@ class _PseudoSpectral:
         if velocity_integrator not in ("rk4", "gauss"):
             raise ValueError(f"unknown `velocity_integrator` {velocity_integrator!r}; valid: rk4, gauss")
         self.velocity_integrator = velocity_integrator
-        # the velocity scheme's options act on named (string) representations
-        for motion_flag in (False, True):
-            rep = self._motion_rep if motion_flag else self._attitude_rep
-            src = motion if motion_flag else attitude
-            if isinstance(rep, VelocityBased) and not isinstance(src, Representation):
-                rep = VelocityBased(motion_flag, integrator=velocity_integrator, steps=self.velocity_steps)
-                if motion_flag:
-                    self._motion_rep = rep
-                else:
-                    self._attitude_rep = rep
+        self._attitude_rep = self._check_rep(attitude, False)
+        self._motion_rep = self._check_rep(motion, True)
+        self.attitude = self._attitude_rep.describe() if isinstance(attitude, Representation) else attitude.lower()
+        self.motion = self._motion_rep.describe() if isinstance(motion, Representation) else motion.lower()
         self.knots_given = knots is not None
         if knots is None:
             self.knots = np.linspace(0.0, 1.0, self.segments + 1)[1:-1]
@@ -118,8 +108,9 @@ class _PseudoSpectral:
                                  f"{self.min_segment:g}, got {k.tolist()}")
             self.knots = k
 
-    @staticmethod
-    def _check_rep(value, motion):
+    def _check_rep(self, value, motion):
+        """The representation object of an ``attitude=`` / ``motion=`` argument; a named velocity
+        scheme takes the transcription's ``velocity_steps`` and ``velocity_integrator``."""
         what = "motion" if motion else "attitude"
         if isinstance(value, Representation):
             if value.motion != motion:
@@ -128,10 +119,10 @@ class _PseudoSpectral:
         if not isinstance(value, str):
             raise ValueError(f"unknown `{what}` {value!r}; valid: "
                              f"{', '.join(MOTION_SCHEMES if motion else ATTITUDE_SCHEMES)}")
-        try:
-            return make_representation(value.lower(), motion)
-        except ValueError as exc:
-            raise ValueError(str(exc)) from None
+        opts = {}
+        if value.lower() == "velocity":
+            opts = dict(integrator=self.velocity_integrator, steps=self.velocity_steps)
+        return make_representation(value.lower(), motion, **opts)
 
     def representation(self, body) -> Representation:
         """The representation object used for ``body`` (attitude or pose)."""
