@@ -114,23 +114,35 @@ class BodyLayout:
 
 
 class Transcribed:
-    """A problem transcribed on a grid: the NLP and the maps back to trajectories."""
+    """A problem transcribed on a mesh: the NLP and the maps back to trajectories.
+
+    Segments of one grid type share one CasADi function (the dynamics, path,
+    kinematics and cost of a whole segment) lifted over them with
+    ``Function.map``: the graph is built once per segment type, so the build
+    time grows linearly and slowly with the number of segments.
+    """
 
     def __init__(self, problem, tr):
         self.problem, self.tr = problem, tr
         self.pf = pf = problem.functions()
-        self.basis = basis = tr.basis()
-        self.sigma = np.asarray(basis.nodes, float)
-        self.w = np.asarray(basis.weights, float)
-        D = np.asarray(basis.D, float)
-        N, S = tr.nodes, tr.segments
-        n = N + 1
-        self.N, self.S, self.n = N, S, n
-        self.nun = S * N + 1
+        self.shooting = tr.kind == "multiple-shooting"
+        self.grids = grids = tr.segment_grids()
+        S = self.S = len(grids)
+        self.m = [g.m for g in grids]
+        self.nc = [1 if self.shooting else g.nc for g in grids]
+        self.xo = np.concatenate([[0], np.cumsum([mm - 1 for mm in self.m])]).astype(int)   # state columns
+        self.uo = np.concatenate([[0], np.cumsum(self.nc)]).astype(int)                     # control columns
+        self.nun = int(self.xo[-1]) + 1
+        self.nuc = int(self.uo[-1])
         nx, nu, npar = problem.nx, problem.nu, problem.np
         self.nx, self.nu, self.npar = nx, nu, npar
         self.t0 = float(problem.t0_value)
         self._layout_bodies()
+        for L in self.layout:
+            if L.rep.kind == "grid" and any(g.end_quadrature for g in grids):
+                raise ValueError(f"grid 'lg': the end state of a Gauss segment is a quadrature of the dynamics, "
+                                 f"which representation {L.rep.describe()!r} does not have; use lgr or a "
+                                 f"Lobatto grid")
         self.node = self._node_function()
 
         b = self.blocks = _Blocks()
@@ -143,35 +155,38 @@ class Transcribed:
             K = b.add("knots", S - 1, 1, 0.0, 1.0)
             taus = ca.vertcat(0.0, K, 1.0)
         else:
-            taus = ca.DM(np.concatenate([[0.0], tr.knots, [1.0]]))
+            taus = ca.MX(ca.DM(np.concatenate([[0.0], tr.knots, [1.0]])))
         P = b.add("p", npar, 1) if npar else ca.MX(0, 1)
         if npar:
             b.lb["p"][:, 0], b.ub["p"][:, 0] = problem.p_lower, problem.p_upper
         X = b.add("X", self.nxs, self.nun)
         b.lb["X"][:nx, :] = problem.x_lower[:, None]
         b.ub["X"][:nx, :] = problem.x_upper[:, None]
-        U = b.add("U", self.nu, S * n) if self.nu else ca.MX(0, S * n)
+        U = b.add("U", self.nu, self.nuc) if self.nu else ca.MX(0, self.nuc)
         if nu:
             b.lb["U"][:nu, :] = problem.u_lower[:, None]
             b.ub["U"][:nu, :] = problem.u_upper[:, None]
-        V = b.add("V", self.nxs, S * n) if tr.kind == "birkhoff" else None
+        birkhoff = tr.form == "birkhoff" and not self.shooting
+        V = b.add("V", self.nxs, self.nuc) if birkhoff else None
         A = b.add("A", self.na, self.nun) if self.na else ca.MX(0, self.nun)
         for L in self.layout:
             if L.rep.kind != "state" and L.rep.storage == "quaternion":
                 b.lb["A"][L.a_rows.start:L.a_rows.start + 4] = -1.0 - 1e-9
                 b.ub["A"][L.a_rows.start:L.a_rows.start + 4] = 1.0 + 1e-9
-        Wb = {}
+        Wb, self.wo = {}, {}
         for L in self.layout:
             if L.w_block is not None:
                 # twist at the integrator's sample points, lifted into variables (see the module
                 # docstring: without them every link depends on all node rates, a dense Hessian)
-                Wb[L.w_block] = b.add(L.w_block, L.rep.twist_rows, S * N * len(L.rep.offsets))
+                ns = len(L.rep.offsets)
+                self.wo[L.w_block] = np.concatenate([[0], np.cumsum([(mm - 1) * ns for mm in self.m])]).astype(int)
+                Wb[L.w_block] = b.add(L.w_block, L.rep.twist_rows, int(self.wo[L.w_block][-1]))
         # boundary values as bounds
         xi, xf = problem.x_initial, problem.x_final
         for vec, col in ((xi, 0), (xf, self.nun - 1)):
-            m = ~np.isnan(vec)
-            b.lb["X"][:nx, col][m] = vec[m]
-            b.ub["X"][:nx, col][m] = vec[m]
+            msk = ~np.isnan(vec)
+            b.lb["X"][:nx, col][msk] = vec[msk]
+            b.ub["X"][:nx, col][msk] = vec[msk]
         # boundary poses: pinned rows by bounds, the rest as residual equations (below)
         self._pinned_rot = {}          # (body index, node) -> rotation rows pinned
         residuals = []
@@ -195,72 +210,46 @@ class Transcribed:
 
         # ---- constraints
         self.g, self.lbg, self.ubg, self.tags = [], [], [], {}
+        self._size = 0
         J = ca.MX(0)
-        sig_row = ca.DM(self.sigma).T
-        w_col = ca.DM(self.w)
-        Dt = ca.DM(D.T)
-        if tr.kind == "birkhoff":
-            Bm = np.asarray(basis.B, float)
-            B1t = ca.DM(Bm[1:, :].T)
-            top = np.asarray(basis.to_coefficients(np.eye(n)), float)[-1]
-            top_col = ca.DM(top / np.max(np.abs(top)))
+        groups = {}
+        for s, g in enumerate(grids):
+            groups.setdefault((g.family, g.N), []).append(s)
         self.Wt = {}
-        link_parts = {}
-        dsig = ca.DM(np.diff(self.sigma)).T
-        for L in self.layout:
-            if L.rep.kind == "link":
-                off = L.rep.offsets
-                pts = np.concatenate([self.sigma[k] + (self.sigma[k + 1] - self.sigma[k]) * off for k in range(N)])
-                self.Wt[L.w_block] = np.asarray(basis.interpolation_matrix(pts), float).T   # (n, N ns)
-                link_parts[L.w_block] = (ca.DM(self.Wt[L.w_block]), L.rep.step_function().map(N),
-                                         L.rep.link_function().map(N))
-        domain = {}
-        for i, L in enumerate(self.layout):
-            domain[i] = None
-            if L.rep.kind == "grid":
-                sa, sb = ca.SX.sym("a", L.rep.rows), ca.SX.sym("b", L.rep.rows)
-                con = L.rep.interval_constraint(sa, sb)
-                if con is not None:
-                    domain[i] = (ca.Function("domain", [sa, sb], [con[0]]).map(N), con[1])
-        Pv0 = Pvf = None
-        for s in range(S):
-            cx = slice(s * N, s * N + n)
-            cu = slice(s * n, (s + 1) * n)
-            ta, tb = taus[s], taus[s + 1]
-            h = (T - self.t0) * (tb - ta)
-            tn = self.t0 + (T - self.t0) * (ta + (tb - ta) * sig_row)
-            Xs, Us, As = X[:, cx], U[:, cu], A[:, cx]
-            F, Lc, G, Om, Pv = self.node.map(n)(Xs, Us, P, tn, As)
-            if s == 0:
-                Pv0 = Pv[:, 0]
-            if s == S - 1:
-                Pvf = Pv[:, -1]
-            if tr.kind == "lagrange":
-                self._add(("dyn", s), h * F - ca.mtimes(Xs, Dt), 0.0, 0.0)
-            else:
-                Vs = V[:, cu]
-                self._add(("dyn", s), h * F - Vs, 0.0, 0.0)
-                self._add(("int", s), Xs[:, 1:] - ca.repmat(Xs[:, 0], 1, N) - ca.mtimes(Vs, B1t), 0.0, 0.0)
-                if not tr.pure:
-                    self._add(("top", s), ca.mtimes(Vs, top_col), 0.0, 0.0)
-            if G.numel():
-                self._add(("path", s), G, np.tile(pf.path_lower[:, None], (1, n)),
-                          np.tile(pf.path_upper[:, None], (1, n)))
-            J = J + h * ca.mtimes(Lc, w_col)
-            for i, L in enumerate(self.layout):
-                if L.rep.kind == "grid":
-                    self._add(("kin", i, s), h * Om[L.twist, :] - L.rep.grid_velocity(As[L.a_rows, :], D), 0.0, 0.0)
-                    if domain[i] is not None:
-                        Ab = As[L.a_rows, :]
-                        self._add(("domain", i, s), domain[i][0](Ab[:, :-1], Ab[:, 1:]), domain[i][1], np.inf)
-                elif L.rep.kind == "link":
-                    Wt, vstep, link = link_parts[L.w_block]
-                    ns = N * len(L.rep.offsets)
-                    Ws = Wb[L.w_block][:, s * ns:(s + 1) * ns]
-                    self._add(("samples", i, s), Ws - ca.mtimes(Om[L.twist, :], Wt), 0.0, 0.0)
-                    pk = vstep(Ws, h * dsig)
-                    Ab = As[L.a_rows, :]
-                    self._add(("link", i, s), link(Ab[:, :-1], Ab[:, 1:], pk), 0.0, 0.0)
+        for key, segs in groups.items():
+            g = grids[segs[0]]
+            fun, parts = self._segment_function(g)
+            k = len(segs)
+            xcols = np.concatenate([np.arange(self.xo[s], self.xo[s] + g.m) for s in segs]).tolist()
+            ucols = np.concatenate([np.arange(self.uo[s], self.uo[s + 1]) for s in segs]).tolist()
+            args = [X[:, xcols], U[:, ucols], V[:, ucols] if birkhoff else ca.MX(0, len(ucols)),
+                    A[:, xcols]]
+            for L in self.layout:
+                if L.w_block is not None:
+                    wo = self.wo[L.w_block]
+                    wc = np.concatenate([np.arange(wo[s], wo[s + 1]) for s in segs]).tolist()
+                    args.append(Wb[L.w_block][:, wc])
+            sidx = list(segs)
+            args += [P, T, taus[sidx].T, taus[[s + 1 for s in sidx]].T]
+            Gm, Jm = fun.map(k)(*args)
+            size = int(Gm.shape[0])
+            off = self._size
+            for j, s in enumerate(segs):
+                o = off + j * size
+                for name, shape, _lo, _up, inner in parts:
+                    self.tags[_tag(name, s)] = (o + inner, shape)
+            lo = np.concatenate([np.asarray(p[2], float) for p in parts]) if parts else np.zeros(0)
+            up = np.concatenate([np.asarray(p[3], float) for p in parts]) if parts else np.zeros(0)
+            self.g.append(ca.vec(Gm))
+            self.lbg.append(np.tile(lo, k))
+            self.ubg.append(np.tile(up, k))
+            self._size += size * k
+            J = J + ca.sum2(Jm)
+        # controls continuous across segment boundaries (local methods)
+        if tr.control_continuity and S > 1 and self.nu:
+            last = [int(self.uo[s + 1] - 1) for s in range(S - 1)]
+            first = [int(self.uo[s + 1]) for s in range(S - 1)]
+            self._add("ucont", U[:, last] - U[:, first], 0.0, 0.0)
         # group constraints of the node data (unit norm / orthonormality) at the free nodes
         for i, L in enumerate(self.layout):
             rep = L.rep
@@ -274,7 +263,7 @@ class Transcribed:
             if cols:
                 a = ca.SX.sym("a", rep.rows)
                 fun = ca.Function("group", [a], [rep.node_constraints(a)]).map(len(cols))
-                Ac = Ab if len(cols) == self.nun else ca.horzcat(*[Ab[:, j] for j in cols])
+                Ac = Ab if len(cols) == self.nun else Ab[:, cols]
                 self._add(("group", i), fun(Ac), 0.0, 0.0)
         # boundary poses not pinned by bounds (sign-free quaternion rotation, derived positions)
         for i, col, which, Rb, rb in residuals:
@@ -294,6 +283,8 @@ class Transcribed:
             self._add("knots", taus[1:] - taus[:-1], tr.min_segment, np.inf)
         # events and Mayer cost
         x0s, xfs = X[:nx, 0], X[:nx, -1]
+        Pv0 = self.pose_function(X[:, 0], A[:, 0])
+        Pvf = self.pose_function(X[:, -1], A[:, -1])
         bargs = [x0s, xfs, ca.MX(self.t0), T, P, Pv0, Pvf]
         if pf.event_lower.size:
             self._add("events", pf.boundary(*bargs), pf.event_lower, pf.event_upper)
@@ -304,8 +295,134 @@ class Transcribed:
         self.lbg_v = np.concatenate(self.lbg) if self.lbg else np.zeros(0)
         self.ubg_v = np.concatenate(self.ubg) if self.ubg else np.zeros(0)
         self.unpack = ca.Function("unpack", [self.wsym], [T, taus, P])
-        self._node_times = ca.Function("node_times", [self.wsym], [ca.horzcat(*[
-            self.t0 + (T - self.t0) * (taus[s] + (taus[s + 1] - taus[s]) * sig_row) for s in range(S)])])
+
+    # ------------------------------------------------------------------ one segment
+    def _segment_function(self, g):
+        """``(X, U, V, A, W..., P, T, ta, tb) -> (g, J)`` of one segment of grid ``g``, and its layout.
+
+        The layout lists ``(name, shape, lower, upper, offset)`` of the constraint blocks
+        inside the segment's vector ``g``.
+        """
+        tr, pf = self.tr, self.pf
+        m, nc = g.m, (1 if self.shooting else g.nc)
+        Xs = ca.MX.sym("X", self.nxs, m)
+        Us = ca.MX.sym("U", self.nu, nc)
+        birkhoff = tr.form == "birkhoff" and not self.shooting
+        Vs = ca.MX.sym("V", self.nxs if birkhoff else 0, nc)
+        As = ca.MX.sym("A", self.na, m)
+        Ws = {}
+        for L in self.layout:
+            if L.w_block is not None:
+                Ws[L.w_block] = ca.MX.sym(L.w_block, L.rep.twist_rows, (m - 1) * len(L.rep.offsets))
+        P = ca.MX.sym("p", self.npar)
+        T, ta, tb = ca.MX.sym("T"), ca.MX.sym("ta"), ca.MX.sym("tb")
+        h = (T - self.t0) * (tb - ta)
+        parts, exprs = [], []
+
+        def add(name, expr, lo, up):
+            expr = ca.MX(expr)
+            mm = int(expr.numel())
+            off = sum(int(e.numel()) for e in exprs)
+            parts.append((name, expr.shape, _flat_bound(lo, mm), _flat_bound(up, mm), off))
+            exprs.append(ca.vec(expr))
+
+        if self.shooting:
+            fI = self._shooting_map()
+            x_end, Jq = fI(Xs[:, 0], Us[:, 0], P, self.t0 + (T - self.t0) * ta, h)
+            add("dyn", x_end - Xs[:, 1], 0.0, 0.0)
+            _, _, G, _, _ = self.node(Xs[:, 0], Us[:, 0], P, self.t0 + (T - self.t0) * ta, As[:, 0])
+            if G.numel():
+                add("path", G, self.pf.path_lower, self.pf.path_upper)
+            fun = ca.Function("segment", [Xs, Us, Vs, As, *Ws.values(), P, T, ta, tb],
+                              [ca.vertcat(*exprs) if exprs else ca.MX(0, 1), Jq])
+            return fun, parts
+
+        sig = g.pts[g.coll]
+        tn = self.t0 + (T - self.t0) * (ta + (tb - ta) * ca.DM(sig).T)
+        Xc, Ac = Xs[:, g.coll.tolist()], As[:, g.coll.tolist()]
+        F, Lc, G, Om, _ = self.node.map(nc)(Xc, Us, P, tn, Ac)
+        Xsupp = Xs[:, g.supp.tolist()]
+        if not birkhoff:
+            add("dyn", h * F - ca.mtimes(Xsupp, ca.DM(g.Dc.T)), 0.0, 0.0)
+            if g.end_quadrature:
+                add("end", Xs[:, -1] - Xs[:, 0] - h * ca.mtimes(F, ca.DM(g.weights)), 0.0, 0.0)
+        else:
+            add("dyn", h * F - Vs, 0.0, 0.0)
+            add("int", Xs[:, 1:] - ca.repmat(Xs[:, 0], 1, m - 1) - ca.mtimes(Vs, ca.DM(g.Q.T)), 0.0, 0.0)
+            if not tr.pure and g.lobatto:
+                add("top", ca.mtimes(Vs, ca.DM(g.top)), 0.0, 0.0)
+        if G.numel():
+            add("path", G, np.tile(pf.path_lower[:, None], (1, nc)), np.tile(pf.path_upper[:, None], (1, nc)))
+        dsig = ca.DM(np.diff(g.pts)).T
+        for i, L in enumerate(self.layout):
+            if L.rep.kind == "grid":
+                Ab = As[L.a_rows, :]
+                vel = L.rep.grid_velocity(Ab[:, g.supp.tolist()], g.D)
+                add(("kin", i), h * Om[L.twist, :] - vel[:, g.coll_in_supp.tolist()], 0.0, 0.0)
+                con = self._domain(L)
+                if con is not None:
+                    add(("domain", i), con[0].map(m - 1)(Ab[:, :-1], Ab[:, 1:]), con[1], np.inf)
+            elif L.rep.kind == "link":
+                off = L.rep.offsets
+                pts = np.concatenate([g.pts[k] + (g.pts[k + 1] - g.pts[k]) * off for k in range(m - 1)])
+                Wt = np.asarray(g.control_basis.interpolation_matrix(pts), float).T     # (nc, (m-1) ns)
+                self.Wt[(L.w_block, g.family, g.N)] = Wt
+                Wsb = Ws[L.w_block]
+                add(("samples", i), Wsb - ca.mtimes(Om[L.twist, :], ca.DM(Wt)), 0.0, 0.0)
+                pk = L.rep.step_function().map(m - 1)(Wsb, h * dsig)
+                Ab = As[L.a_rows, :]
+                add(("link", i), L.rep.link_function().map(m - 1)(Ab[:, :-1], Ab[:, 1:], pk), 0.0, 0.0)
+        Jseg = h * ca.mtimes(Lc, ca.DM(g.weights))
+        fun = ca.Function("segment", [Xs, Us, Vs, As, *Ws.values(), P, T, ta, tb],
+                          [ca.vertcat(*exprs) if exprs else ca.MX(0, 1), Jseg])
+        return fun, parts
+
+    def _domain(self, L):
+        sa, sb = ca.SX.sym("a", L.rep.rows), ca.SX.sym("b", L.rep.rows)
+        con = L.rep.interval_constraint(sa, sb)
+        if con is None:
+            return None
+        return ca.Function("domain", [sa, sb], [con[0]]), con[1]
+
+    def _shooting_map(self):
+        """``(x0, u, p, ta, h) -> (x(ta + h), int L)`` over one interval (RK4 or CVODES)."""
+        tr = self.tr
+        xs = ca.MX.sym("x", self.nxs)
+        us = ca.MX.sym("u", self.nu)
+        p = ca.MX.sym("p", self.npar)
+        t = ca.MX.sym("t")
+        h = ca.MX.sym("h")
+        a0 = ca.MX(self.na, 1)
+        if tr.integrator == "rk4":
+            def rhs(x, tt):
+                f, Lc, _, _, _ = self.node(x, us, p, tt, a0)
+                return f, Lc
+            x, q = xs, 0
+            dt = h / tr.steps
+            for k in range(tr.steps):
+                tt = t + k * dt
+                k1, l1 = rhs(x, tt)
+                k2, l2 = rhs(x + 0.5 * dt * k1, tt + 0.5 * dt)
+                k3, l3 = rhs(x + 0.5 * dt * k2, tt + 0.5 * dt)
+                k4, l4 = rhs(x + dt * k3, tt + dt)
+                x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+                q = q + dt / 6 * (l1 + 2 * l2 + 2 * l3 + l4)
+            return ca.Function("interval", [xs, us, p, t, h], [x, q])
+        z = ca.SX.sym("z", self.nxs + 1)
+        tau = ca.SX.sym("tau")
+        prm = ca.SX.sym("prm", self.nu + self.npar + 2)
+        uu, pp = prm[:self.nu], prm[self.nu:self.nu + self.npar]
+        t_a, hh = prm[-2], prm[-1]
+        f, Lc, _, _, _ = self.node(z[:self.nxs], uu, pp, t_a + hh * tau, ca.SX(self.na, 1))
+        dae = {"x": z, "p": prm, "t": tau, "ode": hh * ca.vertcat(f, Lc)}
+        I = ca.integrator("I", "cvodes", dae, 0.0, 1.0, {"abstol": 1e-14, "reltol": 1e-14, "fsens_err_con": True, "quad_err_con": True})
+        out = I(x0=ca.vertcat(xs, 0), p=ca.vertcat(us, p, t, h))["xf"]
+        return ca.Function("interval", [xs, us, p, t, h], [out[:self.nxs], out[self.nxs]])
+
+    def pose_function(self, xs, a):
+        """Stacked pose vector of the bodies from one column of ``X`` and ``A``."""
+        poses = [L.rep.pose(xs[L.x_rows] if L.x_rows is not None else a[L.a_rows]) for L in self.layout]
+        return ca.vertcat(*poses) if poses else ca.MX.zeros(9, 1)
 
     # ------------------------------------------------------------------ layout
     def _layout_bodies(self):
@@ -340,8 +457,8 @@ class Transcribed:
         expr = ca.MX(expr)
         shape = expr.shape
         m = int(expr.numel())
-        off = sum(len(v) for v in self.lbg)
-        self.tags[tag] = (off, shape)
+        self.tags[tag] = (self._size, shape)
+        self._size += m
         self.g.append(ca.vec(expr))
         self.lbg.append(_flat_bound(lo, m))
         self.ubg.append(_flat_bound(up, m))
@@ -372,13 +489,36 @@ class Transcribed:
         return ca.Function("node", [xs, us, p, t, a], [f, Lc, g, tw, Pv],
                            ["xs", "us", "p", "t", "a"], ["f", "L", "g", "omega", "R"])
 
-    # ------------------------------------------------------------------ guesses
-    def node_times(self, tf, knots):
-        taus = np.concatenate([[0.0], np.asarray(knots, float).reshape(-1), [1.0]])
-        t = np.stack([self.t0 + (tf - self.t0) * (taus[s] + (taus[s + 1] - taus[s]) * self.sigma)
-                      for s in range(self.S)])
-        return t, taus
+    # ------------------------------------------------------------------ mesh data
+    @property
+    def total_points(self) -> int:
+        """Number of distinct state points."""
+        return self.nun
 
+    def segment_state_columns(self, s):
+        """Columns of ``X`` / ``A`` of segment ``s`` (its state points)."""
+        return slice(int(self.xo[s]), int(self.xo[s]) + self.m[s])
+
+    def segment_control_columns(self, s):
+        """Columns of ``U`` / ``V`` of segment ``s`` (its collocation points)."""
+        return slice(int(self.uo[s]), int(self.uo[s + 1]))
+
+    def control_sigma(self, s):
+        """Basis variable of the control points of segment ``s``."""
+        g = self.grids[s]
+        return np.zeros(1) if self.shooting else g.pts[g.coll]
+
+    def node_times(self, tf, knots):
+        """State-point and control-point times per segment (lists), and the mesh fractions."""
+        taus = np.concatenate([[0.0], np.asarray(knots, float).reshape(-1), [1.0]])
+        ts, tc = [], []
+        for s, g in enumerate(self.grids):
+            a, b_ = taus[s], taus[s + 1]
+            ts.append(self.t0 + (tf - self.t0) * (a + (b_ - a) * g.pts))
+            tc.append(self.t0 + (tf - self.t0) * (a + (b_ - a) * self.control_sigma(s)))
+        return ts, tc, taus
+
+    # ------------------------------------------------------------------ guesses
     def initial_guess(self, guess):
         """Decision vector from a guess (None, callable, dict of arrays or Solution)."""
         from .solution import Solution
@@ -411,35 +551,46 @@ class Transcribed:
         if pr.free_final_time:
             lo, hi = pr.tf_bounds
             tf = float(np.clip(tf, lo, hi))
-        tseg, taus = self.node_times(tf, knots)
+        ts, tc, taus = self.node_times(tf, knots)
         default = self._default_guess(tf)
         nb = len(self.layout)
         X = np.zeros((self.nxs, self.nun))
-        U = np.zeros((self.nu, self.S * self.n))
-        Rn = np.zeros((nb, self.S * self.n, 3, 3))
-        rn = np.zeros((nb, self.S * self.n, 3))
+        U = np.zeros((self.nu, self.nuc))
+        Rn = np.zeros((nb, self.nun, 3, 3))
+        rn = np.zeros((nb, self.nun, 3))
+
+        def evaluate(tt):
+            d = dict(default(tt))
+            if fun is not None:
+                d.update({k: v for k, v in dict(fun(tt)).items() if v is not None})
+            return d
         for s in range(self.S):
-            for j, tj in enumerate(tseg[s]):
-                d = dict(default(tj))
-                if fun is not None:
-                    d.update({k: v for k, v in dict(fun(tj)).items() if v is not None})
-                col = s * self.N + j
+            last = s == self.S - 1
+            for j, tj in enumerate(ts[s]):
+                if j == self.m[s] - 1 and not last:
+                    continue            # shared with the next segment
+                d = evaluate(tj)
+                col = int(self.xo[s]) + j
                 X[:self.nx, col] = np.asarray(d["x"], float).reshape(-1)[:self.nx] if self.nx else []
-                U[:self.nu, s * self.n + j] = np.asarray(d["u"], float).reshape(-1)[:self.nu] if self.nu else []
                 for i, L in enumerate(self.layout):
                     Ri, ri = _body_guess(d, L.body, nb)
-                    Rn[i, s * self.n + j] = Ri
+                    Rn[i, col] = Ri
                     if ri is not None:
-                        rn[i, s * self.n + j] = ri
+                        rn[i, col] = ri
+            # controls just inside the segment (a Solution's control may jump at its knots)
+            for j, tj in enumerate(tc[s]):
+                if self.shooting:
+                    tj = ts[s][0] + 1e-9 * (ts[s][-1] - ts[s][0])
+                d = evaluate(tj) if fun is None or not isinstance(guess, Solution) \
+                    else dict(guess(tj, side=("right" if j == 0 else "left")))
+                U[:self.nu, int(self.uo[s]) + j] = np.asarray(d["u"], float).reshape(-1)[:self.nu] if self.nu else []
         if self.nu:
             U[:self.nu] = np.clip(U[:self.nu], pr.u_lower[:, None], pr.u_upper[:, None])
         if self.nx:
             X[:self.nx] = np.clip(X[:self.nx], pr.x_lower[:, None], pr.x_upper[:, None])
-        # unique-node poses, encoded by each body's representation
-        uniq = [s * self.n + j for s in range(self.S) for j in range(self.N if s < self.S - 1 else self.n)]
         A = np.zeros((self.na, self.nun))
         for i, L in enumerate(self.layout):
-            enc = L.rep.encode(Rn[i, uniq], rn[i, uniq] if L.body.is_pose else None, q0=L.q0).T
+            enc = L.rep.encode(Rn[i], rn[i] if L.body.is_pose else None, q0=L.q0).T
             if L.x_rows is not None:
                 X[L.x_rows] = enc
             else:
@@ -454,19 +605,20 @@ class Transcribed:
         if "A" in b.names:
             x0["A"] = A
         if "V" in b.names or self.has_link:
-            V = np.zeros((self.nxs, self.S * self.n))
+            V = np.zeros((self.nxs, self.nuc))
             Ws = {L.w_block: np.zeros(b.syms[L.w_block].shape) for L in self.layout if L.w_block}
-            node = self.node.map(self.n)
-            for s in range(self.S):
+            for s, g in enumerate(self.grids):
                 h = (tf - self.t0) * (taus[s + 1] - taus[s])
-                cx = slice(s * self.N, s * self.N + self.n)
-                out = node(X[:, cx], U[:, s * self.n:(s + 1) * self.n], np.asarray(p, float).reshape(-1, 1),
-                           tseg[s][None, :], A[:, cx] if self.na else np.zeros((0, self.n)))
-                V[:, s * self.n:(s + 1) * self.n] = h * np.asarray(out[0])
+                cx, cu = self.segment_state_columns(s), self.segment_control_columns(s)
+                cc = (np.arange(cx.start, cx.stop)[g.coll]).tolist()
+                out = self.node.map(len(cc))(X[:, cc], U[:, cu], np.asarray(p, float).reshape(-1, 1),
+                                             tc[s][None, :], A[:, cc] if self.na else np.zeros((0, len(cc))))
+                V[:, cu] = h * np.asarray(out[0])
                 for L in self.layout:
                     if L.w_block:
-                        ns = self.N * len(L.rep.offsets)
-                        Ws[L.w_block][:, s * ns:(s + 1) * ns] = np.asarray(out[3])[L.twist] @ self.Wt[L.w_block]
+                        wo = self.wo[L.w_block]
+                        Ws[L.w_block][:, wo[s]:wo[s + 1]] = np.asarray(out[3])[L.twist] @ \
+                            self.Wt[(L.w_block, g.family, g.N)]
             if "V" in b.names:
                 x0["V"] = V
             x0.update(Ws)
@@ -510,6 +662,12 @@ class Transcribed:
     # ------------------------------------------------------------------ solution maps
     def bounds(self):
         return self.blocks.flat(self.blocks.lb), self.blocks.flat(self.blocks.ub)
+
+
+
+def _tag(name, s):
+    """Constraint tag of block ``name`` (str or tuple) in segment ``s``."""
+    return (name, s) if isinstance(name, str) else tuple(name) + (s,)
 
 
 def _body_guess(d, body, nbodies):

@@ -109,29 +109,39 @@ class Solution:
         self.knots = np.asarray(taus, float).reshape(-1)
         self.knot_times = tp.t0 + (self.tf - tp.t0) * self.knots
         self.p = np.asarray(P, float).reshape(-1)
-        S, N, n, nx, nu = tp.S, tp.N, tp.n, tp.nx, tp.nu
+        S, nx, nu = tp.S, tp.nx, tp.nu
         blocks = tp.blocks.split(w)
-        self._seg_t = np.asarray(tp._node_times(w), float).reshape(S, n)
+        self._blocks = blocks
+        ts, tc, _ = tp.node_times(self.tf, self.knots[1:-1])
+        #: per segment: state-point times (m_s,) and control-point times (nc_s,)
+        self._seg_ts, self._seg_t = ts, tc
         X = blocks["X"]
-        U = blocks.get("U", np.zeros((0, S * n)))
+        U = blocks.get("U", np.zeros((0, tp.nuc)))
         A = blocks.get("A", np.zeros((0, tp.nun)))
-        self._Xs = np.stack([X[:, s * N:s * N + n].T for s in range(S)])          # (S, n, nxs)
-        self._Us = np.stack([U[:, s * n:(s + 1) * n].T for s in range(S)])        # (S, n, nu)
-        self._As = np.stack([A[:, s * N:s * N + n].T for s in range(S)])          # (S, n, na)
-        self.t = self._seg_t.reshape(-1)
-        self.x = self._Xs[:, :, :nx].reshape(S * n, nx)
-        self.u = self._Us[:, :, :nu].reshape(S * n, nu)
-        # per body node data (S, n, rows) and decoded poses
+        self._Xs = [X[:, tp.segment_state_columns(s)].T for s in range(S)]            # (m_s, nxs)
+        self._As = [A[:, tp.segment_state_columns(s)].T for s in range(S)]            # (m_s, na)
+        self._Us = [U[:, tp.segment_control_columns(s)].T for s in range(S)]          # (nc_s, nu)
+        self._Ux = [self._Us[s].repeat(tp.m[s], axis=0) if tp.shooting else tp.grids[s].E @ self._Us[s]
+                    for s in range(S)]                                                # (m_s, nu)
+        self.t = np.concatenate(ts)
+        self.x = np.concatenate([Xs[:, :nx] for Xs in self._Xs])
+        self.u = np.concatenate([Us[:, :nu] for Us in self._Ux])
+        #: per segment, which entries of the node arrays are collocation (control) points
+        self.collocated = np.concatenate([
+            np.eye(1, tp.m[s], 0, dtype=bool)[0] if tp.shooting else np.isin(np.arange(tp.m[s]), tp.grids[s].coll)
+            for s in range(S)])
+        # per body node data (stacked state points) and decoded poses
         self._body_data = []
         self.poses = {}
         qerr = []
         for L in tp.layout:
-            src = self._Xs[:, :, L.x_rows] if L.x_rows is not None else self._As[:, :, L.a_rows]
+            src = np.concatenate([(Xs[:, L.x_rows] if L.x_rows is not None else As[:, L.a_rows])
+                                  for Xs, As in zip(self._Xs, self._As)])
             self._body_data.append(src)
-            Rb, rb = L.rep.decode(src.reshape(S * n, -1))
+            Rb, rb = L.rep.decode(src)
             self.poses[L.body.name] = dict(R=Rb, r=rb)
             if L.rep.storage == "quaternion":
-                qerr.append(L.rep.norm_error(src.reshape(S * n, -1)))
+                qerr.append(L.rep.norm_error(src))
         #: largest | |q| - 1 | over the quaternion-stored bodies (None if none)
         self.quaternion_norm_error = float(max(qerr)) if qerr else None
         single = tp.layout[0].body.name if len(tp.layout) == 1 else None
@@ -141,63 +151,155 @@ class Solution:
         self._verify_cache = {}
         self._nlp_stats = None
 
+    def _segment_slices(self):
+        o = np.concatenate([[0], np.cumsum(self._tp.m)])
+        return [slice(int(o[s]), int(o[s + 1])) for s in range(self._tp.S)]
+
     # ------------------------------------------------------------------ costates
     def _node_eval(self):
         tp = self._tp
-        S, n, nx = tp.S, tp.n, tp.nx
-        node = tp.node.map(n)
-        F, L, Om = [], [], []
+        S, nx = tp.S, tp.nx
+        F, Lv, Om = [], [], []
         for s in range(S):
-            out = node(self._Xs[s].T, self._Us[s].T, self.p.reshape(-1, 1), self._seg_t[s][None, :],
-                       self._As[s].T if tp.na else np.zeros((0, n)))
+            m = tp.m[s]
+            out = tp.node.map(m)(self._Xs[s].T, self._Ux[s].T, self.p.reshape(-1, 1), self._seg_ts[s][None, :],
+                                 self._As[s].T if tp.na else np.zeros((0, m)))
             F.append(np.asarray(out[0]).T)
-            L.append(np.asarray(out[1]).reshape(-1))
-            Om.append(np.asarray(out[3]).T.reshape(n, -1))
-        F, L, Om = np.stack(F), np.stack(L), np.stack(Om)
-        lam = np.stack([tp.constraint_block(self._lam_g, ("dyn", s)).T / tp.w[:, None] for s in range(S)])
-        self.costates = lam[:, :, :nx].reshape(S * n, nx)
+            Lv.append(np.asarray(out[1]).reshape(-1))
+            Om.append(np.asarray(out[3]).T.reshape(m, -1))
+        self._F = F
+        lam = self._junction_costates([self._segment_costates(s) for s in range(S)])
         self._lam_full = lam
-        H = L + np.einsum("sni,sni->sn", lam, F)
+        self.costates = np.concatenate([l_[:, :nx] for l_ in lam])
+        H = np.concatenate([Lv[s] + np.einsum("ni,ni->n", lam[s], F[s]) for s in range(S)])
+        tw_all = np.concatenate(Om)
         has_H = True
         for i, Lb in enumerate(tp.layout):
-            tw = Om[:, :, Lb.twist].reshape(S * n, -1)
+            tw = tw_all[:, Lb.twist]
             rep = Lb.rep
-            lam_b = lam[:, :, Lb.x_rows].reshape(S * n, -1) if rep.kind == "state" else None
-            kin = np.concatenate([tp.constraint_block(self._lam_g, ("kin", i, s)).T / tp.w[:, None]
-                                  for s in range(S)]) if rep.kind == "grid" else None
-            pi = rep.body_costate(self._body_data[i].reshape(S * n, -1), lam=lam_b, kin=kin)
+            lam_b = np.concatenate([l_[:, Lb.x_rows] for l_ in lam]) if rep.kind == "state" else None
+            kin = None
+            if rep.kind == "grid":
+                kin = np.concatenate([self._to_state_points(s, tp.constraint_block(self._lam_g, ("kin", i, s)).T
+                                                            / tp.grids[s].weights[:, None]) for s in range(S)])
+            pi = rep.body_costate(self._body_data[i], lam=lam_b, kin=kin)
             if pi is None:
                 has_H = False          # velocity scheme: its multipliers live on intervals
             elif rep.kind == "grid":   # state kinds are already in lambda^T f
-                H = H + np.einsum("ni,ni->n", pi, tw).reshape(S, n)
+                H = H + np.einsum("ni,ni->n", pi, tw)
             self.poses[Lb.body.name].update(twist=tw, costate=pi)
         single = tp.layout[0].body.name if len(tp.layout) == 1 else None
         self.attitude_costate = self.poses[single]["costate"] if single else None
-        self.hamiltonian = H.reshape(-1) if has_H else None
+        self.hamiltonian = H if has_H else None
         self.omega = self.poses[single]["twist"] if single else None
 
+    def _to_state_points(self, s, vals):
+        """Collocation-point values (nc, k) of segment ``s`` on its state points (m, k) (interpolated
+        at the non-collocated points)."""
+        g = self._tp.grids[s]
+        return g.E @ vals
+
+    def _segment_costates(self, s):
+        """Costates (m_s, nxs) at the state points of segment ``s`` (covector mapping).
+
+        Collocation points: ``lambda_j = nu_j / w_j`` (multipliers of ``h F - D X`` or ``h F - V``).
+        Non-collocated points (Radau and Gauss grids): Lagrange form ``lambda = D_c[:, j]^T nu``
+        at a support point, the multiplier of the end quadrature at a Gauss segment's end;
+        Birkhoff form: the multiplier of the point's integration row.  Multiple shooting: the
+        multipliers of the continuity conditions (``lambda(t_{k+1}) = nu_k``; at the first
+        node, the first interval's multiplier propagated back is not formed: it repeats ``nu_0``).
+        """
+        tp = self._tp
+        nu_dyn = tp.constraint_block(self._lam_g, ("dyn", s))         # (nxs, nc) or (nxs, 1)
+        m = tp.m[s]
+        if tp.shooting:
+            lam = np.zeros((2, tp.nxs))
+            lam[1] = nu_dyn[:, 0]
+            if s > 0:
+                lam[0] = tp.constraint_block(self._lam_g, ("dyn", s - 1))[:, 0]
+            else:    # discrete adjoint through the first interval: lambda_0 = Phi_x^T nu_0 + dq/dx_0
+                jx = self._shooting_jacobian()
+                h = self.knot_times[1] - self.knot_times[0]
+                Jx, qx = jx(self._Xs[0][0], self._Us[0][0], self.p, self.knot_times[0], h)
+                lam[0] = np.asarray(Jx, float).T @ nu_dyn[:, 0] + np.asarray(qx, float).reshape(-1)
+            return lam
+        g = tp.grids[s]
+        lam = np.zeros((m, tp.nxs))
+        lam[g.coll] = (nu_dyn / g.weights[None, :]).T
+        if g.lobatto:
+            return lam
+        other = np.setdiff1d(np.arange(m), g.coll)
+        for j in other:
+            if tp.tr.form == "birkhoff":
+                if j == 0:
+                    kap = tp.constraint_block(self._lam_g, ("int", s))
+                    lam[j] = np.sum(kap, axis=1)
+                else:
+                    lam[j] = -tp.constraint_block(self._lam_g, ("int", s))[:, j - 1]
+            elif g.end_quadrature and j == m - 1:
+                lam[j] = -tp.constraint_block(self._lam_g, ("end", s))[:, 0]
+            else:
+                col = int(np.where(g.supp == j)[0][0])
+                lam[j] = nu_dyn @ g.Dc[:, col]
+        return lam
+
+    def _shooting_jacobian(self):
+        tp = self._tp
+        fI = tp._shooting_map()
+        xs, us = ca.MX.sym("x", tp.nxs), ca.MX.sym("u", tp.nu)
+        p, t, h = ca.MX.sym("p", tp.npar), ca.MX.sym("t"), ca.MX.sym("h")
+        xe, q = fI(xs, us, p, t, h)
+        return ca.Function("jx", [xs, us, p, t, h], [ca.jacobian(xe, xs), ca.jacobian(q, xs)])
+
+    def _junction_costates(self, lam):
+        """One costate per shared junction: both segments' collocation multipliers combined
+        (``(nu_a + nu_b) / (w_a + w_b)``; the per-side ratios are midpoint-biased for low
+        degrees, e.g. trapezoidal gives the interval-midpoint costate at both ends), else the
+        collocated side, else the end of the earlier segment."""
+        tp = self._tp
+        if tp.shooting:
+            return lam
+        for s in range(tp.S - 1):
+            ga, gb = tp.grids[s], tp.grids[s + 1]
+            ca_, cb_ = (ga.m - 1) in ga.coll, 0 in gb.coll
+            if ca_ and cb_:
+                na = tp.constraint_block(self._lam_g, ("dyn", s))[:, -1]
+                nb = tp.constraint_block(self._lam_g, ("dyn", s + 1))[:, 0]
+                v = (na + nb) / (ga.weights[-1] + gb.weights[0])
+            elif cb_:
+                v = lam[s + 1][0]
+            else:
+                v = lam[s][-1]
+            lam[s][-1] = v
+            lam[s + 1][0] = v
+        return lam
+
     # ------------------------------------------------------------------ dense output
-    def _locate(self, t):
+    def _locate(self, t, side="right"):
         kt = self.knot_times
-        s = np.clip(np.searchsorted(kt, t, side="right") - 1, 0, self._tp.S - 1)
+        s = np.clip(np.searchsorted(kt, t, side=side) - 1, 0, self._tp.S - 1)
         sig = (t - kt[s]) / (kt[s + 1] - kt[s])
         return s, np.clip(sig, 0.0, 1.0)
 
-    def __call__(self, t):
+    def __call__(self, t, side="right"):
         """Dense output through the basis.
 
         Parameters
         ----------
         t : float or array_like, shape (m,)
+        side : {"right", "left"}
+            At a knot time, the segment after (default) or before it (controls may jump).
 
         Returns
         -------
         dict
             ``x`` (m, nx), ``u`` (m, nu); per body name a tuple ``(R (m, 3, 3),
             r (m, 3) or None)``; for a single body also ``R`` (and ``r`` for a
-            pose); leading axis dropped for a scalar ``t``.  States and
-            controls use the segment's polynomial interpolant, every body its
-            representation's own interpolant
+            pose); leading axis dropped for a scalar ``t``.  States use the
+            segment's state polynomial (through its support points), controls
+            the interpolant through its collocation points (multiple shooting:
+            piecewise constant), every body its representation's own
+            interpolant
             (:meth:`~spectraltraj.interpolation.representation.Representation.dense`:
             quaternion states -- normalised polynomial (dual) quaternion;
             matrix -- polar projection; vector/geodesic -- Newton on the
@@ -206,20 +308,32 @@ class Solution:
         scalar = np.ndim(t) == 0
         t = np.atleast_1d(np.asarray(t, float))
         tp = self._tp
-        s_idx, sig = self._locate(t)
+        s_idx, sig = self._locate(t, side)
         x = np.zeros((t.size, tp.nx))
         u = np.zeros((t.size, tp.nu))
         poses = {L.body.name: (np.zeros((t.size, 3, 3)), np.zeros((t.size, 3)) if L.body.is_pose else None)
                  for L in tp.layout}
+        sl = self._segment_slices()
         for s in np.unique(s_idx):
             m = s_idx == s
-            Im = tp.basis.interpolation_matrix(sig[m])
-            x[m] = Im @ self._Xs[s][:, :tp.nx]
-            u[m] = Im @ self._Us[s][:, :tp.nu]
+            g = tp.grids[s]
+            if tp.shooting:
+                w1 = sig[m][:, None]
+                x[m] = (1 - w1) * self._Xs[s][0, :tp.nx] + w1 * self._Xs[s][1, :tp.nx]
+                u[m] = self._Us[s][0, :tp.nu]
+                for i, L in enumerate(tp.layout):
+                    Rm, rm = self._shoot_dense(s, i, t[m])
+                    poses[L.body.name][0][m] = Rm
+                    if rm is not None:
+                        poses[L.body.name][1][m] = rm
+                continue
+            Im = g.basis.interpolation_matrix(sig[m])
+            x[m] = Im @ self._Xs[s][g.supp, :tp.nx]
+            u[m] = np.asarray(g.control_basis.interpolation_matrix(sig[m]), float) @ self._Us[s][:, :tp.nu]
             h = self.knot_times[s + 1] - self.knot_times[s]
             for i, L in enumerate(tp.layout):
-                tw = self.poses[L.body.name]["twist"].reshape(tp.S, tp.n, -1)[s]
-                Rm, rm = L.rep.dense(tp.basis, self._body_data[i][s], tw, sig[m], h)
+                tw = self.poses[L.body.name]["twist"][sl[s]]
+                Rm, rm = L.rep.dense(g.basis, self._body_data[i][sl[s]][g.supp], tw[g.supp], sig[m], h)
                 poses[L.body.name][0][m] = Rm
                 if rm is not None:
                     poses[L.body.name][1][m] = rm
@@ -233,6 +347,17 @@ class Solution:
             out = {k: (tuple(None if p is None else p[0] for p in v) if isinstance(v, tuple)
                        else (v[0] if v is not None else None)) for k, v in out.items()}
         return out
+
+    def _shoot_dense(self, s, i, t):
+        """Multiple shooting: body poses between the interval ends by the baseline kinematics
+        (normalised linear blend of the end quaternions, linear positions)."""
+        L = self._tp.layout[i]
+        sl = self._segment_slices()[s]
+        A = self._body_data[i][sl]
+        ta, tb = self._seg_ts[s][0], self._seg_ts[s][-1]
+        w1 = ((t - ta) / (tb - ta))[:, None]
+        G = (1 - w1) * A[0] + w1 * A[1]
+        return L.rep.decode(G)
 
     def switching_times(self, component=None, min_gap=None, rel_gap=1e-3, atol=1e-9,
                         drop_blips=True) -> np.ndarray:
@@ -287,16 +412,20 @@ class Solution:
                 raise ValueError(f"Expected `component` to be an int in [0, {nu}) or a sequence of them, "
                                  f"got {component!r}")
             comps = [int(c) for c in comps]
-        t = self._seg_t.reshape(-1)
-        S, n = self._seg_t.shape
-        seg = np.repeat(np.arange(S), n)
-        at_knot = np.zeros(S * n, bool)                  # the two nodes of every interior knot
-        at_knot[n - 1:-1:n] = at_knot[n:-1:n] = True
+        seg_t = list(self._seg_t)
+        t = np.concatenate(seg_t)
+        sizes = [len(ts) for ts in seg_t]
+        S = len(seg_t)
+        seg = np.repeat(np.arange(S), sizes)
+        ends = np.cumsum(sizes)
+        at_knot = np.zeros(t.size, bool)                 # the two control points next to every interior knot
+        at_knot[ends[:-1] - 1] = at_knot[ends[:-1]] = True
+        Uall = np.concatenate([np.asarray(Us)[:, :nu] for Us in self._Us])
         out = []
         for i in comps:
             if not (np.isfinite(lo[i]) and np.isfinite(hi[i])):
                 continue
-            c = self._Us[:, :, i].reshape(-1) - 0.5 * (lo[i] + hi[i])
+            c = Uall[:, i] - 0.5 * (lo[i] + hi[i])
             signed = np.where(np.abs(c) > atol * 0.5 * (hi[i] - lo[i]))[0]
             pos, times = [], []
             for p, (j, k) in enumerate(zip(signed[:-1], signed[1:])):
@@ -304,7 +433,7 @@ class Solution:
                     continue
                 pos.append(p)
                 if k == j + 1 and seg[j] != seg[k]:
-                    times.append(t[j])          # across a knot: both nodes sit at the knot time
+                    times.append(self.knot_times[seg[k]])   # across a knot: the switch is at the knot
                 else:
                     times.append(t[j] + (t[k] - t[j]) * c[j] / (c[j] - c[k]))
             out += _collapse_blips(pos, times, at_knot[signed]) if drop_blips else times
@@ -389,17 +518,20 @@ class Solution:
         z0 = np.concatenate(z0) if z0 else np.zeros(0)
         defects, att_def, pos_def, ok = [0.0], [0.0], [0.0], True
         zs = z0
+        sl = self._segment_slices()
         for s in range(tp.S):
             ta, tb = self.knot_times[s], self.knot_times[s + 1]
             Us = self._Us[s][:, :tp.nu]
+            cb = None if tp.shooting else tp.grids[s].control_basis
 
-            def fun(tt, zz, s=s, ta=ta, tb=tb, Us=Us):
+            def fun(tt, zz, ta=ta, tb=tb, Us=Us, cb=cb):
                 sg = min(max((tt - ta) / (tb - ta), 0.0), 1.0)
-                uu = (tp.basis.interpolation_matrix(np.array([sg])) @ Us).reshape(-1)
+                uu = Us[0] if cb is None else (np.asarray(cb.interpolation_matrix(np.array([sg])), float)
+                                               @ Us).reshape(-1)
                 if clip_controls:
                     uu = np.clip(uu, lo, hi)
                 return np.asarray(rhs(tt, zz, uu, self.p), float).reshape(-1)
-            tev = self._seg_t[s]
+            tev = self._seg_ts[s]
             sol = solve_ivp(fun, (ta, tb), zs, method="DOP853", rtol=rtol, atol=rtol, t_eval=tev)
             ok = ok and sol.success and sol.y.shape[1] == tev.size
             if not (sol.success and sol.y.shape[1] == tev.size):
@@ -411,9 +543,9 @@ class Solution:
                 Q = Y[:, off:off + 4] / np.linalg.norm(Y[:, off:off + 4], axis=1, keepdims=True)
                 Ri = np.asarray(quat_to_matrix(Q), float).reshape(-1, 3, 3)
                 P = self.poses[L.body.name]
-                att_def.append(np.max(_angle_deg(Ri, P["R"].reshape(tp.S, tp.n, 3, 3)[s])))
+                att_def.append(np.max(_angle_deg(Ri, P["R"][sl[s]])))
                 if L.body.is_pose:
-                    pos_def.append(np.max(np.abs(Y[:, off + 4:off + 7] - P["r"].reshape(tp.S, tp.n, 3)[s])))
+                    pos_def.append(np.max(np.abs(Y[:, off + 4:off + 7] - P["r"][sl[s]])))
                 off += m
             zs = Y[-1]
         has_att = bool(layout)

@@ -74,7 +74,8 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         holds IPOPT's return status.
     """
     if not isinstance(transcription, _PseudoSpectral):
-        raise ValueError(f"Expected `transcription` to be LagrangePS or BirkhoffPS, got {transcription!r}")
+        raise ValueError(f"Expected `transcription` to be a transcription object (LagrangePS, BirkhoffPS, "
+                         f"Trapezoidal, HermiteSimpson, MultipleShooting), got {transcription!r}")
     t_build = time.perf_counter()
     tp = Transcribed(problem, transcription)
     w0 = tp.initial_guess(guess)
@@ -94,8 +95,9 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         #  Lagrange N = 100 expanded build 15 s)
         # velocity-based bodies: expanded only on small grids (their expanded Hessian is slow to
         # build beyond; measured SE(3) decoupled 2 x 13: MX 290 s, SX 12 s in all)
-        small = tp.S * tp.n <= 400 and tp.S * tp.n ** 2 * tp.nxs <= 4e4
-        expand = small and (not tp.has_link or tp.S * tp.n <= 64)
+        pts = tp.total_points
+        small = pts <= 400 and sum(m * m for m in tp.m) * tp.nxs <= 4e4
+        expand = small and (not tp.has_link or pts <= 64)
     nlp = {"x": tp.wsym, "f": tp.J, "g": tp.gsym}
     solver = ca.nlpsol("solver", "ipopt", nlp, {"ipopt": opts, "print_time": bool(verbose),
                                                 "expand": bool(expand), "error_on_fail": False})

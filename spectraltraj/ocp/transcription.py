@@ -43,11 +43,11 @@ import numpy as np
 
 from spectraltraj.interpolation.representation import (ATTITUDE_SCHEMES, MOTION_SCHEMES, Representation,
                                                        make_representation)
+from .mesh import GRIDS, segment_grid
 
-__all__ = ["LagrangePS", "BirkhoffPS", "GRIDS", "ATTITUDES", "MOTIONS"]
+__all__ = ["LagrangePS", "BirkhoffPS", "Trapezoidal", "HermiteSimpson", "MultipleShooting", "GRIDS",
+           "ATTITUDES", "MOTIONS", "TRANSCRIPTIONS"]
 
-#: valid grid names
-GRIDS = ("cgl", "lgl")
 #: valid attitude representations (SO(3) bodies); ``"vector:FAMILY:M"`` selects a vector metric
 ATTITUDES = ATTITUDE_SCHEMES
 #: valid motion representations (SE(3) bodies, :meth:`Problem.pose`)
@@ -58,21 +58,33 @@ MIN_NODES = 2
 
 class _PseudoSpectral:
     kind = "abstract"
+    #: "lagrange" (differentiation form) or "birkhoff" (integration form)
+    form = "lagrange"
+    #: controls continuous across segment boundaries (local methods)
+    control_continuity = False
+    _min_nodes = MIN_NODES
 
     def __init__(self, grid: str = "cgl", nodes: int = 16, segments: int = 1, free_knots: bool = False,
                  attitude="quaternion", min_segment: float | None = None, velocity_steps: int = 4,
                  knots=None, motion="quaternion+position", velocity_integrator: str = "rk4"):
-        if not isinstance(grid, str) or grid.lower() not in GRIDS:
-            raise ValueError(f"unknown `grid` {grid!r}; valid: {', '.join(GRIDS)}")
-        self.grid = grid.lower()
-        if isinstance(nodes, bool) or not isinstance(nodes, (int, np.integer)):
-            raise ValueError(f"Expected `nodes` to be an integer (polynomial degree N), got {nodes!r}")
-        if nodes < MIN_NODES:
-            raise ValueError(f"`nodes` = {nodes} is too small for the {self.grid} grid: need N >= {MIN_NODES}")
-        self.nodes = int(nodes)
+        self.grid = self._check_grid(grid)
         if isinstance(segments, bool) or not isinstance(segments, (int, np.integer)) or segments < 1:
             raise ValueError(f"Expected `segments` to be an integer >= 1, got {segments!r}")
         self.segments = int(segments)
+        per = list(nodes) if isinstance(nodes, (list, tuple, np.ndarray)) else [nodes] * self.segments
+        if len(per) != self.segments:
+            raise ValueError(f"Expected `nodes` to be an integer or {self.segments} per-segment degrees, "
+                             f"got {len(per)}")
+        lowest = self._min_nodes
+        for v in per:
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+                raise ValueError(f"Expected `nodes` to be an integer (polynomial degree N), got {nodes!r}")
+            if v < lowest:
+                raise ValueError(f"`nodes` = {v} is too small for the {self.grid} grid: need N >= {lowest}")
+        #: polynomial degree of every segment
+        self.degrees = tuple(int(v) for v in per)
+        #: the common degree (int) or the per-segment degrees (tuple)
+        self.nodes = self.degrees[0] if len(set(self.degrees)) == 1 else self.degrees
         self.free_knots = bool(free_knots)
         if self.free_knots and self.segments < 2:
             raise ValueError("`free_knots` needs `segments` >= 2 (interior knots are the free variables)")
@@ -128,10 +140,35 @@ class _PseudoSpectral:
         """The representation object used for ``body`` (attitude or pose)."""
         return self._motion_rep if body.is_pose else self._attitude_rep
 
+    def segment_grids(self):
+        """The :class:`~spectraltraj.ocp.mesh.SegmentGrid` of every segment."""
+        return [segment_grid(self.grid, N) for N in self.degrees]
+
     def basis(self):
-        """The segment basis on the native interval (0, 1)."""
+        """The segment basis on the native interval (0, 1) (uniform Lobatto meshes only)."""
         from spectraltraj.basis import make_basis
-        return make_basis(self.grid, self.nodes, interval=(0.0, 1.0))
+        return make_basis(self.grid, self.degrees[0], interval=(0.0, 1.0))
+
+    @property
+    def mesh_fractions(self) -> np.ndarray:
+        """Segment boundaries as fractions of the horizon, shape (segments + 1,)."""
+        return np.concatenate([[0.0], self.knots, [1.0]])
+
+    def with_mesh(self, fractions, degrees):
+        """A copy on another mesh: boundaries ``fractions`` (S + 1,) from 0 to 1 and ``degrees`` (S,)."""
+        import copy
+        f = np.asarray(fractions, float).reshape(-1)
+        new = copy.copy(self)
+        new.segments = int(f.size - 1)
+        new.degrees = tuple(int(d) for d in degrees)
+        if len(new.degrees) != new.segments:
+            raise ValueError("Expected one degree per segment")
+        new.nodes = new.degrees[0] if len(set(new.degrees)) == 1 else new.degrees
+        new.knots = f[1:-1].copy()
+        new.knots_given = True
+        new.free_knots = self.free_knots and new.segments > 1
+        new.min_segment = min(self.min_segment, 0.25 * float(np.min(np.diff(f))))
+        return new
 
     @property
     def name(self) -> str:
@@ -139,13 +176,20 @@ class _PseudoSpectral:
 
     def describe(self) -> dict:
         """JSON-able description (used by :meth:`Solution.to_dict`)."""
-        return dict(transcription=self.kind, grid=self.grid, nodes=self.nodes, segments=self.segments,
-                    free_knots=self.free_knots, attitude=self.attitude, motion=self.motion)
+        return dict(transcription=self.kind, grid=self.grid,
+                    nodes=self.nodes if isinstance(self.nodes, int) else list(self.nodes),
+                    segments=self.segments, free_knots=self.free_knots, attitude=self.attitude,
+                    motion=self.motion)
 
     def __repr__(self) -> str:
         extra = ", free_knots=True" if self.free_knots else ""
         return (f"{type(self).__name__}(grid={self.grid!r}, nodes={self.nodes}, segments={self.segments}"
                 f"{extra}, attitude={self.attitude!r})")
+
+    def _check_grid(self, grid):
+        if not isinstance(grid, str) or grid.lower() not in GRIDS:
+            raise ValueError(f"unknown `grid` {grid!r}; valid: {', '.join(GRIDS)}")
+        return grid.lower()
 
 
 class LagrangePS(_PseudoSpectral):
@@ -153,10 +197,15 @@ class LagrangePS(_PseudoSpectral):
 
     Parameters
     ----------
-    grid : {"cgl", "lgl"}
-        Chebyshev- or Legendre-Gauss-Lobatto points.
-    nodes : int
-        Polynomial degree N per segment (N + 1 points), N >= 2.
+    grid : {"cgl", "lgl", "lgr", "lgr-flipped", "lg"}
+        Chebyshev- or Legendre-Gauss-Lobatto points (collocation at all N + 1
+        points), Legendre-Gauss-Radau (the N Radau points including the
+        segment start, state also at its end: GPOPS-II's form; ``lgr-flipped``
+        includes the end instead) or Legendre-Gauss (N interior points, the
+        end state by quadrature).  See :mod:`spectraltraj.ocp.mesh`.
+    nodes : int or sequence of int
+        Polynomial degree N of the state per segment (N >= 2), one for all
+        segments or one per segment.
     segments : int
         Number of segments; states are continuous across segment boundaries,
         controls may jump there.
@@ -224,6 +273,7 @@ class BirkhoffPS(_PseudoSpectral):
     """
 
     kind = "birkhoff"
+    form = "birkhoff"
 
     def __init__(self, *args, pure: bool = True, **kwargs):
         super().__init__(*args, **kwargs)
@@ -233,3 +283,128 @@ class BirkhoffPS(_PseudoSpectral):
         d = super().describe()
         d["pure"] = self.pure
         return d
+
+
+class Trapezoidal(BirkhoffPS):
+    """Trapezoidal collocation on ``intervals`` equal intervals.
+
+    ``x_{k+1} = x_k + h_k (f_k + f_{k+1}) / 2`` with controls continuous and
+    piecewise linear: exactly :class:`BirkhoffPS` on LGL N = 1 segments with
+    the control shared at the interval boundaries (one NLP core for every
+    method).  Second order.
+
+    Parameters
+    ----------
+    intervals : int
+        Number of intervals K >= 1.
+    **kwargs
+        ``attitude``, ``motion``, ``free_knots``, ``knots``, ``min_segment``,
+        ``velocity_steps``, ``velocity_integrator`` as for :class:`LagrangePS`.
+    """
+
+    kind = "trapezoidal"
+    control_continuity = True
+    _min_nodes = 1
+    _degree = 1
+
+    def __init__(self, intervals: int = 50, **kwargs):
+        if isinstance(intervals, bool) or not isinstance(intervals, (int, np.integer)) or intervals < 1:
+            raise ValueError(f"Expected `intervals` to be an integer >= 1, got {intervals!r}")
+        for bad in ("grid", "nodes", "segments", "pure"):
+            if bad in kwargs:
+                raise ValueError(f"`{bad}` is fixed by {type(self).__name__}; set `intervals`")
+        super().__init__(grid="lgl", nodes=self._degree, segments=int(intervals), pure=True, **kwargs)
+        self.intervals = int(intervals)
+
+    def describe(self) -> dict:
+        d = super().describe()
+        d["intervals"] = self.intervals
+        return d
+
+    def with_mesh(self, fractions, degrees):
+        new = super().with_mesh(fractions, [self._degree] * (len(fractions) - 1))
+        new.intervals = new.segments
+        return new
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(intervals={self.intervals}, attitude={self.attitude!r})"
+
+
+class HermiteSimpson(Trapezoidal):
+    """Separated Hermite-Simpson collocation on ``intervals`` equal intervals.
+
+    Midpoint states and controls are variables; ``x_m = (x_k + x_{k+1})/2 +
+    h (f_k - f_{k+1})/8`` and ``x_{k+1} = x_k + h (f_k + 4 f_m + f_{k+1})/6``:
+    exactly :class:`BirkhoffPS` on LGL N = 2 (nodes 0, 1/2, 1) with the
+    control shared at interval boundaries.  Fourth order in the state.
+    """
+
+    kind = "hermite-simpson"
+    _degree = 2
+
+
+class MultipleShooting(_PseudoSpectral):
+    """Direct multiple shooting on ``intervals`` equal intervals.
+
+    States at the interval boundaries, one constant control per interval,
+    continuity ``x_{k+1} = Phi(x_k, u_k)`` by an integrator inside the graph
+    (the cost integrated with the state).  Path constraints hold at the
+    interval boundaries.  Only representations that integrate as states
+    ("quaternion", "quaternion+position", "dualquat").
+
+    Parameters
+    ----------
+    intervals : int
+        Number of intervals K >= 1.
+    integrator : {"rk4", "cvodes"}
+        Fixed-step classical Runge-Kutta (``steps`` per interval) or SUNDIALS
+        CVODES (adaptive BDF; exact derivatives through its sensitivities).
+    steps : int
+        RK4 steps per interval.
+    """
+
+    kind = "multiple-shooting"
+    control_continuity = False
+    _min_nodes = 1
+
+    def __init__(self, intervals: int = 50, integrator: str = "rk4", steps: int = 4, **kwargs):
+        if isinstance(intervals, bool) or not isinstance(intervals, (int, np.integer)) or intervals < 1:
+            raise ValueError(f"Expected `intervals` to be an integer >= 1, got {intervals!r}")
+        if integrator not in ("rk4", "cvodes"):
+            raise ValueError(f"unknown `integrator` {integrator!r}; valid: rk4, cvodes")
+        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
+            raise ValueError(f"Expected `steps` to be an integer >= 1, got {steps!r}")
+        for bad in ("grid", "nodes", "segments"):
+            if bad in kwargs:
+                raise ValueError(f"`{bad}` is fixed by MultipleShooting; set `intervals`")
+        super().__init__(grid="lgl", nodes=1, segments=int(intervals), **kwargs)
+        self.intervals = int(intervals)
+        self.integrator = integrator
+        self.steps = int(steps)
+
+    def representation(self, body):
+        rep = super().representation(body)
+        if rep.kind != "state":
+            raise ValueError(f"MultipleShooting integrates the kinematics as states: representation "
+                             f"{rep.describe()!r} is not supported (use quaternion, quaternion+position "
+                             f"or dualquat)")
+        return rep
+
+    def describe(self) -> dict:
+        d = super().describe()
+        d.update(intervals=self.intervals, integrator=self.integrator, steps=self.steps)
+        return d
+
+    def with_mesh(self, fractions, degrees):
+        new = super().with_mesh(fractions, [1] * (len(fractions) - 1))
+        new.intervals = new.segments
+        return new
+
+    def __repr__(self) -> str:
+        return (f"MultipleShooting(intervals={self.intervals}, integrator={self.integrator!r}, "
+                f"steps={self.steps}, attitude={self.attitude!r})")
+
+
+#: transcription classes by their CLI name
+TRANSCRIPTIONS = {"lagrange": LagrangePS, "birkhoff": BirkhoffPS, "trapezoidal": Trapezoidal,
+                  "hermite-simpson": HermiteSimpson, "multiple-shooting": MultipleShooting}
