@@ -1,6 +1,8 @@
 """Common part of the Gauss–Lobatto polynomial bases (Chebyshev, Legendre)."""
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ._common import (Basis, as_values, barycentric_differentiation, barycentric_matrix,
@@ -67,3 +69,58 @@ class PolynomialBasis(Basis):
 
     def _check_coefficients(self, c):
         return as_values(c, self.n, "c")
+
+    # ---- the uniform grid interface of the Gauss / Radau bases (see ``gauss.py``)
+    @property
+    def support(self):
+        """(n,) support of the state polynomial: the nodes themselves (Lobatto grid)."""
+        return self.nodes
+
+    @property
+    def support_index(self):
+        """(n,) int positions of the nodes in :attr:`support`: ``arange(n)``."""
+        return readonly(np.arange(self.n))
+
+    @property
+    def support_D(self):
+        """(n, n) differentiation matrix on :attr:`support`: :attr:`D`."""
+        return self.D
+
+    def support_interpolation_matrix(self, eta, derivative=0):
+        """(m, n) cardinal functions of :attr:`support`: :meth:`interpolation_matrix`."""
+        return self.interpolation_matrix(eta, derivative)
+
+    def quadrature_matrix(self, eta):
+        """Integrals of the cardinal polynomials from ``a`` to arbitrary points.
+
+        Parameters
+        ----------
+        eta : float or (m,) array_like
+            Physical upper limits in ``interval``.
+
+        Returns
+        -------
+        (m, n) ndarray
+            ``Q[k, j] = int_a^{eta_k} I_j``; ``quadrature_matrix(nodes) = B``
+            (to rounding), ``quadrature_matrix([b])[0] = weights``.  Exact,
+            through the Legendre series of the cardinal polynomials.
+        """
+        from .gauss import legendre_integral_vandermonde
+
+        x = self._check_points(eta)
+        a, b = self.interval
+        xi = np.clip((2.0 * x - (a + b)) / (b - a), -1.0, 1.0)
+        hits = np.clip(np.searchsorted(self.nodes, x), 0, self.n - 1)
+        exact = self.nodes[hits] == x
+        xi[exact] = self.xi[hits[exact]]
+        C = _cardinal_coefficients(type(self), self._key)
+        return self.mu * (legendre_integral_vandermonde(xi, self.N) @ C)
+
+
+@functools.lru_cache(maxsize=16)
+def _cardinal_coefficients(cls, key):
+    """Legendre coefficients (n, n) of the cardinal polynomials of ``cls(*key)`` (read-only)."""
+    from .gauss import cardinal_legendre_coefficients
+
+    b = cls._from_key(key)
+    return readonly(cardinal_legendre_coefficients(b.xi, b._lam))
