@@ -133,6 +133,11 @@ CASES = [
     (DI + ["--json", "out.json", "--table", "/proc/x.md"], "--table"),
     (DI + ["--plot-dir", "/proc/figs"], "--plot-dir"),
     (DI + ["--json", ""], "--json"),
+    (DI[:4] + ["hermite-simpson:lgl"] + DI[5:], "hermite-simpson"),
+    (DI + ["--tolerance", "-1"], "--tolerance"),
+    # ---- motion: transcription catalogue and mesh refinement
+    # (the other motion cases run in-process in test_motion_cli.py)
+    (["motion", "--problem", "decoupled", "--tolerance", "1e-14", "--json", "out.json"], "--tolerance"),
 ]
 
 # Known bugs of spectraltraj/cli/slew.py (reported; remove the mark when fixed): an output path

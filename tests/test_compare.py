@@ -105,7 +105,20 @@ def test_finest_converged_run_is_the_default_reference():
 
 @pytest.mark.parametrize("argv, needle", [
     (["--problem", "no-such-problem"], "valid: "),
-    (["--problem", "double-integrator", "--transcriptions", "hermite"], "valid: birkhoff, lagrange"),
+    (["--problem", "double-integrator", "--transcriptions", "hermite"],
+     "valid: birkhoff, hermite-simpson, lagrange, multiple-shooting, trapezoidal"),
+    (["--problem", "double-integrator", "--transcriptions", "hermite-simpson:lgl"],
+     "transcription 'hermite-simpson' takes no grid"),
+    (["--problem", "double-integrator", "--transcriptions", "trapezoidal:lgr,lagrange"], "drop ':lgr'"),
+    (["--problem", "double-integrator", "--transcriptions", "birkhoff:radau"],
+     "valid: cgl, lgl, lgr, lgr-flipped, lg"),
+    (["--problem", "double-integrator", "--tolerance", "0"], "`--tolerance` in [1e-13, 1)"),
+    (["--problem", "double-integrator", "--tolerance", "1e-14"], "`--tolerance` in [1e-13, 1)"),
+    (["--problem", "double-integrator", "--tolerance", "nan"], "`--tolerance`"),
+    (["--problem", "double-integrator", "--tolerance", "1e-6", "--max-passes", "0"], "`--max-passes`"),
+    (["--problem", "double-integrator", "--max-passes", "2"], "--max-passes needs --tolerance"),
+    (["--problem", "helix", "--transcriptions", "matrix", "--tolerance", "1e-6"],
+     "applies to optimal-control problems only"),
     (["--problem", "double-integrator", "--transcriptions", "lagrange:gauss"], "valid: cgl, lgl"),
     (["--problem", "double-integrator", "--param", "mass=2"], "valid: distance, amax"),
     (["--problem", "double-integrator", "--nodes", "8,x"], "positive integers"),
@@ -234,7 +247,8 @@ def test_motion_sweep_problems_x_motions_x_nodes(tmp_path):
         assert list(r)[:len(RECORD_KEYS)] == list(RECORD_KEYS)
         assert r["success"] and r["attitude"] is None and r["segments"] == 2
         assert r["reference"] == 4.0 and r["reference_source"] == "problem"   # both: t_f = 4 for distance 4
-        assert abs(r["tf"] - 4.0) < 1e-6 and r["error"] == abs(r["tf"] - 4.0)
+        # error = |objective - 4|, objective = t_f up to the rounding of the NLP's scaling
+        assert abs(r["tf"] - 4.0) < 1e-6 and r["error"] == pytest.approx(abs(r["tf"] - 4.0), abs=1e-14)
     for r in runs[2:]:
         assert r["final_position_error"] < 1e-6 and r["final_attitude_error_deg"] < 1e-4
     assert runs[0]["final_position_error"] is None
@@ -274,8 +288,11 @@ def test_motion_table_and_combined_result():
 
 def test_motion_names_match_the_library():
     from spectraltraj.compare import KINDS
-    from spectraltraj.ocp.transcription import MOTIONS
+    from spectraltraj.ocp.mesh import GRIDS
+    from spectraltraj.ocp.transcription import MOTIONS, TRANSCRIPTIONS
     assert KINDS["ocp"].motions == tuple(MOTIONS)
+    assert set(KINDS["ocp"].transcriptions) == set(TRANSCRIPTIONS)
+    assert {n: g for n, g in KINDS["ocp"].transcriptions.items() if g} == {"lagrange": GRIDS, "birkhoff": GRIDS}
 
 
 @pytest.mark.parametrize("argv, needle", [
@@ -286,6 +303,9 @@ def test_motion_names_match_the_library():
     (["--problems", "decoupled,docking", "--param", "mass=2"],
      "mass for problems decoupled, docking; valid: distance"),
     (["--problems", "decoupled,docking", "--reference", "4"], "--reference applies to one problem"),
+    (["--problems", "decoupled", "--transcriptions", "lagrange,multiple-shooting",
+      "--motions", "quaternion+position,matrix"],
+     "transcription 'multiple-shooting' cannot take motion 'matrix': MultipleShooting integrates"),
 ])
 def test_cli_motion_bad_input_exit_2(argv, needle, capsys, tmp_path):
     pytest.importorskip("problems.motion")
@@ -294,3 +314,45 @@ def test_cli_motion_bad_input_exit_2(argv, needle, capsys, tmp_path):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and needle in err, err
     assert not js.exists()
+
+
+def test_local_methods_read_n_as_intervals_and_agree_with_pseudo_spectral(tmp_path):
+    """hermite-simpson, trapezoidal and lagrange:lgl on the double integrator (t_f* = 2, one switch at
+    t = 1): N x S intervals for the local methods; objectives agree to their measured accuracy."""
+    from spectraltraj.ocp import solve
+    from spectraltraj.ocp.transcription import HermiteSimpson
+    js = tmp_path / "runs.json"
+    code = cli_main(["compare", "--problem", "double-integrator", "--transcriptions",
+                     "hermite-simpson,trapezoidal,lagrange:lgl", "--nodes", "5,10", "--segments", "2",
+                     "--condition-limit", "0", "--json", str(js), "--quiet"])
+    assert code == 0
+    runs = json.loads(js.read_text())["runs"]
+    assert [(r["transcription"], r["grid"], r["nodes"], r["segments"], r["intervals"]) for r in runs] == \
+        [("hermite-simpson", None, 5, 2, 10), ("hermite-simpson", None, 10, 2, 20),
+         ("trapezoidal", None, 5, 2, 10), ("trapezoidal", None, 10, 2, 20),
+         ("lagrange", "lgl", 5, 2, None), ("lagrange", "lgl", 10, 2, None)]
+    assert all(r["success"] and r["reference"] == 2.0 for r in runs)
+    hs, trap, lag = runs[0:2], runs[2:4], runs[4:6]
+    # the switch sits on a knot: Hermite-Simpson and Lagrange are exact up to IPOPT's bound
+    # relaxation (measured |t_f - 2| <= 1.5e-8 for all four)
+    for r in hs + lag:
+        assert r["error"] < 5e-8, r
+    for a, b in zip(hs, lag):
+        assert abs(a["objective"] - b["objective"]) < 5e-8
+    # trapezoidal: second order, measured t_f - 2 = 0.020305 (K = 10) and 0.005019 (K = 20)
+    assert 0.0200 < trap[0]["tf"] - 2.0 < 0.0206 and 0.00495 < trap[1]["tf"] - 2.0 < 0.00510
+    assert 3.9 < trap[0]["error"] / trap[1]["error"] < 4.2
+    # the record is the direct solve on N x S intervals
+    sol = solve(double_integrator(), HermiteSimpson(intervals=10))
+    assert hs[0]["tf"] == float(sol.tf) and hs[0]["iterations"] == sol.iterations
+    assert hs[0]["n_var"] == sol.nlp_stats["n_var"]
+
+
+def test_multiple_shooting_options_reach_the_transcription():
+    res = compare("double-integrator", transcriptions="multiple-shooting:steps=2", nodes=[8],
+                  condition_limit=0, keep_trajectories=False)
+    (r,) = res.runs
+    assert r["success"] and r["intervals"] == 8 and r["options"] == "steps=2" and r["steps"] == 2
+    assert r["integrator"] == "rk4" and r["error"] < 5e-8   # switch on a knot (measured 1.6e-8)
+    with pytest.raises(ValueError, match="`integrator`"):
+        compare("double-integrator", transcriptions="multiple-shooting:integrator=euler", nodes=[8])

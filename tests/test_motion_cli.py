@@ -92,6 +92,57 @@ def test_margin_violated_between_nodes_is_not_a_solution(tmp_path, monkeypatch, 
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.json"]  # no plot of a non-solution
 
 
+BW_TF = 3.2430832775   # Bilimoria-Wie optimum: the decoupled answer for 2 sqrt(d) below it
+
+
+@pytest.mark.parametrize("distance, reference, bound, measured", [
+    # d = 4: translation-limited, the one switch (t = 2) on a knot of K = 20: exact up to IPOPT's
+    # bound relaxation (measured -1.7e-8); d = 1: Bilimoria-Wie's five switches between knots
+    # (measured +3.8e-4 at K = 20; -2.4e-4 at K = 16, +3.6e-4 at K = 40: switch placement, not rate)
+    (4.0, 4.0, 1e-7, -1.7e-8),
+    (1.0, BW_TF, 1e-3, 3.8e-4),
+])
+def test_hermite_simpson_decoupled(tmp_path, monkeypatch, capsys, distance, reference, bound, measured):
+    monkeypatch.chdir(tmp_path)
+    rc, out, err = _main(["--problem", "decoupled", "--param", f"distance={distance}", "--transcription",
+                          "hermite-simpson", "--segments", "20", "--json", "hs.json", "--no-plot"], capsys)
+    assert rc == 0, out + err
+    rec = json.loads((tmp_path / "hs.json").read_text())
+    assert REQUIRED_KEYS <= set(rec)
+    assert rec["success"] is True and rec["reference_tf"] == reference
+    assert abs(rec["tf"] - reference) < bound, rec["tf"] - reference
+    assert (rec["transcription"], rec["grid"], rec["nodes"], rec["segments"], rec["intervals"]) == \
+        ("hermite-simpson", None, None, 20, 20)
+    assert "hermite-simpson K=20 intervals" in out and err == ""
+
+
+def test_local_methods_decoupled_d4(tmp_path, monkeypatch, capsys):
+    # trapezoidal: second order in t_f (measured t_f - 4 = 0.040610 at K = 10, 0.010038 at K = 20) but
+    # its re-integrated attitude misses the target by 2.02 / 0.52 deg (> 0.1): a failure, exit 1, the
+    # iterate kept as last_iterate_tf; multiple shooting (RK4, 4 steps, piecewise-constant control):
+    # the switch on a knot, exact up to IPOPT's bound relaxation (measured -3.6e-8 at K = 10)
+    monkeypatch.chdir(tmp_path)
+    errs = {}
+    for name, k in (("trapezoidal", 10), ("trapezoidal", 20), ("multiple-shooting", 10)):
+        rc, out, err = _main(["--problem", "decoupled", "--transcription", name, "--segments", str(k),
+                              "--json", "r.json", "--no-plot"], capsys)
+        rec = json.loads((tmp_path / "r.json").read_text())
+        assert rec["intervals"] == k and rec["grid"] is None and rec["nodes"] is None
+        if name == "trapezoidal":
+            assert rc == 1 and rec["success"] is False and rec["tf"] is None, out + err
+            assert rec["status"].startswith("re-integration disagrees with the solution: ")
+            assert "final attitude error" in rec["status"] and "FAILED" in out
+            errs[name, k] = rec["last_iterate_tf"] - 4.0
+        else:
+            assert rc == 0 and rec["success"] is True, out + err
+            errs[name, k] = rec["tf"] - 4.0
+    assert 0.0400 < errs["trapezoidal", 10] < 0.0412 and 0.0099 < errs["trapezoidal", 20] < 0.0102
+    assert 3.9 < errs["trapezoidal", 10] / errs["trapezoidal", 20] < 4.2
+    assert abs(errs["multiple-shooting", 10]) < 2e-7
+    assert rec["integrator"] == "rk4" and "multiple-shooting K=10 intervals, rk4" in out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.json"]
+
+
 def test_violation_text():
     from spectraltraj.cli.motion import _violation
 
@@ -148,6 +199,28 @@ BAD = [
     (DEC + ["--plot", MISSING + ".png", "--json", "out.json"], "--plot"),
     (DEC + ["--plot", "out.foo"], "--plot"),
     (DEC + ["--json", MISSING + ".json", "--nodes", "1"], "--json"),  # paths are checked first
+    # ---- transcription catalogue and mesh refinement (issue 11)
+    (DEC + ["--transcription", "hermite"], "--transcription"),
+    (DEC + ["--transcription", "trapezoidal", "--grid", "lgl"], "--grid"),
+    (DEC + ["--transcription", "hermite-simpson", "--grid", "lgr"], "--grid"),
+    (DEC + ["--transcription", "hermite-simpson", "--nodes", "4"], "--nodes"),
+    (DEC + ["--transcription", "trapezoidal", "--segments", "0"], "--segments"),
+    (DEC + ["--transcription", "multiple-shooting", "--segments", "-3"], "--segments"),
+    (DEC + ["--transcription", "multiple-shooting", "--motion", "matrix"], "--motion matrix"),
+    (DEC + ["--transcription", "multiple-shooting", "--motion", "velocity"], "--motion velocity"),
+    (DEC + ["--transcription", "multiple-shooting", "--integrator", "euler"], "--integrator"),
+    (DEC + ["--transcription", "lagrange", "--integrator", "rk4"], "--integrator"),
+    (DEC + ["--grid", "radau"], "--grid"),
+    (DEC + ["--transcription", "birkhoff", "--grid", "lgg"], "--grid"),
+    (DEC + ["--tolerance", "0"], "--tolerance"),
+    (DEC + ["--tolerance=-1e-6"], "--tolerance"),
+    (DEC + ["--tolerance", "1e-14"], "--tolerance"),
+    (DEC + ["--tolerance", "nan"], "--tolerance"),
+    (DEC + ["--tolerance", "x"], "--tolerance"),
+    (DEC + ["--tolerance", "1e-6", "--max-passes", "0"], "--max-passes"),
+    (DEC + ["--tolerance", "1e-6", "--max-passes", "two"], "--max-passes"),
+    (DEC + ["--max-passes", "3"], "--max-passes"),
+    (DEC + ["--json", MISSING + ".json", "--tolerance", "0"], "--json"),
 ]
 
 
@@ -176,5 +249,6 @@ def test_help(capsys):
     assert exc.value.code == 0
     out = capsys.readouterr().out
     assert out.startswith("usage: spectraltraj motion")
-    for option in ("--problem", "--param", "--motion", "--no-plot", "docking-min-time"):
+    for option in ("--problem", "--param", "--motion", "--no-plot", "docking-min-time", "--tolerance",
+                   "--max-passes", "--integrator", "hermite-simpson", "multiple-shooting", "lgr-flipped"):
         assert option in out

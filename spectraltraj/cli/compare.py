@@ -23,7 +23,24 @@ EXAMPLES = """examples:
   spectraltraj compare --problem vanderpol --transcriptions differentiation,birkhoff --nodes 9,17,33,65
   spectraltraj compare --problems decoupled,docking --transcriptions lagrange:lgl,birkhoff:cgl \
       --motions quaternion+position,dualquat,matrix --nodes 16,24 --segments 2
+  spectraltraj compare --problem double-integrator --transcriptions hermite-simpson,trapezoidal,lagrange:lgr \
+      --nodes 10,20,40
+  spectraltraj compare --problem bilimoria-wie --transcriptions lagrange:lgr,birkhoff:lg,hermite-simpson \
+      --nodes 8 --segments 4 --tolerance 1e-6 --json refined.json
   spectraltraj compare --list
+
+transcriptions (optimal-control problems): NAME[:GRID][:KEY=VALUE...]
+  lagrange, birkhoff       pseudo-spectral on GRID cgl (default), lgl, lgr (Radau), lgr-flipped, lg (Gauss);
+                           N = polynomial degree per segment, S = --segments
+  trapezoidal, hermite-simpson, multiple-shooting
+                           local methods, no GRID: N is the number of intervals (rockit's N, Dymos'
+                           num_segments), per segment: N x S intervals in all (--nodes 20 = 20 intervals;
+                           --nodes 1 --segments 20 is the same); records carry intervals = N x S.
+                           multiple-shooting:integrator=cvodes (default rk4), :steps=K (RK4 steps per
+                           interval); it takes the state-kind representations only (quaternion,
+                           quaternion+position, dualquat)
+--tolerance TOL solves every run by hp mesh refinement from its (N, S) mesh; a run is a success only
+  when the tolerance is confirmed; records gain error_estimate, reintegration_error, passes, history.
 """
 
 
@@ -38,16 +55,22 @@ def register(subparsers) -> None:
     p.add_argument("--param", action="append", default=[], metavar="K=V",
                    help="builder parameter (repeatable), e.g. --param axis=x; with several problems it "
                         "goes to those that accept it")
-    p.add_argument("--transcriptions", help="comma-separated NAME[:GRID], e.g. birkhoff:cgl,lagrange:lgl "
-                                            "(interpolation: schemes such as matrix:chebyshev; periodic: differentiation,birkhoff)")
+    p.add_argument("--transcriptions", help="comma-separated NAME[:GRID], e.g. birkhoff:cgl,lagrange:lgr,"
+                                            "hermite-simpson (local methods take no grid, see below; "
+                                            "interpolation: schemes such as matrix:chebyshev; periodic: differentiation,birkhoff)")
     p.add_argument("--attitude", "--attitudes", dest="attitude",
                    help="comma-separated attitude representations (problems with an attitude): "
                         "quaternion,matrix,velocity")
     p.add_argument("--motions", help="comma-separated motion representations (problems with a pose, 6-DOF): "
                                      "quaternion+position (default), dualquat, matrix, quaternion-metric, "
                                      "vector, geodesic, velocity")
-    p.add_argument("--nodes", help="comma-separated resolutions, e.g. 16,32,64")
+    p.add_argument("--nodes", help="comma-separated resolutions, e.g. 16,32,64 (polynomial degree per segment; "
+                                   "intervals per segment for the local methods)")
     p.add_argument("--segments", default="1", help="comma-separated segment counts (default 1)")
+    p.add_argument("--tolerance", metavar="TOL", type=float,
+                   help="solve each optimal-control run to this accuracy by hp mesh refinement "
+                        "(1e-13 <= TOL < 1)")
+    p.add_argument("--max-passes", metavar="K", type=int, help="refinement passes at most (with --tolerance; default 10)")
     p.add_argument("--reference", type=float, help="reference objective, one problem only (default: the "
                                                    "problem's known optimum, else the finest converged run)")
     ex = p.add_mutually_exclusive_group()
@@ -85,7 +108,8 @@ def _list() -> int:
 #: library argument names -> the options that set them, in error messages
 _OPTION_NAMES = (("`motions`", "`--motions`"), ("`attitude`", "`--attitude`"), ("`problems`", "`--problems`"),
                  ("`transcriptions`", "`--transcriptions`"), ("`nodes`", "`--nodes`"),
-                 ("`segments`", "`--segments`"))
+                 ("`segments`", "`--segments`"), ("`tolerance`", "`--tolerance`"),
+                 ("`max_passes`", "`--max-passes`"))
 
 
 def _options(exc) -> str:
@@ -116,7 +140,11 @@ def main(args) -> int:
         raise UsageError(f"compare: --reference must be finite, got {args.reference}")
     if not (math.isfinite(args.dask_timeout) and args.dask_timeout > 0):
         raise UsageError(f"compare: --dask-timeout must be finite and > 0 seconds, got {args.dask_timeout}")
+    if args.max_passes is not None and args.tolerance is None:
+        raise UsageError("compare: --max-passes needs --tolerance (it bounds the refinement passes)")
+    max_passes = 10 if args.max_passes is None else args.max_passes
     try:  # every name and value is checked before anything runs or is written
+        cmp.check_refinement(args.tolerance, max_passes)
         params = parse_params(args.param)
         names = cmp.problem_list(args.problem)
         if args.reference is not None and len(names) > 1:
@@ -156,7 +184,8 @@ def main(args) -> int:
                           dask=client, dask_workers=args.workers,
                           dask_connect_timeout=args.dask_timeout, timeout=args.timeout, quiet=args.quiet,
                           condition_limit=args.condition_limit,
-                          keep_trajectories=args.plot_dir is not None)
+                          keep_trajectories=args.plot_dir is not None, tolerance=args.tolerance,
+                          max_passes=max_passes)
     except ValueError as exc:
         raise UsageError(f"compare: {exc}") from None
     finally:

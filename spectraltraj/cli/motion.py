@@ -9,6 +9,21 @@ Examples::
 
     spectraltraj motion --problem decoupled --param distance=4 --nodes 20
     spectraltraj motion --problem docking --param tf=400 --motion dualquat --json docking.json
+    spectraltraj motion --problem decoupled --transcription hermite-simpson --segments 20
+    spectraltraj motion --problem decoupled --transcription lagrange --grid lgr --tolerance 1e-6
+
+Transcriptions: the pseudo-spectral ``lagrange`` and ``birkhoff`` on ``--grid`` cgl, lgl (default),
+lgr, lgr-flipped or lg with ``--nodes`` N per segment and ``--segments`` S; the local methods
+``trapezoidal``, ``hermite-simpson`` and ``multiple-shooting`` (``--integrator`` rk4 or cvodes) on
+``--segments`` K intervals (default 50) -- their grid and degree are fixed, so ``--grid`` and
+``--nodes`` are usage errors with them, as is a ``--motion`` that multiple shooting cannot
+integrate (it takes quaternion+position and dualquat).  Their JSON records have ``grid`` and
+``nodes`` null and ``intervals`` = K.
+
+``--tolerance TOL`` solves with hp mesh refinement (:func:`spectraltraj.ocp.solve`, at most
+``--max-passes`` passes, default 10); the pass history is printed and written to the JSON
+(``history``, ``error_estimate``, ``reintegration_error``).  A refinement that does not confirm
+the tolerance is a failure (exit 1) whose JSON keeps the reached error and the history.
 
 Path constraints are imposed at the nodes only; after the solve the cone and line-of-sight
 margins are re-checked on a fine grid of the dense output, and a margin below
@@ -32,7 +47,16 @@ MAX_NODES = 2048
 MAX_SEGMENTS = 1000
 MAX_ITER = 2 ** 31 - 1
 
-DEFAULTS = dict(motion="quaternion+position", transcription="lagrange", grid="lgl", nodes=16, segments=2)
+DEFAULTS = dict(motion="quaternion+position", transcription="lagrange", grid="lgl", nodes=16, segments=2,
+                intervals=50, integrator="rk4", max_passes=10)
+#: the pseudo-spectral transcriptions (``--grid``, ``--nodes``); the others are local methods whose
+#: ``--segments`` is the number of intervals
+PSEUDO_SPECTRAL = ("lagrange", "birkhoff")
+LOCAL = ("trapezoidal", "hermite-simpson", "multiple-shooting")
+#: smallest ``--tolerance`` (``spectraltraj.ocp.solve`` refuses tighter ones: below double-precision
+#: re-integration accuracy)
+MIN_TOLERANCE = 1e-13
+MAX_PASSES = 1000
 
 #: points of the uniform grid (plus the nodes) on which the path margins are re-checked
 MARGIN_POINTS = 2001
@@ -62,10 +86,25 @@ def register(subparsers) -> None:
     t.add_argument("--motion", metavar="M", default=DEFAULTS["motion"],
                    help="pose representation: quaternion+position (default), dualquat, matrix, "
                         "quaternion-metric, vector[:FAMILY:M], geodesic, velocity")
-    t.add_argument("--transcription", choices=("lagrange", "birkhoff"), default=DEFAULTS["transcription"])
-    t.add_argument("--grid", choices=("cgl", "lgl"), default=DEFAULTS["grid"])
-    t.add_argument("--nodes", metavar="N", default=str(DEFAULTS["nodes"]), help="polynomial degree per segment")
-    t.add_argument("--segments", metavar="S", default=str(DEFAULTS["segments"]))
+    t.add_argument("--transcription", choices=PSEUDO_SPECTRAL + LOCAL, default=DEFAULTS["transcription"],
+                   help="pseudo-spectral lagrange (default) or birkhoff; local methods trapezoidal, "
+                        "hermite-simpson (separated), multiple-shooting")
+    t.add_argument("--grid", metavar="G",
+                   help="pseudo-spectral grid: cgl, lgl (default), lgr (Radau, GPOPS-II), lgr-flipped, lg (Gauss); "
+                        "not with the local methods")
+    t.add_argument("--nodes", metavar="N",
+                   help=f"polynomial degree per segment (pseudo-spectral; default {DEFAULTS['nodes']})")
+    t.add_argument("--segments", metavar="S",
+                   help=f"segments (pseudo-spectral, default {DEFAULTS['segments']}) or intervals K "
+                        f"(local methods, default {DEFAULTS['intervals']})")
+    t.add_argument("--integrator", metavar="I",
+                   help="multiple-shooting integrator: rk4 (default, 4 steps per interval) or cvodes")
+    r = p.add_argument_group("mesh refinement")
+    r.add_argument("--tolerance", metavar="TOL",
+                   help=f"solve to this accuracy by hp mesh refinement (relative error estimate, "
+                        f">= {MIN_TOLERANCE:g}); the pass history is printed and in the JSON")
+    r.add_argument("--max-passes", metavar="K",
+                   help=f"refinement passes at most (with --tolerance; default {DEFAULTS['max_passes']})")
     s = p.add_argument_group("solver and output")
     s.add_argument("--max-iter", metavar="K", help="IPOPT max_iter")
     s.add_argument("--verbose", action="store_true", help="print IPOPT's log")
@@ -114,19 +153,85 @@ def _build_case(args):
         raise UsageError(f"--param {' '.join(args.param)}: {_first_line(exc)}") from None
 
 
-def _build_transcription(args):
-    from spectraltraj.ocp import BirkhoffPS, LagrangePS
-    from spectraltraj.ocp.transcription import MIN_NODES, MOTIONS
+def _build_transcription(args, case=None):
+    """The transcription object of the command line; every inconsistency is a :class:`UsageError`.
 
+    ``case`` (the built problem) lets the representation be checked against the method (multiple
+    shooting integrates only state-kind representations) before anything is solved.
+    """
+    from spectraltraj.ocp.mesh import GRIDS
+    from spectraltraj.ocp.transcription import MIN_NODES, MOTIONS, TRANSCRIPTIONS
+
+    name = args.transcription
     if not isinstance(args.motion, str) or args.motion.lower().split(":")[0] not in MOTIONS:
         raise UsageError(f"unknown --motion {args.motion!r}; valid: {', '.join(MOTIONS)}")
-    nodes = _int(args.nodes, "--nodes", MIN_NODES, MAX_NODES)
-    segments = _int(args.segments, "--segments", 1, MAX_SEGMENTS)
-    cls = BirkhoffPS if args.transcription == "birkhoff" else LagrangePS
+    local = name in LOCAL
+    if local:
+        for option, value in (("--grid", args.grid), ("--nodes", args.nodes)):
+            if value is not None:
+                raise UsageError(f"{option} does not apply to {name} (a local method of fixed degree): "
+                                 f"drop it and set the intervals with --segments")
+    if args.integrator is not None and name != "multiple-shooting":
+        raise UsageError(f"--integrator applies to multiple-shooting only, not to {name}")
+    if local:
+        intervals = _int(DEFAULTS["intervals"] if args.segments is None else args.segments,
+                         "--segments (intervals)", 1, MAX_SEGMENTS)
+        kwargs = dict(intervals=intervals, motion=args.motion)
+        if name == "multiple-shooting":
+            integrator = DEFAULTS["integrator"] if args.integrator is None else args.integrator
+            if integrator not in ("rk4", "cvodes"):
+                raise UsageError(f"unknown --integrator {integrator!r}; valid: rk4, cvodes")
+            kwargs["integrator"] = integrator
+    else:
+        grid = DEFAULTS["grid"] if args.grid is None else args.grid
+        if grid not in GRIDS:
+            raise UsageError(f"unknown --grid {grid!r} for {name}; valid: {', '.join(GRIDS)}")
+        nodes = _int(DEFAULTS["nodes"] if args.nodes is None else args.nodes, "--nodes", MIN_NODES, MAX_NODES)
+        segments = _int(DEFAULTS["segments"] if args.segments is None else args.segments, "--segments", 1,
+                        MAX_SEGMENTS)
+        kwargs = dict(grid=grid, nodes=nodes, segments=segments, motion=args.motion)
     try:
-        return cls(grid=args.grid, nodes=nodes, segments=segments, motion=args.motion)
+        transcription = TRANSCRIPTIONS[name](**kwargs)
     except ValueError as exc:  # e.g. a bad vector family "vector:foo:2"
         raise UsageError(f"--motion {args.motion}: {_first_line(exc)}") from None
+    if not local:
+        try:  # the grid's operators (a grid family the basis library cannot build is a usage error)
+            transcription.segment_grids()
+        except ValueError as exc:
+            raise UsageError(f"--grid {transcription.grid} for {name}: {_first_line(exc)}") from None
+    for body in (case.problem.bodies if case is not None else ()):
+        try:
+            transcription.representation(body)
+        except ValueError as exc:
+            raise UsageError(f"--motion {args.motion} with --transcription {name}: {_first_line(exc)}") from None
+    return transcription
+
+
+def _refinement(args) -> dict:
+    """``tolerance`` / ``max_passes`` keyword arguments of ``solve`` (empty without --tolerance)."""
+    if args.tolerance is None:
+        if args.max_passes is not None:
+            raise UsageError("--max-passes needs --tolerance (it bounds the refinement passes)")
+        return {}
+    tol = parse_tolerance(args.tolerance)
+    passes = _int(DEFAULTS["max_passes"] if args.max_passes is None else args.max_passes, "--max-passes", 1,
+                  MAX_PASSES)
+    return dict(tolerance=tol, max_passes=passes)
+
+
+def parse_tolerance(text, option="--tolerance") -> float:
+    """A refinement tolerance: a finite number in ``[MIN_TOLERANCE, 1)``."""
+    try:
+        tol = float(str(text))
+    except ValueError:
+        raise UsageError(f"{option} expects a number, got {text!r}") from None
+    if not math.isfinite(tol) or tol <= 0:
+        raise UsageError(f"{option} must be finite and > 0, got {text}")
+    if tol < MIN_TOLERANCE:
+        raise UsageError(f"{option} must be >= {MIN_TOLERANCE:g} (double-precision limit), got {text}")
+    if tol >= 1:
+        raise UsageError(f"{option} is a relative error and must be < 1, got {text}")
+    return tol
 
 
 def _first_line(exc: Exception) -> str:
@@ -140,23 +245,26 @@ def run(args) -> int:
     if not args.no_plot:
         check_output(args.plot, "--plot", figure=True)
     case = _build_case(args)
-    transcription = _build_transcription(args)
+    transcription = _build_transcription(args, case)
+    refine = _refinement(args)
     opts = {} if args.max_iter is None else {"max_iter": _int(args.max_iter, "--max-iter", 0, MAX_ITER)}
 
     from spectraltraj.ocp import solve
 
     try:
-        sol = solve(case.problem, transcription, guess=case.guess, ipopt_options=opts, verbose=args.verbose)
+        sol = solve(case.problem, transcription, guess=case.guess, ipopt_options=opts, verbose=args.verbose,
+                    **refine)
     except ValueError as exc:  # inconsistent data detected while transcribing
         raise UsageError(_first_line(exc)) from None
     except RuntimeError as exc:  # CasADi/IPOPT internal error: a failed solve, not a traceback
-        record = failure_record(case, transcription, f"solver error: {_first_line(exc)}")
+        record = failure_record(case, transcription, f"solver error: {_first_line(exc)}",
+                                tolerance=refine.get("tolerance"))
         _print_summary(record)
         if args.json:
             write_json(args.json, record)
         return 1
 
-    record, dense = result_record(case, sol, transcription)
+    record, dense = result_record(case, sol, transcription, tolerance=refine.get("tolerance"))
     _print_summary(record)
     if args.json:
         write_json(args.json, record)
@@ -166,10 +274,21 @@ def run(args) -> int:
     return 0 if record["success"] else 1
 
 
-def _base_record(case, transcription) -> dict:
+def _local_fields(rec) -> None:
+    """A local method's record: no grid, no degree (both fixed by the method), ``intervals`` = K."""
+    if rec.get("transcription") in LOCAL:
+        rec.update(grid=None, nodes=None)
+        rec.pop("pure", None)
+        rec["intervals"] = rec.get("segments")
+
+
+def _base_record(case, transcription, tolerance=None) -> dict:
     rec = dict(problem=case.name, body=case.body, params=dict(case.params))
     rec.update(transcription.describe())
     rec.pop("attitude", None)  # SO(3)-only bodies: none in these problems
+    _local_fields(rec)
+    if tolerance is not None:
+        rec.update(tolerance=tolerance, error_estimate=None, reintegration_error=None, history=[])
     rec.update(tf_fixed=case.problem.tf_value is not None, reference_tf=case.reference_tf,
                length_scale=case.length_scale,
                cone_half_angle_deg=case.cone_half_angle_deg, los_half_angle_deg=case.los_half_angle_deg,
@@ -177,9 +296,9 @@ def _base_record(case, transcription) -> dict:
     return rec
 
 
-def failure_record(case, transcription, status) -> dict:
+def failure_record(case, transcription, status, tolerance=None) -> dict:
     """The record of a solve that raised before returning a Solution."""
-    rec = _base_record(case, transcription)
+    rec = _base_record(case, transcription, tolerance)
     rec.update(tf=None, objective=None, success=False, status=status, ipopt_status=None, iterations=None,
                solve_time_s=None, build_time_s=None, max_defect=None, final_position_error=None,
                final_attitude_error_deg=None, tf_error=None, warning=None)
@@ -235,13 +354,17 @@ def _violation(margins):
     return f"path constraint violated {where} ({', '.join(parts)})"
 
 
-def result_record(case, sol, transcription):
+def result_record(case, sol, transcription, tolerance=None):
     """The JSON record of one solve and the dense output used for the margins (or None).
 
     A result that is not a solution (IPOPT failed, a path margin below ``-MARGIN_TOL_DEG``
-    between the nodes, or a re-integration that disagrees with the trajectory) has ``success: false`` and ``tf``, ``objective``, ``max_defect``,
-    ``final_*_error`` set to None; the iterate's values are kept as ``last_iterate_tf`` and
-    ``last_iterate_objective``, IPOPT's own status as ``ipopt_status``.
+    between the nodes, a re-integration that disagrees with the trajectory, or, with
+    ``tolerance``, a refinement that did not confirm it) has ``success: false`` and ``tf``,
+    ``objective``, ``max_defect``, ``final_*_error`` set to None; the iterate's values (with a
+    tolerance: the best pass's) are kept as ``last_iterate_tf`` and ``last_iterate_objective``,
+    the solver's own status as ``ipopt_status``.  With ``tolerance`` the record also holds
+    ``tolerance``, ``error_estimate``, ``reintegration_error`` (the reached errors) and
+    ``history`` (one dict per pass), whatever the outcome.
 
     Parameters
     ----------
@@ -253,11 +376,22 @@ def result_record(case, sol, transcription):
     -------
     (dict, dict or None)
     """
-    rec = _base_record(case, transcription)
+    rec = _base_record(case, transcription, tolerance)
     full = sol.to_dict(verify=False)
     rec.update({k: v for k, v in full.items() if k not in ("problem", "attitude")})
+    _local_fields(rec)  # the solution's (possibly refined) mesh, described like the input's
     rec.update(tf=sol.tf, objective=sol.objective, success=bool(sol.success), status=sol.status,
                ipopt_status=sol.status, margin_points=MARGIN_POINTS, warning=None)
+    if tolerance is not None:
+        rec.update(tolerance=tolerance, error_estimate=getattr(sol, "error_estimate", None),
+                   reintegration_error=getattr(sol, "reintegration_error", None),
+                   history=list(getattr(sol, "history", None) or []))
+        if not sol.success:  # the refinement's own account of what happened, else ours
+            message = getattr(sol, "message", None)
+            if message:
+                rec["status"] = str(message)
+            elif _converged_pass(rec["history"]):
+                rec["status"] = _not_reached(rec)
     dense = None
     if sol.success:
         try:
@@ -286,6 +420,17 @@ def result_record(case, sol, transcription):
     return jsonable(rec), dense
 
 
+def _converged_pass(history) -> bool:
+    """Some pass of the refinement converged (its failure is then the tolerance, not IPOPT)."""
+    return any(h.get("success") for h in history)
+
+
+def _not_reached(rec) -> str:
+    passes = len(rec["history"])
+    return (f"tolerance {rec['tolerance']:g} not reached in {passes} pass{'es' if passes != 1 else ''} "
+            f"(error estimate {_e(rec['error_estimate'])}, re-integration error {_e(rec['reintegration_error'])})")
+
+
 def _verify_warning(case, ver):
     pos, att = ver.get("final_position_error"), ver.get("final_attitude_error_deg")
     bad = []
@@ -298,17 +443,58 @@ def _verify_warning(case, ver):
     return None if not bad else "re-integration disagrees with the solution: " + ", ".join(bad)
 
 
+def _mesh_text(rec) -> str:
+    if rec.get("transcription") in LOCAL:
+        extra = f", {rec['integrator']}" if rec.get("integrator") else ""
+        return f"{rec.get('transcription')} K={rec.get('intervals')} intervals{extra}"
+    return f"{rec.get('transcription')} {rec.get('grid')} N={_degrees(rec.get('nodes'))} S={rec.get('segments')}"
+
+
+def _degrees(nodes) -> str:
+    if isinstance(nodes, (list, tuple)):
+        return ",".join(str(n) for n in nodes) if len(nodes) <= 8 else \
+            f"{min(nodes)}..{max(nodes)} ({len(nodes)} segments)"
+    return str(nodes)
+
+
+def _print_history(rec) -> None:
+    """The refinement passes, one line each (with ``--tolerance``)."""
+    if rec.get("tolerance") is None:
+        return
+    hist = rec.get("history") or []
+    print(f"  refinement: tolerance {rec['tolerance']:g}, {len(hist)} pass{'es' if len(hist) != 1 else ''}, "
+          f"reached error estimate {_e(rec.get('error_estimate'))}, re-integration error "
+          f"{_e(rec.get('reintegration_error'))}")
+    if not hist:
+        return
+    print("    pass  segs  degrees        objective         error est  re-int err  iter  solve [s]  action")
+    for h in hist:
+        obj = h.get("objective")
+        obj = f"{obj:.12g}" if isinstance(obj, (int, float)) and math.isfinite(obj) else "n/a"
+        deg = h.get("degrees")
+        deg = _degrees(list(deg)) if isinstance(deg, (list, tuple)) else str(deg)
+        ok = "" if h.get("success", True) else " (unconverged)"
+        acc = "" if h.get("accepted", True) else " [rejected]"
+        action = " ".join(str(v) for v in (h.get("action"), h.get("note")) if v)
+        st = h.get("solve_time")
+        st = f"{st:9.2f}" if isinstance(st, (int, float)) else f"{'n/a':>9s}"
+        print(f"    {h.get('pass', h.get('pass_', '?'))!s:>4}  {h.get('segments', '?')!s:>4}  {deg[:13]:13s}  {obj:>17s}  "
+              f"{_e(h.get('error_estimate')):>9s}  {_e(h.get('reintegration_error')):>10s}  "
+              f"{h.get('iterations', '?')!s:>4}  {st}  {action}{ok}{acc}")
+
+
 def _print_summary(rec) -> None:
-    print(f"motion {rec['problem']}: {rec.get('transcription')} {rec.get('grid')} "
-          f"N={rec.get('nodes')} S={rec.get('segments')} motion={rec.get('motion')}")
+    print(f"motion {rec['problem']}: {_mesh_text(rec)} motion={rec.get('motion')}")
+    _print_history(rec)
     if not rec["success"]:
         ipopt = rec.get("ipopt_status")
         if ipopt is not None and ipopt != rec["status"]:  # IPOPT converged, a check afterwards failed
             print(f"  FAILED    : {rec['status']}; no solution reported")
             hint = ("; more --nodes/--segments tighten the path between the nodes"
                     if rec["status"].startswith("path constraint violated between") else "")
+            which = "best pass" if rec.get("tolerance") is not None else "last iterate"
             print(f"  ipopt     : {ipopt}, {rec.get('iterations')} iterations "
-                  f"(last iterate t_f {rec['last_iterate_tf']:.6f}){hint}")
+                  f"({which} t_f {rec['last_iterate_tf']:.6f}){hint}")
         elif ipopt is not None:
             print(f"  FAILED    : IPOPT status {ipopt!r} after {rec.get('iterations')} iterations "
                   f"({rec.get('solve_time_s') or float('nan'):.2f} s); no solution reported")

@@ -29,7 +29,7 @@ from .report import SweepResult, attach_errors, markdown_table, strip_timings, w
 from .runners import has_attitude, has_pose
 from .spec import RunSpec, parse_int_list, parse_name_list, parse_transcriptions
 
-__all__ = ["compare", "build_specs", "resolve_target", "resolve_targets", "plan_specs", "problem_list", "check_unique",
+__all__ = ["compare", "build_specs", "check_refinement", "resolve_target", "resolve_targets", "plan_specs", "problem_list", "check_unique",
            "split_params", "SweepResult", "RunSpec", "RunSettings", "Target",
            "register_problem", "problem_names", "get_problem", "ProblemEntry", "Kind", "KINDS", "RECORD_KEYS",
            "TIMING_KEYS",
@@ -135,11 +135,18 @@ def build_specs(target: Target, instance, transcriptions=None, nodes=None, attit
     (SO(3) body) the attitude axis is ``[None]``, for problems without a pose (SE(3)
     body) the motion axis is ``[None]``, and likewise for kinds where they do not apply.
 
+    For ``"ocp"`` problems the local methods (``trapezoidal``, ``hermite-simpson``,
+    ``multiple-shooting``) take no grid and read N as the number of intervals per segment
+    (``N x segments`` intervals in all); a representation a transcription cannot take
+    (multiple shooting with anything but a state-kind quaternion / dual quaternion) is
+    rejected here, before anything runs.
+
     Raises
     ------
     ValueError
-        Unknown transcription, grid, attitude or motion (listing the valid ones), or an
-        attitude (motion) list for a problem that has no attitude (pose).
+        Unknown transcription, grid, attitude or motion (listing the valid ones), an
+        attitude (motion) list for a problem that has no attitude (pose), a grid given to a
+        local method, or a transcription that cannot take a representation of the sweep.
     """
     kind: Kind = KINDS[target.kind]
     default_grid = dict(kind.default_grid)
@@ -156,7 +163,47 @@ def build_specs(target: Target, instance, transcriptions=None, nodes=None, attit
     specs = []
     for (name, grid, opts), att, mot, seg, n in itertools.product(trans, atts, mots, segments, nodes):
         specs.append(RunSpec(target.name, name, grid, att, n, seg, opts, len(specs), motion=mot))
+    if target.kind == "ocp":
+        _check_representations(instance, specs)
     return specs
+
+
+def _check_representations(instance, specs) -> None:
+    """ValueError naming the first transcription spec (options, representation) that cannot run."""
+    from .runners import check_representations
+    seen = set()
+    for spec in specs:
+        key = (spec.transcription, spec.grid, spec.options, spec.attitude, spec.motion)
+        if key in seen:
+            continue
+        seen.add(key)
+        try:
+            check_representations(instance, spec)
+        except ValueError as exc:
+            msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            what = " ".join(f"{k} {v!r}" for k, v in (("attitude", spec.attitude), ("motion", spec.motion)) if v)
+            if "representation" in msg and what:
+                raise ValueError(f"transcription {spec.transcription!r} cannot take {what}: {msg}") from None
+            raise ValueError(f"transcription {spec.label!r}: {msg}") from None
+
+
+#: smallest refinement tolerance (``spectraltraj.ocp.solve`` refuses tighter ones)
+MIN_TOLERANCE = 1e-13
+
+
+def check_refinement(tolerance, max_passes) -> None:
+    """ValueError naming ``tolerance`` or ``max_passes`` when they are not a valid refinement request."""
+    import math
+    if isinstance(max_passes, bool) or not isinstance(max_passes, int) or max_passes < 1:
+        raise ValueError(f"Expected `max_passes` to be an integer >= 1, got {max_passes!r}")
+    if tolerance is None:
+        return
+    try:
+        tol = float(tolerance)
+    except (TypeError, ValueError):
+        raise ValueError(f"Expected `tolerance` to be a number, got {tolerance!r}") from None
+    if not (math.isfinite(tol) and MIN_TOLERANCE <= tol < 1.0):
+        raise ValueError(f"Expected `tolerance` in [{MIN_TOLERANCE:g}, 1), got {tolerance!r}")
 
 
 def problem_list(problem) -> list:
@@ -253,7 +300,8 @@ def compare(problem, transcriptions=None, nodes=None, attitudes=None, segments=(
             dask: Any = None, timeout: Optional[float] = None, quiet: bool = True,
             condition_limit: int = 2500, ipopt_options: Optional[dict] = None, kind: Optional[str] = None,
             guess: Optional[Callable] = None, keep_trajectories: bool = True,
-            dask_workers: int = 2, dask_connect_timeout: float = 5.0) -> SweepResult:
+            dask_workers: int = 2, dask_connect_timeout: float = 5.0, tolerance: Optional[float] = None,
+            max_passes: int = 10) -> SweepResult:
     """Run a comparison sweep and collect one record per run.
 
     Parameters
@@ -264,10 +312,14 @@ def compare(problem, transcriptions=None, nodes=None, attitudes=None, segments=(
         problems (a list, or names separated by commas: ``"decoupled,docking"``) are swept
         one after the other into one combined :class:`SweepResult` (``parts``: one per problem).
     transcriptions : str or list of str, optional
-        Specs ``NAME[:GRID][:KEY=VALUE]``, e.g. ``"birkhoff:cgl,lagrange:lgl"``
-        (``"ocp"``), ``"matrix:chebyshev,velocity:bspline"`` (``"interp"``), ``"fourier"``.
+        Specs ``NAME[:GRID][:KEY=VALUE]``, e.g. ``"birkhoff:cgl,lagrange:lgr,hermite-simpson"``
+        (``"ocp"``: ``lagrange`` / ``birkhoff`` on ``cgl``, ``lgl``, ``lgr``, ``lgr-flipped``,
+        ``lg``, and the local methods ``trapezoidal``, ``hermite-simpson``, ``multiple-shooting``
+        without a grid, e.g. ``multiple-shooting:integrator=cvodes``),
+        ``"matrix:chebyshev,velocity:bspline"`` (``"interp"``), ``"fourier"``.
     nodes : str or list of int, optional
-        Resolutions (nodes per segment, grid size, Fourier points).
+        Resolutions (nodes per segment, grid size, Fourier points); for the local methods the
+        number of intervals per segment (as rockit's ``N``: ``N x segments`` intervals).
     attitudes : str or list of str, optional
         ``"quaternion"``, ``"matrix"``, ``"velocity"`` (problems with an attitude).
     segments : list of int
@@ -301,6 +353,12 @@ def compare(problem, transcriptions=None, nodes=None, attitudes=None, segments=(
         Workers of ``dask="local"`` (single-threaded processes).
     dask_connect_timeout : float
         Seconds to wait for a remote scheduler.
+    tolerance : float, optional
+        ``"ocp"`` runs: solve each by hp mesh refinement to this accuracy, starting from the
+        spec's mesh (records gain ``error_estimate``, ``reintegration_error``, ``passes`` and
+        ``history``; ``success`` only when the tolerance is confirmed).  In ``[1e-13, 1)``.
+    max_passes : int
+        Refinement passes at most (>= 1; with ``tolerance``).
 
     Returns
     -------
@@ -313,13 +371,18 @@ def compare(problem, transcriptions=None, nodes=None, attitudes=None, segments=(
     DaskConnectionError
         Unreachable scheduler (before anything runs).
     """
+    check_refinement(tolerance, max_passes)
     resolved = resolve_targets(problem, params, kind, guess)
+    if tolerance is not None and any(t.kind != "ocp" for t, _ in resolved):
+        bad = ", ".join(t.name for t, _ in resolved if t.kind != "ocp")
+        raise ValueError(f"`tolerance` applies to optimal-control problems only, not to {bad}")
     plans = plan_specs(resolved, transcriptions, nodes, attitudes, segments, motions)
     if reference is not None and len(resolved) > 1:
         raise ValueError("`reference` applies to one problem; drop it to use each problem's own")
     settings = RunSettings(timeout=None if timeout is None else float(timeout),
                            condition_limit=int(condition_limit), ipopt_options=ipopt_options,
-                           keep_trajectory=keep_trajectories)
+                           keep_trajectory=keep_trajectories,
+                           tolerance=None if tolerance is None else float(tolerance), max_passes=int(max_passes))
     if timeout is not None and not float(timeout) > 0:
         raise ValueError(f"Expected `timeout` > 0 seconds, got {timeout}")
     if dask is not None and any(isinstance(t.builder, _Fixed) for t, _ in resolved):

@@ -30,8 +30,10 @@ RECORD_KEYS = ("problem", "kind", "params", "transcription", "grid", "attitude",
                "options", "success", "converged", "status", "message", "objective", "tf", "reference", "reference_source",
                "error", "iterations", "wall_time_s", "solve_time_s", "n_var", "n_con", "jac_nnz", "hess_nnz",
                "jacobian_condition", "max_defect", "final_attitude_error_deg", "final_position_error")
-#: keys whose values are timings (the only ones that differ between repeated runs)
+#: keys whose values are timings (the only ones that differ between repeated runs); the refinement
+#: passes of a ``history`` carry theirs as ``solve_time`` / ``build_time``
 TIMING_KEYS = ("wall_time_s", "solve_time_s", "build_time_s")
+HISTORY_TIMING_KEYS = ("solve_time", "build_time")
 
 
 class DaskConnectionError(RuntimeError):
@@ -87,12 +89,19 @@ class RunSettings:
         Extra solver options.
     keep_trajectory : bool
         Return the node histories (t, x, u) for the overlay plot.
+    tolerance : float or None
+        ``"ocp"`` runs: solve each with hp mesh refinement to this accuracy
+        (``spectraltraj.ocp.solve(..., tolerance=)``); None: on the spec's mesh only.
+    max_passes : int
+        Refinement passes at most (with ``tolerance``).
     """
 
     timeout: Optional[float] = None
     condition_limit: int = 2500
     ipopt_options: Optional[dict] = None
     keep_trajectory: bool = True
+    tolerance: Optional[float] = None
+    max_passes: int = 10
 
     @property
     def hard_timeout(self) -> Optional[float]:

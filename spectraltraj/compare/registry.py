@@ -16,7 +16,7 @@ import inspect
 from dataclasses import dataclass, field
 from typing import Any, Callable, Optional
 
-__all__ = ["Kind", "ProblemEntry", "KINDS", "register_problem", "get_problem", "problem_names",
+__all__ = ["Kind", "ProblemEntry", "KINDS", "LOCAL_METHODS", "register_problem", "get_problem", "problem_names",
            "builder_parameters"]
 
 
@@ -79,18 +79,26 @@ class Kind:
         return getattr(importlib.import_module(mod), fn)
 
 
+#: the pseudo-spectral grids (:data:`spectraltraj.ocp.mesh.GRIDS`)
+_PS_GRIDS = ("cgl", "lgl", "lgr", "lgr-flipped", "lg")
+#: transcriptions of fixed local degree: no grid, the resolution N is the number of intervals per segment
+LOCAL_METHODS = ("trapezoidal", "hermite-simpson", "multiple-shooting")
+
 KINDS: dict[str, Kind] = {
     "ocp": Kind(
         name="ocp",
         runner="spectraltraj.compare.runners:run_ocp",
-        transcriptions={"lagrange": ("cgl", "lgl"), "birkhoff": ("cgl", "lgl")},
+        # pseudo-spectral grids are spectraltraj.ocp.mesh.GRIDS, the local methods (empty tuple) take
+        # no grid and read N as intervals per segment (kept literal like the motions; a test checks it)
+        transcriptions={"lagrange": _PS_GRIDS, "birkhoff": _PS_GRIDS, "trapezoidal": (),
+                        "hermite-simpson": (), "multiple-shooting": ()},
         default_grid={"lagrange": "cgl", "birkhoff": "cgl"},
         attitudes=("quaternion", "matrix", "velocity"),
         defaults={"transcriptions": ["birkhoff:cgl", "lagrange:cgl", "lagrange:lgl"],
                   "attitudes": ["quaternion"], "motions": ["quaternion+position"], "nodes": [16, 32, 64]},
         objective="t_f",
         reference_key="reference_tf",
-        resolution="N (polynomial degree per segment)",
+        resolution="N (polynomial degree per segment; intervals per segment for local methods)",
         # spectraltraj.ocp.MOTIONS (kept literal: the kind table imports nothing heavy; a test checks it)
         motions=("quaternion+position", "dualquat", "matrix", "quaternion-metric", "vector", "geodesic",
                  "velocity"),

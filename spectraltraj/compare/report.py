@@ -9,15 +9,20 @@ import re
 import tempfile
 from typing import Optional, Sequence
 
-from .execute import TIMING_KEYS
+from .execute import HISTORY_TIMING_KEYS, TIMING_KEYS
 from .spec import RunSpec
 
 __all__ = ["SweepResult", "attach_errors", "markdown_table", "write_json", "strip_timings"]
 
 
 def strip_timings(record: dict) -> dict:
-    """The record without its timing keys (what must agree between repeated runs)."""
-    return {k: v for k, v in record.items() if k not in TIMING_KEYS}
+    """The record without its timing keys, also those of its refinement ``history`` (what must
+    agree between repeated runs)."""
+    out = {k: v for k, v in record.items() if k not in TIMING_KEYS}
+    if isinstance(out.get("history"), list):
+        out["history"] = [{k: v for k, v in h.items() if k not in HISTORY_TIMING_KEYS} if isinstance(h, dict)
+                          else h for h in out["history"]]
+    return out
 
 
 def _converged(r: dict) -> bool:
@@ -70,7 +75,8 @@ def _fmt(value, key: str) -> str:
             return f"{value:.8g}"
         if key.endswith("_s"):
             return f"{value:.3g}"
-        if key in ("error", "max_defect", "jacobian_condition", "final_position_error") or key.startswith("E_"):
+        if key in ("error", "max_defect", "jacobian_condition", "final_position_error", "error_estimate",
+                   "tolerance") or key.startswith("E_"):
             return f"{value:.2e}"
         return f"{value:.4g}"
     return str(value).replace("|", "\\|")
@@ -80,8 +86,9 @@ def _fmt(value, key: str) -> str:
 #: ``problem`` column is shown only when the records come from several problems
 TABLE_COLUMNS = (("problem", "problem"), ("transcription", "transcription"), ("grid", "grid"),
                  ("attitude", "attitude"), ("motion", "motion"), ("nodes", "N"), ("segments", "seg"),
-                 ("options", "options"), ("status", "status"),
-                 ("objective", "objective"), ("error", "error"), ("E_R", "E_R"), ("E_omega", "E_omega"),
+                 ("intervals", "K"), ("options", "options"), ("status", "status"),
+                 ("objective", "objective"), ("error", "error"), ("error_estimate", "err est"),
+                 ("passes", "passes"), ("E_R", "E_R"), ("E_omega", "E_omega"),
                  ("E_r", "E_r"), ("E_v", "E_v"), ("iterations", "iter"), ("wall_time_s", "wall [s]"),
                  ("n_var", "n_var"), ("n_con", "n_con"), ("jac_nnz", "jac nnz"), ("hess_nnz", "hess nnz"),
                  ("jacobian_condition", "cond(J)"), ("max_defect", "max defect"),

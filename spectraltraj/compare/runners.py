@@ -12,7 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["run_ocp", "run_interp", "run_periodic", "column_names", "has_attitude", "has_pose"]
+__all__ = ["run_ocp", "run_interp", "run_periodic", "column_names", "has_attitude", "has_pose",
+           "make_transcription", "check_representations"]
+
+
 
 
 def has_attitude(problem) -> bool:
@@ -56,33 +59,104 @@ def _condition(sol, sizes: dict, limit: int):
     return float(sol.jacobian_condition())
 
 
+def make_transcription(problem, spec):
+    """The transcription object of an ``"ocp"`` spec.
+
+    Pseudo-spectral (``lagrange``, ``birkhoff``): ``grid``, ``nodes`` N per segment and
+    ``segments`` S.  Local methods (``trapezoidal``, ``hermite-simpson``, ``multiple-shooting``):
+    no grid, ``N x S`` intervals -- the resolution N is the number of intervals (rockit's ``N``,
+    Dymos' ``num_segments``), per segment when ``segments`` > 1.  The spec's options
+    (``KEY=VALUE`` parts, e.g. ``integrator="cvodes"``, ``steps``, ``free_knots``) are passed on.
+    """
+    from spectraltraj.ocp.transcription import TRANSCRIPTIONS
+
+    from .registry import LOCAL_METHODS
+
+    if spec.transcription not in TRANSCRIPTIONS:
+        raise ValueError(f"unknown transcription {spec.transcription!r}; valid: {', '.join(TRANSCRIPTIONS)}")
+    if spec.transcription in LOCAL_METHODS:
+        kwargs = dict(intervals=int(spec.nodes) * int(spec.segments))
+    else:
+        kwargs = dict(grid=spec.grid, nodes=int(spec.nodes), segments=int(spec.segments))
+    if has_attitude(problem) and spec.attitude is not None:
+        kwargs["attitude"] = spec.attitude
+    if has_pose(problem) and spec.motion is not None:
+        kwargs["motion"] = spec.motion
+    kwargs.update(spec.option_dict())
+    return TRANSCRIPTIONS[spec.transcription](**kwargs)
+
+
+def check_representations(problem, spec) -> None:
+    """ValueError when the spec's transcription options or representations cannot work at any
+    resolution: an unknown option value (``multiple-shooting:integrator=euler``), or a
+    representation the method cannot take (multiple shooting integrates state-kind
+    representations only).
+
+    Checked at ``N, S >= 2``: errors of the resolution itself (a too small N, free knots on one
+    segment) are left to the run, which records them.
+    """
+    import dataclasses
+
+    probe = dataclasses.replace(spec, nodes=max(int(spec.nodes), 2), segments=max(int(spec.segments), 2))
+    transcription = make_transcription(problem, probe)
+    for body in getattr(problem, "bodies", None) or ():
+        transcription.representation(body)
+
+
+def _history(sol) -> list:
+    """The refinement passes of a Solution as plain JSON values."""
+    out = []
+    for h in getattr(sol, "history", None) or []:
+        out.append({str(k): _plain(v) for k, v in dict(h).items()})
+    return out
+
+
+def _plain(v):
+    if isinstance(v, np.ndarray):
+        return [_plain(x) for x in v.tolist()]
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if isinstance(v, (np.bool_, bool)):
+        return bool(v)
+    if isinstance(v, np.integer):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        f = float(v)
+        return f if np.isfinite(f) else None
+    return v
+
+
 def run_ocp(problem, spec, settings, target):
-    """Transcribe and solve a :class:`spectraltraj.ocp.Problem`, verify by re-integration.
+    """Transcribe (:func:`make_transcription`) and solve a :class:`spectraltraj.ocp.Problem`,
+    verify by re-integration.
 
     Record keys: the ``Solution.to_dict()`` keys (problem, transcription, grid, attitude,
     motion, nodes, segments, tf, success, status, iterations, solve_time_s, max_defect,
     final_attitude_error_deg, final_position_error) plus objective, n_var, n_con, jac_nnz,
     hess_nnz, jacobian_condition.  ``attitude`` is None for problems without an attitude,
-    ``motion`` and ``final_position_error`` are None for problems without a pose.
+    ``motion`` and ``final_position_error`` are None for problems without a pose.  ``grid``,
+    ``nodes`` and ``segments`` are the spec's (local methods: grid None, ``intervals`` = N x S).
+    With ``settings.tolerance`` (hp mesh refinement): ``tolerance``, ``error_estimate``,
+    ``reintegration_error``, ``passes``, ``history`` (one dict per pass), the final mesh as
+    ``final_segments`` / ``final_degrees``; ``success`` only when the tolerance was confirmed,
+    ``converged`` when some pass converged.
     """
-    from spectraltraj.ocp import BirkhoffPS, LagrangePS, solve
+    from spectraltraj.ocp import solve
 
-    classes = {"lagrange": LagrangePS, "birkhoff": BirkhoffPS}
-    if spec.transcription not in classes:
-        raise ValueError(f"unknown transcription {spec.transcription!r}; valid: {', '.join(classes)}")
-    kwargs = dict(grid=spec.grid, nodes=int(spec.nodes), segments=int(spec.segments))
+    transcription = make_transcription(problem, spec)
     attitude, pose = has_attitude(problem), has_pose(problem)
-    if attitude and spec.attitude is not None:
-        kwargs["attitude"] = spec.attitude
-    if pose and spec.motion is not None:
-        kwargs["motion"] = spec.motion
-    kwargs.update(spec.option_dict())
-    transcription = classes[spec.transcription](**kwargs)
     guess = target.guess(problem, spec) if target.guess is not None else None
-    sol = solve(problem, transcription, guess=guess, ipopt_options=_ipopt_options(settings))
+    refine = {}
+    if settings.tolerance is not None:
+        refine = dict(tolerance=float(settings.tolerance), max_passes=int(settings.max_passes))
+    sol = solve(problem, transcription, guess=guess, ipopt_options=_ipopt_options(settings), **refine)
 
     rec = {k: v for k, v in sol.to_dict().items() if np.isscalar(v) or v is None}
     rec["problem"] = spec.problem  # the registry name, not the Problem's own label
+    rec["grid"], rec["nodes"], rec["segments"] = spec.grid, int(spec.nodes), int(spec.segments)
+    rec["intervals"] = getattr(transcription, "intervals", None)
+    if rec["intervals"] is not None:  # a local method: fixed (Birkhoff LGL) form, nothing to report
+        rec.pop("pure", None)
     rec["attitude"] = spec.attitude if attitude else None
     rec["motion"] = spec.motion if pose else None
     rec["success"] = bool(sol.success)
@@ -98,6 +172,16 @@ def run_ocp(problem, spec, settings, target):
     sizes = _nlp_stats(sol)
     rec.update(sizes)
     rec["jacobian_condition"] = _condition(sol, sizes, settings.condition_limit)
+    if refine:
+        history = _history(sol)
+        final = sol.transcription
+        rec.update(tolerance=refine["tolerance"], error_estimate=_plain(getattr(sol, "error_estimate", None)),
+                   reintegration_error=_plain(getattr(sol, "reintegration_error", None)),
+                   passes=len(history), history=history, final_segments=int(final.segments),
+                   final_degrees=[int(d) for d in final.degrees],
+                   converged=bool(sol.success) or any(h.get("success") for h in history))
+        if not sol.success and getattr(sol, "message", None):
+            rec["message"] = str(sol.message)
     return rec, (_ocp_trajectory(problem, sol) if settings.keep_trajectory else None)
 
 

@@ -156,7 +156,8 @@ def parse_transcriptions(items, valid: dict, default_grid: dict) -> list[tuple[s
     Raises
     ------
     ValueError
-        Naming the unknown transcription or grid and listing the valid ones.
+        Naming the unknown transcription or grid and listing the valid ones, or a grid given
+        to a transcription that takes none (a local method such as ``hermite-simpson:lgl``).
     """
     out = []
     for item in parse_name_list(items, "transcriptions"):
@@ -166,13 +167,16 @@ def parse_transcriptions(items, valid: dict, default_grid: dict) -> list[tuple[s
             raise ValueError(f"unknown transcription {name!r}; valid: {', '.join(sorted(valid))}")
         grid = default_grid.get(name)
         options = {}
+        grids = valid[name]
         for part in rest:
             if "=" in part:
                 k, v = part.split("=", 1)
                 options[k.strip().replace("-", "_")] = _literal(v)
             elif part.strip():
                 grid = part.strip().lower()
-        grids = valid[name]
+                if not grids:
+                    raise ValueError(f"transcription {name!r} takes no grid (its points are fixed); "
+                                     f"drop ':{part.strip()}' from {item!r}")
         if grids and grid not in grids:
             raise ValueError(f"unknown grid {grid!r} for transcription {name!r}; valid: {', '.join(grids)}")
         if not grids:
