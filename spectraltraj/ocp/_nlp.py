@@ -152,8 +152,16 @@ class Transcribed:
         else:
             T = ca.MX(problem.tf_value)
         if tr.free_knots:
-            K = b.add("knots", S - 1, 1, 0.0, 1.0)
-            taus = ca.vertcat(0.0, K, 1.0)
+            mask = tr.free_mask
+            K = b.add("knots", int(mask.sum()), 1, 0.0, 1.0)
+            parts, j = [ca.MX(0.0)], 0
+            for i, free in enumerate(mask):
+                if free:
+                    parts.append(K[j])
+                    j += 1
+                else:
+                    parts.append(ca.MX(float(tr.knots[i])))
+            taus = ca.vertcat(*parts, ca.MX(1.0))
         else:
             taus = ca.MX(ca.DM(np.concatenate([[0.0], tr.knots, [1.0]])))
         P = b.add("p", npar, 1) if npar else ca.MX(0, 1)
@@ -166,6 +174,11 @@ class Transcribed:
         if nu:
             b.lb["U"][:nu, :] = problem.u_lower[:, None]
             b.ub["U"][:nu, :] = problem.u_upper[:, None]
+            for s_, held in enumerate(getattr(tr, "segment_controls", None) or []):
+                cols = slice(int(self.uo[s_]), int(self.uo[s_ + 1]))
+                for i_, v_ in held.items():
+                    b.lb["U"][i_, cols] = v_
+                    b.ub["U"][i_, cols] = v_
         birkhoff = tr.form == "birkhoff" and not self.shooting
         V = b.add("V", self.nxs, self.nuc) if birkhoff else None
         A = b.add("A", self.na, self.nun) if self.na else ca.MX(0, self.nun)
@@ -280,7 +293,8 @@ class Transcribed:
                 self._add(("pose_" + which, i), fun(a), 0.0, 0.0)
         # free knots ordering
         if tr.free_knots:
-            self._add("knots", taus[1:] - taus[:-1], tr.min_segment, np.inf)
+            gaps = [i for i in range(S) if (i > 0 and tr.free_mask[i - 1]) or (i < S - 1 and tr.free_mask[i])]
+            self._add("knots", taus[[i + 1 for i in gaps]] - taus[gaps], tr.min_segment, np.inf)
         # events and Mayer cost
         x0s, xfs = X[:nx, 0], X[:nx, -1]
         Pv0 = self.pose_function(X[:, 0], A[:, 0])
@@ -531,7 +545,7 @@ class Transcribed:
         if isinstance(guess, Solution):
             tf, p = guess.tf, guess.p
             if self.tr.free_knots and not self.tr.knots_given and len(guess.knots) == self.S + 1:
-                knots = guess.knots[1:-1]
+                knots = np.where(self.tr.free_mask, guess.knots[1:-1], self.tr.knots)
             fun = guess
         elif isinstance(guess, dict):
             if "tf" in guess:
@@ -540,6 +554,7 @@ class Transcribed:
                 knots = np.asarray(guess["knots"], float).reshape(-1)
                 if knots.size != self.S - 1:
                     raise ValueError(f"Expected guess['knots'] to hold {self.S - 1} interior knots, got {knots.size}")
+                knots = np.where(self.tr.free_mask, knots, self.tr.knots)
             if "p" in guess:
                 p = np.asarray(guess["p"], float).reshape(-1)
             if "t" in guess:
@@ -599,7 +614,7 @@ class Transcribed:
         if "tf" in b.names:
             x0["tf"] = np.array([[tf]])
         if "knots" in b.names:
-            x0["knots"] = taus[1:-1].reshape(-1, 1)
+            x0["knots"] = taus[1:-1][self.tr.free_mask].reshape(-1, 1)
         if "p" in b.names:
             x0["p"] = np.asarray(p, float).reshape(-1, 1)
         if "A" in b.names:

@@ -243,6 +243,28 @@ class Solution:
                 lam[j] = nu_dyn @ g.Dc[:, col]
         return lam
 
+    def switching_functions(self) -> np.ndarray:
+        """``dH/du = L_u + lambda^T f_u`` at the state points, shape (n, nu).
+
+        For a control entering linearly with box bounds, Pontryagin's
+        minimum principle puts ``u_i`` at its lower bound where this is
+        positive and at its upper bound where it is negative: its zeros are
+        the switch times (smooth between the knots, unlike the control).
+        Bodies on node data with a control-dependent twist are not included.
+        """
+        tp = self._tp
+        xs, us = ca.SX.sym("xs", tp.nxs), ca.SX.sym("us", tp.nu)
+        p, t, a, lam = ca.SX.sym("p", tp.npar), ca.SX.sym("t"), ca.SX.sym("a", tp.na), ca.SX.sym("l", tp.nxs)
+        f, L, _, _, _ = tp.node(xs, us, p, t, a)
+        Hu = ca.Function("Hu", [xs, us, p, t, a, lam], [ca.jacobian(L + ca.dot(lam, f), us).T])
+        out = []
+        for s in range(tp.S):
+            m = tp.m[s]
+            v = Hu.map(m)(self._Xs[s].T, self._Ux[s].T, self.p.reshape(-1, 1), self._seg_ts[s][None, :],
+                          self._As[s].T if tp.na else np.zeros((0, m)), self._lam_full[s].T)
+            out.append(np.asarray(v, float).T)
+        return np.concatenate(out)
+
     def _shooting_jacobian(self):
         tp = self._tp
         fI = tp._shooting_map()
@@ -451,7 +473,7 @@ class Solution:
         return np.array([np.mean(m) for m in merged])
 
     # ------------------------------------------------------------------ verification
-    def verify(self, rtol: float = 1e-10, clip_controls: bool = False) -> dict:
+    def verify(self, rtol: float = 1e-10, clip_controls: bool = False, segmentwise: bool = False) -> dict:
         """Re-integrate the dynamics and every body's kinematics with the interpolated control.
 
         Integrates ``x' = f(x, u(t), p, t, poses)`` together with, per body,
@@ -473,9 +495,21 @@ class Solution:
             (re-integrated final attitudes against the prescribed ones, or the
             solution's if free; largest over bodies), ``final_position_error``
             (poses, likewise), ``final_state_error`` (against the prescribed
-            final state entries), ``success`` (integrator).
+            final state entries), ``success`` (integrator), and
+            ``segment_errors`` (S,): per segment the largest relative defect
+            ``|x_int - x| / (1 + max |x|)`` (per state component), attitude
+            defect [rad] and relative position defect.
+
+        Notes
+        -----
+        With ``segmentwise`` every segment is integrated from its own initial
+        state (as the solution has it), so the defects measure the
+        transcription's local error; a forward integration over the whole
+        horizon (the default) also measures the instability of the dynamics
+        (an unstable pendulum amplifies a 1e-10 local error to order one).
+        The final-time errors are then those of the last segment alone.
         """
-        key = (float(rtol), bool(clip_controls))
+        key = (float(rtol), bool(clip_controls), bool(segmentwise))
         if key in self._verify_cache:
             return dict(self._verify_cache[key])
         from scipy.integrate import solve_ivp
@@ -509,17 +543,23 @@ class Solution:
                 off += m
         rhs = ca.Function("rhs", [t, z, u, p], [ca.vertcat(*f)])
         lo, hi = pr.u_lower, pr.u_upper
-        z0 = [self.x[0].copy()]
-        for L in layout:
-            P = self.poses[L.body.name]
-            z0.append(np.asarray(matrix_to_quat(P["R"][0]), float).reshape(4))
-            if L.body.is_pose:
-                z0.append(P["r"][0])
-        z0 = np.concatenate(z0) if z0 else np.zeros(0)
+        def state_at(i):
+            z = [self.x[i].copy()]
+            for L in layout:
+                P = self.poses[L.body.name]
+                z.append(np.asarray(matrix_to_quat(P["R"][i]), float).reshape(4))
+                if L.body.is_pose:
+                    z.append(P["r"][i])
+            return np.concatenate(z) if z else np.zeros(0)
         defects, att_def, pos_def, ok = [0.0], [0.0], [0.0], True
-        zs = z0
         sl = self._segment_slices()
+        zs = state_at(0)
+        xscale = 1.0 + (np.max(np.abs(self.x), axis=0) if nx else np.zeros(0))
+        seg_err = np.full(tp.S, np.inf)
         for s in range(tp.S):
+            if segmentwise:
+                zs = state_at(sl[s].start)
+            e_s = [0.0]
             ta, tb = self.knot_times[s], self.knot_times[s + 1]
             Us = self._Us[s][:, :tp.nu]
             cb = None if tp.shooting else tp.grids[s].control_basis
@@ -538,19 +578,26 @@ class Solution:
                 break
             Y = sol.y.T
             defects.append(np.max(np.abs(Y[:, :nx] - self._Xs[s][:, :nx])) if nx else 0.0)
+            if nx:
+                e_s.append(np.max(np.abs(Y[:, :nx] - self._Xs[s][:, :nx]) / xscale))
             off = nx
             for L, m in zip(layout, sizes):
                 Q = Y[:, off:off + 4] / np.linalg.norm(Y[:, off:off + 4], axis=1, keepdims=True)
                 Ri = np.asarray(quat_to_matrix(Q), float).reshape(-1, 3, 3)
                 P = self.poses[L.body.name]
-                att_def.append(np.max(_angle_deg(Ri, P["R"][sl[s]])))
+                ang = np.max(_angle_deg(Ri, P["R"][sl[s]]))
+                att_def.append(ang)
+                e_s.append(np.radians(ang))
                 if L.body.is_pose:
-                    pos_def.append(np.max(np.abs(Y[:, off + 4:off + 7] - P["r"][sl[s]])))
+                    dp = np.max(np.abs(Y[:, off + 4:off + 7] - P["r"][sl[s]]))
+                    pos_def.append(dp)
+                    e_s.append(dp / (1.0 + np.max(np.abs(P["r"]))))
                 off += m
+            seg_err[s] = max(e_s)
             zs = Y[-1]
         has_att = bool(layout)
         has_pose = any(L.body.is_pose for L in layout)
-        out = dict(success=bool(ok), max_defect=float(np.max(defects)),
+        out = dict(success=bool(ok), max_defect=float(np.max(defects)), segment_errors=seg_err,
                    max_attitude_defect_deg=float(np.max(att_def)) if has_att else None,
                    max_position_defect=float(np.max(pos_def)) if has_pose else None)
         xf = pr.x_final

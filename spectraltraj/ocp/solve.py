@@ -35,7 +35,7 @@ WARM_START_OPTIONS = {"mu_init": 1e-8, "mu_strategy": "monotone"}
 
 
 def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False, expand=None,
-          warm_start=False) -> Solution:
+          warm_start=False, tolerance=None, max_passes=10) -> Solution:
     """Transcribe ``problem`` and solve the NLP with IPOPT.
 
     Parameters
@@ -67,6 +67,14 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         hurts continuation from a coarse grid (measured, Bilimoria-Wie,
         Birkhoff 40 x 25 from N = 30: 37 iterations with, 15 without).
 
+    tolerance : float, optional
+        Solve to this accuracy by hp mesh refinement (:mod:`spectraltraj.ocp.hp`),
+        starting from ``transcription``'s mesh: ``success`` is then True only
+        when the relative error estimate of every segment and its segment-wise
+        re-integration are within ``tolerance`` (in [1e-13, 1)).
+    max_passes : int
+        Most refinement passes (solves on distinct meshes) with ``tolerance``.
+
     Returns
     -------
     Solution
@@ -76,6 +84,11 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
     if not isinstance(transcription, _PseudoSpectral):
         raise ValueError(f"Expected `transcription` to be a transcription object (LagrangePS, BirkhoffPS, "
                          f"Trapezoidal, HermiteSimpson, MultipleShooting), got {transcription!r}")
+    if tolerance is not None:
+        from .hp import solve_to_tolerance
+        return solve_to_tolerance(problem, transcription, tolerance, max_passes=max_passes, guess=guess,
+                                  ipopt_options=ipopt_options, verbose=verbose, expand=expand,
+                                  warm_start=warm_start)
     t_build = time.perf_counter()
     tp = Transcribed(problem, transcription)
     w0 = tp.initial_guess(guess)

@@ -85,9 +85,18 @@ class _PseudoSpectral:
         self.degrees = tuple(int(v) for v in per)
         #: the common degree (int) or the per-segment degrees (tuple)
         self.nodes = self.degrees[0] if len(set(self.degrees)) == 1 else self.degrees
-        self.free_knots = bool(free_knots)
-        if self.free_knots and self.segments < 2:
-            raise ValueError("`free_knots` needs `segments` >= 2 (interior knots are the free variables)")
+        if isinstance(free_knots, (list, tuple, np.ndarray)):
+            mask = np.asarray(free_knots, dtype=bool).reshape(-1)
+            if mask.size != self.segments - 1:
+                raise ValueError(f"Expected `free_knots` to be a bool or a mask of segments - 1 = "
+                                 f"{self.segments - 1} entries, got {mask.size}")
+        else:
+            if free_knots and self.segments < 2:
+                raise ValueError("`free_knots` needs `segments` >= 2 (interior knots are the free variables)")
+            mask = np.full(self.segments - 1, bool(free_knots))
+        #: which interior knots are decision variables
+        self.free_mask = mask
+        self.free_knots = bool(mask.any())
         if min_segment is None:
             min_segment = 1e-3 / self.segments
         min_segment = float(min_segment)
@@ -154,8 +163,14 @@ class _PseudoSpectral:
         """Segment boundaries as fractions of the horizon, shape (segments + 1,)."""
         return np.concatenate([[0.0], self.knots, [1.0]])
 
-    def with_mesh(self, fractions, degrees):
-        """A copy on another mesh: boundaries ``fractions`` (S + 1,) from 0 to 1 and ``degrees`` (S,)."""
+    #: per segment, control components held at a value ({component: value}); None: none
+    segment_controls = None
+
+    def with_mesh(self, fractions, degrees, free=None, controls=None):
+        """A copy on another mesh: boundaries ``fractions`` (S + 1,) from 0 to 1, ``degrees`` (S,),
+        the mask ``free`` (S - 1,) of free interior knots (default: none) and ``controls``, per
+        segment a dict ``{component: value}`` of controls held at a value (a bang-bang
+        structure: with free knots this is switch-time optimisation)."""
         import copy
         f = np.asarray(fractions, float).reshape(-1)
         new = copy.copy(self)
@@ -166,7 +181,13 @@ class _PseudoSpectral:
         new.nodes = new.degrees[0] if len(set(new.degrees)) == 1 else new.degrees
         new.knots = f[1:-1].copy()
         new.knots_given = True
-        new.free_knots = self.free_knots and new.segments > 1
+        new.free_mask = np.zeros(new.segments - 1, bool) if free is None else np.asarray(free, bool).reshape(-1)
+        if new.free_mask.size != new.segments - 1:
+            raise ValueError("Expected one free-knot flag per interior knot")
+        new.free_knots = bool(new.free_mask.any())
+        if controls is not None and len(controls) != new.segments:
+            raise ValueError("Expected one control dict per segment")
+        new.segment_controls = None if controls is None else [dict(c) for c in controls]
         new.min_segment = min(self.min_segment, 0.25 * float(np.min(np.diff(f))))
         return new
 
@@ -209,9 +230,11 @@ class LagrangePS(_PseudoSpectral):
     segments : int
         Number of segments; states are continuous across segment boundaries,
         controls may jump there.
-    free_knots : bool
+    free_knots : bool or sequence of bool
         Interior segment boundaries become decision variables (ordered, with a
-        minimum length ``min_segment`` as a fraction of the horizon).
+        minimum length ``min_segment`` as a fraction of the horizon); a mask of
+        ``segments - 1`` flags frees only some of them (the others stay at
+        ``knots``).
     attitude : str or Representation
         Representation of the problem's attitudes (SO(3) bodies): one of
         :data:`ATTITUDES` ("quaternion", "matrix", "quaternion-metric",

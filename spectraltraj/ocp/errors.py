@@ -1,0 +1,92 @@
+"""Discretisation error of a solution, segment by segment (the estimate that drives hp refinement).
+
+:func:`quadrature_errors` is the relative dynamics residual of Patterson & Rao
+(GPOPS-II) and Dymos: on every segment the state interpolant ``X(sigma)`` and
+the control interpolant are evaluated on a finer Lobatto point set, the
+dynamics ``F`` are evaluated there, and ``X_hat = X(0) + h Q F`` (``Q`` the
+integration matrix of the fine set) is compared with ``X``:
+
+    e_s = max_{i, k} |X_hat_ik - X_ik| / (1 + max_j |X_jk|)
+
+Bodies carried by node data (matrix, vector, geodesic, velocity schemes) add
+the same residual of the baseline kinematics ``q' = 1/2 q (x) omega`` (and
+``r' = R v``) along their own dense output.  Multiple shooting has no
+interpolant to check: its estimate is the segment-wise re-integration.
+
+:func:`reintegration_errors` cross-checks with DOP853 from each segment's own
+initial state (:meth:`Solution.verify` with ``segmentwise=True``).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from spectraltraj.basis import make_basis
+from spectraltraj.kinematics import matrix_to_quat, quat_mul, quat_sign_continuous
+
+__all__ = ["quadrature_errors", "reintegration_errors", "EXTRA_POINTS"]
+
+#: the fine point set has this many more points than the segment (degree N + EXTRA_POINTS)
+EXTRA_POINTS = 4
+
+
+def _fine(N):
+    b = make_basis("lgl", int(N), interval=(0.0, 1.0))
+    return np.asarray(b.nodes, float), np.asarray(b.B, float)
+
+
+def quadrature_errors(sol, extra: int = EXTRA_POINTS) -> np.ndarray:
+    """Relative dynamics residual per segment, shape (S,).
+
+    Parameters
+    ----------
+    sol : Solution
+    extra : int
+        The fine set is LGL of degree ``N_s + extra`` on each segment.
+    """
+    tp = sol._tp
+    if tp.shooting:
+        return reintegration_errors(sol)
+    out = np.zeros(tp.S)
+    scale = 1.0 + np.max(np.abs(np.concatenate(sol._Xs)), axis=0)                  # (nxs,)
+    sl = sol._segment_slices()
+    for s, g in enumerate(tp.grids):
+        sig, Bf = _fine(g.N + int(extra))
+        ta, tb = sol.knot_times[s], sol.knot_times[s + 1]
+        h = tb - ta
+        tt = ta + h * sig
+        Xf = np.asarray(g.basis.interpolation_matrix(sig), float) @ sol._Xs[s][g.supp]
+        Uf = np.asarray(g.control_basis.interpolation_matrix(sig), float) @ sol._Us[s]
+        Af = np.zeros((sig.size, tp.na))
+        dense = []
+        for i, L in enumerate(tp.layout):
+            if L.rep.kind == "state":
+                dense.append(None)
+                continue
+            tw = sol.poses[L.body.name]["twist"][sl[s]]
+            Rm, rm = L.rep.dense(g.basis, sol._body_data[i][sl[s]][g.supp], tw[g.supp], sig, h)
+            Af[:, L.a_rows] = L.rep.encode(Rm, rm, q0=L.q0)
+            dense.append((Rm, rm))
+        F, _, _, Om, _ = tp.node.map(sig.size)(Xf.T, Uf.T, sol.p.reshape(-1, 1), tt[None, :], Af.T)
+        F, Om = np.asarray(F, float).T, np.asarray(Om, float).T
+        Xhat = Xf[0] + h * (Bf @ F)
+        err = [np.max(np.abs(Xhat - Xf) / scale)] if tp.nxs else [0.0]
+        for i, L in enumerate(tp.layout):
+            if dense[i] is None:
+                continue
+            Rm, rm = dense[i]
+            q = np.asarray(quat_sign_continuous(np.asarray(matrix_to_quat(Rm), float)), float)
+            w = Om[:, L.twist]
+            qdot = 0.5 * np.asarray(quat_mul(q, np.concatenate([np.zeros((sig.size, 1)), w[:, :3]], axis=1)), float)
+            err.append(0.5 * np.max(np.abs(q[0] + h * (Bf @ qdot) - q)))
+            if rm is not None:
+                rdot = np.einsum("nij,nj->ni", Rm, w[:, 3:6])
+                rs = 1.0 + np.max(np.abs(sol.poses[L.body.name]["r"]))
+                err.append(np.max(np.abs(rm[0] + h * (Bf @ rdot) - rm)) / rs)
+        out[s] = max(err)
+    return out
+
+
+def reintegration_errors(sol, rtol: float = 1e-12) -> np.ndarray:
+    """Per-segment relative defect of a DOP853 re-integration from each segment's own start, shape (S,)."""
+    v = sol.verify(rtol=rtol, segmentwise=True)
+    return np.asarray(v["segment_errors"], float).copy()

@@ -1,0 +1,310 @@
+"""hp mesh refinement to a requested accuracy (``solve(..., tolerance=...)``).
+
+Every pass solves on the current mesh (warm-started from the best solution so
+far), estimates the error of every segment and builds the next mesh:
+
+1. **Switches.**  A bounded control that changes sign about the middle of its
+   range strictly inside a segment (``Solution.switching_times``) is a
+   discontinuity no polynomial resolves: a knot goes there, first fixed, then
+   free (same pass, warm start), so that it settles on the switch.  Such knots
+   stay free in later passes.  This is needed even when the error estimate is
+   small: a coarse bang-bang solution is a *feasible*, well-integrated
+   trajectory with a smooth, suboptimal control (Bilimoria-Wie on 4 x 8 LGL:
+   dynamics residual 4e-7, t_f 0.27 % above the optimum).
+2. **Degree or split** (Patterson, Hager & Rao 2014, the GPOPS-II ph scheme).
+   For a segment with error ``e > tol``: ``P = ceil(log(e / tol) / log N)``;
+   if ``N + P <= max_degree`` the degree rises to ``N + P`` (smooth solutions:
+   exponential convergence makes P small), else the segment is split into
+   ``max(2, ceil((N + P) / min_degree))`` equal parts of degree ``min_degree``
+   (non-smooth: slow decay).
+3. **Over-resolved segments.**  ``e < tol / 1000``: the degree drops by
+   ``floor(log(tol / (10 e)) / log N)`` (never below ``min_degree``); two
+   neighbours both over-resolved, without a switch knot between them, merge.
+
+A pass is **rejected** when it fails to converge or its objective is worse
+than the best so far by more than the best solution's error estimate (times
+``max(1, |J|)``); the best solution is kept and the next pass splits the
+best mesh's flagged segments instead (h refinement).  A second rejection in a
+row ends the refinement.  A solve claims the tolerance only when both the
+estimate (:func:`~spectraltraj.ocp.errors.quadrature_errors`) and the
+segment-wise DOP853 re-integration
+(:func:`~spectraltraj.ocp.errors.reintegration_errors`) are within it.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from .errors import quadrature_errors, reintegration_errors
+
+__all__ = ["solve_to_tolerance"]
+
+
+def _check(tolerance, max_passes):
+    try:
+        tol = float(tolerance)
+    except (TypeError, ValueError):
+        raise ValueError(f"Expected `tolerance` to be a number in [1e-13, 1), got {tolerance!r}") from None
+    if not (1e-13 <= tol < 1.0) or not math.isfinite(tol):
+        raise ValueError(f"Expected `tolerance` in [1e-13, 1), got {tolerance!r}")
+    if isinstance(max_passes, bool) or not isinstance(max_passes, (int, np.integer)) or max_passes < 1:
+        raise ValueError(f"Expected `max_passes` to be an integer >= 1, got {max_passes!r}")
+    return tol, int(max_passes)
+
+
+def _switch_fractions(sol, margin):
+    """Interior switch times as mesh fractions (those within ``margin`` of either end dropped)."""
+    t0, tf = sol.knot_times[0], sol.knot_times[-1]
+    frac = (np.asarray(sol.switching_times(), float) - t0) / (tf - t0)
+    return [float(f) for f in frac if margin < f < 1.0 - margin]
+
+
+def _unmatched(sol, switches, atol=1e-7):
+    """Switches not sitting on a free knot."""
+    tr = sol.transcription
+    free = np.asarray(sol.knots[1:-1], float)[np.asarray(tr.free_mask, bool)]
+    return [f for f in switches if free.size == 0 or np.min(np.abs(free - f)) > atol]
+
+
+def _record(k, sol, est, rei, action, accepted, note, t_start):
+    tr = sol.transcription
+    return dict(pass_=k, segments=int(tr.segments), degrees=[int(d) for d in tr.degrees],
+                knots=[float(v) for v in sol.knots], free_knots=[bool(v) for v in tr.free_mask],
+                objective=float(sol.objective), tf=float(sol.tf), success=bool(sol.success),
+                status=sol.status, iterations=int(sol.iterations), solve_time=float(sol.solve_time),
+                build_time=float(sol.build_time), wall_time=float(time.perf_counter() - t_start),
+                error_estimate=None if est is None else float(np.max(est)),
+                reintegration_error=None if rei is None else float(np.max(rei)),
+                accepted=bool(accepted), action=action, note=note)
+
+
+def _next_mesh(sol, est, tol, min_degree, max_degree, switches, split_only=False):
+    """Fractions, degrees and free mask of the next mesh, and a description of the change."""
+    tr = sol.transcription
+    fr = np.asarray(sol.knots, float)
+    local = tr.kind in ("trapezoidal", "hermite-simpson", "multiple-shooting")
+    free = {float(fr[i + 1]) for i, v in enumerate(tr.free_mask) if v}
+    actions = {"raise": 0, "split": 0, "switch": 0, "moved": 0, "lower": 0, "merge": 0}
+    # a switch near an interior knot moves that knot onto it (and frees it); the others are inserted
+    fr = fr.copy()
+    inserted = []
+    for f in sorted(switches):
+        j = int(np.argmin(np.abs(fr[1:-1] - f))) + 1 if fr.size > 2 else None
+        if j is not None:
+            near = 0.25 * min(fr[j] - fr[j - 1], fr[j + 1] - fr[j])
+            if abs(fr[j] - f) < near and fr[j - 1] < f < fr[j + 1]:
+                free.discard(float(fr[j]))
+                fr[j] = f
+                free.add(float(f))
+                actions["moved"] += 1
+                continue
+        inserted.append(f)
+    switches = inserted
+    held = tr.segment_controls if (tr.segment_controls is not None and not switches
+                                   and not actions["moved"]) else None
+    segs = []                   # (start, end, degree, over-resolved, held controls)
+    for s, N in enumerate(tr.degrees):
+        a, b, e = fr[s], fr[s + 1], float(est[s])
+        inside = [f for f in sorted(switches) if a < f < b]
+        if inside and not local:
+            cuts = [a] + inside + [b]
+            for lo, hi in zip(cuts[:-1], cuts[1:]):
+                segs.append((lo, hi, N, False, {}))
+            free.update(inside)
+            actions["switch"] += len(inside)
+            continue
+        if e > tol:
+            parts, Nn = 2, N
+            if not local:
+                P = max(1, math.ceil(math.log(e / tol) / math.log(max(N, 2))))
+                if split_only:
+                    parts, Nn = 2, N
+                elif N + P <= max_degree:
+                    parts, Nn = 1, N + P
+                else:
+                    parts, Nn = max(2, math.ceil((N + P) / min_degree)), min_degree
+            actions["raise" if parts == 1 else "split"] += 1
+            for j in range(parts):
+                segs.append((a + (b - a) * j / parts, a + (b - a) * (j + 1) / parts, Nn, False,
+                             held[s] if held else {}))
+            continue
+        over = e < tol / 1000 and not local and not split_only
+        Nn = N
+        if over and N > min_degree:
+            drop = int(math.floor(math.log(tol / (10 * e)) / math.log(max(N, 2)))) if e > 0 else N
+            Nn = max(min_degree, N - max(drop, 0))
+            if Nn < N:
+                actions["lower"] += 1
+        segs.append((a, b, Nn, over, held[s] if held else {}))
+    # merge neighbours that are both over-resolved and not separated by a free (switch) knot
+    merged = [segs[0]]
+    for seg in segs[1:]:
+        prev = merged[-1]
+        if prev[3] and seg[3] and prev[1] not in free and prev[4] == seg[4]:
+            merged[-1] = (prev[0], seg[1], max(prev[2], seg[2]), False, prev[4])
+            actions["merge"] += 1
+        else:
+            merged.append(seg)
+    f = np.array([merged[0][0]] + [m[1] for m in merged])
+    d = [m[2] for m in merged]
+    mask = np.array([f[i + 1] in free for i in range(len(d) - 1)], bool)
+    desc = ", ".join(f"{k} {v}" for k, v in actions.items() if v) or "unchanged"
+    ctrl = [m[4] for m in merged] if held else None
+    return f, d, mask, desc, ctrl
+
+
+def _bang_structure(sol, rel=1e-3):
+    """Per segment ``{component: bound}`` of bounded controls at a bound at every control point."""
+    pr = sol.problem
+    lo, hi = np.asarray(pr.u_lower, float), np.asarray(pr.u_upper, float)
+    out = []
+    for Us in sol._Us:
+        d = {}
+        for i in range(lo.size):
+            if not (np.isfinite(lo[i]) and np.isfinite(hi[i])) or Us.shape[0] < 2:
+                continue
+            tol = rel * (hi[i] - lo[i])
+            if np.all(np.abs(Us[:, i] - hi[i]) <= tol):
+                d[i] = float(hi[i])
+            elif np.all(np.abs(Us[:, i] - lo[i]) <= tol):
+                d[i] = float(lo[i])
+        out.append(d)
+    return out
+
+
+def _mesh_key(f, d, fm):
+    return (tuple(np.round(np.asarray(f, float), 9)), tuple(int(v) for v in d), tuple(bool(v) for v in fm))
+
+
+def solve_to_tolerance(problem, transcription, tolerance, max_passes=10, guess=None, min_degree=None,
+                       max_degree=None, margin=0.01, **solve_kwargs):
+    """hp-refine until the error estimate and the re-integration are within ``tolerance``.
+
+    See the module docstring.  Returns the best :class:`Solution` with
+    ``tolerance``, ``error_estimate``, ``reintegration_error``,
+    ``tolerance_met``, ``message`` and ``history`` (one dict per solve).
+    ``success`` is True only when the tolerance was confirmed.
+    """
+    from .solve import solve
+    tol, max_passes = _check(tolerance, max_passes)
+    # IPOPT relaxes bounds by bound_relax_factor (1e-8): a bang-bang optimum then undercuts by as much
+    opts = dict(solve_kwargs.get("ipopt_options") or {})
+    opts.setdefault("bound_relax_factor", min(1e-8, 1e-2 * tol))
+    solve_kwargs["ipopt_options"] = opts
+    tr = transcription
+    if min_degree is None:
+        min_degree = max(2, min(tr.degrees)) if tr.kind in ("lagrange", "birkhoff") else 1
+    if max_degree is None:
+        max_degree = max(16, max(tr.degrees))
+    if tr.form == "birkhoff" and getattr(tr, "pure", False) and tr.kind == "birkhoff":
+        # refined meshes resolve the switches: there the pure form's invisible top mode makes the
+        # optimum non-isolated (see BirkhoffPS); the first pass keeps the user's form
+        base = tr.with_mesh(tr.mesh_fractions, tr.degrees, tr.free_mask)
+        base.pure = False
+    else:
+        base = tr
+    t_start = time.perf_counter()
+    history = []
+    best = best_est = None
+    rejected_last = False
+    tried = set()
+    current, cur_guess, next_action = tr, guess, "initial mesh"
+    for k in range(1, max_passes + 1):
+        sol = solve(problem, current, guess=cur_guess, **(next_kwargs if k > 1 else solve_kwargs))
+        est = rei = None
+        if sol.success:
+            est = quadrature_errors(sol)
+            rei = reintegration_errors(sol)
+        if best is None:
+            accepted = sol.success
+            note = "" if accepted else f"the first solve did not converge ({sol.status})"
+        elif not sol.success:
+            accepted, note = False, f"rejected: not converged ({sol.status}); kept pass with J = {best.objective:.12g}"
+        else:
+            slack = max(1e-12, float(np.max(best_est))) * max(1.0, abs(best.objective))
+            accepted = sol.objective <= best.objective + slack
+            note = "" if accepted else (f"rejected: J = {sol.objective:.12g} is worse than the best "
+                                        f"{best.objective:.12g} by more than its error estimate")
+        history.append(_record(k, sol, est, rei, next_action, accepted, note, t_start))
+        if not accepted:
+            if best is None:
+                return _finish(sol, history, tol, None, None, "the initial solve did not converge: "
+                               f"{sol.status}; no refinement attempted")
+            if rejected_last:
+                return _finish(best, history, tol, best_est, best_rei,
+                               "two refinements in a row were rejected; returning the best solution")
+            rejected_last = True
+            f, d, fm, desc, ctrl = _next_mesh(best, np.maximum(best_est, 2 * tol), tol, min_degree, max_degree, [],
+                                        split_only=True)
+            key = _mesh_key(f, d, fm)
+            if key in tried:
+                return _finish(best, history, tol, best_est, best_rei,
+                               "the fallback mesh was already tried; returning the best solution")
+            tried.add(key)
+            current, cur_guess, next_action = base.with_mesh(f, d, fm, ctrl), best, "h-split after rejection: " + desc
+            next_kwargs = solve_kwargs
+            continue
+        rejected_last = False
+        best, best_est, best_rei = sol, est, rei
+        switches = _unmatched(sol, _switch_fractions(sol, margin))
+        cur_tr = sol.transcription
+        if not switches and cur_tr.free_knots and cur_tr.segment_controls is None:
+            held = _bang_structure(sol)
+            if any(held) and k < max_passes:
+                # the switch structure is resolved: hold every saturated control at its bound and
+                # optimise the free knots (switch times) -- near a switch the switching function
+                # vanishes, so with free node controls the objective is flat in the knot position
+                # (Bilimoria-Wie: t_f 1.4e-8 to 1.7e-7 above the optimum) until the structure is imposed
+                n_held = sum(len(h) for h in held)
+                current = cur_tr.with_mesh(sol.knots, cur_tr.degrees, cur_tr.free_mask, held)
+                cur_guess, next_action = sol, f"switch-time optimisation: {n_held} segment controls held at bounds"
+                next_kwargs = dict(solve_kwargs, warm_start=True)
+                tried.add(_mesh_key(sol.knots, cur_tr.degrees, cur_tr.free_mask) + ("held",))
+                continue
+        if float(np.max(est)) <= tol and float(np.max(rei)) <= tol and not switches:
+            return _finish(sol, history, tol, est, rei, None)
+        if k == max_passes:
+            break
+        f, d, fm, desc, ctrl = _next_mesh(sol, est, tol, min_degree, max_degree, switches)
+        key = _mesh_key(f, d, fm)
+        if key in tried:
+            return _finish(best, history, tol, best_est, best_rei,
+                           "the next mesh was already tried and rejected; returning the best solution")
+        tried.add(key)
+        current, cur_guess, next_action = base.with_mesh(f, d, fm, ctrl), sol, desc
+        pass_kwargs = dict(solve_kwargs)
+        if switches and current.free_knots:
+            # new switch knots: solve with them fixed first, then free them from there with a
+            # small initial barrier (from a cold barrier free knots drift to worse local optima)
+            pre = solve(problem, base.with_mesh(f, d, None), guess=sol, **solve_kwargs)
+            history.append(_record(k, pre, None, None, "knots at the switches, fixed", pre.success,
+                                   "intermediate solve: warm start of the free-knot pass", t_start))
+            if pre.success:
+                cur_guess = pre
+                pass_kwargs["warm_start"] = True
+        next_kwargs = pass_kwargs
+    return _finish(best, history, tol, best_est, best_rei,
+                   f"tolerance {tol:g} not reached in {max_passes} passes")
+
+
+def _finish(sol, history, tol, est, rei, failure):
+    sol.history_records = history
+    sol.history = history
+    sol.tolerance = tol
+    sol.error_estimate = None if est is None else float(np.max(est))
+    sol.reintegration_error = None if rei is None else float(np.max(rei))
+    sol.segment_error_estimates = None if est is None else np.asarray(est, float)
+    met = failure is None
+    sol.tolerance_met = met
+    if not met:
+        sol.success = False
+    if met:
+        sol.message = (f"tolerance {tol:g} met: error estimate {sol.error_estimate:.2e}, "
+                       f"re-integration {sol.reintegration_error:.2e} after {len(history)} solves")
+    else:
+        reached = "" if sol.error_estimate is None else (
+            f" (reached: estimate {sol.error_estimate:.2e}, re-integration {sol.reintegration_error:.2e})")
+        sol.message = failure + reached
+    return sol
