@@ -356,3 +356,27 @@ def test_multiple_shooting_options_reach_the_transcription():
     assert r["integrator"] == "rk4" and r["error"] < 5e-8   # switch on a knot (measured 1.6e-8)
     with pytest.raises(ValueError, match="`integrator`"):
         compare("double-integrator", transcriptions="multiple-shooting:integrator=euler", nodes=[8])
+
+
+def test_tolerance_runs_carry_error_estimate_and_history(tmp_path):
+    """--tolerance: Lagrange LGL 2 x 8 on the double integrator confirms 1e-6 (the switch on the knot,
+    measured t_f - 2 = -4.6e-8); Hermite-Simpson K = 10 in 2 passes does not (measured estimate 1.5e-3):
+    not a success, but converged, with its reached error and history in the record."""
+    js = tmp_path / "runs.json"
+    code = cli_main(["compare", "--problem", "double-integrator", "--transcriptions", "lagrange:lgl",
+                     "--nodes", "8", "--segments", "2", "--tolerance", "1e-6", "--condition-limit", "0",
+                     "--json", str(js), "--quiet"])
+    assert code == 0
+    (ok,) = json.loads(js.read_text())["runs"]
+    assert ok["success"] is True and ok["tolerance"] == 1e-6
+    assert ok["error_estimate"] <= 1e-6 and ok["reintegration_error"] <= 1e-6
+    assert ok["error"] < 2e-7 and ok["passes"] == len(ok["history"]) >= 1
+    assert ok["history"][-1]["objective"] == pytest.approx(ok["objective"], abs=1e-12)
+    res = compare("double-integrator", transcriptions="hermite-simpson", nodes=[10], tolerance=1e-6,
+                  max_passes=2, condition_limit=0, keep_trajectories=False)
+    (hs,) = res.runs
+    assert hs["success"] is False and hs["converged"] is True and "1e-06" in hs["message"]
+    assert hs["error_estimate"] > 1e-6 and hs["error"] < 1e-6 and hs["intervals"] == 10
+    assert 2 <= len(hs["history"]) and hs["final_segments"] >= 10
+    assert "| err est |" in res.table() and "FAILED" in res.table()
+    assert strip_timings(hs)["history"][0].get("solve_time") is None

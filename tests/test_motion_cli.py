@@ -143,6 +143,25 @@ def test_local_methods_decoupled_d4(tmp_path, monkeypatch, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.json"]
 
 
+def test_tolerance_not_reached_exit_1_keeps_error_and_history(tmp_path, monkeypatch, capsys):
+    # one pass cannot reach 1e-12 (the 2 x 16 LGL error estimate is ~1e-6): success false, the
+    # reached errors and the pass history in the JSON and on stdout, exit 1, no plot
+    monkeypatch.chdir(tmp_path)
+    rc, out, err = _main(["--problem", "decoupled", "--tolerance", "1e-12", "--max-passes", "1",
+                          "--json", "tol.json"], capsys)
+    assert rc == 1, out + err
+    rec = json.loads((tmp_path / "tol.json").read_text())
+    assert REQUIRED_KEYS <= set(rec)
+    assert rec["success"] is False and rec["tf"] is None and rec["tolerance"] == 1e-12
+    assert "tolerance" in rec["status"] and "1e-12" in rec["status"]
+    assert 1e-12 < rec["error_estimate"] < 1e-3 and rec["reintegration_error"] > 1e-12
+    (h,) = rec["history"]
+    assert h["success"] is True and h["error_estimate"] == rec["error_estimate"]
+    assert abs(rec["last_iterate_tf"] - 4.0) < 1e-6 and h["objective"] == pytest.approx(rec["last_iterate_tf"])
+    assert "refinement: tolerance 1e-12, 1 pass" in out and "initial mesh" in out and "FAILED" in out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["tol.json"]
+
+
 def test_violation_text():
     from spectraltraj.cli.motion import _violation
 
