@@ -348,6 +348,17 @@ def test_local_methods_read_n_as_intervals_and_agree_with_pseudo_spectral(tmp_pa
     assert hs[0]["n_var"] == sol.nlp_stats["n_var"]
 
 
+def test_radau_gauss_and_local_specs_in_one_sweep():
+    res = compare("double-integrator", transcriptions="hermite-simpson,lagrange:lgr,birkhoff:lg,lagrange:lgr-flipped",
+                  nodes=[8], segments=[2], condition_limit=0, keep_trajectories=False)
+    assert [(r["transcription"], r["grid"], r["intervals"]) for r in res.runs] == \
+        [("hermite-simpson", None, 16), ("lagrange", "lgr", None), ("birkhoff", "lg", None),
+         ("lagrange", "lgr-flipped", None)]
+    # the switch on the knot: all exact up to IPOPT's bound relaxation (measured 1.4e-8 on the three grids)
+    assert all(r["success"] and r["error"] < 5e-8 for r in res.runs), [r["error"] for r in res.runs]
+    assert len({r["n_var"] for r in res.runs[:3]}) == 3   # three different NLPs
+
+
 def test_multiple_shooting_options_reach_the_transcription():
     res = compare("double-integrator", transcriptions="multiple-shooting:steps=2", nodes=[8],
                   condition_limit=0, keep_trajectories=False)

@@ -116,6 +116,28 @@ def test_hermite_simpson_decoupled(tmp_path, monkeypatch, capsys, distance, refe
     assert "hermite-simpson K=20 intervals" in out and err == ""
 
 
+def test_radau_and_gauss_grids_decoupled_d4(tmp_path, monkeypatch, capsys):
+    # the switch (t = 2) on the knot of 2 x 16: both exact up to IPOPT's bound relaxation (measured
+    # t_f - 4 = -2.7e-8 on both); the grid reaches the NLP (LGR: N collocation points per segment)
+    monkeypatch.chdir(tmp_path)
+    recs = {}
+    for name, grid in (("lagrange", "lgr"), ("birkhoff", "lg")):
+        rc, out, err = _main(["--problem", "decoupled", "--transcription", name, "--grid", grid,
+                              "--json", f"{grid}.json", "--no-plot"], capsys)
+        assert rc == 0, out + err
+        rec = recs[grid] = json.loads((tmp_path / f"{grid}.json").read_text())
+        assert (rec["transcription"], rec["grid"], rec["nodes"], rec["segments"]) == (name, grid, 16, 2)
+        assert rec["success"] and abs(rec["tf"] - 4.0) < 1e-7, rec["tf"] - 4.0
+        assert rec["final_position_error"] < 1e-9 and rec["final_attitude_error_deg"] < 1e-5
+        assert f"{name} {grid} N=16 S=2" in out
+    # 13 states (v, w, q, r), 6 controls, t_f; N = 16, S = 2.  Lagrange LGR: states at the N Radau
+    # points and the end of each segment (2N + 1 in all), controls at the N collocation points;
+    # Birkhoff LG: states at 0, the N Gauss points and 1 (2(N + 1) + 1), derivatives V and controls at
+    # the N Gauss points
+    assert recs["lgr"]["n_var"] == 13 * (2 * 16 + 1) + 6 * 2 * 16 + 1 == 622
+    assert recs["lg"]["n_var"] == 13 * (2 * 17 + 1) + (13 + 6) * 2 * 16 + 1 == 1064
+
+
 def test_local_methods_decoupled_d4(tmp_path, monkeypatch, capsys):
     # trapezoidal: second order in t_f (measured t_f - 4 = 0.040610 at K = 10, 0.010038 at K = 20) but
     # its re-integrated attitude misses the target by 2.02 / 0.52 deg (> 0.1): a failure, exit 1, the
