@@ -8,7 +8,9 @@ integration matrix of the fine set) is compared with ``X``:
 
     e_s = max_{i, k} |X_hat_ik - X_ik| / (1 + max_j |X_jk|)
 
-Bodies carried by node data (matrix, vector, geodesic, velocity schemes) add
+The running cost counts as one more state: its segment quadrature against
+the fine one, times the number of segments S and relative to ``1 + |J|`` (so
+that the summed quadrature error of the objective is within the tolerance).  Bodies carried by node data (matrix, vector, geodesic, velocity schemes) add
 the same residual of the baseline kinematics ``q' = 1/2 q (x) omega`` (and
 ``r' = R v``) along their own dense output.  Multiple shooting has no
 interpolant to check: its estimate is the segment-wise re-integration.
@@ -48,6 +50,7 @@ def quadrature_errors(sol, extra: int = EXTRA_POINTS) -> np.ndarray:
         return reintegration_errors(sol)
     out = np.zeros(tp.S)
     scale = 1.0 + np.max(np.abs(np.concatenate(sol._Xs)), axis=0)                  # (nxs,)
+    cost_scale = abs(float(sol.objective))
     sl = sol._segment_slices()
     for s, g in enumerate(tp.grids):
         sig, Bf = _fine(g.N + int(extra))
@@ -66,10 +69,15 @@ def quadrature_errors(sol, extra: int = EXTRA_POINTS) -> np.ndarray:
             Rm, rm = L.rep.dense(g.basis, sol._body_data[i][sl[s]][g.supp], tw[g.supp], sig, h)
             Af[:, L.a_rows] = L.rep.encode(Rm, rm, q0=L.q0)
             dense.append((Rm, rm))
-        F, _, _, Om, _ = tp.node.map(sig.size)(Xf.T, Uf.T, sol.p.reshape(-1, 1), tt[None, :], Af.T)
-        F, Om = np.asarray(F, float).T, np.asarray(Om, float).T
+        F, Lf, _, Om, _ = tp.node.map(sig.size)(Xf.T, Uf.T, sol.p.reshape(-1, 1), tt[None, :], Af.T)
+        F, Om, Lf = np.asarray(F, float).T, np.asarray(Om, float).T, np.asarray(Lf, float).reshape(-1)
         Xhat = Xf[0] + h * (Bf @ F)
         err = [np.max(np.abs(Xhat - Xf) / scale)] if tp.nxs else [0.0]
+        # the running cost as one more state: the segment's own quadrature against the fine one
+        Lc = np.asarray(tp.node.map(g.nc)(sol._Xs[s][g.coll].T, sol._Us[s].T, sol.p.reshape(-1, 1),
+                                          sol._seg_t[s][None, :], sol._As[s][g.coll].T if tp.na
+                                          else np.zeros((0, g.nc)))[1], float).reshape(-1)
+        err.append(tp.S * abs(h * (Bf[-1] @ Lf) - h * (g.weights @ Lc)) / (1.0 + cost_scale))
         for i, L in enumerate(tp.layout):
             if dense[i] is None:
                 continue

@@ -54,10 +54,32 @@ def _check(tolerance, max_passes):
     return tol, int(max_passes)
 
 
+def bang_components(sol, share=0.5, rel=1e-2):
+    """Bounded control components that reach both bounds (within ``rel`` of the range) and sit at
+    one of them at ``share`` of the control points or more: the bang-bang ones, whose sign changes
+    about mid-range are switches (a smooth control crossing zero is not)."""
+    pr = sol.problem
+    lo, hi = np.asarray(pr.u_lower, float), np.asarray(pr.u_upper, float)
+    U = np.concatenate([np.asarray(Us)[:, :lo.size] for Us in sol._Us])
+    out = []
+    for i in range(lo.size):
+        if not (np.isfinite(lo[i]) and np.isfinite(hi[i])):
+            continue
+        tol = rel * (hi[i] - lo[i])
+        at_lo, at_hi = np.abs(U[:, i] - lo[i]) <= tol, np.abs(U[:, i] - hi[i]) <= tol
+        if at_lo.any() and at_hi.any() and np.mean(at_lo | at_hi) >= share:
+            out.append(i)
+    return out
+
+
 def _switch_fractions(sol, margin):
-    """Interior switch times as mesh fractions (those within ``margin`` of either end dropped)."""
+    """Interior switch times of the bang-bang components (:func:`bang_components`) as mesh
+    fractions (those within ``margin`` of either end dropped)."""
+    comps = bang_components(sol)
+    if not comps:
+        return []
     t0, tf = sol.knot_times[0], sol.knot_times[-1]
-    frac = (np.asarray(sol.switching_times(), float) - t0) / (tf - t0)
+    frac = (np.asarray(sol.switching_times(component=comps), float) - t0) / (tf - t0)
     return [float(f) for f in frac if margin < f < 1.0 - margin]
 
 
@@ -70,14 +92,14 @@ def _unmatched(sol, switches, atol=1e-7):
 
 def _record(k, sol, est, rei, action, accepted, note, t_start):
     tr = sol.transcription
-    return dict(pass_=k, segments=int(tr.segments), degrees=[int(d) for d in tr.degrees],
+    return {"pass": k, **dict( segments=int(tr.segments), degrees=[int(d) for d in tr.degrees],
                 knots=[float(v) for v in sol.knots], free_knots=[bool(v) for v in tr.free_mask],
                 objective=float(sol.objective), tf=float(sol.tf), success=bool(sol.success),
                 status=sol.status, iterations=int(sol.iterations), solve_time=float(sol.solve_time),
                 build_time=float(sol.build_time), wall_time=float(time.perf_counter() - t_start),
                 error_estimate=None if est is None else float(np.max(est)),
                 reintegration_error=None if rei is None else float(np.max(rei)),
-                accepted=bool(accepted), action=action, note=note)
+                accepted=bool(accepted), action=action, note=note)}
 
 
 def _next_mesh(sol, est, tol, min_degree, max_degree, switches, split_only=False):
@@ -210,6 +232,7 @@ def solve_to_tolerance(problem, transcription, tolerance, max_passes=10, guess=N
     best = best_est = None
     rejected_last = False
     tried = set()
+    prev_J = None
     current, cur_guess, next_action = tr, guess, "initial mesh"
     for k in range(1, max_passes + 1):
         sol = solve(problem, current, guess=cur_guess, **(next_kwargs if k > 1 else solve_kwargs))
@@ -223,7 +246,9 @@ def solve_to_tolerance(problem, transcription, tolerance, max_passes=10, guess=N
         elif not sol.success:
             accepted, note = False, f"rejected: not converged ({sol.status}); kept pass with J = {best.objective:.12g}"
         else:
-            slack = max(1e-12, float(np.max(best_est))) * max(1.0, abs(best.objective))
+            # the best solution's own uncertainty: its error estimate, at least what the NLP
+            # tolerance and bound relaxation leave (1e-2 tol, 1e-10)
+            slack = max(1e-10, 1e-2 * tol, float(np.max(best_est))) * (1.0 + abs(best.objective))
             accepted = sol.objective <= best.objective + slack
             note = "" if accepted else (f"rejected: J = {sol.objective:.12g} is worse than the best "
                                         f"{best.objective:.12g} by more than its error estimate")
@@ -236,7 +261,8 @@ def solve_to_tolerance(problem, transcription, tolerance, max_passes=10, guess=N
                 return _finish(best, history, tol, best_est, best_rei,
                                "two refinements in a row were rejected; returning the best solution")
             rejected_last = True
-            f, d, fm, desc, ctrl = _next_mesh(best, np.maximum(best_est, 2 * tol), tol, min_degree, max_degree, [],
+            f, d, fm, desc, ctrl = _next_mesh(best, np.maximum(np.maximum(best_est, best_rei), 2 * tol), tol,
+                                              min_degree, max_degree, [],
                                         split_only=True)
             key = _mesh_key(f, d, fm)
             if key in tried:
@@ -263,11 +289,21 @@ def solve_to_tolerance(problem, transcription, tolerance, max_passes=10, guess=N
                 next_kwargs = dict(solve_kwargs, warm_start=True)
                 tried.add(_mesh_key(sol.knots, cur_tr.degrees, cur_tr.free_mask) + ("held",))
                 continue
-        if float(np.max(est)) <= tol and float(np.max(rei)) <= tol and not switches:
+        within = float(np.max(est)) <= tol and float(np.max(rei)) <= tol and not switches
+        settled = prev_J is not None and abs(sol.objective - prev_J) <= tol * (1.0 + abs(sol.objective))
+        prev_J = sol.objective
+        if within and settled:
             return _finish(sol, history, tol, est, rei, None)
         if k == max_passes:
             break
-        f, d, fm, desc, ctrl = _next_mesh(sol, est, tol, min_degree, max_degree, switches)
+        # within the tolerance but the objective still moved: raise every degree (a discrete optimum
+        # can integrate accurately and still be suboptimal, e.g. Lobatto on the cart-pole: residual
+        # 9e-9, objective 1e-7 above the converged value)
+        flags = np.maximum(est, rei) if not within else np.full(len(est), 2.0 * tol * max(
+            2.0, max(sol.transcription.degrees)) ** 2)
+        f, d, fm, desc, ctrl = _next_mesh(sol, flags, tol, min_degree, max_degree, switches)
+        if within:
+            desc = "objective not settled: " + desc
         key = _mesh_key(f, d, fm)
         if key in tried:
             return _finish(best, history, tol, best_est, best_rei,

@@ -229,18 +229,26 @@ class Solution:
         if g.lobatto:
             return lam
         other = np.setdiff1d(np.arange(m), g.coll)
+        if tp.tr.form != "birkhoff" and g.end_quadrature:
+            # Gauss (Benson et al. 2006): lambda_k = nu_k / w_k + nu_E, lambda_0 = nu_E - D_0^T nu,
+            # lambda(end) = nu_E, with nu_E the multiplier of x_end = x_0 + h w^T F (sign: ours)
+            lam_e = -tp.constraint_block(self._lam_g, ("end", s))[:, 0]
+            lam[g.coll] += lam_e[None, :]
+            lam[0] = lam_e - nu_dyn @ g.Dc[:, 0]
+            lam[-1] = lam_e
+            return lam
         for j in other:
             if tp.tr.form == "birkhoff":
                 if j == 0:
                     kap = tp.constraint_block(self._lam_g, ("int", s))
-                    lam[j] = np.sum(kap, axis=1)
+                    lam[j] = -np.sum(kap, axis=1)
                 else:
                     lam[j] = -tp.constraint_block(self._lam_g, ("int", s))[:, j - 1]
             elif g.end_quadrature and j == m - 1:
                 lam[j] = -tp.constraint_block(self._lam_g, ("end", s))[:, 0]
             else:
                 col = int(np.where(g.supp == j)[0][0])
-                lam[j] = nu_dyn @ g.Dc[:, col]
+                lam[j] = (-1.0 if j == 0 else 1.0) * (nu_dyn @ g.Dc[:, col])
         return lam
 
     def switching_functions(self) -> np.ndarray:
@@ -281,9 +289,14 @@ class Solution:
         tp = self._tp
         if tp.shooting:
             return lam
+        # pseudo-spectral segments keep their own ratios at a junction: with them the exact KKT
+        # identity sum_s h_s sum_j w_j H_j = dJ/dtf holds (tests/test_slew_solve.py)
+        local = tp.tr.kind in ("trapezoidal", "hermite-simpson")
         for s in range(tp.S - 1):
             ga, gb = tp.grids[s], tp.grids[s + 1]
             ca_, cb_ = (ga.m - 1) in ga.coll, 0 in gb.coll
+            if ca_ and cb_ and not local:
+                continue
             if ca_ and cb_:
                 na = tp.constraint_block(self._lam_g, ("dyn", s))[:, -1]
                 nb = tp.constraint_block(self._lam_g, ("dyn", s + 1))[:, 0]

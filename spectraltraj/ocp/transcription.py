@@ -344,8 +344,8 @@ class Trapezoidal(BirkhoffPS):
         d["intervals"] = self.intervals
         return d
 
-    def with_mesh(self, fractions, degrees):
-        new = super().with_mesh(fractions, [self._degree] * (len(fractions) - 1))
+    def with_mesh(self, fractions, degrees, free=None, controls=None):
+        new = super().with_mesh(fractions, [self._degree] * (len(fractions) - 1), free, controls)
         new.intervals = new.segments
         return new
 
@@ -418,8 +418,8 @@ class MultipleShooting(_PseudoSpectral):
         d.update(intervals=self.intervals, integrator=self.integrator, steps=self.steps)
         return d
 
-    def with_mesh(self, fractions, degrees):
-        new = super().with_mesh(fractions, [1] * (len(fractions) - 1))
+    def with_mesh(self, fractions, degrees, free=None, controls=None):
+        new = super().with_mesh(fractions, [1] * (len(fractions) - 1), free, controls)
         new.intervals = new.segments
         return new
 
