@@ -17,6 +17,24 @@ The slew data (inertia, bounds, boundary attitudes, ...) are stored in
 ``problem.meta["slew"]`` so that :func:`eigenaxis_guess` and
 :func:`switching_functions` can be applied to any problem built here.
 
+Default guess
+-------------
+:func:`eigenaxis_guess` is the library's default guess for every builder.  The
+bare eigenaxis manoeuvre is a stationary point of the NLP (symmetric about the
+eigenaxis), and IPOPT started there stays on it or near it: the Betts slew
+``rest_to_rest(inertia=(5621, 4547, 2364), axis=(1, 0, 0), angle=150 deg,
+umax=50)`` from the unperturbed guess stops after 1000 iterations at the
+eigenaxis time 34.31 s (``Maximum_Iterations_Exceeded``) instead of reaching
+the optimum 28.63 s.  So every builder stores a small deterministic
+symmetry-breaking perturbation (``meta["slew"]["perturbation"]``, used when
+:func:`eigenaxis_guess` is called without one): :data:`DEFAULT_PERTURBATION`
+= 0.05 rad for :func:`rest_to_rest` and :func:`motion_to_rest`, 0.2 rad for
+:func:`bilimoria_wie`, 0.05 rad for the :func:`catalog` entries.  The
+perturbation is the rotation ``exp(eps sin(pi t/T) r)`` (zero at both ends)
+about a fixed unit direction ``r`` drawn from ``numpy.random.default_rng(seed)``,
+``seed = 0`` unless given, with the matching rate and a torque offset of
+``eps`` times the bounds; ``perturbation=0`` gives the bare eigenaxis guess.
+
 Examples
 --------
 >>> from problems.slew import bilimoria_wie, eigenaxis_guess
@@ -40,12 +58,24 @@ from spectraltraj.ocp import Problem
 
 __all__ = [
     "bilimoria_wie", "rest_to_rest", "motion_to_rest", "eigenaxis_guess",
-    "eigenaxis_time", "switching_functions", "catalog", "BILIMORIA_WIE_TF",
+    "eigenaxis_time", "switching_functions", "catalog", "BILIMORIA_WIE_TF", "BILIMORIA_WIE_TF_STAR",
+    "DEFAULT_PERTURBATION",
 ]
 
 #: Published minimum time of the Bilimoria-Wie benchmark (J = I, |u_i| <= 1,
 #: rest-to-rest 180 deg about a body axis), Bilimoria & Wie, JGCD 16(3), 1993.
 BILIMORIA_WIE_TF = 3.2430
+
+#: Accurate minimum time of the Bilimoria-Wie benchmark: switch-time shooting on its 5-switch
+#: bang-bang structure (residual 5e-16); :func:`spectraltraj.ocp.refine_switches` reaches it to
+#: 1e-10 from coarse 4, 6 or 8 x 12 solves (tests/test_ocp_refine.py).
+BILIMORIA_WIE_TF_STAR = 3.2430832775
+
+#: Default size [rad] of the symmetry-breaking perturbation of the eigenaxis guess stored by
+#: :func:`rest_to_rest` and :func:`motion_to_rest` (see the module docstring).  Measured on the
+#: Betts slew, Lagrange LGL 4 x 12: 0.01, 0.05 and 0.1 all reach t_f = 28.660745 in 77-105
+#: iterations; 0 stops at the eigenaxis time after 1000 iterations.
+DEFAULT_PERTURBATION = 0.05
 
 
 # ----------------------------------------------------------------------------- validation
@@ -270,13 +300,16 @@ def eigenaxis_guess(problem: Problem, perturbation: Optional[float] = None, seed
     problem : Problem
         Built by :func:`rest_to_rest`, :func:`motion_to_rest` or :func:`bilimoria_wie`.
     perturbation : float, optional
-        Size [rad] of a smooth random attitude perturbation ``exp(eps sin(pi t/T) r)``
+        Size [rad] of a smooth attitude perturbation ``exp(eps sin(pi t/T) r)``
         (zero at both ends) with a matching rate and torque perturbation.  The
         symmetric eigenaxis guess is a stationary point of the NLP and IPOPT stays
         on the (non-optimal) eigenaxis solution; a perturbation breaks the symmetry.
-        Default: ``problem.meta["slew"]["perturbation"]``.
+        Default: ``problem.meta["slew"]["perturbation"]``, the builder's
+        ``perturbation`` (:data:`DEFAULT_PERTURBATION` = 0.05 rad unless given;
+        0.2 rad for :func:`bilimoria_wie`); 0 gives the bare eigenaxis guess.
     seed : int
-        Seed of the random direction ``r``.
+        Seed of the direction ``r`` (``numpy.random.default_rng(seed)``, a fixed
+        unit vector: the default guess is deterministic).
 
     Returns
     -------
@@ -301,7 +334,18 @@ def _slew_meta(problem) -> dict:
 
 
 # ----------------------------------------------------------------------------- builders
+def _perturbation(value) -> float:
+    try:
+        eps = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"Expected `perturbation` to be a number of radians, got {value!r}") from None
+    if not (np.isfinite(eps) and 0.0 <= eps <= math.pi):
+        raise ValueError(f"`perturbation` must be in [0, pi] rad, got {value!r}")
+    return eps
+
+
 def _slew(name, J, umax, R0, Rf, w0, rate_max, keep_out, tf_max, perturbation) -> Problem:
+    perturbation = _perturbation(perturbation)
     if rate_max is not None:
         rate_max = _positive3(rate_max, "rate_max")
         if np.any(np.abs(w0) > rate_max):
@@ -351,7 +395,8 @@ def _slew(name, J, umax, R0, Rf, w0, rate_max, keep_out, tf_max, perturbation) -
 
 def rest_to_rest(inertia=(1.0, 1.0, 1.0), axis=None, angle=None, target_quaternion=None,
                  initial_quaternion=None, umax=1.0, rate_max=None, keep_out=None,
-                 normalize=False, tf_max=None, perturbation=0.0, name="rest-to-rest") -> Problem:
+                 normalize=False, tf_max=None, perturbation=DEFAULT_PERTURBATION,
+                 name="rest-to-rest") -> Problem:
     """Minimum-time rest-to-rest slew of a rigid body.
 
     Parameters
@@ -378,7 +423,10 @@ def rest_to_rest(inertia=(1.0, 1.0, 1.0), axis=None, angle=None, target_quaterni
     tf_max : float, optional
         Upper bound of the final time (default twice the eigenaxis time).
     perturbation : float
-        Default perturbation of :func:`eigenaxis_guess` for this problem.
+        Default perturbation [rad] of :func:`eigenaxis_guess` for this problem,
+        in [0, pi]: a small deterministic symmetry-breaking rotation of the
+        eigenaxis guess (:data:`DEFAULT_PERTURBATION` = 0.05 rad; see the module
+        docstring); 0 leaves the guess on the eigenaxis saddle.
     name : str
 
     Returns
@@ -402,14 +450,16 @@ def rest_to_rest(inertia=(1.0, 1.0, 1.0), axis=None, angle=None, target_quaterni
 
 def motion_to_rest(inertia=(1.0, 1.0, 1.0), initial_rate=(0.0, 0.0, 0.0), axis=None, angle=None,
                    target_quaternion=None, initial_quaternion=None, umax=1.0, rate_max=None,
-                   keep_out=None, normalize=False, tf_max=None, perturbation=0.0,
+                   keep_out=None, normalize=False, tf_max=None, perturbation=DEFAULT_PERTURBATION,
                    name="motion-to-rest") -> Problem:
     """Minimum-time slew from a tumbling state (body rates ``initial_rate`` [rad/s]) to rest.
 
     Same parameters as :func:`rest_to_rest` plus ``initial_rate`` (3,), the body
     angular velocity at t0.  ``axis``/``angle`` or ``target_quaternion`` give the
     final attitude; ``axis=None, angle=None, target_quaternion=None`` means
-    "come to rest at the initial attitude".
+    "come to rest at the initial attitude".  The default guess is perturbed by
+    ``perturbation`` = :data:`DEFAULT_PERTURBATION` = 0.05 rad, as for
+    :func:`rest_to_rest`.
     """
     J = _inertia(inertia)
     u = _positive3(umax, "umax")
@@ -429,15 +479,16 @@ def bilimoria_wie(axis="z", perturbation=0.2, tf_max=None) -> Problem:
     """The Bilimoria-Wie benchmark: J = I, |u_i| <= 1, rest-to-rest 180 deg about a body axis.
 
     Published optimum ``t_f = 3.2430`` (``meta["reference_tf"]``), 8.5 % below the
-    eigenaxis time ``2 sqrt(pi) = 3.5449`` (``meta["eigenaxis_tf"]``).
+    eigenaxis time ``2 sqrt(pi) = 3.5449`` (``meta["eigenaxis_tf"]``); accurate
+    optimum :data:`BILIMORIA_WIE_TF_STAR` = 3.2430832775 (``meta["optimal_tf"]``).
 
     Parameters
     ----------
     axis : {"x", "y", "z"} or array_like, shape (3,)
         Body axis of the 180 deg rotation (a principal axis; any by symmetry).
     perturbation : float
-        Default eigenaxis-guess perturbation (the unperturbed guess converges to
-        the eigenaxis solution).
+        Default eigenaxis-guess perturbation [rad], 0.2 (the unperturbed guess
+        converges to the eigenaxis solution, t_f = 2 sqrt(pi)).
     tf_max : float, optional
     """
     if isinstance(axis, str):
@@ -448,6 +499,7 @@ def bilimoria_wie(axis="z", perturbation=0.2, tf_max=None) -> Problem:
     ocp = rest_to_rest(np.ones(3), axis=axis, angle=np.pi, umax=1.0, tf_max=tf_max,
                        perturbation=perturbation, name="bilimoria-wie")
     ocp.meta["reference_tf"] = BILIMORIA_WIE_TF
+    ocp.meta["optimal_tf"] = BILIMORIA_WIE_TF_STAR
     return ocp
 
 
@@ -478,6 +530,10 @@ def switching_functions(problem: Problem, costates_w) -> np.ndarray:
 
 def catalog() -> dict[str, Callable[[], Problem]]:
     """Named slew problems with small, fast defaults (used by tests, compare and the CLI).
+
+    Each entry stores a default guess perturbation (0.2 rad for Bilimoria-Wie,
+    0.05 rad for the others), so ``eigenaxis_guess(problem)`` never starts on
+    the eigenaxis saddle.
 
     Returns
     -------

@@ -98,10 +98,21 @@ def test_quaternion_sign_free_final_constraint():
     assert sol.verify()["final_attitude_error_deg"] < 1e-6
 
 
-def test_multisegment_attitude_continuity():
+def test_multisegment_attitude_matches_analytic_solution():
+    """3 matrix-attitude segments: the attitude at every node and between them against the analytic R(t), and
+    the re-integration of the interpolated torque across the junctions.
+
+    (Replaces a comparison of both sides of each junction: they are one shared NLP variable, so it could not
+    fail.)  Measured: objective -1.3e-10 relative, attitude error 3.7e-8 (nodes and dense), re-integration
+    attitude defect 6.0e-7 deg, rate defect 6.9e-10, final attitude error 2.0e-8 deg.
+    """
     sol = solve(smooth_slew(), BirkhoffPS(grid="cgl", nodes=8, segments=3, attitude="matrix"))
     assert sol.success
-    assert abs(sol.objective / (6 * THETA ** 2) - 1) < 1e-6
-    # (junction attitudes are one shared variable: comparing both sides cannot fail; the
-    # re-integration across the junctions is the check)
-    assert sol.verify()["final_attitude_error_deg"] < 1e-4
+    assert abs(sol.objective / (6 * THETA ** 2) - 1) < 1e-8
+    np.testing.assert_allclose(sol.knot_times, [0.0, 1 / 3, 2 / 3, 1.0], atol=1e-14)
+    assert np.max(np.linalg.norm(sol.R - R_exact(sol.t), axis=(1, 2))) < 2e-7
+    tt = np.linspace(0, 1, 61)
+    assert np.max(np.linalg.norm(sol(tt)["R"] - R_exact(tt), axis=(1, 2))) < 2e-7
+    v = sol.verify()
+    assert v["max_attitude_defect_deg"] < 5e-6 and v["max_defect"] < 1e-8
+    assert v["final_attitude_error_deg"] < 1e-6

@@ -4,11 +4,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from spectraltraj.ocp import BirkhoffPS, Solution, refine_switches, solve
-
-# accurate Bilimoria-Wie optimum: scripts/bench_slew.py (knots at the switches, N = 8..16, re-integration
-# defect ~1e-9; Hermite-Simpson K = 1024 agrees to 4.5e-7)
-TF_STAR = 3.2430832650
+from problems.slew import BILIMORIA_WIE_TF_STAR as TF_STAR   # 3.2430832775, switch-time shooting
+from spectraltraj.ocp import BirkhoffPS, LagrangePS, Solution, refine_switches, solve
 
 
 def _synthetic(lower, upper, knots, us_of_segment, N=6):
@@ -77,29 +74,80 @@ def test_switching_times_collapses_one_node_ringing_at_a_knot():
     assert raw.size == 3 and raw[1] == 1.0 and raw[0] < 1.0 < raw[2]
 
 
-def test_refine_switches_bilimoria_wie_reaches_accurate_optimum():
-    from problems import slew
+_COARSE, _REFINED = {}, {}
+
+
+def _bw_coarse(segments):
+    """Bilimoria-Wie, the slew CLI's coarse solve (Birkhoff CGL, degree 12) on ``segments`` segments."""
     from problems.slew import bilimoria_wie, eigenaxis_guess
 
-    pr = bilimoria_wie()
-    # the slew CLI's default coarse solve
-    coarse = solve(pr, BirkhoffPS(grid="cgl", nodes=12, segments=4), guess=eigenaxis_guess(pr))
+    if segments not in _COARSE:
+        pr = bilimoria_wie()
+        _COARSE[segments] = (pr, solve(pr, BirkhoffPS(grid="cgl", nodes=12, segments=segments),
+                                       guess=eigenaxis_guess(pr)))
+    return _COARSE[segments]
+
+
+def _bw_refined(segments):
+    if segments not in _REFINED:
+        pr, coarse = _bw_coarse(segments)
+        _REFINED[segments] = refine_switches(pr, coarse, transcription="birkhoff", grid="cgl", nodes=12)
+    return _REFINED[segments]
+
+
+def _assert_monotone(sol):
+    """The kept solves form a chain that never gets worse in the order (verified, objective)."""
+    log = sol.refine_log
+    assert len(log) == len(sol.history) and log[0]["stage"] == "input" and log[0]["kept"]
+    assert sum(e["best"] for e in log) == 1
+    best = next(e for e in log if e["best"])
+    assert sol.objective == best["objective"] and sol.success
+    chain = [e for e in log if e["kept"]]
+    assert chain[-1] is best
+    for a, b in zip(chain[:-1], chain[1:]):
+        assert b["success"]
+        if a["verified"] == b["verified"]:
+            assert b["objective"] <= a["objective"] + 1e-9 * max(1.0, abs(a["objective"]))
+        else:
+            assert b["verified"] and not a["verified"]   # a verified solve replaces an unverified one
+    for e in log[1:]:
+        assert e["reason"].startswith("kept: " if e["kept"] else "rejected: ")
+        if not e["success"]:
+            assert not e["kept"] and "not converged" in e["reason"]
+
+
+@pytest.mark.parametrize("segments", [4, 6, 8])
+def test_refine_switches_bilimoria_wie_reaches_the_optimum_from_every_coarse_grid(segments):
+    """issue 11: from 6 and 8 coarse segments the refinement used to end 1e-4 / 1.3e-4 above t_f* (free knots
+    0.013-0.016 s off two switches), worse than the 8-segment coarse solve itself."""
+    pr, coarse = _bw_coarse(segments)
     assert coarse.success, coarse.status
-    assert coarse.switching_times().size == 5
-    sol = refine_switches(pr, coarse, transcription="birkhoff", grid="cgl", nodes=12)
+    sol = _bw_refined(segments)
     assert sol.success, sol.status
-    assert abs(sol.tf - TF_STAR) <= 1e-6, sol.tf
-    # every switch sits on a knot: 5 torque switches, 6 segments
-    sw = sol.switching_times()
-    assert sw.size == 5 and sol.transcription.segments == 6
-    np.testing.assert_allclose(sw, sol.knot_times[1:-1], atol=1e-9)
-    # the first pass (5 knots) stops in a local optimum with switches left inside segments; the second
-    # pass moves the knots onto them
-    first_free = sol.history[2]
-    assert first_free.tf - TF_STAR > 1e-5
-    assert sol.verify()["max_defect"] < 1e-7
-    # independent check (Pontryagin): u_i = -sign(sigma_i) with sigma = J^-T lambda_w from the costate
-    # estimates, and each knot is a zero crossing of the switching function of the component switching there
+    # measured |t_f - t_f*| 2.6e-11 (unscaled NLP) / 1.0e-10 (scaled), from 4, 6 and 8 segments alike
+    assert abs(sol.tf - TF_STAR) <= 1e-8, sol.tf - TF_STAR
+    # the 5 torque switches on the 5 knots, confirmed by re-integrating the interpolated torques
+    assert sol.transcription.segments == 6 and sol.transcription.free_knots
+    np.testing.assert_allclose(sol.switching_times(), sol.knot_times[1:-1], atol=1e-9)
+    v = sol.verify()
+    assert v["max_defect"] < 1e-8 and v["max_attitude_defect_deg"] < 1e-6 and v["final_attitude_error_deg"] < 1e-6
+    _assert_monotone(sol)
+    best = next(e for e in sol.refine_log if e["best"])
+    assert best["stage"] == "free knots" and best["switch_knot_distance"] < 1e-9 and best["verified"]
+    # the coarse solve with switches inside segments does not re-integrate: its t_f is no achievable time
+    # (on 8 segments it is 3.1e-5 *below* t_f*)
+    assert sol.refine_log[0]["verified"] is False and sol.refine_log[0]["reintegration_defect"] > 1e-5
+    if segments == 8:
+        assert coarse.tf < TF_STAR - 2e-5
+
+
+def test_refine_switches_bilimoria_wie_pontryagin():
+    """Independent check of the refined solution: u_i = -sign(sigma_i), sigma = J^-T lambda_w from the costate
+    estimates, and each knot a zero crossing of the switching function of the component switching there."""
+    from problems import slew
+
+    pr, _ = _bw_coarse(4)
+    sol = _bw_refined(4)
     sig = slew.switching_functions(pr, sol.costates[:, pr.state_slice("w")])
     sat = (np.abs(sol.u) > 0.999) & (np.abs(sig) > 0.05 * np.abs(sig).max(axis=0))
     assert sat.mean() > 0.7   # measured 0.75: |sigma| is small near the five switches
@@ -111,3 +159,52 @@ def test_refine_switches_bilimoria_wie_reaches_accurate_optimum():
         assert abs(sol.u[right, i] - sol.u[left, i]) > 1.9
         # sigma_i changes sign within one node on either side of the knot
         assert np.sign(sig[left - 1, i]) == -np.sign(sig[right + 1, i])
+
+
+def test_refine_switches_never_returns_a_worse_objective():
+    """Objectives only (``verify_tol=None``): the 8-segment coarse t_f 3.2430522 lies below every refined solve
+    (its switches sit inside segments), so every candidate is rejected and the input comes back unchanged."""
+    pr, coarse = _bw_coarse(8)
+    sol = refine_switches(pr, coarse, transcription="birkhoff", grid="cgl", nodes=12, verify_tol=None, rounds=1)
+    assert sol is not coarse and sol.tf == coarse.tf and sol.objective == coarse.objective
+    assert sol.success and sol.transcription.segments == 8
+    log = sol.refine_log
+    assert [e["stage"] for e in log] == ["input", "fixed knots", "free knots"]
+    assert log[0]["best"] and not any(e["kept"] for e in log[1:])
+    for e in log[1:]:   # measured: +7.05e-5 (fixed knots) and +3.11e-5 (free knots, = t_f*) above the input
+        assert e["success"] and e["objective_change"] > 2e-5 and e["reason"].startswith("rejected: objective +")
+    assert abs(log[2]["tf"] - TF_STAR) < 1e-8
+    assert not hasattr(coarse, "refine_log")   # the input object is left alone
+    _assert_monotone(sol)
+
+
+def test_refine_switches_rejects_unconverged_candidates():
+    pr, coarse = _bw_coarse(4)
+    sol = refine_switches(pr, coarse, transcription="birkhoff", grid="cgl", nodes=12, rounds=1,
+                          ipopt_options={"max_iter": 3})
+    assert sol.success and sol.tf == coarse.tf and sol.transcription.segments == 4
+    assert [e["success"] for e in sol.refine_log] == [True, False]   # no free-knot solve from a failed one
+    assert sol.refine_log[1]["reason"] == "rejected: not converged (IPOPT Maximum_Iterations_Exceeded)"
+    assert sol.refine_stop == "pass 1: no solve converged"
+
+
+def test_refine_switches_refuses_an_unconverged_input():
+    """issue 11: the Betts slew from the bare eigenaxis guess does not converge (stuck near the eigenaxis saddle,
+    t_f 34.31 instead of 28.63); refining it used to return success=True at the eigenaxis time."""
+    from problems.slew import eigenaxis_guess, rest_to_rest
+
+    pr = rest_to_rest(inertia=(5621, 4547, 2364), axis=(1, 0, 0), angle=np.deg2rad(150), umax=50)
+    coarse = solve(pr, LagrangePS(grid="lgl", nodes=12, segments=4), guess=eigenaxis_guess(pr, perturbation=0.0),
+                   ipopt_options={"max_iter": 60})
+    assert not coarse.success
+    with pytest.raises(ValueError, match=r"`coarse` did not converge \(IPOPT status 'Maximum_Iterations_Exceeded'\)"):
+        refine_switches(pr, coarse, grid="lgl", nodes=12)
+
+
+def test_refine_switches_bad_arguments():
+    pr, coarse = _bw_coarse(4)
+    for kw, match in [(dict(transcription="euler"), "`transcription`"), (dict(margin=0.5), "`margin`"),
+                      (dict(rounds=0), "`rounds`"), (dict(objective_rtol=-1.0), "`objective_rtol`"),
+                      (dict(verify_tol=0.0), "`verify_tol`"), (dict(max_segments=0), "`max_segments`")]:
+        with pytest.raises(ValueError, match=match):
+            refine_switches(pr, coarse, **kw)

@@ -15,6 +15,7 @@ def _skew_inv(A):
 def test_bilimoria_wie_metadata_and_structure():
     ocp = slew.bilimoria_wie()
     assert ocp.meta["reference_tf"] == 3.2430
+    assert ocp.meta["optimal_tf"] == slew.BILIMORIA_WIE_TF_STAR == 3.2430832775
     assert ocp.meta["eigenaxis_tf"] == pytest.approx(2 * math.sqrt(math.pi), rel=1e-14)
     # published optimum is 8.5 % below the eigenaxis time
     assert 1 - 3.2430 / ocp.meta["eigenaxis_tf"] == pytest.approx(0.085, abs=5e-4)
@@ -51,6 +52,8 @@ def test_euler_dynamics_full_inertia():
     (dict(angle=180.0), "radians"),
     (dict(rate_max=0.0), "`rate_max` must be finite and > 0"),
     (dict(angle=0.0), "nothing to slew"),
+    (dict(perturbation=-0.1), r"`perturbation` must be in \[0, pi\] rad, got -0.1"),
+    (dict(perturbation="big"), "Expected `perturbation` to be a number of radians, got 'big'"),
 ])
 def test_bad_input_raises_value_error(kwargs, match):
     base = dict(inertia=(1.0, 1.0, 1.0), axis=(0, 0, 1), angle=math.pi / 2)
@@ -141,3 +144,40 @@ def test_eigenaxis_guess_perturbation_keeps_boundaries_and_breaks_symmetry():
     assert dev == pytest.approx(0.2, rel=1e-9)  # exp(eps sin(pi/2) r), |r| = 1
     # the symmetric guess rotates about z only
     assert np.allclose(g0(mid)["x"][:2], 0.0) and not np.allclose(g(mid)["x"][:2], 0.0)
+
+
+def _deviation(g0, g, t):
+    return float(np.linalg.norm(np.asarray(log_so3(g0(t)["R"].T @ g(t)["R"]))))
+
+
+@pytest.mark.parametrize("build", [
+    lambda **kw: slew.rest_to_rest((5621.0, 4547.0, 2364.0), axis=(1, 0, 0), angle=np.deg2rad(150), umax=50, **kw),
+    lambda **kw: slew.motion_to_rest((1.0, 1.2, 0.8), initial_rate=(0.2, -0.1, 0.3), axis=(0, 1, 0),
+                                     angle=math.pi / 3, **kw),
+])
+def test_default_guess_breaks_the_eigenaxis_symmetry_deterministically(build):
+    """The library default (no ``perturbation`` anywhere) is DEFAULT_PERTURBATION = 0.05 rad off the eigenaxis
+    saddle, the same guess on every call; ``perturbation=`` still sets or removes it."""
+    ocp = build()
+    assert slew.DEFAULT_PERTURBATION == 0.05 and ocp.meta["slew"]["perturbation"] == 0.05
+    g, again = slew.eigenaxis_guess(ocp), slew.eigenaxis_guess(build())
+    g0 = slew.eigenaxis_guess(ocp, perturbation=0.0)
+    mid = 0.5 * g.T
+    assert _deviation(g0, g, mid) == pytest.approx(0.05, rel=1e-9)   # exp(eps sin(pi/2) r), |r| = 1
+    for t in (0.3 * g.T, mid):
+        for key in ("x", "u", "R"):
+            np.testing.assert_array_equal(g(t)[key], again(t)[key])
+    np.testing.assert_allclose(g(g.T)["R"], g0(g.T)["R"], atol=1e-12)   # zero at the ends
+    bare = build(perturbation=0.0)
+    assert bare.meta["slew"]["perturbation"] == 0.0
+    assert _deviation(g0, slew.eigenaxis_guess(bare), mid) == 0.0
+    assert _deviation(g0, slew.eigenaxis_guess(build(perturbation=0.2)), mid) == pytest.approx(0.2, rel=1e-9)
+
+
+def test_every_catalogue_entry_has_a_perturbed_default_guess():
+    for name, build in slew.catalog().items():
+        ocp = build()
+        eps = ocp.meta["slew"]["perturbation"]
+        assert eps == (0.2 if name == "bilimoria-wie" else 0.05), name
+        g = slew.eigenaxis_guess(ocp)
+        assert _deviation(slew.eigenaxis_guess(ocp, perturbation=0.0), g, 0.5 * g.T) == pytest.approx(eps, rel=1e-9)

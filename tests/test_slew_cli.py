@@ -79,12 +79,31 @@ def test_ipopt_failure_exit_1_json_success_false(tmp_path, args):
     assert not (tmp_path / "slew.png").exists()
 
 
-def test_refine_puts_knots_at_switches(tmp_path):
-    # coarse 4 x 12 Birkhoff solve, then knots at the 5 torque switches: 6 smooth segments
-    r = _run("--refine", "--json", "r.json", "--no-plot", cwd=tmp_path)
+#: Bilimoria-Wie optimum (switch-time shooting), problems.slew.BILIMORIA_WIE_TF_STAR
+TF_STAR = 3.2430832775
+
+
+@pytest.mark.parametrize("segments, coarse_tf, verdict", [
+    # default 4 x 12 coarse solve, t_f 3.243261: the refinement improves on it
+    ("4", 3.243261, "improved on the coarse solve (t_f 3.24326"),
+    # issue 11: on 8 segments the refined t_f (3.243211) was worse than the coarse one and the message claimed
+    # knots at the switches with two knots 0.013-0.016 s away; the coarse t_f 3.2430522 lies *below* the
+    # optimum, and the message now says why the higher, re-integrated t_f replaces it
+    ("8", 3.243052, "against the coarse solve (t_f 3.24305"),
+])
+def test_refine_reaches_the_optimum_and_says_what_happened(tmp_path, segments, coarse_tf, verdict):
+    r = _run("--refine", "--segments", segments, "--json", "r.json", "--no-plot", cwd=tmp_path)
     assert r.returncode == 0, r.stdout + r.stderr
     rec = json.loads((tmp_path / "r.json").read_text())
-    assert rec["success"] and rec["refined"] and rec["segments"] == 6
-    assert abs(rec["tf"] - 3.243083) < 2e-4  # Hermite-Simpson K = 400 (independent), published 3.2430
+    assert rec["success"] and rec["refined"] and rec["segments"] == 6 and rec["free_knots"]
+    assert abs(rec["tf"] - TF_STAR) < 1e-8, rec["tf"] - TF_STAR   # measured 1e-10
     assert rec["final_attitude_error_deg"] < 1e-6
-    assert "knots at the torque switches" in r.stdout
+    line = next(ln for ln in r.stdout.splitlines() if ln.strip().startswith("refined   :"))
+    # the measured switch-knot distance, not a claim
+    assert "every detected switch on a knot (" in line and "t_f 3.24308327" in line, line
+    assert verdict in line, line
+    if segments == "8":
+        assert "whose re-integration does not confirm it" in line
+    assert f"{coarse_tf:.6f}" in line
+    assert "pass 1 fixed knots" in r.stdout and "pass 1 free knots" in r.stdout
+    assert "stopped   : pass 1: every switch of the best solution sits on a knot" in r.stdout

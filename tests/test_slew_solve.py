@@ -8,15 +8,15 @@ import pytest
 
 from problems import slew
 from spectraltraj.kinematics import log_so3
-from spectraltraj.ocp import BirkhoffPS, LagrangePS, refine_switches, solve
+from spectraltraj.ocp import BirkhoffPS, LagrangePS, solve
 
 TRANSCRIPTIONS = {"birkhoff": BirkhoffPS, "lagrange": LagrangePS}
 
 #: Independent answers: separated Hermite-Simpson with quaternion states (scripts/bench_slew.py,
 #: ``hermite_simpson(problem, K, eigenaxis_guess(problem))``) at K = 200 and 400 intervals; the
-#: two agree to < 2e-5 (motion-to-rest: K = 200 only). Bilimoria-Wie: the published optimum.
+#: two agree to < 2e-5 (motion-to-rest: K = 200 only). Bilimoria-Wie: switch-time shooting.
 REFERENCE_TF = {
-    "bilimoria-wie": slew.BILIMORIA_WIE_TF,
+    "bilimoria-wie": slew.BILIMORIA_WIE_TF_STAR,
     "rest-to-rest-full-inertia": 2.78030,
     "motion-to-rest": 2.24281,
     "rest-to-rest-rate-limited": 2.59388,
@@ -53,36 +53,39 @@ def _solve(name, kind, attitude, nodes, segments, warm=True):
 
 @pytest.mark.parametrize("attitude", ["quaternion", "matrix", "velocity"])
 def test_bilimoria_wie_final_time(attitude):
-    """|t_f - 3.2430| < 2e-3 (Bilimoria & Wie 1993) with 4 segments of degree 12, Birkhoff."""
+    """4 segments of degree 12, Birkhoff: within 2e-3 of t_f* = 3.2430832775 (measured +1.8e-4 quaternion and
+    velocity, +1.4e-3 matrix), clear of the other stationary points (3.2855, the eigenaxis time 3.5449).
+
+    The switch-refined optimum to 1e-8, from 4, 6 and 8 coarse segments: tests/test_ocp_refine.py.
+    """
     problem, sol = _solve("bilimoria-wie", "birkhoff", attitude, 12, 4)
     assert sol.success, sol.status
-    assert abs(sol.tf - 3.2430) < 2e-3
+    assert abs(sol.tf - slew.BILIMORIA_WIE_TF_STAR) < 2e-3
     assert sol.tf < problem.meta["eigenaxis_tf"] - 0.25  # the nutating optimum, not the eigenaxis
-
-
-def test_bilimoria_wie_switch_refined_matches_independent_answer():
-    """Knots at the detected switches (refine_switches): smooth segments, spectral accuracy.
-
-    Independent answer: Hermite-Simpson K = 400 gives 3.243083 (REFERENCE_TF comment); published 3.2430.
-    """
-    problem, coarse = _solve("bilimoria-wie", "birkhoff", "quaternion", 12, 4, warm=False)
-    sol = refine_switches(problem, coarse, transcription="birkhoff", grid="cgl", nodes=12)
-    assert sol.success, sol.status
-    assert sol.transcription.segments == 6  # 5 switches (u1, u2 twice, u3 once)
-    assert sol.tf < coarse.tf
-    # accurate optimum 3.2430832650: knots at all switches, N = 8..16, agreeing with Hermite-Simpson K = 1024
-    # to 4.5e-7 (docs/benchmarks.md, slew section); refine_switches re-places knots until none is off a switch
-    assert abs(sol.tf - 3.2430832650) < 1e-6
-    assert abs(sol.tf - 3.2430) < 2e-4
-    ver = sol.verify()
-    assert ver["final_attitude_error_deg"] < 1e-6
-    assert ver["max_defect"] < 1e-7
 
 
 def test_bilimoria_wie_lagrange_quaternion():
     problem, sol = _solve("bilimoria-wie", "lagrange", "quaternion", 20, 2)
     assert sol.success, sol.status
-    assert abs(sol.tf - 3.2430) < 2e-3
+    assert abs(sol.tf - slew.BILIMORIA_WIE_TF_STAR) < 2e-3   # measured +1.8e-3 (switches inside the 2 segments)
+
+
+def test_betts_slew_default_guess_leaves_the_eigenaxis_saddle():
+    """issue 11: J = diag(5621, 4547, 2364) kg m^2, 150 deg about x, |u_i| <= 50 N m (Betts).  From the bare
+    eigenaxis guess IPOPT stops after 1000 iterations at the eigenaxis time 34.31 s; the library default guess
+    (perturbation DEFAULT_PERTURBATION = 0.05 rad) reaches the optimum of this grid.
+
+    Optimum 28.63067: switch refinement (knots at the switches, Lagrange LGL 6 x 12) 28.6306685, Birkhoff
+    CGL 16 x 20 28.630675; this 4 x 12 grid, with switches inside segments, measured 28.660745 (+1.1e-3).
+    """
+    problem = slew.rest_to_rest(inertia=(5621, 4547, 2364), axis=(1, 0, 0), angle=np.deg2rad(150), umax=50)
+    assert problem.meta["eigenaxis_tf"] == pytest.approx(34.3112, abs=1e-4)
+    sol = solve(problem, LagrangePS(grid="lgl", nodes=12, segments=4), guess=slew.eigenaxis_guess(problem))
+    assert sol.success, sol.status
+    assert sol.tf == pytest.approx(28.63067, rel=1.5e-3)
+    assert sol.tf > 28.63067   # a coarse grid cannot do better than the optimum here (measured +0.030)
+    ver = sol.verify()          # rates ~0.1 rad/s: re-integration confirms the trajectory
+    assert ver["max_defect"] < 1e-6 and ver["final_attitude_error_deg"] < 1e-4
 
 
 def test_symmetric_eigenaxis_guess_stays_on_eigenaxis_solution():
@@ -104,6 +107,8 @@ def test_symmetric_eigenaxis_guess_stays_on_eigenaxis_solution():
 ])
 def test_rest_to_rest_principal_axis_reintegration(kind, kw):
     """Rotation about a principal axis from the symmetric guess: the eigenaxis solution, analytic.
+
+    (A stationary point, not the optimum: from the default perturbed guess IPOPT finds t_f = 5.131 < 5.855.)
 
     J = diag(1, 2, 3), 2 rad about z, |u| <= (0.5, 0.5, 0.7): the body-z manoeuvre is bang-bang with
     acceleration 0.7/3 and t_f = 2 sqrt(2 / (0.7/3)); with 2 segments the switch sits on the knot, the
@@ -206,15 +211,24 @@ CASES = [(name, kind, att) for name in REFERENCE_TF for kind in TRANSCRIPTIONS
 
 @pytest.mark.parametrize("name, kind, attitude", CASES)
 def test_every_slew_through_every_transcription(name, kind, attitude):
-    """One answer per problem (independent Hermite-Simpson / literature), every transcription agrees."""
+    """One answer per problem (independent Hermite-Simpson / switch-time shooting), every transcription agrees.
+
+    12 x 2 nodes, switches inside the segments: measured t_f errors +6e-5 .. +5.8e-3 relative.
+    Not checked: boundary states, final attitude, torque and rate bounds and the keep-out cone *at the nodes*
+    (the NLP imposes them).  Checked instead: re-integration of the interpolated torques (measured final attitude
+    error <= 6.5e-4 deg, attitude defect <= 2.9e-2 deg) and the rate bound / cone *between* the nodes
+    (measured overshoot <= 1.5e-2 rad/s of 0.8, cone intrusion <= 5.2e-3 deg).
+    """
     problem, sol = _solve(name, kind, attitude, 12, 2)
     assert sol.success, sol.status
     assert sol.tf == pytest.approx(REFERENCE_TF[name], rel=1e-2)
-    # (boundary states, the final attitude and the torque bounds are imposed by the NLP: not checked)
+    ver = sol.verify()
+    assert ver["final_attitude_error_deg"] < 2e-3 and ver["max_attitude_defect_deg"] < 0.06
+    assert ver["max_defect"] < 5e-4
     data = problem.meta["slew"]
+    dense = sol(np.linspace(sol.t[0], sol.t[-1], 801))
     if data["rate_max"] is not None:
-        assert np.all(np.abs(sol.x) <= np.asarray(data["rate_max"]) + 1e-7)
-    for b, s, alpha in data["keep_out"]:  # the cone is respected at the nodes and is active
-        sep = np.degrees(np.arccos(np.clip(np.einsum("nij,j,i->n", sol.R, b, s), -1, 1)))
-        assert sep.min() > math.degrees(alpha) - 1e-5
-        assert sep.min() < math.degrees(alpha) + 1e-3
+        assert np.max(np.abs(dense["x"]) - np.asarray(data["rate_max"])) < 0.03
+    for b, s, alpha in data["keep_out"]:  # the cone is active and (nearly) respected between the nodes
+        sep = np.degrees(np.arccos(np.clip(np.einsum("nij,j,i->n", np.asarray(dense["R"]), b, s), -1, 1)))
+        assert math.degrees(alpha) - 1e-2 < sep.min() < math.degrees(alpha) + 1e-3

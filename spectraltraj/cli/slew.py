@@ -157,32 +157,70 @@ def run(args) -> int:
     except ValueError as exc:  # inconsistent data detected while transcribing (e.g. N too small)
         raise _usage(exc) from None
 
-    note, refined = None, False
+    notes, refined = [], False
     if args.refine and sol.success:
         from spectraltraj.ocp import refine_switches
         try:
             fine = refine_switches(problem, sol, transcription=args.transcription, nodes=refine_nodes,
                                    grid=args.grid, attitude=args.attitude, ipopt_options=opts)
         except ValueError as exc:  # e.g. switches too close to place knots
-            fine, note = None, f"refined   : not possible ({str(exc).splitlines()[0]}); unrefined solution"
-        if fine is not None and fine.success:
-            note = (f"refined   : {fine.transcription.segments} segments with knots at the torque switches "
-                    f"(coarse t_f {sol.tf:.6f})")
-            sol, refined = fine, True
-        elif fine is not None:
-            note = (f"refined   : switch refinement failed ({fine.status}); "
-                    f"reporting the converged unrefined solution")
+            fine = None
+            notes = [f"refined   : not possible ({str(exc).splitlines()[0]}); unrefined solution"]
+        if fine is not None:
+            notes = refine_notes(sol, fine)
+            refined = any(e["best"] and e["pass"] > 0 for e in fine.refine_log)
+            sol = fine
     record = result_record(problem, sol)
     record["refined"] = refined
     _print_summary(record)
-    if note:
-        print("  " + note)
+    for line in notes:
+        print("  " + line)
     if args.json:
         write_json(args.json, record)
     if record["success"] and not args.no_plot:
         plot_slew(problem, sol, args.plot)
         print(f"  plot      : {args.plot}")
     return 0 if record["success"] else 1
+
+
+def refine_notes(coarse, fine) -> list[str]:
+    """What the switch refinement did, in lines: the solution kept, then every solve.
+
+    Reports the largest measured distance between a detected torque switch and
+    its nearest knot, and whether the kept solution improved on the coarse
+    solve (or why a higher t_f replaced it), from ``fine.refine_log``.
+    """
+    log = fine.refine_log
+    best = next(e for e in log if e["best"])
+    first = log[0]
+    lines = []
+    if best["pass"] == 0:
+        lines.append(f"refined   : no refinement solve was kept ({len(log) - 1} tried); reporting the "
+                     f"coarse solve, t_f {coarse.tf:.9f}")
+    else:
+        d = best["tf"] - first["tf"]
+        if best["objective"] < first["objective"]:
+            verdict = f"improved on the coarse solve (t_f {first['tf']:.9f}) by {-d:.2e}"
+        elif first["verified"] is False and best["verified"]:
+            verdict = (f"{d:+.2e} against the coarse solve (t_f {first['tf']:.9f}), whose re-integration "
+                       f"does not confirm it (relative defect {first['reintegration_defect']:.1e}; "
+                       f"refined {best['reintegration_defect']:.1e})")
+        else:
+            verdict = f"{d:+.2e} against the coarse solve (t_f {first['tf']:.9f})"
+        dist = best["switch_knot_distance"]
+        where = ("every detected switch on a knot" if dist <= 1e-9 * max(1.0, abs(best["tf"]))
+                 else "largest switch-knot distance")
+        lines.append(f"refined   : {best['segments']} segments, {best['stage']} (pass {best['pass']}), "
+                     f"{where} ({dist:.1e} s); t_f {best['tf']:.9f}, {verdict}")
+    for e in log[1:]:
+        tf = f"t_f {e['tf']:.9f}" if e["success"] else "no t_f"
+        dist = "" if e["switch_knot_distance"] is None else f", switch-knot {e['switch_knot_distance']:.1e} s"
+        lines.append(f"  pass {e['pass']} {e['stage']:<11}: S={e['segments']}, {tf}, {e['iterations']} it"
+                     f"{dist}; {e['reason']}")
+    stop = getattr(fine, "refine_stop", None)
+    if stop:
+        lines.append(f"  stopped   : {stop}")
+    return lines
 
 
 def result_record(problem, sol) -> dict:
