@@ -218,6 +218,16 @@ class Transcribed:
                 self._pinned_rot[(i, col)] = rot_pinned
                 residuals.append((i, col, which, None if rot_pinned else Rb,
                                   None if (pos_pinned or rb is None) else rb))
+        # free final time and parameters enter every segment: one copy per segment, tied to the
+        # shared value by linear equations, keeps the Hessian block diagonal (a variable coupling all
+        # segments makes the MX Hessian's colouring, and so its construction, quadratic in S:
+        # measured Birkhoff 400 x 25 nodes, nlpsol 86 s before)
+        Tseg, Pseg = T, P
+        if S > 1 and problem.free_final_time:
+            Tseg = b.add("tf_seg", 1, S, *problem.tf_bounds)
+        if S > 1 and npar:
+            Pseg = b.add("p_seg", npar, S)
+            b.lb["p_seg"][:], b.ub["p_seg"][:] = problem.p_lower[:, None], problem.p_upper[:, None]
         self.X, self.U, self.V, self.A, self.T, self.P, self.taus = X, U, V, A, T, P, taus
         self.W = Wb
 
@@ -243,7 +253,8 @@ class Transcribed:
                     wc = np.concatenate([np.arange(wo[s], wo[s + 1]) for s in segs]).tolist()
                     args.append(Wb[L.w_block][:, wc])
             sidx = list(segs)
-            args += [P, T, taus[sidx].T, taus[[s + 1 for s in sidx]].T]
+            args += [Pseg[:, sidx] if Pseg is not P else P, Tseg[:, sidx] if Tseg is not T else T,
+                     taus[sidx].T, taus[[s + 1 for s in sidx]].T]
             Gm, Jm = fun.map(k)(*args)
             size = int(Gm.shape[0])
             off = self._size
@@ -258,6 +269,10 @@ class Transcribed:
             self.ubg.append(np.tile(up, k))
             self._size += size * k
             J = J + ca.sum2(Jm)
+        if Tseg is not T:
+            self._add("tf_copy", Tseg - T, 0.0, 0.0)
+        if Pseg is not P:
+            self._add("p_copy", Pseg - ca.repmat(P, 1, S), 0.0, 0.0)
         # controls continuous across segment boundaries (local methods)
         if tr.control_continuity and S > 1 and self.nu:
             last = [int(self.uo[s + 1] - 1) for s in range(S - 1)]
@@ -617,6 +632,10 @@ class Transcribed:
             x0["knots"] = taus[1:-1][self.tr.free_mask].reshape(-1, 1)
         if "p" in b.names:
             x0["p"] = np.asarray(p, float).reshape(-1, 1)
+        if "tf_seg" in b.names:
+            x0["tf_seg"] = np.full((1, self.S), tf)
+        if "p_seg" in b.names:
+            x0["p_seg"] = np.repeat(np.asarray(p, float).reshape(-1, 1), self.S, axis=1)
         if "A" in b.names:
             x0["A"] = A
         if "V" in b.names or self.has_link:
