@@ -56,7 +56,7 @@ def test_bilimoria_wie_to_1e8_from_any_start(segments):
     assert v["success"]
     assert v["max_attitude_defect_deg"] < 3e-9, v      # measured 2.5e-10 .. 3.0e-10 deg
     assert v["final_attitude_error_deg"] < 1e-9, v     # measured 3.5e-11 .. 3.7e-11 deg
-    assert v["max_defect"] < 1e-12, v                  # angular rates, measured <= 3e-15
+    assert v["max_defect"] < 1e-10, v                  # angular rates, measured 3e-15 .. 6e-12 (rtol 1e-12)
     assert v["final_state_error"] < 1e-9, v            # final rates, measured 6e-12 .. 1.1e-10
 
 

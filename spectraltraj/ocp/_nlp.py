@@ -175,7 +175,12 @@ class Transcribed:
             b.lb["U"][:nu, :] = problem.u_lower[:, None]
             b.ub["U"][:nu, :] = problem.u_upper[:, None]
             for s_, held in enumerate(getattr(tr, "segment_controls", None) or []):
-                cols = slice(int(self.uo[s_]), int(self.uo[s_ + 1]))
+                # Lagrange form on a Lobatto segment: N + 1 collocation equations per state for N
+                # unknown node states; the control at the last node stays free (bounded) so that the
+                # held structure does not over-determine the segment
+                last = int(self.uo[s_ + 1]) - (1 if (tr.form == "lagrange" and grids[s_].lobatto
+                                                      and not self.shooting) else 0)
+                cols = slice(int(self.uo[s_]), last)
                 for i_, v_ in held.items():
                     b.lb["U"][i_, cols] = v_
                     b.ub["U"][i_, cols] = v_

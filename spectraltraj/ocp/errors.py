@@ -8,7 +8,9 @@ integration matrix of the fine set) is compared with ``X``:
 
     e_s = max_{i, k} |X_hat_ik - X_ik| / (1 + max_j |X_jk|)
 
-The running cost counts as one more state: its segment quadrature against
+Path constraints are checked on the fine set too (their relative violation
+between the collocation points counts as error).  The running cost counts as
+one more state: its segment quadrature against
 the fine one, times the number of segments S and relative to ``1 + |J|`` (so
 that the summed quadrature error of the objective is within the tolerance).  Bodies carried by node data (matrix, vector, geodesic, velocity schemes) add
 the same residual of the baseline kinematics ``q' = 1/2 q (x) omega`` (and
@@ -69,10 +71,17 @@ def quadrature_errors(sol, extra: int = EXTRA_POINTS) -> np.ndarray:
             Rm, rm = L.rep.dense(g.basis, sol._body_data[i][sl[s]][g.supp], tw[g.supp], sig, h)
             Af[:, L.a_rows] = L.rep.encode(Rm, rm, q0=L.q0)
             dense.append((Rm, rm))
-        F, Lf, _, Om, _ = tp.node.map(sig.size)(Xf.T, Uf.T, sol.p.reshape(-1, 1), tt[None, :], Af.T)
+        F, Lf, Gf, Om, _ = tp.node.map(sig.size)(Xf.T, Uf.T, sol.p.reshape(-1, 1), tt[None, :], Af.T)
         F, Om, Lf = np.asarray(F, float).T, np.asarray(Om, float).T, np.asarray(Lf, float).reshape(-1)
         Xhat = Xf[0] + h * (Bf @ F)
         err = [np.max(np.abs(Xhat - Xf) / scale)] if tp.nxs else [0.0]
+        # path constraints between the collocation points (relative violation on the fine set)
+        Gf = np.asarray(Gf, float).T
+        if Gf.size:
+            lo, up = np.asarray(tp.pf.path_lower, float), np.asarray(tp.pf.path_upper, float)
+            ref = 1.0 + np.where(np.isfinite(lo), np.abs(lo), 0.0) + np.where(np.isfinite(up), np.abs(up), 0.0)
+            viol = np.maximum(np.maximum(lo[None, :] - Gf, Gf - up[None, :]), 0.0) / ref[None, :]
+            err.append(float(np.max(viol)))
         # the running cost as one more state: the segment's own quadrature against the fine one
         Lc = np.asarray(tp.node.map(g.nc)(sol._Xs[s][g.coll].T, sol._Us[s].T, sol.p.reshape(-1, 1),
                                           sol._seg_t[s][None, :], sol._As[s][g.coll].T if tp.na
