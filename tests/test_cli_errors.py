@@ -138,6 +138,13 @@ CASES = [
     # ---- motion: transcription catalogue and mesh refinement
     # (the other motion cases run in-process in test_motion_cli.py)
     (["motion", "--problem", "decoupled", "--tolerance", "1e-14", "--json", "out.json"], "--tolerance"),
+    # ---- slew: transcription catalogue and mesh refinement (more cases in-process in test_slew_cli.py)
+    (["slew", "--tolerance", "0", "--json", "out.json"], "--tolerance"),
+    (["slew", "--tolerance", "1e-14"], "--tolerance"),
+    (["slew", "--tolerance", "1e-6", "--max-passes", "0", "--json", "out.json"], "--max-passes"),
+    (["slew", "--transcription", "hermite-simpson", "--grid", "lg"], "--grid"),
+    (["slew", "--integrator", "cvodes", "--json", "out.json"], "--integrator"),
+    (["slew", "--transcription", "multiple-shooting", "--attitude", "matrix"], "--attitude matrix"),
 ]
 
 # Known bugs of spectraltraj/cli/slew.py (reported; remove the mark when fixed): an output path

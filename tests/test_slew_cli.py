@@ -107,3 +107,104 @@ def test_refine_reaches_the_optimum_and_says_what_happened(tmp_path, segments, c
     assert f"{coarse_tf:.6f}" in line
     assert "pass 1 fixed knots" in r.stdout and "pass 1 free knots" in r.stdout
     assert "stopped   : pass 1: every switch of the best solution sits on a knot" in r.stdout
+
+
+# ---------------------------------------------------------------------- transcription catalogue and tolerance
+# (issue 11: the options of `spectraltraj motion`, one copy in spectraltraj/cli/_common.py)
+HISTORY_KEYS = {"pass", "segments", "degrees", "knots", "free_knots", "objective", "tf", "success", "status",
+                "iterations", "error_estimate", "reintegration_error", "accepted", "action", "note"}
+
+
+def test_tolerance_1e8_reaches_the_optimum(tmp_path):
+    # default problem and mesh (Bilimoria-Wie, Birkhoff CGL 12 x 4): hp refinement from the coarse solve
+    # (t_f 3.243261) to the switch-time-shooting optimum; measured -3.5e-10 and -1.4e-10 (two library
+    # versions), 5 solves, 6-12 s
+    r = _run("--tolerance", "1e-8", "--json", "t.json", "--no-plot", cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    rec = json.loads((tmp_path / "t.json").read_text())
+    assert rec["success"] is True and rec["tolerance"] == 1e-8
+    assert abs(rec["tf"] - TF_STAR) <= 1e-8, rec["tf"] - TF_STAR
+    assert rec["error_estimate"] <= 1e-8 and rec["reintegration_error"] <= 1e-8, rec
+    assert rec["final_attitude_error_deg"] < 1e-7           # verify(): measured 3.8e-9 deg
+    hist = rec["history"]
+    assert len(hist) >= 2 and all(HISTORY_KEYS <= set(h) for h in hist), hist
+    assert hist[0]["action"] == "initial mesh" and abs(hist[0]["tf"] - 3.243261) < 1e-6, hist[0]
+    assert hist[-1]["accepted"] and abs(hist[-1]["tf"] - rec["tf"]) < 1e-12
+    assert "refinement: tolerance 1e-08, " in r.stdout and "initial mesh" in r.stdout
+    assert f"t_f       : {rec['tf']:.10f}" in r.stdout
+    assert not (tmp_path / "slew.png").exists()
+
+
+def test_hermite_simpson_40_intervals(tmp_path):
+    # local method, K = 40 intervals: t_f - t_f* measured +3.564e-4 (the bang-bang switches fall inside
+    # intervals); the default Birkhoff 12 x 4 is +1.8e-4, trapezoidal K = 40 +2.9e-3
+    r = _run("--transcription", "hermite-simpson", "--segments", "40", "--json", "hs.json", cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    rec = json.loads((tmp_path / "hs.json").read_text())
+    assert rec["success"] is True
+    assert (rec["transcription"], rec["grid"], rec["nodes"], rec["intervals"], rec["segments"]) == \
+        ("hermite-simpson", None, None, 40, 40)
+    assert 3.4e-4 < rec["tf"] - TF_STAR < 3.7e-4, rec["tf"] - TF_STAR
+    assert rec["final_attitude_error_deg"] < 1e-4           # measured 3.5e-5 deg
+    assert "slew bilimoria-wie: hermite-simpson K=40 intervals attitude=quaternion" in r.stdout
+    assert (tmp_path / "slew.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_tolerance_not_reached_exit_1_json_keeps_error_and_history(tmp_path):
+    # one Hermite-Simpson pass on 20 intervals: error estimate 3.4e-3 > 1e-6
+    r = _run("--transcription", "hermite-simpson", "--segments", "20", "--tolerance", "1e-6", "--max-passes", "1",
+             "--json", "f.json", cwd=tmp_path)
+    assert r.returncode == 1, r.stdout + r.stderr
+    rec = json.loads((tmp_path / "f.json").read_text())
+    assert rec["success"] is False and rec["tf"] is None and rec["max_defect"] is None
+    assert rec["tolerance"] == 1e-6 and rec["error_estimate"] > 1e-6 and rec["reintegration_error"] > 1e-6
+    assert rec["ipopt_status"] == "Solve_Succeeded" and "not reached" in rec["status"]
+    assert len(rec["history"]) == 1 and rec["history"][0]["success"] is True
+    assert abs(rec["last_iterate_tf"] - rec["history"][0]["tf"]) < 1e-12
+    assert 3.2431 < rec["last_iterate_tf"] < 3.2436               # measured 3.2434658
+    assert "FAILED    : tolerance 1e-06 not reached" in r.stdout and "best pass : t_f 3.24346" in r.stdout
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.json"]  # no plot of a non-solution
+
+
+# in-process: every case is rejected before the problem is transcribed (the subprocess cases are in
+# tests/test_cli_errors.py)
+BAD_CATALOGUE = [
+    (["--transcription", "hermite"], "--transcription"),
+    (["--grid", "radau"], "--grid 'radau'"),
+    (["--transcription", "trapezoidal", "--grid", "lgl"], "--grid does not apply to trapezoidal"),
+    (["--transcription", "hermite-simpson", "--nodes", "4"], "--nodes does not apply"),
+    (["--transcription", "trapezoidal", "--segments", "0"], "--segments (intervals) must be >= 1"),
+    (["--transcription", "multiple-shooting", "--segments", "1001"], "--segments (intervals) must be <= 1000"),
+    (["--transcription", "multiple-shooting", "--integrator", "euler"], "--integrator 'euler'"),
+    (["--transcription", "lagrange", "--integrator", "rk4"], "--integrator applies to multiple-shooting only"),
+    (["--transcription", "multiple-shooting", "--attitude", "velocity"], "--attitude velocity with"),
+    (["--transcription", "hermite-simpson", "--free-knots"], "--free-knots applies to the pseudo-spectral"),
+    (["--transcription", "multiple-shooting", "--refine"], "--refine applies to the pseudo-spectral"),
+    (["--refine", "--tolerance", "1e-6"], "--refine and --tolerance"),
+    (["--max-passes", "3"], "--max-passes needs --tolerance"),
+    (["--tolerance", "1e-6", "--max-passes", "two"], "--max-passes expects an integer"),
+    (["--tolerance", "nan"], "--tolerance must be finite"),
+    (["--tolerance", "1"], "--tolerance is a relative error"),
+    (["--tolerance", "x"], "--tolerance expects a number"),
+]
+
+
+@pytest.mark.parametrize("argv, needle", BAD_CATALOGUE, ids=[" ".join(a)[:60] for a, _ in BAD_CATALOGUE])
+def test_catalogue_bad_input_in_process(tmp_path, monkeypatch, capsys, argv, needle):
+    from spectraltraj.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    rc = main(["slew", *argv, "--json", "out.json"])
+    out, err = capsys.readouterr()
+    assert rc == 2 and out == "", (rc, out, err)
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("spectraltraj: error: ") and needle in lines[0], err
+    assert not list(tmp_path.iterdir())
+
+
+def test_help_lists_the_catalogue():
+    r = subprocess.run([SCRIPT, "slew", "--help"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and r.stderr == ""
+    for option in ("--transcription", "hermite-simpson", "multiple-shooting", "--grid", "lgr-flipped",
+                   "--integrator", "cvodes", "--tolerance", "--max-passes", "--refine"):
+        assert option in r.stdout, option

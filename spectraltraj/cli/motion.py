@@ -41,6 +41,10 @@ import sys
 import numpy as np
 
 from spectraltraj.cli import UsageError, check_output, jsonable, parse_int as _int, write_json
+from spectraltraj.cli._common import (LOCAL, MIN_TOLERANCE, PSEUDO_SPECTRAL, build_transcription,
+                                     first_line as _first_line, fmt_e as _e, local_fields as _local_fields,
+                                     mesh_text as _mesh_text, print_history as _print_history, refinement_fields,
+                                     refinement_options)
 
 #: sizes beyond these are user mistakes on a workstation, not problems (as for ``slew``)
 MAX_NODES = 2048
@@ -49,14 +53,7 @@ MAX_ITER = 2 ** 31 - 1
 
 DEFAULTS = dict(motion="quaternion+position", transcription="lagrange", grid="lgl", nodes=16, segments=2,
                 intervals=50, integrator="rk4", max_passes=10)
-#: the pseudo-spectral transcriptions (``--grid``, ``--nodes``); the others are local methods whose
-#: ``--segments`` is the number of intervals
-PSEUDO_SPECTRAL = ("lagrange", "birkhoff")
-LOCAL = ("trapezoidal", "hermite-simpson", "multiple-shooting")
-#: smallest ``--tolerance`` (``spectraltraj.ocp.solve`` refuses tighter ones: below double-precision
-#: re-integration accuracy)
-MIN_TOLERANCE = 1e-13
-MAX_PASSES = 1000
+#: PSEUDO_SPECTRAL, LOCAL, MIN_TOLERANCE, MAX_PASSES: spectraltraj.cli._common (shared with slew)
 
 #: points of the uniform grid (plus the nodes) on which the path margins are re-checked
 MARGIN_POINTS = 2001
@@ -159,83 +156,19 @@ def _build_transcription(args, case=None):
     ``case`` (the built problem) lets the representation be checked against the method (multiple
     shooting integrates only state-kind representations) before anything is solved.
     """
-    from spectraltraj.ocp.mesh import GRIDS
-    from spectraltraj.ocp.transcription import MIN_NODES, MOTIONS, TRANSCRIPTIONS
+    from spectraltraj.ocp.transcription import MIN_NODES, MOTIONS
 
-    name = args.transcription
     if not isinstance(args.motion, str) or args.motion.lower().split(":")[0] not in MOTIONS:
         raise UsageError(f"unknown --motion {args.motion!r}; valid: {', '.join(MOTIONS)}")
-    local = name in LOCAL
-    if local:
-        for option, value in (("--grid", args.grid), ("--nodes", args.nodes)):
-            if value is not None:
-                raise UsageError(f"{option} does not apply to {name} (a local method of fixed degree): "
-                                 f"drop it and set the intervals with --segments")
-    if args.integrator is not None and name != "multiple-shooting":
-        raise UsageError(f"--integrator applies to multiple-shooting only, not to {name}")
-    if local:
-        intervals = _int(DEFAULTS["intervals"] if args.segments is None else args.segments,
-                         "--segments (intervals)", 1, MAX_SEGMENTS)
-        kwargs = dict(intervals=intervals, motion=args.motion)
-        if name == "multiple-shooting":
-            integrator = DEFAULTS["integrator"] if args.integrator is None else args.integrator
-            if integrator not in ("rk4", "cvodes"):
-                raise UsageError(f"unknown --integrator {integrator!r}; valid: rk4, cvodes")
-            kwargs["integrator"] = integrator
-    else:
-        grid = DEFAULTS["grid"] if args.grid is None else args.grid
-        if grid not in GRIDS:
-            raise UsageError(f"unknown --grid {grid!r} for {name}; valid: {', '.join(GRIDS)}")
-        nodes = _int(DEFAULTS["nodes"] if args.nodes is None else args.nodes, "--nodes", MIN_NODES, MAX_NODES)
-        segments = _int(DEFAULTS["segments"] if args.segments is None else args.segments, "--segments", 1,
-                        MAX_SEGMENTS)
-        kwargs = dict(grid=grid, nodes=nodes, segments=segments, motion=args.motion)
-    try:
-        transcription = TRANSCRIPTIONS[name](**kwargs)
-    except ValueError as exc:  # e.g. a bad vector family "vector:foo:2"
-        raise UsageError(f"--motion {args.motion}: {_first_line(exc)}") from None
-    if not local:
-        try:  # the grid's operators (a grid family the basis library cannot build is a usage error)
-            transcription.segment_grids()
-        except ValueError as exc:
-            raise UsageError(f"--grid {transcription.grid} for {name}: {_first_line(exc)}") from None
-    for body in (case.problem.bodies if case is not None else ()):
-        try:
-            transcription.representation(body)
-        except ValueError as exc:
-            raise UsageError(f"--motion {args.motion} with --transcription {name}: {_first_line(exc)}") from None
-    return transcription
+    return build_transcription(args, defaults=DEFAULTS, rep_option="--motion", rep_keyword="motion",
+                               rep_value=args.motion, bodies=case.problem.bodies if case is not None else (),
+                               min_nodes=MIN_NODES, max_nodes=MAX_NODES, max_segments=MAX_SEGMENTS,
+                               construct_prefix=f"--motion {args.motion}: ")
 
 
 def _refinement(args) -> dict:
     """``tolerance`` / ``max_passes`` keyword arguments of ``solve`` (empty without --tolerance)."""
-    if args.tolerance is None:
-        if args.max_passes is not None:
-            raise UsageError("--max-passes needs --tolerance (it bounds the refinement passes)")
-        return {}
-    tol = parse_tolerance(args.tolerance)
-    passes = _int(DEFAULTS["max_passes"] if args.max_passes is None else args.max_passes, "--max-passes", 1,
-                  MAX_PASSES)
-    return dict(tolerance=tol, max_passes=passes)
-
-
-def parse_tolerance(text, option="--tolerance") -> float:
-    """A refinement tolerance: a finite number in ``[MIN_TOLERANCE, 1)``."""
-    try:
-        tol = float(str(text))
-    except ValueError:
-        raise UsageError(f"{option} expects a number, got {text!r}") from None
-    if not math.isfinite(tol) or tol <= 0:
-        raise UsageError(f"{option} must be finite and > 0, got {text}")
-    if tol < MIN_TOLERANCE:
-        raise UsageError(f"{option} must be >= {MIN_TOLERANCE:g} (double-precision limit), got {text}")
-    if tol >= 1:
-        raise UsageError(f"{option} is a relative error and must be < 1, got {text}")
-    return tol
-
-
-def _first_line(exc: Exception) -> str:
-    return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return refinement_options(args, DEFAULTS["max_passes"])
 
 
 # ----------------------------------------------------------------------------- run
@@ -272,14 +205,6 @@ def run(args) -> int:
         plot_motion(case, sol, dense, args.plot)
         print(f"  plot      : {args.plot}")
     return 0 if record["success"] else 1
-
-
-def _local_fields(rec) -> None:
-    """A local method's record: no grid, no degree (both fixed by the method), ``intervals`` = K."""
-    if rec.get("transcription") in LOCAL:
-        rec.update(grid=None, nodes=None)
-        rec.pop("pure", None)
-        rec["intervals"] = rec.get("segments")
 
 
 def _base_record(case, transcription, tolerance=None) -> dict:
@@ -382,16 +307,7 @@ def result_record(case, sol, transcription, tolerance=None):
     _local_fields(rec)  # the solution's (possibly refined) mesh, described like the input's
     rec.update(tf=sol.tf, objective=sol.objective, success=bool(sol.success), status=sol.status,
                ipopt_status=sol.status, margin_points=MARGIN_POINTS, warning=None)
-    if tolerance is not None:
-        rec.update(tolerance=tolerance, error_estimate=getattr(sol, "error_estimate", None),
-                   reintegration_error=getattr(sol, "reintegration_error", None),
-                   history=list(getattr(sol, "history", None) or []))
-        if not sol.success:  # the refinement's own account of what happened, else ours
-            message = getattr(sol, "message", None)
-            if message:
-                rec["status"] = str(message)
-            elif _converged_pass(rec["history"]):
-                rec["status"] = _not_reached(rec)
+    refinement_fields(rec, sol, tolerance)  # reached errors, history; a failure's own account
     dense = None
     if sol.success:
         try:
@@ -420,17 +336,6 @@ def result_record(case, sol, transcription, tolerance=None):
     return jsonable(rec), dense
 
 
-def _converged_pass(history) -> bool:
-    """Some pass of the refinement converged (its failure is then the tolerance, not IPOPT)."""
-    return any(h.get("success") for h in history)
-
-
-def _not_reached(rec) -> str:
-    passes = len(rec["history"])
-    return (f"tolerance {rec['tolerance']:g} not reached in {passes} pass{'es' if passes != 1 else ''} "
-            f"(error estimate {_e(rec['error_estimate'])}, re-integration error {_e(rec['reintegration_error'])})")
-
-
 def _verify_warning(case, ver):
     pos, att = ver.get("final_position_error"), ver.get("final_attitude_error_deg")
     bad = []
@@ -441,46 +346,6 @@ def _verify_warning(case, ver):
     if att is not None and att > WARN_ATTITUDE_DEG:
         bad.append(f"final attitude error {att:.3g} deg")
     return None if not bad else "re-integration disagrees with the solution: " + ", ".join(bad)
-
-
-def _mesh_text(rec) -> str:
-    if rec.get("transcription") in LOCAL:
-        extra = f", {rec['integrator']}" if rec.get("integrator") else ""
-        return f"{rec.get('transcription')} K={rec.get('intervals')} intervals{extra}"
-    return f"{rec.get('transcription')} {rec.get('grid')} N={_degrees(rec.get('nodes'))} S={rec.get('segments')}"
-
-
-def _degrees(nodes) -> str:
-    if isinstance(nodes, (list, tuple)):
-        return ",".join(str(n) for n in nodes) if len(nodes) <= 8 else \
-            f"{min(nodes)}..{max(nodes)} ({len(nodes)} segments)"
-    return str(nodes)
-
-
-def _print_history(rec) -> None:
-    """The refinement passes, one line each (with ``--tolerance``)."""
-    if rec.get("tolerance") is None:
-        return
-    hist = rec.get("history") or []
-    print(f"  refinement: tolerance {rec['tolerance']:g}, {len(hist)} pass{'es' if len(hist) != 1 else ''}, "
-          f"reached error estimate {_e(rec.get('error_estimate'))}, re-integration error "
-          f"{_e(rec.get('reintegration_error'))}")
-    if not hist:
-        return
-    print("    pass  segs  degrees        objective         error est  re-int err  iter  solve [s]  action")
-    for h in hist:
-        obj = h.get("objective")
-        obj = f"{obj:.12g}" if isinstance(obj, (int, float)) and math.isfinite(obj) else "n/a"
-        deg = h.get("degrees")
-        deg = _degrees(list(deg)) if isinstance(deg, (list, tuple)) else str(deg)
-        ok = "" if h.get("success", True) else " (unconverged)"
-        acc = "" if h.get("accepted", True) else " [rejected]"
-        action = " ".join(str(v) for v in (h.get("action"), h.get("note")) if v)
-        st = h.get("solve_time")
-        st = f"{st:9.2f}" if isinstance(st, (int, float)) else f"{'n/a':>9s}"
-        print(f"    {h.get('pass', h.get('pass_', '?'))!s:>4}  {h.get('segments', '?')!s:>4}  {deg[:13]:13s}  {obj:>17s}  "
-              f"{_e(h.get('error_estimate')):>9s}  {_e(h.get('reintegration_error')):>10s}  "
-              f"{h.get('iterations', '?')!s:>4}  {st}  {action}{ok}{acc}")
 
 
 def _print_summary(rec) -> None:
@@ -518,10 +383,6 @@ def _print_summary(rec) -> None:
         print(f"  margins   : {', '.join(margins)} (checked at {rec['margin_points']} points and the nodes)")
     if rec.get("warning"):
         print(f"  WARNING   : {rec['warning']}")
-
-
-def _e(v) -> str:
-    return "n/a" if v is None else f"{v:.2e}"
 
 
 # ----------------------------------------------------------------------------- plot

@@ -4,8 +4,33 @@ Without options it solves the Bilimoria-Wie benchmark (J = I, |u_i| <= 1,
 180 deg about the body z axis) with the recommended defaults, prints a summary
 and writes ``slew.png`` (attitude, rates, torques, switching functions).
 
-Exit codes: 0 converged, 1 IPOPT failed (JSON still written with
-``success: false``), 2 bad input (one line on stderr).
+Examples::
+
+    spectraltraj slew
+    spectraltraj slew --tolerance 1e-8
+    spectraltraj slew --transcription hermite-simpson --segments 40
+    spectraltraj slew --transcription lagrange --grid lgr --nodes 10 --segments 6
+
+Transcriptions, as for ``spectraltraj motion`` (one copy of the options in
+:mod:`spectraltraj.cli._common`): the pseudo-spectral ``birkhoff`` (default) and
+``lagrange`` on ``--grid`` cgl (default), lgl, lgr, lgr-flipped or lg with ``--nodes``
+N per segment and ``--segments`` S; the local methods ``trapezoidal``,
+``hermite-simpson`` and ``multiple-shooting`` (``--integrator`` rk4 or cvodes) on
+``--segments`` K intervals (default 50).  Their grid and degree are fixed, so
+``--grid``, ``--nodes``, ``--free-knots`` and ``--refine`` are usage errors with them,
+as is an ``--attitude`` that multiple shooting cannot integrate (quaternion only).
+Their JSON records have ``grid`` and ``nodes`` null and ``intervals`` = K.
+
+``--tolerance TOL`` solves with hp mesh refinement (:func:`spectraltraj.ocp.solve`,
+at most ``--max-passes`` passes, default 10; it places knots on the torque switches
+itself, so it does not combine with ``--refine``); the pass history is printed and
+written to the JSON (``history``, ``error_estimate``, ``reintegration_error``).  A
+refinement that does not confirm the tolerance is a failure (exit 1) whose JSON
+keeps the reached error, the history and the best pass's t_f (``last_iterate_tf``).
+
+Exit codes: 0 converged (with ``--tolerance``: and the tolerance confirmed), 1 IPOPT
+failed or the tolerance was not reached (JSON still written with ``success: false``),
+2 bad input (one line on stderr).
 """
 from __future__ import annotations
 
@@ -15,6 +40,9 @@ import sys
 import numpy as np
 
 from spectraltraj.cli import UsageError, check_output, jsonable, parse_floats, parse_int as _int, write_json
+from spectraltraj.cli._common import (LOCAL, MIN_TOLERANCE, PSEUDO_SPECTRAL, build_transcription, first_line,
+                                      local_fields, mesh_text, print_history, refinement_fields,
+                                      refinement_options)
 
 #: sizes beyond these are user mistakes on a workstation, not problems (a single dense Birkhoff
 #: segment of 2048 nodes already needs minutes per IPOPT iteration; see docs/design.md)
@@ -25,8 +53,10 @@ MAX_ITER = 2 ** 31 - 1
 #: recommended defaults, chosen by measurement (scripts/bench_slew.py, docs/benchmarks.md): four
 #: segments of degree 12 (Birkhoff, quaternion) reach t_f within 1e-4 relative of the Hermite-Simpson
 #: K = 400 answer on every catalogue slew, more accurately and faster than one segment of degree 40
-#: (bang-bang torques: shorter segments localise the Gibbs ringing).
-DEFAULTS = dict(transcription="birkhoff", grid="cgl", nodes=12, segments=4, attitude="quaternion")
+#: (bang-bang torques: shorter segments localise the Gibbs ringing).  Local methods: 50 intervals
+#: (as ``spectraltraj motion``), multiple shooting with RK4; at most 10 refinement passes.
+DEFAULTS = dict(transcription="birkhoff", grid="cgl", nodes=12, segments=4, attitude="quaternion",
+                intervals=50, integrator="rk4", max_passes=10)
 
 _PROBLEM_OPTIONS = ("inertia", "axis", "angle", "target_quaternion", "initial_quaternion",
                     "initial_rate", "umax", "rate_max")
@@ -53,16 +83,34 @@ def register(subparsers) -> None:
     g.add_argument("--rate-max", metavar="W|W1,W2,W3", help="angular-rate bound(s) |w_i| <= W")
     g.add_argument("--tf-max", metavar="T", help="upper bound of the final time (default 2x eigenaxis time)")
     t = p.add_argument_group("transcription")
-    t.add_argument("--transcription", choices=("birkhoff", "lagrange"), default=DEFAULTS["transcription"])
-    t.add_argument("--grid", choices=("cgl", "lgl"), default=DEFAULTS["grid"])
-    t.add_argument("--nodes", metavar="N", default=str(DEFAULTS["nodes"]), help="nodes per segment")
-    t.add_argument("--segments", metavar="S", default=str(DEFAULTS["segments"]))
-    t.add_argument("--free-knots", action="store_true", help="interior segment boundaries as decision variables")
-    t.add_argument("--attitude", choices=("quaternion", "matrix", "velocity"), default=DEFAULTS["attitude"])
+    t.add_argument("--transcription", choices=PSEUDO_SPECTRAL[::-1] + LOCAL, default=DEFAULTS["transcription"],
+                   help="pseudo-spectral birkhoff (default) or lagrange; local methods trapezoidal, "
+                        "hermite-simpson (separated), multiple-shooting")
+    t.add_argument("--grid", metavar="G",
+                   help="pseudo-spectral grid: cgl (default), lgl, lgr (Radau, GPOPS-II), lgr-flipped, lg (Gauss); "
+                        "not with the local methods")
+    t.add_argument("--nodes", metavar="N",
+                   help=f"polynomial degree per segment (pseudo-spectral; default {DEFAULTS['nodes']})")
+    t.add_argument("--segments", metavar="S",
+                   help=f"segments (pseudo-spectral, default {DEFAULTS['segments']}) or intervals K "
+                        f"(local methods, default {DEFAULTS['intervals']})")
+    t.add_argument("--integrator", metavar="I",
+                   help="multiple-shooting integrator: rk4 (default, 4 steps per interval) or cvodes")
+    t.add_argument("--free-knots", action="store_true",
+                   help="interior segment boundaries as decision variables (pseudo-spectral)")
+    t.add_argument("--attitude", choices=("quaternion", "matrix", "velocity"), default=DEFAULTS["attitude"],
+                   help="attitude representation (default quaternion; multiple shooting: quaternion only)")
     t.add_argument("--refine", action="store_true",
                    help="after the solve, put segment knots at the detected torque switches and re-solve "
-                        "(fixed, then free knots; spectrally accurate for bang-bang slews)")
+                        "(fixed, then free knots; spectrally accurate for bang-bang slews; pseudo-spectral)")
     t.add_argument("--refine-nodes", metavar="N", default="12", help="degree per segment of the refined solve")
+    r = p.add_argument_group("mesh refinement")
+    r.add_argument("--tolerance", metavar="TOL",
+                   help=f"solve to this accuracy by hp mesh refinement (relative error estimate, "
+                        f">= {MIN_TOLERANCE:g}; knots on the torque switches, not with --refine); the pass "
+                        f"history is printed and in the JSON")
+    r.add_argument("--max-passes", metavar="K",
+                   help=f"refinement passes at most (with --tolerance; default {DEFAULTS['max_passes']})")
     s = p.add_argument_group("solver and output")
     s.add_argument("--perturbation", metavar="RAD",
                    help="size of the random perturbation of the eigenaxis guess (default: problem's)")
@@ -115,17 +163,27 @@ def _build_problem(args):
     return slew.rest_to_rest(**kw)
 
 
-def _build_transcription(args):
-    from spectraltraj.ocp import BirkhoffPS, LagrangePS
-
-    cls = BirkhoffPS if args.transcription == "birkhoff" else LagrangePS
-    return cls(grid=args.grid, nodes=_int(args.nodes, "--nodes", 1, MAX_NODES),
-               segments=_int(args.segments, "--segments", 1, MAX_SEGMENTS), free_knots=args.free_knots,
-               attitude=args.attitude)
+def _build_transcription(args, problem=None):
+    """The transcription of the command line (:func:`spectraltraj.cli._common.build_transcription`);
+    ``problem`` lets the attitude be checked against the method before anything is solved."""
+    name = args.transcription
+    if name in LOCAL:
+        for option, given in (("--free-knots", args.free_knots), ("--refine", args.refine)):
+            if given:
+                raise UsageError(f"{option} applies to the pseudo-spectral transcriptions "
+                                 f"({', '.join(PSEUDO_SPECTRAL)}), not to {name}")
+    if args.refine and args.tolerance is not None:
+        raise UsageError("--refine and --tolerance: give one (the mesh refinement of --tolerance places "
+                         "knots on the torque switches itself)")
+    # --nodes 1 reaches the constructor, which says why it is too small
+    return build_transcription(args, defaults=DEFAULTS, rep_option="--attitude", rep_keyword="attitude",
+                               rep_value=args.attitude, bodies=problem.bodies if problem is not None else (),
+                               min_nodes=1, max_nodes=MAX_NODES, max_segments=MAX_SEGMENTS,
+                               extra=dict(free_knots=args.free_knots))
 
 
 def _usage(exc: Exception) -> UsageError:
-    return UsageError(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+    return UsageError(first_line(exc))
 
 
 # ----------------------------------------------------------------------------- run
@@ -137,7 +195,8 @@ def run(args) -> int:
     try:
         with np.errstate(all="ignore"):  # absurd magnitudes end in one ValueError below, not warnings
             problem = _build_problem(args)
-        transcription = _build_transcription(args)
+        transcription = _build_transcription(args, problem)
+        refinement = refinement_options(args, DEFAULTS["max_passes"])
         perturbation = None
         if args.perturbation is not None:
             perturbation = float(_floats(args.perturbation, "--perturbation", (1,))[0])
@@ -151,18 +210,25 @@ def run(args) -> int:
     from problems.slew import eigenaxis_guess
     from spectraltraj.ocp import solve
 
+    tolerance = refinement.get("tolerance")
     guess = eigenaxis_guess(problem, perturbation=perturbation, seed=seed)
     try:
-        sol = solve(problem, transcription, guess=guess, ipopt_options=opts, verbose=args.verbose)
+        sol = solve(problem, transcription, guess=guess, ipopt_options=opts, verbose=args.verbose, **refinement)
     except ValueError as exc:  # inconsistent data detected while transcribing (e.g. N too small)
         raise _usage(exc) from None
+    except RuntimeError as exc:  # CasADi/IPOPT internal error: a failed solve, not a traceback
+        record = failure_record(problem, transcription, f"solver error: {first_line(exc)}", tolerance)
+        _print_summary(record)
+        if args.json:
+            write_json(args.json, record)
+        return 1
 
     notes, refined = [], False
     if args.refine and sol.success:
         from spectraltraj.ocp import refine_switches
         try:
             fine = refine_switches(problem, sol, transcription=args.transcription, nodes=refine_nodes,
-                                   grid=args.grid, attitude=args.attitude, ipopt_options=opts)
+                                   grid=transcription.grid, attitude=args.attitude, ipopt_options=opts)
         except ValueError as exc:  # e.g. switches too close to place knots
             fine = None
             notes = [f"refined   : not possible ({str(exc).splitlines()[0]}); unrefined solution"]
@@ -170,7 +236,7 @@ def run(args) -> int:
             notes = refine_notes(sol, fine)
             refined = any(e["best"] and e["pass"] > 0 for e in fine.refine_log)
             sol = fine
-    record = result_record(problem, sol)
+    record = result_record(problem, sol, tolerance)
     record["refined"] = refined
     _print_summary(record)
     for line in notes:
@@ -223,20 +289,31 @@ def refine_notes(coarse, fine) -> list[str]:
     return lines
 
 
-def result_record(problem, sol) -> dict:
+def result_record(problem, sol, tolerance=None) -> dict:
     """The JSON record of one slew solve; an unconverged solve has ``tf = None``.
+
+    With ``tolerance`` (hp mesh refinement) the record also holds ``tolerance``,
+    ``error_estimate``, ``reintegration_error`` (the reached errors) and ``history`` (one dict
+    per solve), whatever the outcome; a refinement that did not confirm the tolerance has
+    ``success: false``, the refinement's message as ``status`` and the best pass's t_f as
+    ``last_iterate_tf``.  ``ipopt_status`` is IPOPT's status of the (best) solve.
 
     Parameters
     ----------
     problem : Problem
     sol : spectraltraj.ocp.Solution
+    tolerance : float, optional
 
     Returns
     -------
     dict
-        ``Solution.to_dict()`` keys plus ``reference_tf``, ``tf_error``, ``eigenaxis_tf``.
+        ``Solution.to_dict()`` keys plus ``reference_tf``, ``tf_error``, ``eigenaxis_tf``; for a
+        local method ``grid`` and ``nodes`` are None and ``intervals`` = K.
     """
     rec = dict(sol.to_dict(verify=bool(sol.success)))
+    local_fields(rec)
+    rec["ipopt_status"] = sol.status
+    refinement_fields(rec, sol, tolerance)
     rec["problem"] = problem.name
     rec["success"] = bool(sol.success)
     rec["eigenaxis_tf"] = problem.meta.get("eigenaxis_tf")
@@ -257,15 +334,34 @@ def result_record(problem, sol) -> dict:
     return jsonable(rec)
 
 
+def failure_record(problem, transcription, status, tolerance=None) -> dict:
+    """The record of a solve that raised before returning a Solution."""
+    rec = dict(problem=problem.name, **transcription.describe())
+    local_fields(rec)
+    if tolerance is not None:
+        rec.update(tolerance=tolerance, error_estimate=None, reintegration_error=None, history=[])
+    rec.update(tf=None, last_iterate_tf=None, objective=None, success=False, status=status, ipopt_status=None,
+               iterations=None, solve_time_s=None, build_time_s=None, max_defect=None,
+               final_attitude_error_deg=None, eigenaxis_tf=problem.meta.get("eigenaxis_tf"),
+               reference_tf=problem.meta.get("reference_tf"), tf_error=None, refined=False)
+    return jsonable(rec)
+
+
 def _print_summary(rec) -> None:
-    head = (f"slew {rec['problem']}: {rec.get('transcription')} {rec.get('grid')} "
-            f"N={rec.get('nodes')} S={rec.get('segments')} attitude={rec.get('attitude')}")
-    print(head)
+    print(f"slew {rec['problem']}: {mesh_text(rec)} attitude={rec.get('attitude')}")
+    print_history(rec)
     if not rec["success"]:
-        print(f"  FAILED    : IPOPT status {rec.get('status')!r} after {rec.get('iterations')} iterations "
-              f"({rec.get('solve_time_s', float('nan')):.2f} s); no solution reported")
+        ipopt = rec.get("ipopt_status")
+        if ipopt is not None and ipopt == rec.get("status"):   # IPOPT's failure
+            print(f"  FAILED    : IPOPT status {rec.get('status')!r} after {rec.get('iterations')} iterations "
+                  f"({rec.get('solve_time_s') or float('nan'):.2f} s); no solution reported")
+        else:  # the refinement's account (tolerance not reached), or a solver error
+            print(f"  FAILED    : {rec['status']}; no solution reported")
+            if rec.get("last_iterate_tf") is not None:
+                print(f"  best pass : t_f {rec['last_iterate_tf']:.10f}, IPOPT {ipopt}")
         return
-    line = f"  t_f       : {rec['tf']:.6f}"
+    digits = 6 if rec.get("tolerance") is None else 10  # a refined t_f is accurate to its tolerance
+    line = f"  t_f       : {rec['tf']:.{digits}f}"
     if rec.get("reference_tf") is not None:
         line += f"  (reference {rec['reference_tf']:.4f}, error {rec['tf_error']:+.2e})"
     elif rec.get("eigenaxis_tf") is not None:
