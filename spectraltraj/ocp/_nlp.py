@@ -41,6 +41,10 @@ from spectraltraj.kinematics import exp_so3, log_so3, matrix_to_quat, quat_sign_
 from spectraltraj.interpolation.representation import Representation
 
 
+#: meshes with at least this many segments get per-segment copies of t_f and p (see Transcribed)
+COPY_SEGMENTS = 64
+
+
 class _Blocks:
     """Registry of decision-variable blocks (matrices) with bounds and guesses."""
 
@@ -227,10 +231,12 @@ class Transcribed:
         # shared value by linear equations, keeps the Hessian block diagonal (a variable coupling all
         # segments makes the MX Hessian's colouring, and so its construction, quadratic in S:
         # measured Birkhoff 400 x 25 nodes, nlpsol 86 s before)
+        # (only on long meshes: below COPY_SEGMENTS segments the Hessian is cheap either way and the
+        # copies change IPOPT's path)
         Tseg, Pseg = T, P
-        if S > 1 and problem.free_final_time:
+        if S >= COPY_SEGMENTS and problem.free_final_time:
             Tseg = b.add("tf_seg", 1, S, *problem.tf_bounds)
-        if S > 1 and npar:
+        if S >= COPY_SEGMENTS and npar:
             Pseg = b.add("p_seg", npar, S)
             b.lb["p_seg"][:], b.ub["p_seg"][:] = problem.p_lower[:, None], problem.p_upper[:, None]
         self.X, self.U, self.V, self.A, self.T, self.P, self.taus = X, U, V, A, T, P, taus
