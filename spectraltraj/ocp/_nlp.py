@@ -605,26 +605,45 @@ class Transcribed:
             if fun is not None:
                 d.update({k: v for k, v in dict(fun(tt)).items() if v is not None})
             return d
+
+        def batch(times, side="right"):
+            """x (m, nx), u (m, nu), per body (R (m, 3, 3), r (m, 3) or None) at ``times``."""
+            times = np.asarray(times, float)
+            if isinstance(guess, Solution):            # dense output, one call per batch
+                d = guess(times, side=side)
+                bodies = [_body_guess_batch(d, L.body, nb, times.size) for L in self.layout]
+                return np.asarray(d["x"], float), np.asarray(d["u"], float), bodies
+            if fun is None:
+                return default.batch(times)
+            ds = [evaluate(tt) for tt in times]
+            x = np.array([np.asarray(d["x"], float).reshape(-1)[:self.nx] for d in ds]).reshape(times.size, self.nx)
+            u = np.array([np.asarray(d["u"], float).reshape(-1)[:self.nu] for d in ds]).reshape(times.size, self.nu)
+            bodies = []
+            for L in self.layout:
+                pairs = [_body_guess(d, L.body, nb) for d in ds]
+                Rb = np.array([p_[0] for p_ in pairs]).reshape(times.size, 3, 3)
+                rb = None if pairs[0][1] is None else np.array([p_[1] for p_ in pairs])
+                bodies.append((Rb, rb))
+            return x, u, bodies
+        cols = np.concatenate([int(self.xo[s]) + np.arange(self.m[s] - (0 if s == self.S - 1 else 1))
+                               for s in range(self.S)])
+        tstate = np.concatenate([ts[s][:self.m[s] - (0 if s == self.S - 1 else 1)] for s in range(self.S)])
+        xg, _, bodies = batch(tstate)
+        if self.nx:
+            X[:self.nx, cols] = xg[:, :self.nx].T
+        for i, (Rb, rb) in enumerate(bodies):
+            Rn[i, cols] = Rb
+            if rb is not None:
+                rn[i, cols] = rb
         for s in range(self.S):
-            last = s == self.S - 1
-            for j, tj in enumerate(ts[s]):
-                if j == self.m[s] - 1 and not last:
-                    continue            # shared with the next segment
-                d = evaluate(tj)
-                col = int(self.xo[s]) + j
-                X[:self.nx, col] = np.asarray(d["x"], float).reshape(-1)[:self.nx] if self.nx else []
-                for i, L in enumerate(self.layout):
-                    Ri, ri = _body_guess(d, L.body, nb)
-                    Rn[i, col] = Ri
-                    if ri is not None:
-                        rn[i, col] = ri
             # controls just inside the segment (a Solution's control may jump at its knots)
-            for j, tj in enumerate(tc[s]):
-                if self.shooting:
-                    tj = ts[s][0] + 1e-9 * (ts[s][-1] - ts[s][0])
-                d = evaluate(tj) if fun is None or not isinstance(guess, Solution) \
-                    else dict(guess(tj, side=("right" if j == 0 else "left")))
-                U[:self.nu, int(self.uo[s]) + j] = np.asarray(d["u"], float).reshape(-1)[:self.nu] if self.nu else []
+            tcs = np.asarray(tc[s], float)
+            if self.shooting:
+                tcs = np.array([ts[s][0] + 1e-9 * (ts[s][-1] - ts[s][0])])
+            if self.nu:
+                first = batch(tcs[:1], side="right")[1]
+                rest = batch(tcs[1:], side="left")[1] if tcs.size > 1 else np.zeros((0, self.nu))
+                U[:self.nu, int(self.uo[s]):int(self.uo[s + 1])] = np.concatenate([first, rest])[:, :self.nu].T
         if self.nu:
             U[:self.nu] = np.clip(U[:self.nu], pr.u_lower[:, None], pr.u_upper[:, None])
         if self.nx:
@@ -691,6 +710,19 @@ class Transcribed:
                 rf = bd.r_final if bd.r_final is not None else r0
             geo.append((R0, np.asarray(log_so3(R0.T @ Rf), float).reshape(3), r0, rf))
 
+        def batch(times):
+            sv = (times - t0) / (tf - t0) if tf > t0 else np.zeros_like(times)
+            x = np.where(np.isnan(xi), np.where(np.isnan(xf), xg, xf),
+                         np.where(np.isnan(xf), xi, (1 - sv[:, None]) * np.nan_to_num(xi)
+                                  + sv[:, None] * np.nan_to_num(xf))) if pr.nx else np.zeros((times.size, 0))
+            u = np.tile(np.asarray(ug, float).reshape(1, -1), (times.size, 1))
+            bodies = []
+            for R0, phi, r0, rf in geo:
+                R = R0 @ np.asarray(exp_so3(sv[:, None] * phi[None, :]), float).reshape(-1, 3, 3)
+                r = None if r0 is None else (1 - sv[:, None]) * r0 + sv[:, None] * rf
+                bodies.append((R, r))
+            return x.reshape(times.size, pr.nx), u, bodies
+
         def fun(t):
             s = (t - t0) / (tf - t0) if tf > t0 else 0.0
             x = np.where(np.isnan(xi), np.where(np.isnan(xf), xg, xf),
@@ -702,6 +734,7 @@ class Transcribed:
             if len(self.layout) == 1:
                 out["R"] = out[self.layout[0].body.name][0]
             return out
+        fun.batch = batch
         return fun
 
     # ------------------------------------------------------------------ solution maps
@@ -728,6 +761,16 @@ def _body_guess(d, body, nbodies):
     if body.is_pose and r is None:
         r = d.get("r") if nbodies == 1 else None
     return R, (None if r is None else np.asarray(r, float).reshape(3))
+
+
+def _body_guess_batch(d, body, nbodies, m):
+    """Batched :func:`_body_guess` on a dense-output dict (arrays over m times)."""
+    v = d.get(body.name)
+    if v is None and nbodies == 1 and d.get("R") is not None:
+        v = (d["R"], d.get("r"))
+    R, r = v if isinstance(v, (tuple, list)) else (v, None)
+    R = np.asarray(R, float).reshape(m, 3, 3)
+    return R, (None if (r is None or not body.is_pose) else np.asarray(r, float).reshape(m, 3))
 
 
 def _flat_bound(v, m):
