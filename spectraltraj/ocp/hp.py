@@ -250,8 +250,18 @@ def solve_to_tolerance(problem, transcription, tolerance, max_passes=10, guess=N
             # tolerance and bound relaxation leave (1e-2 tol, 1e-10)
             slack = max(1e-10, 1e-2 * tol, float(np.max(best_est))) * (1.0 + abs(best.objective))
             accepted = sol.objective <= best.objective + slack
-            note = "" if accepted else (f"rejected: J = {sol.objective:.12g} is worse than the best "
-                                        f"{best.objective:.12g} by more than its error estimate")
+            if not accepted and float(np.max(np.maximum(est, rei))) <= 0.1 * float(np.max(np.maximum(best_est, best_rei))):
+                # ten times more accurate: the best's own objective is only known to a multiple of its
+                # (local) error estimate -- an under-resolved bang-bang solution undercuts the optimum
+                # (Bilimoria-Wie, Birkhoff LG 8 x 8: J 5.3e-5 below t_f* with estimate 7.2e-6)
+                accepted = sol.objective <= best.objective + 10.0 * float(
+                    np.max(np.maximum(best_est, best_rei))) * (1.0 + abs(best.objective))
+                note = "accepted: higher objective, but ten times more accurate than the best" if accepted else ""
+            else:
+                note = ""
+            if not accepted:
+                note = (f"rejected: J = {sol.objective:.12g} is worse than the best "
+                        f"{best.objective:.12g} by more than its error estimate")
         history.append(_record(k, sol, est, rei, next_action, accepted, note, t_start))
         if not accepted:
             if best is None:
