@@ -25,6 +25,25 @@ MAX_PASSES = 1000
 INTEGRATORS = ("rk4", "cvodes")
 
 
+def add_transcription_arguments(group, defaults, default_form: str, default_grid: str) -> None:
+    """``--transcription``, ``--grid``, ``--nodes``, ``--segments``, ``--integrator`` (motion and slew)."""
+    other = [f for f in PSEUDO_SPECTRAL if f != default_form][0]
+    group.add_argument("--transcription", choices=(default_form, other) + LOCAL, default=defaults["transcription"],
+                       help=f"pseudo-spectral {default_form} (default) or {other}; local methods trapezoidal, "
+                            "hermite-simpson (separated), multiple-shooting")
+    grids = ", ".join(f"{g} (default)" if g == default_grid else g for g in ("cgl", "lgl"))
+    group.add_argument("--grid", metavar="G",
+                       help=f"pseudo-spectral grid: {grids}, lgr (Radau, GPOPS-II), lgr-flipped, lg (Gauss); "
+                            "not with the local methods")
+    group.add_argument("--nodes", metavar="N",
+                       help=f"polynomial degree per segment (pseudo-spectral; default {defaults['nodes']})")
+    group.add_argument("--segments", metavar="S",
+                       help=f"segments (pseudo-spectral, default {defaults['segments']}) or intervals K "
+                            f"(local methods, default {defaults['intervals']})")
+    group.add_argument("--integrator", metavar="I",
+                       help="multiple-shooting integrator: rk4 (default, 4 steps per interval) or cvodes")
+
+
 def first_line(exc: Exception) -> str:
     """The first line of an exception's message (its type's name when empty)."""
     return str(exc).splitlines()[0] if str(exc) else type(exc).__name__

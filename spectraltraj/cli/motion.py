@@ -41,7 +41,7 @@ import sys
 import numpy as np
 
 from spectraltraj.cli import UsageError, check_output, jsonable, parse_int as _int, write_json
-from spectraltraj.cli._common import (LOCAL, MIN_TOLERANCE, PSEUDO_SPECTRAL, build_transcription,
+from spectraltraj.cli._common import (add_transcription_arguments, MIN_TOLERANCE, build_transcription,
                                      first_line as _first_line, fmt_e as _e, local_fields as _local_fields,
                                      mesh_text as _mesh_text, print_history as _print_history, refinement_fields,
                                      refinement_options)
@@ -83,19 +83,7 @@ def register(subparsers) -> None:
     t.add_argument("--motion", metavar="M", default=DEFAULTS["motion"],
                    help="pose representation: quaternion+position (default), dualquat, matrix, "
                         "quaternion-metric, vector[:FAMILY:M], geodesic, velocity")
-    t.add_argument("--transcription", choices=PSEUDO_SPECTRAL + LOCAL, default=DEFAULTS["transcription"],
-                   help="pseudo-spectral lagrange (default) or birkhoff; local methods trapezoidal, "
-                        "hermite-simpson (separated), multiple-shooting")
-    t.add_argument("--grid", metavar="G",
-                   help="pseudo-spectral grid: cgl, lgl (default), lgr (Radau, GPOPS-II), lgr-flipped, lg (Gauss); "
-                        "not with the local methods")
-    t.add_argument("--nodes", metavar="N",
-                   help=f"polynomial degree per segment (pseudo-spectral; default {DEFAULTS['nodes']})")
-    t.add_argument("--segments", metavar="S",
-                   help=f"segments (pseudo-spectral, default {DEFAULTS['segments']}) or intervals K "
-                        f"(local methods, default {DEFAULTS['intervals']})")
-    t.add_argument("--integrator", metavar="I",
-                   help="multiple-shooting integrator: rk4 (default, 4 steps per interval) or cvodes")
+    add_transcription_arguments(t, DEFAULTS, "lagrange", "lgl")
     r = p.add_argument_group("mesh refinement")
     r.add_argument("--tolerance", metavar="TOL",
                    help=f"solve to this accuracy by hp mesh refinement (relative error estimate, "

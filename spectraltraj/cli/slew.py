@@ -40,7 +40,7 @@ import sys
 import numpy as np
 
 from spectraltraj.cli import UsageError, check_output, jsonable, parse_floats, parse_int as _int, write_json
-from spectraltraj.cli._common import (LOCAL, MIN_TOLERANCE, PSEUDO_SPECTRAL, build_transcription, first_line,
+from spectraltraj.cli._common import (LOCAL, add_transcription_arguments, MIN_TOLERANCE, PSEUDO_SPECTRAL, build_transcription, first_line,
                                       local_fields, mesh_text, print_history, refinement_fields,
                                       refinement_options)
 
@@ -83,19 +83,7 @@ def register(subparsers) -> None:
     g.add_argument("--rate-max", metavar="W|W1,W2,W3", help="angular-rate bound(s) |w_i| <= W")
     g.add_argument("--tf-max", metavar="T", help="upper bound of the final time (default 2x eigenaxis time)")
     t = p.add_argument_group("transcription")
-    t.add_argument("--transcription", choices=PSEUDO_SPECTRAL[::-1] + LOCAL, default=DEFAULTS["transcription"],
-                   help="pseudo-spectral birkhoff (default) or lagrange; local methods trapezoidal, "
-                        "hermite-simpson (separated), multiple-shooting")
-    t.add_argument("--grid", metavar="G",
-                   help="pseudo-spectral grid: cgl (default), lgl, lgr (Radau, GPOPS-II), lgr-flipped, lg (Gauss); "
-                        "not with the local methods")
-    t.add_argument("--nodes", metavar="N",
-                   help=f"polynomial degree per segment (pseudo-spectral; default {DEFAULTS['nodes']})")
-    t.add_argument("--segments", metavar="S",
-                   help=f"segments (pseudo-spectral, default {DEFAULTS['segments']}) or intervals K "
-                        f"(local methods, default {DEFAULTS['intervals']})")
-    t.add_argument("--integrator", metavar="I",
-                   help="multiple-shooting integrator: rk4 (default, 4 steps per interval) or cvodes")
+    add_transcription_arguments(t, DEFAULTS, "birkhoff", "cgl")
     t.add_argument("--free-knots", action="store_true",
                    help="interior segment boundaries as decision variables (pseudo-spectral)")
     t.add_argument("--attitude", choices=("quaternion", "matrix", "velocity"), default=DEFAULTS["attitude"],
