@@ -6,6 +6,7 @@ import time
 import casadi as ca
 
 from ._nlp import Transcribed
+from .scaling import NLPScaling
 from .solution import Solution
 from .transcription import _PseudoSpectral
 
@@ -35,7 +36,7 @@ WARM_START_OPTIONS = {"mu_init": 1e-8, "mu_strategy": "monotone"}
 
 
 def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False, expand=None,
-          warm_start=False, tolerance=None, max_passes=10) -> Solution:
+          warm_start=False, scaling=True, tolerance=None, max_passes=10) -> Solution:
     """Transcribe ``problem`` and solve the NLP with IPOPT.
 
     Parameters
@@ -66,6 +67,15 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         new NLP, e.g. freeing the knots of a converged fixed-knot solution;
         hurts continuation from a coarse grid (measured, Bilimoria-Wie,
         Birkhoff 40 x 25 from N = 30: 37 iterations with, 15 without).
+    scaling : bool or dict
+        Solve the automatically scaled NLP (:class:`~spectraltraj.ocp.scaling.NLPScaling`,
+        Betts' rules: variables from their bounds, guess and boundary values,
+        collocation defects like their states, other constraint rows and the
+        objective from their gradients at the initial point) and map the
+        result back; states, multipliers and costates are those of the
+        original NLP.  A dict
+        passes options to :class:`~spectraltraj.ocp.scaling.NLPScaling`
+        (``shift``, ``constraints``, ``objective``).
 
     tolerance : float, optional
         Solve to this accuracy by hp mesh refinement (:mod:`spectraltraj.ocp.hp`),
@@ -88,7 +98,7 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         from .hp import solve_to_tolerance
         return solve_to_tolerance(problem, transcription, tolerance, max_passes=max_passes, guess=guess,
                                   ipopt_options=ipopt_options, verbose=verbose, expand=expand,
-                                  warm_start=warm_start)
+                                  warm_start=warm_start, scaling=scaling)
     t_build = time.perf_counter()
     tp = Transcribed(problem, transcription)
     w0 = tp.initial_guess(guess)
@@ -111,12 +121,21 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         pts = tp.total_points
         small = pts <= 400 and sum(m * m for m in tp.m) * tp.nxs <= 4e4
         expand = small and (not tp.has_link or pts <= 64)
-    nlp = {"x": tp.wsym, "f": tp.J, "g": tp.gsym}
+    scale_opts = scaling if isinstance(scaling, dict) else ({} if scaling else None)
+    scale = NLPScaling(tp, w0, **scale_opts) if scale_opts is not None else None
+    if scale:
+        opts = scale.ipopt_options(opts)
+    nlp = scale.nlp if scale else {"x": tp.wsym, "f": tp.J, "g": tp.gsym}
     solver = ca.nlpsol("solver", "ipopt", nlp, {"ipopt": opts, "print_time": bool(verbose),
                                                 "expand": bool(expand), "error_on_fail": False})
+    args = dict(x0=w0, lbx=lbx, ubx=ubx, lbg=tp.lbg_v, ubg=tp.ubg_v)
+    if scale:
+        args = scale.arguments(solver, **args)
     build_time = time.perf_counter() - t_build
     t = time.perf_counter()
-    res = solver(x0=w0, lbx=lbx, ubx=ubx, lbg=tp.lbg_v, ubg=tp.ubg_v)
+    res = solver(**args)
+    if scale:
+        res = scale.unscale(res)
     solve_time = time.perf_counter() - t
     stats = solver.stats()
     return Solution(tp, solver, res, stats, solve_time, build_time)

@@ -1,0 +1,328 @@
+"""Automatic variable and constraint scaling of a transcribed NLP (Betts' rules).
+
+The NLP of :class:`~spectraltraj.ocp._nlp.Transcribed` is
+
+    min f(w)   s.t.   lbg <= g(w) <= ubg,   lbx <= w <= ubx.
+
+:class:`NLPScaling` hands IPOPT the equivalent problem in ``w_hat`` with
+
+    w = d * w_hat + c,      f_hat = sf * f,      g_hat = dg * g        (d, dg, sf > 0)
+
+and maps the solution back exactly: ``x = d x_hat + c``, ``f = f_hat / sf``,
+``g = g_hat / dg``, ``lam_g = dg lam_g_hat / sf``, ``lam_x = lam_x_hat / (d sf)``
+(stationarity of the scaled Lagrangian, ``d (sf grad f + J^T (dg lam_g_hat)) +
+lam_x_hat = 0``, divided by ``d sf``).  The dynamics multipliers, hence the
+costates of :class:`~spectraltraj.ocp.Solution`, are those of the original NLP.
+
+Variables: one scale per group of rows of a decision block, over all its
+nodes, so the collocation equations stay node-uniform.  A group
+(:func:`_row_groups`) is one named state / control / parameter vector, the
+rotation rows or the position rows of a body's node data, the angular or the
+linear rows of twist samples, the free knots; rows of blocks it does not know
+get one group each.
+
+* every free entry of the group has finite, distinct bounds: ``d = ub - lb``
+  (Betts, *Practical Methods for Optimal Control*, 2nd ed., sec. 4.8), unless
+  that range exceeds 1e4 times the largest guess / boundary value of the group
+  (bounds used as "infinity"); then as below;
+* otherwise ``d`` is the group's magnitude: its largest finite bound, guess or
+  fixed (boundary) value; a group that is zero everywhere keeps ``d = 1``;
+* fixed entries (``lb == ub``: boundary values) share their group's scale;
+* the Birkhoff derivative values ``V = h F`` are state increments and take the
+  scale of their state.
+
+No shift (``c = 0``) by default: centring the bounded groups on ``[-1/2, 1/2]``
+(``shift=True``) changed no iteration count on Birkhoff and gave mixed results
+on Lagrange (IPOPT's steps are shift invariant up to its bound push).
+
+Constraints: the collocation defects (``dyn``, ``int``, ``top``, ``end``
+blocks) are differences of states and are scaled like their state, ``dg = 1 /
+d_x`` (Betts' rule); every other group (one per row of each block of
+``tp.tags``: path, boundary, event, attitude, continuity constraints) gets
+``dg = 1 / max |J_ij|`` over the group, ``J`` the Jacobian in ``w_hat`` at the
+initial point.
+
+Objective: ``sf = 1 / max |df/dw_hat|`` at the initial point, and IPOPT's
+barrier floor ``mu_min`` multiplied by ``sf`` (:meth:`NLPScaling.ipopt_options`):
+the barrier parameter has the units of the objective, and with the default
+floor the complementarity gap left in the objective grows as ``1 / sf``.
+
+Measured (IPOPT 3.14, MUMPS; "best" = runs reaching the best local optimum of
+the grid; 36 eigenaxis guesses, perturbations 0.05 / 0.1 / 0.2 rad, seeds 0-35;
+LGL 4 x 12; Betts slew = J diag(5621, 4547, 2364), 150 deg, |u| <= 50):
+
+====================  ===================  ===================
+problem, form          unscaled             scaled (default)
+                       best, median iter.   best, median iter.
+====================  ===================  ===================
+Betts, Lagrange        34 / 36, 74          28 / 36, 51.5
+Betts, Birkhoff        32 / 36, 59          29 / 36, 40
+Bilimoria-Wie, Lagr.   35 / 36, 40          28 / 36, 40.5
+Bilimoria-Wie, Birk.   33 / 36, 46          29 / 36, 42
+====================  ===================  ===================
+
+Every run reached ``Solve_Succeeded`` both ways; which local optimum a guess
+next to the eigenaxis saddle reaches depends on the metric of IPOPT's
+regularised steps, and every scaled variant tried lost some: unit Jacobian row
+maxima for the defects too (they divide the Lagrange rows by ``max |D| ~ N^2 /
+4``: Betts Lagrange 4 / 24 of the best), one group per row (the rates about
+the other axes scaled by the guess perturbation), ``sf = 1`` (Betts Lagrange
+15 / 36; and the Bilimoria-Wie 24 x 1 CGL solve of tests/test_slew_solve.py
+ends in the 3.2847 optimum), the final time left unscaled (as good as
+unscaled on this table, but the CLI's CGL 4 x 12 Bilimoria-Wie solve ends at
+3.285).  From the library's default guess (perturbation 0.05 rad, seed 0) the
+Betts slew on Birkhoff LGL and CGL 4 x 12 ends at 29.43 scaled (unscaled
+28.637), on Lagrange at the best optimum both ways; the Bilimoria-Wie default
+guess gives the same t_f both ways.  Bilimoria-Wie, Birkhoff CGL 40 x 25: 62 -> 36 iterations, t_f
+3.2430833101 -> 3.2430832939 (without the ``mu_min`` factor 3.2430834835).
+The scaled NLP does not depend on the units: the Betts slew with the torque
+100 times larger (t_f / 10) takes the same iterations (unscaled 51 -> 71).
+
+The factors ``dg`` are parameters of the scaled NLP, measured with the
+solver's own Jacobian function after ``nlpsol`` is built (no second derivative
+graph) and passed with the call.
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["NLPScaling"]
+
+#: bounds wider than this times the group's largest value are treated as infinite
+_RANGE_FACTOR = 1e4
+#: no variable scale below this fraction of the largest group magnitude (round-off, not units)
+_REL_FLOOR = 1e-12
+#: IPOPT's default smallest barrier parameter (lowered to tol / 2 by IPOPT itself)
+_MU_MIN = 1e-11
+#: bounds of the objective factor
+_SF_LIMIT = 1e6
+#: constraint blocks that are collocation defects of the state rows (scaled like the states)
+_DEFECTS = ("dyn", "int", "top", "end")
+
+
+class NLPScaling:
+    """Scaling of the NLP of a transcribed problem.
+
+    Parameters
+    ----------
+    tp : Transcribed
+        The transcribed problem (``blocks``, ``tags``, ``wsym``, ``J``, ``gsym``,
+        ``bounds()``).
+    w0 : array_like, shape (n_w,)
+        Initial point (its values set the scale of groups without finite bounds).
+    shift : bool
+        Centre the bounded groups on ``[-1/2, 1/2]``.
+    constraints : bool
+        Scale the constraint rows (else ``dg = 1``).
+    objective : bool
+        Scale the objective to a unit gradient at ``w0`` (else ``sf = 1``).
+
+    Attributes
+    ----------
+    d, c : ndarray, shape (n_w,)
+        Variable scale and shift, ``w = d w_hat + c``.
+    dg : ndarray, shape (n_g,)
+        Constraint factors (set by :meth:`calibrate`; ones before).
+    sf : float
+        Objective factor.
+    nlp : dict
+        The scaled NLP for ``casadi.nlpsol`` (``x``, ``p = [dg; sf]``, ``f``, ``g``).
+
+    Examples
+    --------
+    >>> scale = NLPScaling(tp, w0)                                  # doctest: +SKIP
+    >>> solver = ca.nlpsol("solver", "ipopt", scale.nlp, {"ipopt": scale.ipopt_options(opts)})  # doctest: +SKIP
+    >>> res = scale.unscale(solver(**scale.arguments(solver, w0, lbx, ubx, lbg, ubg)))  # doctest: +SKIP
+    """
+
+    def __init__(self, tp, w0, shift=False, constraints=True, objective=True):
+        self.tp = tp
+        self.shift, self.scale_constraints, self.scale_objective = bool(shift), bool(constraints), bool(objective)
+        w0 = np.asarray(w0, float).reshape(-1)
+        self.d, self.c = _variable_scales(tp, w0, self.shift)
+        self.ng = int(tp.gsym.numel())
+        self.groups = _constraint_groups(tp, self.ng)
+        self._defect_dg = _defect_scales(tp, self.d, self.ng)
+        self.dg = np.ones(self.ng)
+        self.sf = 1.0
+        if self.scale_objective:
+            grad = ca.Function("grad_f", [tp.wsym], [ca.gradient(tp.J, tp.wsym)])
+            gm = float(np.max(np.abs(np.asarray(grad(w0), float).reshape(-1) * self.d), initial=0.0))
+            if np.isfinite(gm) and gm > 0:
+                self.sf = float(np.clip(1.0 / gm, 1.0 / _SF_LIMIT, _SF_LIMIT))
+        wh = ca.MX.sym("w_hat", self.d.size)
+        pars = ca.MX.sym("scale", self.ng + 1)
+        fun = ca.Function("nlp_unscaled", [tp.wsym], [tp.J, tp.gsym])
+        f, g = fun.call([ca.DM(self.d) * wh + ca.DM(self.c)], True, False)     # inlined
+        self.nlp = {"x": wh, "p": pars, "f": pars[self.ng] * f, "g": pars[:self.ng] * g}
+
+    # ------------------------------------------------------------------ factors
+    def ipopt_options(self, opts) -> dict:
+        """IPOPT options for the scaled NLP: the barrier floor ``mu_min`` times ``sf``.
+
+        The barrier parameter has the units of the objective; with the
+        objective scaled by ``sf``, IPOPT's floor would leave a complementarity
+        gap ``1 / sf`` times larger in the original objective.  The floor is
+        the given ``mu_min`` or IPOPT's own default, ``min(1e-11, tol / 2,
+        compl_inf_tol / 2)`` (a floor above ``tol`` would stall the last
+        iterations: ``Search_Direction_Becomes_Too_Small``).
+        """
+        out = dict(opts)
+        mu_min = opts.get("mu_min")
+        if mu_min is None:
+            mu_min = min(_MU_MIN, 0.5 * float(opts.get("tol", 1e-8)), 0.5 * float(opts.get("compl_inf_tol", 1e-4)))
+        out["mu_min"] = float(mu_min) * self.sf
+        return out
+
+    def calibrate(self, solver, w0):
+        """Set ``dg`` at ``w0`` (original variables) from ``solver``'s Jacobian.
+
+        ``solver`` is the ``nlpsol`` built on :attr:`nlp`; evaluated with unit
+        parameters its ``nlp_jac_g`` is the Jacobian of the unscaled rows in
+        ``w_hat`` (the column scaling is already in it).
+        """
+        x0 = self.scale_x(w0)
+        p1 = np.ones(self.ng + 1)
+        self.dg = np.ones(self.ng)
+        if self.scale_constraints and self.ng:
+            rows, _, vals = _triplets(solver.get_function("nlp_jac_g")(x0, p1)[1])
+            a = np.abs(vals)
+            a[~np.isfinite(a)] = 0.0
+            gmax = np.zeros(int(self.groups.max()) + 1)
+            np.maximum.at(gmax, self.groups[rows], a)
+            s = np.where(gmax > 0, 1.0 / np.where(gmax > 0, gmax, 1.0), 1.0)
+            self.dg = np.where(np.isnan(self._defect_dg), s[self.groups], self._defect_dg)
+        return self
+
+    @property
+    def parameters(self) -> np.ndarray:
+        """The NLP parameter vector ``[dg; sf]``."""
+        return np.concatenate([self.dg, [self.sf]])
+
+    # ------------------------------------------------------------------ maps
+    def scale_x(self, w):
+        """``w_hat = (w - c) / d`` (also for bounds: infinite stays infinite)."""
+        return (np.asarray(w, float).reshape(-1) - self.c) / self.d
+
+    def unscale_x(self, w_hat):
+        """``w = d w_hat + c``."""
+        return self.d * np.asarray(w_hat, float).reshape(-1) + self.c
+
+    def arguments(self, solver, x0, lbx, ubx, lbg, ubg) -> dict:
+        """Calibrate at ``x0`` and return the scaled call arguments of ``solver``."""
+        self.calibrate(solver, x0)
+        return dict(x0=self.scale_x(x0), lbx=self.scale_x(lbx), ubx=self.scale_x(ubx),
+                    lbg=self.dg * np.asarray(lbg, float).reshape(-1),
+                    ubg=self.dg * np.asarray(ubg, float).reshape(-1), p=self.parameters)
+
+    def unscale(self, res) -> dict:
+        """The solver's result in the original NLP (``x, f, g, lam_g, lam_x``; ``lam_p`` empty)."""
+        out = dict(res)
+        out["x"] = ca.DM(self.unscale_x(np.asarray(res["x"], float)))
+        out["f"] = ca.DM(float(res["f"]) / self.sf)
+        out["g"] = ca.DM(np.asarray(res["g"], float).reshape(-1) / self.dg)
+        out["lam_g"] = ca.DM(self.dg * np.asarray(res["lam_g"], float).reshape(-1) / self.sf)
+        out["lam_x"] = ca.DM(np.asarray(res["lam_x"], float).reshape(-1) / (self.d * self.sf))
+        out["lam_p"] = ca.DM.zeros(0, 1)
+        return out
+
+
+# ----------------------------------------------------------------------------- helpers
+def _variable_scales(tp, w0, shift):
+    """Per-entry ``(d, c)`` from the groups' bounds and values (module docstring)."""
+    b = tp.blocks
+    lb, ub = (np.asarray(v, float).reshape(-1) for v in tp.bounds())
+    d, c = np.ones(w0.size), np.zeros(w0.size)
+    groups = []          # (entries, finite range of the free entries or None, value magnitude, bound magnitude)
+    for name in b.names:
+        r, k = b.syms[name].shape
+        idx = b.offsets[name] + np.arange(r * k).reshape((r, k), order="F")
+        for rows in _row_groups(tp, name, r):
+            j = idx[rows].reshape(-1)
+            lo, hi = lb[j], ub[j]
+            vmag = float(np.max(np.abs(w0[j]), initial=0.0))           # guess and fixed values
+            bmag = max(float(np.max(np.abs(v[np.isfinite(v)]), initial=0.0)) for v in (lo, hi))
+            free = lo < hi
+            rng = None
+            if free.any() and np.all(np.isfinite(lo[free])) and np.all(np.isfinite(hi[free])):
+                rng = (float(np.min(lo[free])), float(np.max(hi[free])))
+            groups.append((j, rng, vmag, bmag))
+    top = max([max(v, m) for _, _, v, m in groups], default=0.0)
+    floor = _REL_FLOOR * top if top > 0 else 1.0
+    for j, rng, vmag, bmag in groups:
+        if rng is not None and (vmag == 0 or rng[1] - rng[0] <= _RANGE_FACTOR * vmag):
+            d[j] = rng[1] - rng[0]
+            if shift:
+                c[j] = 0.5 * (rng[0] + rng[1])
+        else:
+            mag = vmag if rng is not None else max(vmag, bmag)
+            d[j] = max(mag, floor) if mag > 0 else 1.0
+    if "V" in b.names and "X" in b.names and b.syms["V"].shape[0] == b.syms["X"].shape[0]:
+        rv, kv = b.syms["V"].shape          # V = h F: a state increment, scaled like its state
+        o = b.offsets["V"]
+        d[o:o + rv * kv] = np.tile(d[b.offsets["X"] + np.arange(rv)], kv)
+        c[o:o + rv * kv] = 0.0
+    return d, c
+
+
+def _row_groups(tp, name, nrows):
+    """Rows of block ``name`` that share one scale (lists of row indices covering all rows)."""
+    pr = tp.problem
+    vecs = {"X": pr.states, "V": pr.states, "U": pr.controls, "p": pr.parameters}
+    groups = []
+    if name in vecs:
+        groups += [list(range(v.slice.start, v.slice.stop)) for v in vecs[name]]
+    if name in ("X", "V", "A"):
+        for L in getattr(tp, "layout", []):
+            sl = L.x_rows if name in ("X", "V") else L.a_rows
+            if sl is None:
+                continue
+            end = min(sl.start + L.rep.rot_rows, sl.stop)
+            groups += [list(range(sl.start, end)), list(range(end, sl.stop))]
+    elif name == "knots":
+        groups.append(list(range(nrows)))
+    elif name.startswith("W"):
+        groups += [list(range(min(3, nrows))), list(range(3, nrows))]
+    groups = [g for g in groups if g]
+    seen = [i for g in groups for i in g]
+    if len(set(seen)) != len(seen) or not all(0 <= i < nrows for i in seen):
+        groups, seen = [], []                 # layout not understood: one group per row
+    return groups + [[i] for i in range(nrows) if i not in set(seen)]
+
+
+def _constraint_groups(tp, ng):
+    """Group index of every constraint (one group per row of each block of ``tp.tags``)."""
+    grp = np.full(ng, -1, dtype=int)
+    k = 0
+    for off, shape in sorted(tp.tags.values(), key=lambda v: v[0]):
+        r, cols = int(shape[0]), int(shape[1])
+        m = r * cols
+        grp[off:off + m] = k + (np.arange(m) % r)      # column-major: entry e is row e % r
+        k += r
+    rest = grp < 0                                     # constraints outside every tag: one group each
+    grp[rest] = k + np.arange(int(rest.sum()))
+    return grp
+
+
+def _defect_scales(tp, d, ng):
+    """``1 / d_x`` on the rows of the collocation defects of state row x (NaN elsewhere)."""
+    out = np.full(ng, np.nan)
+    b = tp.blocks
+    if "X" not in b.names:
+        return out
+    nxs = b.syms["X"].shape[0]
+    dx = d[b.offsets["X"] + np.arange(nxs)]            # every column carries its group's scale
+    for tag, (off, shape) in tp.tags.items():
+        kind = tag[0] if isinstance(tag, tuple) else tag
+        if kind in _DEFECTS and int(shape[0]) == nxs:
+            out[off:off + nxs * int(shape[1])] = np.tile(1.0 / dx, int(shape[1]))
+    return out
+
+
+def _triplets(M):
+    """``(rows, cols, values)`` of the structural nonzeros of a CasADi sparse matrix."""
+    sp = M.sparsity()
+    colind = np.asarray(sp.colind(), dtype=int)
+    cols = np.repeat(np.arange(sp.size2()), np.diff(colind))
+    return np.asarray(sp.row(), dtype=int), cols, np.asarray(M.nonzeros(), float)

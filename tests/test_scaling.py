@@ -1,0 +1,152 @@
+"""Automatic NLP scaling (spectraltraj.ocp.scaling; issue 11, item 3)."""
+import casadi as ca
+import numpy as np
+import pytest
+
+from problems.slew import bilimoria_wie, eigenaxis_guess, rest_to_rest
+from spectraltraj.ocp import BirkhoffPS, LagrangePS, Problem, solve
+from spectraltraj.ocp._nlp import Transcribed
+from spectraltraj.ocp.scaling import NLPScaling
+
+#: no bound relaxation: IPOPT relaxes bounds by 1e-8 of the (scaled) variable, which differs
+#: between the scaled and the unscaled NLP and moves a bang-bang t_f by ~1e-8 relative
+EXACT = {"bound_relax_factor": 0.0}
+
+
+def betts(umax=50.0):
+    """Betts' 150 deg slew: inertia ~1e3-1e4 kg m^2, |u_i| <= 50 N m, t_f ~ 28.6 s."""
+    return rest_to_rest(inertia=(5621, 4547, 2364), axis=(1, 0, 0), angle=np.deg2rad(150), umax=umax)
+
+
+def bounded_lq():
+    """min 1/2 int_0^1 (x^2 + u^2), x' = u, x(0) = 1000, u >= -500.
+
+    Unbounded, u(0) = -1000 tanh(1) = -762: the control bound is active on an initial arc,
+    so the bound multipliers (lam_x) are nonzero.
+    """
+    ocp = Problem("bounded-lq")
+    x = ocp.state("x")
+    u = ocp.control("u", lower=-500.0)
+    ocp.dynamics(x, u)
+    ocp.boundary(x, initial=1000.0)
+    ocp.set_time(tf=1.0)
+    ocp.minimize_lagrange(0.5 * (x ** 2 + u ** 2))
+    return ocp
+
+
+def _solver(nlp):
+    return ca.nlpsol("solver", "ipopt", nlp, {"ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-10, **EXACT},
+                                                "print_time": False})
+
+
+def test_scaled_nlp_is_the_original_one_in_scaled_variables():
+    p = betts()
+    tp = Transcribed(p, BirkhoffPS(grid="lgl", nodes=6, segments=2))
+    w0 = tp.initial_guess(eigenaxis_guess(p, 0.1, 1))
+    sc = NLPScaling(tp, w0, shift=True, objective=True)
+    solver = _solver(sc.nlp)
+    lbx, ubx = tp.bounds()
+    args = sc.arguments(solver, w0, lbx, ubx, tp.lbg_v, tp.ubg_v)
+    assert np.all(sc.d > 0) and np.all(sc.dg > 0) and sc.sf > 0
+    # IPOPT's barrier floor min(1e-11, tol / 2), in units of the scaled objective
+    assert sc.ipopt_options({"tol": 1e-10})["mu_min"] == pytest.approx(1e-11 * sc.sf)
+    assert sc.ipopt_options({"tol": 1e-12})["mu_min"] == pytest.approx(5e-13 * sc.sf)
+    # round trip of the variable map, bounds mapped with it (fixed stay fixed, infinite infinite)
+    w = w0 + np.random.default_rng(0).standard_normal(w0.size)
+    np.testing.assert_allclose(sc.unscale_x(sc.scale_x(w)), w, rtol=1e-15, atol=1e-13)
+    assert np.all(args["lbx"][lbx == ubx] == args["ubx"][lbx == ubx])
+    np.testing.assert_array_equal(np.isinf(args["lbx"]), np.isinf(lbx))
+    assert np.all(args["lbx"] <= args["x0"]) and np.all(args["x0"] <= args["ubx"])
+    # f_hat = sf f, g_hat = dg g at any point
+    f, g = ca.Function("F", [tp.wsym], [tp.J, tp.gsym])(w)
+    fh, gh = ca.Function("Fh", [sc.nlp["x"], sc.nlp["p"]], [sc.nlp["f"], sc.nlp["g"]])(sc.scale_x(w), sc.parameters)
+    assert float(fh) == pytest.approx(sc.sf * float(f), rel=1e-13)
+    g, gh = np.asarray(g).ravel(), np.asarray(gh).ravel()
+    np.testing.assert_allclose(gh, sc.dg * g, rtol=1e-12, atol=1e-12 * np.max(np.abs(sc.dg * g)))
+    # one scale per named vector over all nodes; torque by its range; V = h F like its state
+    d = tp.blocks.split(sc.d)
+    np.testing.assert_array_equal(d["X"][:3], d["X"][0, 0])                 # the rate vector w
+    np.testing.assert_array_equal(d["X"][3:], 1.0)                          # quaternion, |q_i| <= 1
+    np.testing.assert_array_equal(d["U"], 100.0)                             # |u_i| <= 50
+    np.testing.assert_array_equal(d["V"], np.broadcast_to(d["X"][:, :1], d["V"].shape))
+    assert d["tf"][0, 0] == pytest.approx(np.diff(p.tf_bounds)[0])
+    # collocation defects scaled like their state, the final-attitude residual to a unit row maximum
+    for tag in (("dyn", 0), ("int", 1)):
+        blk = tp.constraint_block(sc.dg, tag)
+        np.testing.assert_allclose(blk, np.broadcast_to(1.0 / d["X"][:, :1], blk.shape), rtol=1e-15)
+    Jh = ca.DM(solver.get_function("nlp_jac_g")(args["x0"], sc.parameters)[1]).full()
+    off, shape = tp.tags[("pose_final", 0)]
+    np.testing.assert_allclose(np.abs(Jh[off:off + shape[0] * shape[1]]).max(axis=1), 1.0, rtol=1e-12)
+
+
+@pytest.mark.parametrize("Tr", [LagrangePS, BirkhoffPS])
+def test_costates_and_multipliers_equal_the_unscaled_ones(Tr):
+    p, tr = bounded_lq(), Tr(grid="lgl", nodes=10, segments=2)
+    ref = solve(p, tr, scaling=False, ipopt_options=EXACT)
+    assert ref.status == "Solve_Succeeded" and np.min(ref.u) == pytest.approx(-500.0, abs=1e-6)
+    # default scaling (objective factor sf != 1), with the shift, without the objective factor
+    for scaling in (True, dict(shift=True), dict(objective=False)):
+        sol = solve(p, tr, scaling=scaling, ipopt_options=EXACT)
+        assert sol.status == "Solve_Succeeded"
+        assert abs(sol.objective - ref.objective) <= 1e-9 * abs(ref.objective)
+        lam = np.max(np.abs(ref.costates))
+        np.testing.assert_allclose(sol.costates, ref.costates, rtol=0, atol=1e-7 * lam)
+        np.testing.assert_allclose(sol.hamiltonian, ref.hamiltonian, rtol=0, atol=1e-7 * lam * 1000)
+        np.testing.assert_allclose(sol.x, ref.x, rtol=0, atol=1e-8 * 1000)
+    # bound multipliers of the raw NLP (Solution does not keep lam_x): lam_x = lam_x_hat / (d sf)
+    tp = Transcribed(p, tr)
+    w0 = tp.initial_guess(None)
+    lbx, ubx = tp.bounds()
+    raw = _solver({"x": tp.wsym, "f": tp.J, "g": tp.gsym})(x0=w0, lbx=lbx, ubx=ubx, lbg=tp.lbg_v, ubg=tp.ubg_v)
+    sc = NLPScaling(tp, w0, shift=True, objective=True)
+    solver = _solver(sc.nlp)
+    res = sc.unscale(solver(**sc.arguments(solver, w0, lbx, ubx, tp.lbg_v, tp.ubg_v)))
+    assert solver.stats()["return_status"] == "Solve_Succeeded" and sc.sf != 1.0
+    for key, tol in (("x", 1e-8), ("lam_g", 1e-7), ("lam_x", 1e-7)):
+        a, b = np.asarray(res[key]).ravel(), np.asarray(raw[key]).ravel()
+        np.testing.assert_allclose(a, b, rtol=0, atol=tol * np.max(np.abs(b)), err_msg=key)
+    assert np.max(np.abs(np.asarray(res["g"]))) < 1e-9 * 1000       # the (equality) constraints hold
+    active = np.asarray(raw["lam_x"]).ravel()
+    assert np.sum(np.abs(active) > 1e-3 * np.max(np.abs(active))) >= 2      # the bound is active
+    assert float(res["f"]) == pytest.approx(float(raw["f"]), rel=1e-10)
+
+
+def test_betts_slew_converges_fully_to_the_unscaled_optimum():
+    p = betts()
+    tr = BirkhoffPS(grid="lgl", nodes=12, segments=4)
+    guess = eigenaxis_guess(p, perturbation=0.1, seed=1)
+    sol = solve(p, tr, guess=guess)
+    assert sol.status == "Solve_Succeeded"
+    assert 28.63 < sol.tf < 28.64                      # not the eigenaxis saddle (34.31)
+    exact = solve(p, tr, guess=guess, ipopt_options=EXACT)
+    ref = solve(p, tr, guess=guess, scaling=False, ipopt_options=EXACT)
+    assert exact.status == ref.status == "Solve_Succeeded"
+    assert abs(exact.tf - ref.tf) <= 1e-9 * ref.tf      # measured 1e-11 relative
+    assert abs(sol.tf - ref.tf) <= 2e-8 * ref.tf        # relaxed bounds: 1e-8 of the torque range
+
+
+def test_scaled_slew_is_independent_of_units():
+    # time in units 10x smaller (torque 100x larger): the scaled NLP is the same, so IPOPT takes the
+    # same iterations to the same point (unscaled, measured: 51 vs 71 iterations)
+    tr = BirkhoffPS(grid="lgl", nodes=12, segments=4)
+    sols = []
+    for umax in (50.0, 5000.0):
+        p = betts(umax)
+        sols.append(solve(p, tr, guess=eigenaxis_guess(p, perturbation=0.1, seed=1)))
+    a, b = sols
+    assert a.status == b.status == "Solve_Succeeded"
+    assert a.iterations == b.iterations
+    assert b.tf * 10 == pytest.approx(a.tf, rel=1e-9)
+    np.testing.assert_allclose(b.costates * 100, a.costates, rtol=0, atol=1e-6 * np.max(np.abs(a.costates)))
+
+
+@pytest.mark.parametrize("Tr", [LagrangePS, BirkhoffPS])
+def test_bilimoria_wie_not_worse(Tr):
+    # the problem's own guess (perturbation 0.2, seed 0), the CLI's grid
+    p = bilimoria_wie()
+    tr = Tr(grid="cgl", nodes=12, segments=4)
+    sol = solve(p, tr, guess=eigenaxis_guess(p), ipopt_options=EXACT)
+    ref = solve(p, tr, guess=eigenaxis_guess(p), scaling=False, ipopt_options=EXACT)
+    assert sol.status == ref.status == "Solve_Succeeded"
+    assert abs(sol.tf - ref.tf) <= 1e-9 * ref.tf
+    assert abs(sol.tf - 3.2430832775) < 4e-3                    # the 4 x 12 grid's own error
