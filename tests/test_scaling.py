@@ -115,10 +115,10 @@ def test_betts_slew_converges_fully_to_the_unscaled_optimum():
     p = betts()
     tr = BirkhoffPS(grid="lgl", nodes=12, segments=4)
     guess = eigenaxis_guess(p, perturbation=0.1, seed=1)
-    sol = solve(p, tr, guess=guess)
+    sol = solve(p, tr, guess=guess, scaling=True)
     assert sol.status == "Solve_Succeeded"
     assert 28.63 < sol.tf < 28.64                      # not the eigenaxis saddle (34.31)
-    exact = solve(p, tr, guess=guess, ipopt_options=EXACT)
+    exact = solve(p, tr, guess=guess, scaling=True, ipopt_options=EXACT)
     ref = solve(p, tr, guess=guess, scaling=False, ipopt_options=EXACT)
     assert exact.status == ref.status == "Solve_Succeeded"
     assert abs(exact.tf - ref.tf) <= 1e-9 * ref.tf      # measured 1e-11 relative
@@ -132,7 +132,7 @@ def test_scaled_slew_is_independent_of_units():
     sols = []
     for umax in (50.0, 5000.0):
         p = betts(umax)
-        sols.append(solve(p, tr, guess=eigenaxis_guess(p, perturbation=0.1, seed=1)))
+        sols.append(solve(p, tr, guess=eigenaxis_guess(p, perturbation=0.1, seed=1), scaling=True))
     a, b = sols
     assert a.status == b.status == "Solve_Succeeded"
     assert a.iterations == b.iterations
@@ -145,7 +145,7 @@ def test_bilimoria_wie_not_worse(Tr):
     # the problem's own guess (perturbation 0.2, seed 0), the CLI's grid
     p = bilimoria_wie()
     tr = Tr(grid="cgl", nodes=12, segments=4)
-    sol = solve(p, tr, guess=eigenaxis_guess(p), ipopt_options=EXACT)
+    sol = solve(p, tr, guess=eigenaxis_guess(p), scaling=True, ipopt_options=EXACT)
     ref = solve(p, tr, guess=eigenaxis_guess(p), scaling=False, ipopt_options=EXACT)
     assert sol.status == ref.status == "Solve_Succeeded"
     assert abs(sol.tf - ref.tf) <= 1e-9 * ref.tf

@@ -36,7 +36,7 @@ WARM_START_OPTIONS = {"mu_init": 1e-8, "mu_strategy": "monotone"}
 
 
 def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False, expand=None,
-          warm_start=False, scaling=True, tolerance=None, max_passes=10) -> Solution:
+          warm_start=False, scaling=False, tolerance=None, max_passes=10) -> Solution:
     """Transcribe ``problem`` and solve the NLP with IPOPT.
 
     Parameters
@@ -75,7 +75,12 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         result back; states, multipliers and costates are those of the
         original NLP.  A dict
         passes options to :class:`~spectraltraj.ocp.scaling.NLPScaling`
-        (``shift``, ``constraints``, ``objective``).
+        (``shift``, ``constraints``, ``objective``).  Off by default: it cuts
+        IPOPT iterations (36 perturbed guesses, LGL 4 x 12: Betts slew median
+        74 -> 52 Lagrange, 59 -> 40 Birkhoff) but fewer starts reach the best
+        local optimum (34/32/35/33 -> 28/29/28/29 of 36, Betts / Bilimoria-Wie,
+        Lagrange / Birkhoff), and the default-guess Betts slew on Birkhoff 4 x 12
+        ends at 29.43 instead of 28.637.
 
     tolerance : float, optional
         Solve to this accuracy by hp mesh refinement (:mod:`spectraltraj.ocp.hp`),
