@@ -1,0 +1,74 @@
+"""6-DOF docking (Clohessy-Wiltshire, Hill frame) with every motion representation: the
+representations against each other (1e-5 relative), pose costates and the Hamiltonian, the
+rotating-frame kinematics (split from test_motion.py so that the two long files run in parallel).
+"""
+import numpy as np
+import pytest
+
+from problems.motion import build, cone_margin_deg, los_margin_deg, rot_z
+from spectraltraj.ocp import solve
+from test_motion import ALL_MOTIONS, _tr
+
+
+# ----------------------------------------------------------------------------- docking
+#: 2 x 16 by default; the matrix metric finds a spurious optimum there (4 x 16 is right); the
+#: geodesic / vector metrics on 2 x 12 (same objective to 1e-12, n(n-1) log pairs build faster)
+DOCKING_GRID = {"matrix": (16, 4), "geodesic": (12, 2), "vector": (12, 2)}
+
+
+@pytest.fixture(scope="module")
+def docking_solutions():
+    case = build("docking")
+    out = {}
+    for motion in ALL_MOTIONS:
+        N, S = DOCKING_GRID.get(motion, (16, 2))
+        out[motion] = solve(case.problem, _tr(motion, N, S), guess=case.guess,
+                            ipopt_options=dict(max_iter=500))
+    return case, out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("motion", ALL_MOTIONS)
+def test_docking_every_representation(docking_solutions, motion):
+    case, sols = docking_solutions
+    sol, ref = sols[motion], sols["quaternion+position"]
+    assert sol.success and ref.success
+    assert abs(sol.objective - ref.objective) <= 1e-5 * abs(ref.objective)
+    v = sol.verify()
+    assert v["final_position_error"] < 1e-4 * case.length_scale
+    assert v["final_attitude_error_deg"] < 1e-3
+    t = np.linspace(0.0, sol.tf, 2001)
+    R, r = sol(t)["chaser"]
+    assert cone_margin_deg(r, case.cone_half_angle_deg).min() >= 0.0
+    assert los_margin_deg(R, r, case.los_half_angle_deg).min() >= 0.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("motion", [m for m in ALL_MOTIONS if m != "velocity"])
+def test_docking_pose_costates_hamiltonian(docking_solutions, motion):
+    """Pose costates (covector mapping of each representation: quaternion/dual-quaternion states,
+    grid-velocity multipliers) give a Hamiltonian H = L + lambda^T f + pi^T twist that is constant
+    along the autonomous problem and the same for every representation (measured -3.0021707594,
+    constant to 1e-10; the velocity scheme has no node costates)."""
+    case, sols = docking_solutions
+    H, Href = sols[motion].hamiltonian, sols["quaternion+position"].hamiltonian
+    assert sols[motion].attitude_costate.shape == (len(sols[motion].t), 6)
+    assert np.max(np.abs(H - np.median(H))) < 1e-7 * abs(np.median(Href))
+    assert abs(np.median(H) - np.median(Href)) < 1e-7 * abs(np.median(Href))
+
+
+@pytest.mark.slow
+def test_docking_hill_frame_kinematics(docking_solutions):
+    """R' = R w~ - w_H~ R: the inertial attitude Rz(n t) R has body rate w (finite differences)."""
+    case, sols = docking_solutions
+    sol = sols["quaternion+position"]
+    n = case.params["n"]
+    t = np.linspace(20.0, 380.0, 37)
+    dt = 1e-3
+    Rp = np.stack([rot_z(n * (tt + dt)) for tt in t]) @ sol(t + dt)["chaser"][0]
+    Rm = np.stack([rot_z(n * (tt - dt)) for tt in t]) @ sol(t - dt)["chaser"][0]
+    RI = np.stack([rot_z(n * tt) for tt in t]) @ sol(t)["chaser"][0]
+    Wt = np.swapaxes(RI, 1, 2) @ (Rp - Rm) / (2 * dt)
+    w_fd = np.stack([Wt[:, 2, 1], Wt[:, 0, 2], Wt[:, 1, 0]], 1)
+    w = sol(t)["x"][:, 3:6]
+    assert np.max(np.abs(w_fd - w)) < 1e-7 * max(1.0, np.max(np.abs(w)) / n) + 1e-8
