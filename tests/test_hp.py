@@ -23,9 +23,9 @@ import pytest
 
 from problems.slew import BILIMORIA_WIE_TF_STAR, bilimoria_wie, eigenaxis_guess
 from problems.smooth import cart_pole
-from spectraltraj.ocp import BirkhoffPS, LagrangePS, Problem, solve
+from spectraltraj.ocp import BirkhoffPS, LagrangePS, solve
 
-from test_ocp import _vdp_rhs, double_integrator, van_der_pol
+from test_ocp import double_integrator, van_der_pol
 
 SOLVE_MODULE = sys.modules["spectraltraj.ocp.solve"]   # the attribute `spectraltraj.ocp.solve` is the function
 HISTORY_KEYS = {"pass", "segments", "degrees", "knots", "free_knots", "objective", "tf", "success", "status",
@@ -182,21 +182,8 @@ def test_every_refinement_unconverged_returns_the_input(monkeypatch):
     assert sol.error_estimate == h[0]["error_estimate"]
 
 
-def _vdp_costlier(c):
-    """van_der_pol() with the running cost raised by the constant c (J + 2c): a converged
-    refinement that comes out worse than its input."""
-    ocp = Problem("vdp")
-    x = ocp.state("x", 2)
-    u = ocp.control("u")
-    ocp.dynamics(x, _vdp_rhs(x, u))
-    ocp.boundary(x, initial=[1.0, 0.0])
-    ocp.set_time(tf=2.0)
-    ocp.minimize_lagrange(0.5 * (x[0] ** 2 + x[1] ** 2 + u ** 2) + c)
-    return ocp
-
-
 def test_worse_refinement_pass_is_rejected(monkeypatch):
-    _sabotage(monkeypatch, from_call=2, problem=_vdp_costlier(0.05))
+    _sabotage(monkeypatch, from_call=2, problem=van_der_pol(extra_cost=0.05))
     sol = solve(van_der_pol(), LagrangePS(grid="lgl", nodes=4, segments=2), tolerance=1e-8)
     monkeypatch.undo()
     h = sol.history

@@ -58,15 +58,18 @@ def lam_lq(t):
 J_LQ = 0.5 * np.tanh(1.0)
 
 
-def van_der_pol():
-    """Smooth nonlinear problem (no closed form): min-energy Van der Pol regulation."""
+def van_der_pol(extra_cost=0.0):
+    """Smooth nonlinear problem (no closed form): min-energy Van der Pol regulation.
+
+    ``extra_cost``: a constant added to the running cost (J + 2 c), a costlier copy of the problem.
+    """
     ocp = Problem("vdp")
     x = ocp.state("x", 2)
     u = ocp.control("u")
     ocp.dynamics(x, _vdp_rhs(x, u))
     ocp.boundary(x, initial=[1.0, 0.0])
     ocp.set_time(tf=2.0)
-    ocp.minimize_lagrange(0.5 * (x[0] ** 2 + x[1] ** 2 + u ** 2))
+    ocp.minimize_lagrange(0.5 * (x[0] ** 2 + x[1] ** 2 + u ** 2) + extra_cost)
     return ocp
 
 
