@@ -14,7 +14,6 @@ from __future__ import annotations
 import math
 
 import casadi as ca
-import numpy as np
 from scipy.optimize import brentq
 
 from spectraltraj.ocp import Problem

@@ -229,13 +229,14 @@ def solve_to_tolerance(problem, transcription, tolerance, max_passes=10, guess=N
         base = tr
     t_start = time.perf_counter()
     history = []
-    best = best_est = None
+    best = best_est = best_rei = None
     rejected_last = False
     tried = set()
     prev_J = None
     current, cur_guess, next_action = tr, guess, "initial mesh"
+    next_kwargs = solve_kwargs
     for k in range(1, max_passes + 1):
-        sol = solve(problem, current, guess=cur_guess, **(next_kwargs if k > 1 else solve_kwargs))
+        sol = solve(problem, current, guess=cur_guess, **next_kwargs)
         est = rei = None
         if sol.success:
             est = quadrature_errors(sol)
