@@ -97,14 +97,12 @@ def test_path_constraint_bound_shape_and_nan():
         p.path_constraint(x[0], upper=np.nan)
 
 
-@_gap("path_constraint accepts lower > upper (an infeasible NLP, found by IPOPT only)")
 def test_path_constraint_lower_above_upper():
     p, x, u = _pxu()
     with pytest.raises(ValueError, match=r"`lower` > `upper`"):
         p.path_constraint(x[0], lower=1.0, upper=0.0)
 
 
-@_gap("event_constraint accepts lower > upper")
 def test_event_constraint_lower_above_upper():
     p, x, u = _pxu()
     with pytest.raises(ValueError, match=r"`lower` > `upper`"):
@@ -180,8 +178,6 @@ def test_boundary_value_outside_bounds():
         p.boundary("x", initial=5.0)
 
 
-@_gap("a non-scalar Mayer / Lagrange cost is accepted; solve() then fails inside CasADi (RuntimeError "
-      "\"'gradient' only defined for scalar outputs\")")
 def test_non_scalar_cost():
     p, x, u = _pxu()
     with pytest.raises(ValueError, match=r"`expr`"):
@@ -246,21 +242,19 @@ def test_time(kw, message):
 
 
 @pytest.mark.parametrize("kw", [
-    pytest.param(dict(t0=np.nan, tf=1.0), marks=_gap("t0 = NaN is accepted"), id="t0-nan"),
-    pytest.param(dict(t0=np.inf), marks=_gap("t0 = inf is accepted"), id="t0-inf"),
+    pytest.param(dict(t0=np.nan, tf=1.0), id="t0-nan"),
+    pytest.param(dict(t0=np.inf), id="t0-inf"),
 ])
 def test_t0_must_be_finite(kw):
     with pytest.raises(ValueError, match=r"`t0`"):
         Problem().set_time(**kw)
 
 
-@_gap("a free final time's tf_bounds may start before t0 (default (0, inf) with t0 = 5)")
 def test_tf_bounds_before_t0():
     with pytest.raises(ValueError, match=r"`tf_bounds`"):
         Problem().set_time(t0=5.0, tf_bounds=(0.0, 10.0))
 
 
-@_gap("tf_guess outside tf_bounds is accepted")
 def test_tf_guess_outside_tf_bounds():
     with pytest.raises(ValueError, match=r"`tf_guess`"):
         Problem().set_time(tf_bounds=(1.0, 2.0), tf_guess=5.0)

@@ -424,10 +424,14 @@ class Problem:
         return None
 
     # ------------------------------------------------------------------ time
-    def set_time(self, t0: float = 0.0, tf: Optional[float] = None, tf_bounds=(0.0, np.inf),
+    def set_time(self, t0: float = 0.0, tf: Optional[float] = None, tf_bounds=None,
                  tf_guess: Optional[float] = None) -> None:
-        """Fix the horizon ``[t0, tf]`` or leave ``tf`` free within ``tf_bounds``."""
+        """Fix the horizon ``[t0, tf]`` or leave ``tf`` free within ``tf_bounds`` (default ``(t0, inf)``)."""
+        if not np.isfinite(float(t0)):
+            raise ValueError(f"Expected `t0` to be finite, got {t0!r}")
         self.t0_value = float(t0)
+        if tf_bounds is None:
+            tf_bounds = (self.t0_value, np.inf)
         if tf is not None:
             tf = float(tf)
             if not np.isfinite(tf) or tf <= self.t0_value:
@@ -439,6 +443,10 @@ class Problem:
             lo, hi = (float(b) for b in tf_bounds)
             if not lo < hi:
                 raise ValueError(f"`tf_bounds` must be increasing, got {tf_bounds}")
+            if lo < self.t0_value:
+                raise ValueError(f"`tf_bounds` must not start before t0 = {self.t0_value}, got {tf_bounds}")
+            if tf_guess is not None and not lo <= float(tf_guess) <= hi:
+                raise ValueError(f"`tf_guess` = {tf_guess} is outside `tf_bounds` = {tf_bounds}")
             self.tf_value = None
             self.tf_bounds = (lo, hi)
             if tf_guess is None:
@@ -476,7 +484,9 @@ class Problem:
         """Add ``lower <= expr(x, u, p, t, R) <= upper`` at every node."""
         expr = ca.vec(ca.SX(expr))
         n = int(expr.numel())
-        self._path.append((expr, _as_bounds(lower, n, -np.inf, "lower"), _as_bounds(upper, n, np.inf, "upper")))
+        lo, up = _as_bounds(lower, n, -np.inf, "lower"), _as_bounds(upper, n, np.inf, "upper")
+        _check_ordered(lo, up)
+        self._path.append((expr, lo, up))
 
     def boundary(self, state, initial=None, final=None) -> None:
         """Fix a state block at t0 and/or tf; NaN entries stay free."""
@@ -498,15 +508,17 @@ class Problem:
         """Add ``lower <= expr <= upper`` in boundary symbols (initial/final/t0/tf/p/R0/Rf)."""
         expr = ca.vec(ca.SX(expr))
         n = int(expr.numel())
-        self._events.append((expr, _as_bounds(lower, n, 0.0, "lower"), _as_bounds(upper, n, 0.0, "upper")))
+        lo, up = _as_bounds(lower, n, 0.0, "lower"), _as_bounds(upper, n, 0.0, "upper")
+        _check_ordered(lo, up)
+        self._events.append((expr, lo, up))
 
     def minimize_mayer(self, expr) -> None:
         """Add a terminal cost in boundary symbols (e.g. ``problem.tf``)."""
-        self._mayer = self._mayer + ca.SX(expr)
+        self._mayer = self._mayer + _scalar_cost(expr)
 
     def minimize_lagrange(self, expr) -> None:
         """Add a running cost integrand ``L(x, u, p, t, R)`` (integrated over [t0, tf])."""
-        self._lagrange = self._lagrange + ca.SX(expr)
+        self._lagrange = self._lagrange + _scalar_cost(expr)
 
     # ------------------------------------------------------------------ queries
     @property
@@ -667,3 +679,17 @@ def _check_rotation(R, name, tol=1e-9) -> np.ndarray:
     if np.linalg.det(R) < 0:
         raise ValueError(f"`{name}` attitude has det(R) = {np.linalg.det(R):.3f} < 0 (a reflection)")
     return R
+
+
+def _check_ordered(lo, up):
+    """``lower <= upper`` entry by entry, else a ValueError naming both."""
+    bad = np.flatnonzero(np.asarray(lo, float) > np.asarray(up, float))
+    if bad.size:
+        raise ValueError(f"`lower` > `upper` at entries {bad.tolist()}")
+
+
+def _scalar_cost(expr):
+    e = ca.SX(expr)
+    if e.numel() != 1:
+        raise ValueError(f"Expected `expr` (a cost) to be a scalar, got shape {e.shape}")
+    return e
