@@ -32,7 +32,6 @@ import functools
 import numpy as np
 
 from spectraltraj.basis import make_basis
-from spectraltraj.basis.nodal import NodalPolynomial
 
 __all__ = ["GRIDS", "SegmentGrid", "segment_grid"]
 
@@ -75,7 +74,7 @@ class SegmentGrid:
         (``BirkhoffPS(pure=False)`` constrains it to zero).
     basis : object
         Support interpolant with ``nodes`` and ``interpolation_matrix(sigma)``
-        (the Lobatto basis itself, else a :class:`NodalPolynomial`): dense output.
+        (the Lobatto basis itself, else the Gauss/Radau basis's support view): dense output.
     control_basis : object
         Interpolant through the collocation points (controls, twists).
     """
@@ -95,8 +94,7 @@ class SegmentGrid:
             self.top = top / np.max(np.abs(top))
             self.end_quadrature = False
         else:
-            from spectraltraj.basis import make_basis as mk
-            b = mk(family, self.N, interval=(0.0, 1.0))
+            b = make_basis(family, self.N, interval=(0.0, 1.0))
             x = np.asarray(b.nodes, float)
             if family == "lgr":
                 self.pts = np.concatenate([x, [1.0]])
@@ -111,10 +109,10 @@ class SegmentGrid:
                 self.coll = np.arange(1, self.N + 1)
                 self.supp = np.arange(self.N + 1)
             self.weights = np.asarray(b.weights, float)
-            self.basis = NodalPolynomial(self.pts[self.supp])
-            self.D = np.asarray(self.basis.D, float)
-            self.control_basis = NodalPolynomial(x)
-            self.Q = self.control_basis.quadrature_matrix(self.pts[1:], start=0.0)
+            self.basis = _Support(b)
+            self.D = self.basis.D
+            self.control_basis = b
+            self.Q = np.asarray(b.quadrature_matrix(self.pts[1:]), float)
             self.top = None
             self.end_quadrature = family == "lg"
         self.lobatto = family in LOBATTO
@@ -139,6 +137,20 @@ class SegmentGrid:
 
     def __repr__(self) -> str:
         return f"SegmentGrid({self.family!r}, N={self.N})"
+
+
+class _Support:
+    """The state polynomial of a Gauss/Radau segment: interpolation through the basis's ``support``."""
+
+    def __init__(self, b):
+        self._b = b
+        self.nodes = np.asarray(b.support, float)
+        # square differentiation matrix at every support point (the basis's support_D has the rows
+        # at the collocation points only)
+        self.D = np.asarray(b.support_interpolation_matrix(self.nodes, derivative=1), float)
+
+    def interpolation_matrix(self, sigma):
+        return np.asarray(self._b.support_interpolation_matrix(sigma), float)
 
 
 @functools.lru_cache(maxsize=256)
