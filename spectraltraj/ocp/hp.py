@@ -337,7 +337,6 @@ def solve_to_tolerance(problem, transcription, tolerance, max_passes=10, guess=N
 
 
 def _finish(sol, history, tol, est, rei, failure):
-    sol.history_records = history
     sol.history = history
     sol.tolerance = tol
     sol.error_estimate = None if est is None else float(np.max(est))

@@ -111,7 +111,6 @@ class Solution:
         self.p = np.asarray(P, float).reshape(-1)
         S, nx, nu = tp.S, tp.nx, tp.nu
         blocks = tp.blocks.split(w)
-        self._blocks = blocks
         ts, tc, _ = tp.node_times(self.tf, self.knots[1:-1])
         #: per segment: state-point times (m_s,) and control-point times (nc_s,)
         self._seg_ts, self._seg_t = ts, tc
