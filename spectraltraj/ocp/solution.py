@@ -6,6 +6,8 @@ import numpy as np
 
 from spectraltraj.kinematics import log_so3, matrix_to_quat, quat_mul, quat_to_matrix
 
+from .verification import Verification
+
 __all__ = ["Solution"]
 
 
@@ -485,7 +487,7 @@ class Solution:
         return np.array([np.mean(m) for m in merged])
 
     # ------------------------------------------------------------------ verification
-    def verify(self, rtol: float = 1e-10, clip_controls: bool = False, segmentwise: bool = False) -> dict:
+    def verify(self, rtol: float = 1e-10, clip_controls: bool = False, segmentwise: bool = False) -> Verification:
         """Re-integrate the dynamics and every body's kinematics with the interpolated control.
 
         Integrates ``x' = f(x, u(t), p, t, poses)`` together with, per body,
@@ -500,7 +502,8 @@ class Solution:
 
         Returns
         -------
-        dict
+        Verification
+            The record of every ``verify()`` (a read-only mapping of its fields):
             ``max_defect`` (largest |x_int - x| over nodes and states),
             ``max_attitude_defect_deg`` (largest node attitude difference over
             the bodies), ``max_position_defect`` (poses), ``final_attitude_error_deg``
@@ -523,7 +526,7 @@ class Solution:
         """
         key = (float(rtol), bool(clip_controls), bool(segmentwise))
         if key in self._verify_cache:
-            return dict(self._verify_cache[key])
+            return self._verify_cache[key]
         from scipy.integrate import solve_ivp
         tp, pr = self._tp, self.problem
         nx = tp.nx
@@ -630,8 +633,9 @@ class Solution:
         out["final_position_error"] = max(fp) if fp else None
         if not ok:
             out["max_defect"] = float("inf")
-        self._verify_cache[key] = out
-        return dict(out)
+            out["reason"] = "the re-integration failed"
+        rec = self._verify_cache[key] = Verification(rtol=float(rtol), **out)
+        return rec
 
     # ------------------------------------------------------------------ NLP diagnostics
     @property

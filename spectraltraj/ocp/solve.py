@@ -6,6 +6,7 @@ import time
 import casadi as ca
 
 from ._nlp import Transcribed
+from .options import merge_ipopt_options
 from .scaling import NLPScaling
 from .solution import Solution
 from .transcription import _PseudoSpectral
@@ -108,15 +109,8 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
     tp = Transcribed(problem, transcription)
     w0 = tp.initial_guess(guess)
     lbx, ubx = tp.bounds()
-    opts = dict(DEFAULT_IPOPT_OPTIONS)
-    if warm_start:
-        opts.update(WARM_START_OPTIONS)
-    if verbose:
-        opts["print_level"] = 5
-    if ipopt_options:
-        if not isinstance(ipopt_options, dict):
-            raise ValueError(f"Expected `ipopt_options` to be a dict, got {type(ipopt_options)}")
-        opts.update(ipopt_options)
+    opts = merge_ipopt_options(DEFAULT_IPOPT_OPTIONS, ipopt_options,
+                               extra=WARM_START_OPTIONS if warm_start else None, verbose=verbose)
     if expand is None:
         # SX expansion of the dense D / B products costs S n^2 nx nodes
         # (measured: Birkhoff 40 x 25 nodes expanded build 7.8 s + solve 5.8 s, MX 1.3 s + 6.2 s;

@@ -9,12 +9,14 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Optional
 
 from spectraltraj.interpolation.representation import Representation, make_representation
+from spectraltraj.ocp.options import merge_ipopt_options
 
 if TYPE_CHECKING:  # pragma: no cover
     from .solution import PeriodicSolution
     from .transcription import Transcription
 
-__all__ = ["AttitudeScheme", "ATTITUDE_SCHEMES", "attitude_representation", "MAX_POINTS", "FourierCollocation",
+__all__ = ["AttitudeScheme", "ATTITUDE_SCHEMES", "attitude_representation", "MAX_POINTS", "IPOPT_DEFAULTS",
+           "FourierCollocation",
            "solve_periodic"]
 
 
@@ -60,6 +62,9 @@ def attitude_representation(attitude: str) -> Representation:
 
 
 
+#: IPOPT defaults of periodic optimal control (``solver="ipopt"``); ``constr_viol_tol`` follows ``tol``
+IPOPT_DEFAULTS = {"print_level": 0, "sb": "yes", "tol": 1e-10, "max_iter": 1000}
+
 #: upper bound on the grid size: the Newton/IPOPT systems are (n M) x (n M) with dense Fourier blocks
 MAX_POINTS = 10001
 
@@ -85,6 +90,10 @@ class FourierCollocation:
     max_iter : int
     verify_tol : float
         Largest closure defect of the re-integrated orbit (:meth:`PeriodicSolution.verify`).
+    ipopt_options : dict, optional
+        Options of IPOPT (``solver="ipopt"``) over :data:`IPOPT_DEFAULTS`, key by key, as
+        ``spectraltraj.ocp.solve(..., ipopt_options=)`` takes them (one validation and merge,
+        :func:`spectraltraj.ocp.options.merge_ipopt_options`).
 
     Notes
     -----
@@ -96,7 +105,8 @@ class FourierCollocation:
 
     def __init__(self, points: Optional[int] = None, harmonics: Optional[int] = None,
                  form: str = "differentiation", attitude: str = "matrix", solver: str = "newton",
-                 tol: float = 1e-12, max_iter: int = 60, verify_tol: float = 1e-6):
+                 tol: float = 1e-12, max_iter: int = 60, verify_tol: float = 1e-6,
+                 ipopt_options: Optional[dict] = None):
         if (points is None) == (harmonics is None):
             raise ValueError("give exactly one of `points` and `harmonics`")
         if harmonics is not None:
@@ -122,6 +132,14 @@ class FourierCollocation:
         self.tol = float(tol)
         self.max_iter = int(max_iter)
         self.verify_tol = float(verify_tol)
+        # validated here (the error names the argument before anything is built)
+        self.ipopt_options = dict(merge_ipopt_options({}, ipopt_options))
+
+    def with_points(self, points: int) -> "FourierCollocation":
+        """The same method (form, attitude, solver, tolerances, IPOPT options) on ``points`` points."""
+        return FourierCollocation(points=points, form=self.form, attitude=self.attitude, solver=self.solver,
+                                  tol=self.tol, max_iter=self.max_iter, verify_tol=self.verify_tol,
+                                  ipopt_options=self.ipopt_options)
 
     @property
     def harmonics(self) -> int:

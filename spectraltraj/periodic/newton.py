@@ -10,6 +10,9 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
+from spectraltraj.ocp.options import merge_ipopt_options
+
+from .config import IPOPT_DEFAULTS
 from .linalg import sparse_solve
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -89,9 +92,9 @@ class NewtonSolver:
         obj, gpath = self._cost(self.z_sym, pfix)
         g = ca.vertcat(self.residual(self.z_sym, pfix, xref), gpath)
         nlp = {"x": self.z_sym, "f": obj, "g": g}
-        S = ca.nlpsol("hb", "ipopt", nlp, {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
-                                           "ipopt.tol": 1e-10, "ipopt.constr_viol_tol": max(self.method.tol, 1e-12),
-                                           "ipopt.max_iter": 1000})
+        opts = merge_ipopt_options(IPOPT_DEFAULTS, self.method.ipopt_options,
+                                   extra={"constr_viol_tol": max(self.method.tol, 1e-12)})
+        S = ca.nlpsol("hb", "ipopt", nlp, {"print_time": False, "ipopt": opts})
         lbx = -np.inf * np.ones(self.nz)
         ubx = np.inf * np.ones(self.nz)
         sl = self.slices

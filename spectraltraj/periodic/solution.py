@@ -12,6 +12,7 @@ from scipy.integrate import solve_ivp
 from spectraltraj.basis import Fourier
 from spectraltraj.interpolation import interpolate
 from spectraltraj.kinematics import exp_so3, skew
+from spectraltraj.ocp.verification import Verification
 
 if TYPE_CHECKING:  # pragma: no cover
     from .transcription import Transcription
@@ -178,7 +179,7 @@ class PeriodicSolution:
             y = np.r_[y, self.R[0].T.ravel()]
         return y
 
-    def verify(self, rtol: float = 1e-12, atol: float = 1e-12, segments: int = 8) -> float:
+    def verify(self, rtol: float = 1e-12, atol: float = 1e-12, segments: int = 8) -> Verification:
         """Re-integrate the orbit with DOP853 and set ``defect``; ``success = False`` if it
         exceeds the method's ``verify_tol``.
 
@@ -188,6 +189,13 @@ class PeriodicSolution:
         largest mismatch.  Short segments keep the check meaningful for strongly unstable
         orbits, where one-period closure amplifies the collocation error by the largest
         Floquet multiplier.
+
+        Returns
+        -------
+        spectraltraj.ocp.verification.Verification
+            The record every ``verify()`` of the package returns: ``max_defect`` (= ``closure_defect``
+            = ``defect``), ``segment_errors`` (S,) the mismatch at the end of each piece,
+            ``tolerance`` = ``verify_tol``, ``success``, ``reason``.
         """
         T = self.period
         t0 = self.problem.t0_value
@@ -206,21 +214,26 @@ class PeriodicSolution:
             end[nx:] = Rend.T.ravel()
         targets = np.vstack([Y[1:], end[None, :]])
         rhs = self.rhs()
-        d, ok = 0.0, True
+        tol = self.transcription.method.verify_tol
+        seg, ok = np.full(S, np.inf), True
         try:
             for k in range(S):
                 sol = solve_ivp(rhs, (tk[k], tk[k] + T / S), Y[k], method="DOP853", rtol=rtol, atol=atol)
                 ok = ok and sol.success
-                d = max(d, float(np.max(np.abs(sol.y[:, -1] - targets[k]))))
+                seg[k] = float(np.max(np.abs(sol.y[:, -1] - targets[k])))
         except Exception as exc:  # pragma: no cover - integrator failure
             self.defect, self.success, self.reason = np.inf, False, f"re-integration failed: {exc}"
-            return self.defect
-        self.defect = float(d)
-        if not ok or not d <= self.transcription.method.verify_tol:
+            return Verification(success=False, max_defect=np.inf, segment_errors=seg, rtol=rtol, tolerance=tol,
+                                closure_defect=np.inf, reason=self.reason)
+        d = float(np.max(seg)) if ok else np.inf
+        self.defect = d
+        reason = None
+        if not ok or not d <= tol:
             self.success = False
-            self.reason = (f"not periodic: the re-integrated orbit misses closure by {d:.2e} "
-                           f"(> {self.transcription.method.verify_tol:.0e})")
-        return self.defect
+            reason = self.reason = (f"not periodic: the re-integrated orbit misses closure by {d:.2e} "
+                                    f"(> {tol:.0e})")
+        return Verification(success=bool(ok and d <= tol), max_defect=d, segment_errors=seg, rtol=rtol,
+                            tolerance=tol, closure_defect=d, reason=reason)
 
     def to_dict(self) -> dict:
         """JSON-ready record (keys of the ``spectraltraj periodic`` command)."""
