@@ -142,26 +142,43 @@ class PeriodicSolution:
         return float(max(vals[k], -res.fun))
 
     # ---------------------------------------------------------------- verification
+    def parameter_vector(self) -> np.ndarray:
+        """All problem parameters (fixed and solved for) as the problem's vector, shape (np,)."""
+        pr = self.problem
+        p = np.zeros(pr.np)
+        for v in pr.parameters:
+            p[v.slice] = self.params[v.name]
+        return p
+
+    def rhs_expression(self) -> dict:
+        """The full right-hand side as SX at the solution's parameters (one builder for the
+        re-integration and the linearisation of :mod:`~spectraltraj.periodic.stability`).
+
+        Returns
+        -------
+        dict
+            ``t`` (SX 1), ``x`` (SX nx), ``r`` (SX 9, column-major attitude), ``u`` (SX nu),
+            ``y`` (the integrated state: ``x``, or ``[x; r]`` with an attitude), ``f`` (state
+            derivative), ``omega`` (body rate or None), ``rhs`` (``y'``).
+        """
+        fns, pr = self.transcription.fns, self.problem
+        p = self.parameter_vector()
+        xs, rs, ts, us = ca.SX.sym("x", pr.nx), ca.SX.sym("r", 9), ca.SX.sym("t"), ca.SX.sym("u", pr.nu)
+        f = fns.f(xs, us, p, ts, rs)
+        w = None
+        y, rhs = xs, f
+        if self.R is not None:
+            w = fns.omega(xs, us, p, ts, rs)
+            y = ca.vertcat(xs, rs)
+            rhs = ca.vertcat(f, ca.vec(ca.mtimes(ca.reshape(rs, 3, 3), skew(w))))
+        return dict(t=ts, x=xs, r=rs, u=us, y=y, f=f, omega=w, rhs=rhs)
+
     def rhs(self):
         """numpy right-hand side ``(t, y)`` of the states (and attitude, 9 column-major
         entries after the states when the problem has one) at the solution's parameters."""
-        fns = self.transcription.fns
-        pr = self.problem
-        p = np.array([0.0] * pr.np)
-        for v in pr.parameters:
-            p[v.slice] = self.params[v.name]
-        nx = pr.nx
-        xs = ca.SX.sym("x", nx)
-        rs = ca.SX.sym("r", 9)
-        ts = ca.SX.sym("t")
-        u = ca.SX.sym("u", pr.nu)
-        rhs = fns.f(xs, u, p, ts, rs)
-        if self.R is not None:
-            w = fns.omega(xs, u, p, ts, rs)
-            Rm = ca.reshape(rs, 3, 3)
-            rhs = ca.vertcat(rhs, ca.vec(ca.mtimes(Rm, skew(w))))
-        F = ca.Function("rhs", [ts, ca.vertcat(xs, rs) if self.R is not None else xs, u], [rhs])
-        if pr.nu:  # controls: trigonometric interpolant of the node controls
+        e = self.rhs_expression()
+        F = ca.Function("rhs", [e["t"], e["y"], e["u"]], [e["rhs"]])
+        if self.problem.nu:  # controls: trigonometric interpolant of the node controls
             return lambda t, y: np.asarray(F(t, y, self.control(np.array([t]))[0])).ravel()
         return lambda t, y: np.asarray(F(t, y, np.zeros(0))).ravel()
 

@@ -50,41 +50,28 @@ def linearization(solution):
         ``(t, y) -> y'`` of the full state.
     """
     tr = solution.transcription
-    pr = solution.problem
     fns = tr.fns
     if tr.axis is not None and _attitude_coupled(fns):
         raise ValueError("stability of a precessing attitude coupled to the dynamics is not supported")
-    p = np.zeros(pr.np)
-    for v in pr.parameters:
-        p[v.slice] = solution.params[v.name]
-    nx = pr.nx
-    x = ca.SX.sym("x", nx)
-    r = ca.SX.sym("r", 9)
-    t = ca.SX.sym("t")
-    u = ca.DM.zeros(pr.nu)
-    f = fns.f(x, u, p, t, r)
-    if solution.R is None:
-        y = x
-        rhs = f
+    e = solution.rhs_expression()
+    nu = solution.problem.nu  # the linearisation of the free motion: controls at zero
+    sub = (lambda ex: ca.substitute(ex, e["u"], ca.DM.zeros(nu))) if nu else (lambda ex: ex)
+    t, x, r, y, f, rhs = e["t"], e["x"], e["r"], e["y"], sub(e["f"]), sub(e["rhs"])
+    nx = solution.problem.nx
+    if solution.R is None or not _attitude_coupled(fns):
         A = ca.jacobian(f, x)
         n = nx
     else:
+        w = sub(e["omega"])
         Rm = ca.reshape(r, 3, 3)
-        w = fns.omega(x, u, p, t, r)
-        y = ca.vertcat(x, r)
-        rhs = ca.vertcat(f, ca.vec(ca.mtimes(Rm, skew(w))))
-        if not _attitude_coupled(fns):
-            A = ca.jacobian(f, x)
-            n = nx
-        else:
-            dx = ca.SX.sym("dx", nx)
-            dth = ca.SX.sym("dth", 3)
-            dR = ca.vec(ca.mtimes(Rm, skew(dth)))
-            d = ca.vertcat(dx, dth)
-            ddx = ca.jtimes(f, x, dx) + ca.jtimes(f, r, dR)
-            ddth = -ca.cross(w, dth) + ca.jtimes(w, x, dx) + ca.jtimes(w, r, dR)
-            A = ca.jacobian(ca.vertcat(ddx, ddth), d)
-            n = nx + 3
+        dx = ca.SX.sym("dx", nx)
+        dth = ca.SX.sym("dth", 3)
+        dR = ca.vec(ca.mtimes(Rm, skew(dth)))
+        d = ca.vertcat(dx, dth)
+        ddx = ca.jtimes(f, x, dx) + ca.jtimes(f, r, dR)
+        ddth = -ca.cross(w, dth) + ca.jtimes(w, x, dx) + ca.jtimes(w, r, dR)
+        A = ca.jacobian(ca.vertcat(ddx, ddth), d)
+        n = nx + 3
     return ca.Function("A", [t, y], [A]), n, ca.Function("rhs", [t, y], [rhs])
 
 
