@@ -16,9 +16,12 @@ Every builder returns a grid-free :class:`spectraltraj.ocp.Problem` with
 Builders
 --------
 ``vanderpol(mu)``, ``duffing(zeta, kappa, gamma, P, Omega, branch)``,
-``cr3bp_lyapunov(mu, jacobi)``, ``torque_free(inertia, omega0)``,
+``cr3bp_lyapunov(mu, jacobi, libration, spatial)``, ``cr3bp_halo(mu, libration, family, jacobi,
+period, sundman)`` (:mod:`problems.cr3bp`), ``torque_free(inertia, omega0)``,
 ``gravity_gradient(e, inertia)``; ``PROBLEMS`` maps the command-line names to them.
-Independent shooting references: :func:`shoot_autonomous`, :func:`shoot_forced`.
+Independent shooting references: :func:`shoot_autonomous`, :func:`shoot_forced`,
+:func:`shoot_lyapunov`, and for the CR3BP :func:`shoot_halo`, :func:`shoot_halo_family`,
+:func:`lyapunov_halo_bifurcation`.
 """
 from __future__ import annotations
 
@@ -29,13 +32,13 @@ from scipy.optimize import least_squares
 
 from spectraltraj.ocp import Problem
 
-__all__ = ["vanderpol", "duffing", "cr3bp_lyapunov", "torque_free", "gravity_gradient", "PROBLEMS",
-           "duffing_hb1_amplitudes", "cr3bp_l1", "jacobi_constant", "torque_free_period",
-           "shoot_autonomous", "shoot_forced", "shoot_lyapunov"]
+__all__ = ["vanderpol", "duffing", "cr3bp_lyapunov", "cr3bp_halo", "torque_free", "gravity_gradient", "PROBLEMS",
+           "duffing_hb1_amplitudes", "cr3bp_l1", "cr3bp_libration", "jacobi_constant", "torque_free_period",
+           "shoot_autonomous", "shoot_forced", "shoot_lyapunov", "shoot_halo", "shoot_halo_family",
+           "lyapunov_halo_bifurcation", "halo_orbit", "stability_indices", "EARTH_MOON_MU"]
 
 VDP_MU1_PERIOD = 6.66328685932313
 VDP_MU1_MAX_X = 2.00861986087484
-EARTH_MOON_MU = 0.012150585609624
 
 
 def _rhs_numeric(problem: Problem, p=None):
@@ -158,76 +161,11 @@ def duffing(zeta: float = 0.05, kappa: float = 1.0, gamma: float = 0.1, P: float
 
 
 # ---------------------------------------------------------------------------- CR3BP
-def _cr3bp_potential(x, y, mu):
-    r1 = ((x + mu) ** 2 + y ** 2) ** 0.5
-    r2 = ((x - 1 + mu) ** 2 + y ** 2) ** 0.5
-    return 0.5 * (x ** 2 + y ** 2) + (1 - mu) / r1 + mu / r2
-
-
-def jacobi_constant(state, mu=EARTH_MOON_MU):
-    """Jacobi constant ``C = 2 U(x, y) - vx^2 - vy^2`` of planar CR3BP states (..., 4)."""
-    s = np.asarray(state, float)
-    return 2 * _cr3bp_potential(s[..., 0], s[..., 1], mu) - s[..., 2] ** 2 - s[..., 3] ** 2
-
-
-def cr3bp_l1(mu=EARTH_MOON_MU):
-    """(x_L1, C_L1): the L1 point (between the primaries) and its Jacobi constant."""
-    from scipy.optimize import brentq
-    dU = lambda x: x - (1 - mu) * (x + mu) / abs(x + mu) ** 3 - mu * (x - 1 + mu) / abs(x - 1 + mu) ** 3
-    xl = brentq(dU, -mu + 1e-3, 1 - mu - 1e-3, xtol=1e-15)
-    return xl, float(jacobi_constant([xl, 0, 0, 0], mu))
-
-
-def cr3bp_lyapunov(mu: float = EARTH_MOON_MU, jacobi: float = 3.17) -> Problem:
-    """Planar Lyapunov orbit about L1 of the CR3BP with Jacobi constant ``jacobi``.
-
-    The period is unknown; the Jacobi constant is imposed by an event constraint and the
-    resulting degeneracy of a conservative system is removed by the unfolding parameter
-    ``lam`` (``x' = f(x) + lam grad C(x)``; ``lam = 0`` at every periodic orbit).  The phase
-    condition is the fixed component ``y(0) = 0`` (the orbit crosses the x-axis at t = 0).
-    """
-    mu = float(mu)
-    if not 0 < mu < 0.5:
-        raise ValueError(f"Expected `mu` in (0, 0.5), got {mu}")
-    pr = Problem("cr3bp-lyapunov")
-    r = pr.state("r", 2)
-    v = pr.state("v", 2)
-    lam = pr.parameter("lam", guess=0.0)
-    Cj = pr.parameter("jacobi", guess=float(jacobi))
-    U = _cr3bp_potential(r[0], r[1], mu)
-    gU = ca.gradient(U, r)
-    pr.dynamics(r, v + lam * 2 * gU)
-    pr.dynamics(v, gU + ca.vertcat(2 * v[1], -2 * v[0]) + lam * (-2 * v))
-    r0, v0 = pr.initial(r), pr.initial(v)
-    pr.event_constraint(2 * _cr3bp_potential(r0[0], r0[1], mu) - ca.sumsqr(v0) - Cj)
-    pr.boundary(r, initial=[np.nan, 0.0])
-    pr.periodic = True
-    xl, cl1 = cr3bp_l1(mu)
-    pr.meta.update(param_values={"jacobi": float(jacobi)}, amplitude_state=0,
-                   reference={"x_L1": xl, "C_L1": cl1}, mu=mu, default_points=61, branch_measure="period",
-                   homotopy=("jacobi", cl1 - 1e-4))
-    # linearised centre motion at L1 scaled to the requested Jacobi constant
-    A = np.asarray(ca.Function("A", [r, v], [ca.jacobian(ca.vertcat(v, gU + ca.vertcat(2 * v[1], -2 * v[0])),
-                                                         ca.vertcat(r, v))])([xl, 0], [0, 0]))
-    ev, V = np.linalg.eig(A)
-    k = int(np.argmin(np.abs(ev.real)))
-    w, vec = abs(ev[k].imag), V[:, k]
-    vec = vec * 1j * np.conj(vec[1]) / abs(vec[1])
-    if ev[k].imag < 0:
-        vec = np.conj(vec)
-    vec = vec / abs(vec[0])
-    dC = (cl1 - jacobi_constant([xl + 1e-4 * vec[0].real, 0, 1e-4 * vec[2].real, 1e-4 * vec[3].real], mu)) / 1e-8
-    T0 = 2 * np.pi / w
-    if not jacobi < cl1:
-        pr.meta["no_orbit"] = (f"no L1 Lyapunov orbit with Jacobi constant {jacobi} >= C(L1) = {cl1:.10f}")
-        eps = 1e-3
-    else:
-        eps = np.sqrt((cl1 - jacobi) / dC)
-    base = np.array([xl, 0, 0, 0])
-    pr.meta["guess_state"] = lambda t: base + eps * np.real(vec[None, :] * np.exp(1j * w * np.asarray(t))[:, None])
-    pr.meta["period_guess"] = T0
-    pr.set_time(tf=None, tf_bounds=(0.3 * T0, 3 * T0), tf_guess=T0)
-    return pr
+# (planar and spatial Lyapunov, halo and NRHO problems and their shooting references live in
+# problems/cr3bp.py; re-exported here)
+from problems.cr3bp import (EARTH_MOON_MU, _cr3bp_potential, cr3bp_halo, cr3bp_l1,  # noqa: E402,F401
+                            cr3bp_libration, cr3bp_lyapunov, halo_orbit, jacobi_constant,
+                            lyapunov_halo_bifurcation, shoot_halo, shoot_halo_family, stability_indices)
 
 
 # ---------------------------------------------------------------------------- rigid bodies
@@ -437,4 +375,5 @@ PROBLEMS = {
     "cr3bp-lyapunov": cr3bp_lyapunov,
     "torque-free": torque_free,
     "gravity-gradient": gravity_gradient,
+    "cr3bp-halo": cr3bp_halo,
 }
