@@ -1,8 +1,7 @@
 """`spectraltraj.ocp.Problem` validation: every bad declaration raises ValueError at once, naming the argument.
 
-Messages are asserted in full.  Cases `Problem` does not validate yet are marked ``xfail(strict=True)`` with
-the reason (they start failing -- XPASS -- once the validation exists; then drop the marker and pin the
-message).
+Messages are asserted in full (a case found unvalidated is added here as an ``xfail(strict=True)`` with the
+reason, and its marker dropped once the validation exists).
 """
 import re
 
@@ -18,10 +17,6 @@ ZERO3 = ca.SX.zeros(3)
 def exact(message):
     """``pytest.raises(match=...)`` pattern for exactly ``message``."""
     return "^" + re.escape(message) + "$"
-
-
-def _gap(reason):
-    return pytest.mark.xfail(strict=True, reason="not validated by Problem yet: " + reason)
 
 
 def _pxu():
@@ -109,9 +104,9 @@ def test_event_constraint_lower_above_upper():
         p.event_constraint(p.final(x)[0], lower=1.0, upper=0.0)
 
 
-@_gap("a guess outside [lower, upper] is stored as given")
 def test_guess_outside_bounds():
-    with pytest.raises(ValueError, match=r"`guess`"):
+    with pytest.raises(ValueError, match=re.escape("`guess` of 'x' lies outside [lower, upper] at entries [0]: "
+                                                   "[5.0] not in [[0.0], [1.0]]")):
         Problem().state("x", lower=0.0, upper=1.0, guess=5.0)
 
 
@@ -142,20 +137,19 @@ def test_dynamics_shape_and_state():
     p.dynamics(x, ca.horzcat(u, u))   # a row vector is transposed: accepted
 
 
-@_gap("a second dynamics() call for the same state silently replaces the first")
 def test_dynamics_given_twice():
     p, x, u = _pxu()
     p.dynamics(x, ca.vertcat(u, u))
-    with pytest.raises(ValueError, match=r"'x'"):
+    with pytest.raises(ValueError, match=re.escape("the dynamics of state 'x' are already given (a second `rhs` "
+                                                   "would silently replace the first)")):
         p.dynamics(x, ca.vertcat(u, -u))
 
 
-@_gap("an expression in symbols the problem did not declare fails inside CasADi (RuntimeError "
-      "'Initialization failed since variables [y] are free') when the functions are built")
 def test_dynamics_in_undeclared_symbols():
     p, x, u = _pxu()
     y = ca.SX.sym("y")
-    with pytest.raises(ValueError, match=r"`rhs`.*\by\b"):
+    with pytest.raises(ValueError, match=re.escape("`rhs` of the dynamics uses symbols the problem did not declare: "
+                                                   "[y]; declare them with state(), control() or parameter()")):
         p.dynamics(x, ca.vertcat(y, u))
         p.functions()
 
@@ -170,12 +164,23 @@ def test_boundary_values_shape():
         p.boundary(u, initial=0.0)
 
 
-@_gap("a fixed boundary value outside the state's bounds (an infeasible NLP) is accepted")
 def test_boundary_value_outside_bounds():
     p = Problem()
     p.state("x", lower=0.0, upper=1.0)
-    with pytest.raises(ValueError, match=r"`initial`"):
+    with pytest.raises(ValueError, match=re.escape("`initial` value of 'x' lies outside [lower, upper] at entries "
+                                                   "[0]: [5.0] not in [[0.0], [1.0]]")):
         p.boundary("x", initial=5.0)
+    p.boundary("x", initial=[np.nan], final=1.0)  # free entries (NaN) and values on the bounds are fine
+
+
+def test_undeclared_symbol_in_a_path_constraint():
+    p, x, u = _pxu()
+    p.dynamics(x, ca.vertcat(u, u))
+    z = ca.SX.sym("z")
+    p.path_constraint(x[0] + z, upper=1.0)
+    with pytest.raises(ValueError, match=re.escape("`expr` of a path constraint uses symbols the problem did not "
+                                                   "declare: [z]")):
+        p.functions()
 
 
 def test_non_scalar_cost():

@@ -251,6 +251,7 @@ class Problem:
             g = np.clip(np.full(n, default_guess), lo, up)
         else:
             g = _as_bounds(guess, n, 0.0, "guess")
+            _check_within(g, lo, up, f"`guess` of {name!r}")
         offset = sum(v.size for v in store)
         var = Variable(name, ca.SX.sym(name, n), lo, up, g, offset)
         store.append(var)
@@ -478,6 +479,9 @@ class Problem:
             rhs = rhs.T
         if rhs.shape != (var.size, 1):
             raise ValueError(f"Expected `rhs` for state {var.name!r} to have shape ({var.size}, 1), got {rhs.shape}")
+        if var.name in self._dyn:
+            raise ValueError(f"the dynamics of state {var.name!r} are already given (a second `rhs` would "
+                             "silently replace the first)")
         self._dyn[var.name] = rhs
 
     def path_constraint(self, expr, lower=-np.inf, upper=np.inf) -> None:
@@ -492,9 +496,13 @@ class Problem:
         """Fix a state block at t0 and/or tf; NaN entries stay free."""
         var = self._find_state(state)
         if initial is not None:
-            self._init[var.name] = _as_bounds_nan(initial, var.size, "initial")
+            v0 = _as_bounds_nan(initial, var.size, "initial")
+            _check_within(v0, var.lower, var.upper, f"`initial` value of {var.name!r}")
+            self._init[var.name] = v0
         if final is not None:
-            self._final[var.name] = _as_bounds_nan(final, var.size, "final")
+            vf = _as_bounds_nan(final, var.size, "final")
+            _check_within(vf, var.lower, var.upper, f"`final` value of {var.name!r}")
+            self._final[var.name] = vf
 
     def initial(self, state) -> ca.SX:
         """Symbol for the value of a state block at t0 (events, Mayer cost)."""
@@ -620,20 +628,20 @@ class Problem:
         args = [x, u, p, self.t, Rv]
         names = ["x", "u", "p", "t", "R"]
         xdot = ca.vertcat(*[self._dyn[v.name] for v in self._states]) if self._states else ca.SX(0, 1)
-        f = ca.Function("f", args, [xdot], names, ["xdot"])
+        f = _function("f", args, [xdot], names, ["xdot"], "`rhs` of the dynamics")
         omega = None
         if bodies:
             tw = ca.vertcat(*[ca.vertcat(b.relative_omega(), b.velocity) if b.is_pose else b.relative_omega()
                               for b in bodies])
-            omega = ca.Function("omega", args, [tw], names, ["omega"])
-        L = ca.Function("L", args, [self._lagrange], names, ["L"])
+            omega = _function("omega", args, [tw], names, ["omega"], "a body's `omega` / `velocity`")
+        L = _function("L", args, [self._lagrange], names, ["L"], "`expr` of the Lagrange cost")
         if self._path:
             g = ca.vertcat(*[e for e, _, _ in self._path])
             glo = np.concatenate([lo for _, lo, _ in self._path])
             gup = np.concatenate([up for _, _, up in self._path])
         else:
             g, glo, gup = ca.SX(0, 1), np.zeros(0), np.zeros(0)
-        path = ca.Function("path", args, [g], names, ["g"])
+        path = _function("path", args, [g], names, ["g"], "`expr` of a path constraint")
         x0 = ca.vertcat(*[self._x0_syms[v.name] for v in self._states]) if self._states else ca.SX(0, 1)
         xf = ca.vertcat(*[self._xf_syms[v.name] for v in self._states]) if self._states else ca.SX(0, 1)
         if bodies:
@@ -650,8 +658,8 @@ class Problem:
             eup = np.concatenate([up for _, _, up in self._events])
         else:
             e, elo, eup = ca.SX(0, 1), np.zeros(0), np.zeros(0)
-        boundary = ca.Function("events", bargs, [e], bnames, ["e"])
-        mayer = ca.Function("mayer", bargs, [self._mayer], bnames, ["M"])
+        boundary = _function("events", bargs, [e], bnames, ["e"], "`expr` of an event constraint")
+        mayer = _function("mayer", bargs, [self._mayer], bnames, ["M"], "`expr` of the Mayer cost")
         return ProblemFunctions(f, omega, L, path, glo, gup, boundary, elo, eup, mayer)
 
     def __repr__(self) -> str:
@@ -679,6 +687,30 @@ def _check_rotation(R, name, tol=1e-9) -> np.ndarray:
     if np.linalg.det(R) < 0:
         raise ValueError(f"`{name}` attitude has det(R) = {np.linalg.det(R):.3f} < 0 (a reflection)")
     return R
+
+
+def _function(name, args, outs, in_names, out_names, what) -> ca.Function:
+    """``casadi.Function``, with CasADi's "variables [...] are free" turned into a ValueError
+    that says which expression uses symbols the problem did not declare."""
+    try:
+        return ca.Function(name, args, outs, in_names, out_names)
+    except RuntimeError as exc:
+        msg = str(exc)
+        if "are free" not in msg:
+            raise
+        i, j = msg.find("variables ["), msg.find("] are free")
+        free = msg[i + len("variables "):j + 1] if 0 <= i < j else "(see CasADi)"
+        raise ValueError(f"{what} uses symbols the problem did not declare: {free}; declare them with "
+                         "state(), control() or parameter()") from None
+
+
+def _check_within(value, lo, up, what):
+    """Finite entries of ``value`` within ``[lo, up]``, else a ValueError naming the entries."""
+    v = np.asarray(value, float)
+    bad = np.flatnonzero(np.isfinite(v) & ((v < lo) | (v > up)))
+    if bad.size:
+        raise ValueError(f"{what} lies outside [lower, upper] at entries {bad.tolist()}: "
+                         f"{v[bad].tolist()} not in [{np.asarray(lo)[bad].tolist()}, {np.asarray(up)[bad].tolist()}]")
 
 
 def _check_ordered(lo, up):
