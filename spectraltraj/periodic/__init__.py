@@ -10,7 +10,9 @@
 * Stability: :func:`floquet_multipliers` (monodromy matrix by DOP853) and
   :func:`hill_exponents` (Hill's method on the harmonic-balance Jacobian).
 * :func:`continuation`: pseudo-arclength continuation with step control, fold detection
-  and stability along the :class:`Branch`.
+  and stability along the :class:`Branch`; bifurcations (fold, branch point, period
+  doubling, Neimark-Sacker) detected, refined and reported as :class:`BifurcationPoint` in
+  ``Branch.bifurcations``, and branch switching (``switch_at=``), see :mod:`.bifurcation`.
 
 ``problem.meta`` keys read here: ``param_values`` (fixed parameter values; other parameters
 are unknowns), ``guess_state``, ``guess_attitude``, ``period_guess``, ``attitude_axis``,
@@ -19,6 +21,8 @@ are unknowns), ``guess_state``, ``guess_attitude``, ``period_guess``, ``attitude
 from .collocation import FourierCollocation, PeriodicSolution, Transcription, solve_periodic
 from .stability import floquet_multipliers, hill_exponents, is_stable, linearization
 from .continuation import Branch, continuation, find_orbit
+from .bifurcation import BIFURCATION_TYPES, BifurcationPoint
 
 __all__ = ["FourierCollocation", "PeriodicSolution", "Transcription", "solve_periodic", "find_orbit",
-           "floquet_multipliers", "hill_exponents", "is_stable", "linearization", "continuation", "Branch"]
+           "floquet_multipliers", "hill_exponents", "is_stable", "linearization", "continuation", "Branch",
+           "BifurcationPoint", "BIFURCATION_TYPES"]

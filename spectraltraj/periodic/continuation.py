@@ -12,6 +12,10 @@ parameter) are continued along their solution curve in ``y = (z, lam)``:
 * step control: ``ds`` grows by 1.5 after a fast corrector (<= 3 iterations), shrinks by 0.7
   after a slow one and is halved after a failure (down to ``ds_min``);
 * folds: sign change of the ``lam`` component of the tangent between two points;
+* bifurcations (``detect``): folds, branch points, period doublings and Neimark-Sacker points
+  detected by test functions, refined and classified (:mod:`.bifurcation`), in
+  ``Branch.bifurcations``; ``switch_at`` starts on the branch bifurcating at a branch point
+  or (autonomous problems) the period-doubled branch;
 * stability of every point by Hill's method (default) or
   :func:`~spectraltraj.periodic.stability.floquet_multipliers`; the integral phase condition is re-referenced to the last point.
 
@@ -47,6 +51,8 @@ class Branch:
     success : bool
         True if the branch reached ``stop``.
     reason : str or None
+    bifurcations : list of BifurcationPoint
+        Detected and refined bifurcations in branch order (folds included, as type "fold").
     """
 
     parameter: str
@@ -55,6 +61,7 @@ class Branch:
     success: bool
     reason: Optional[str]
     solve_time: float = 0.0
+    bifurcations: list = field(default_factory=list)
 
     @property
     def values(self) -> np.ndarray:
@@ -70,6 +77,14 @@ class Branch:
 
     def records(self) -> list:
         return [p.to_dict() for p in self.points]
+
+    def to_dict(self) -> dict:
+        """JSON-ready record: parameter, success, reason, the points' records, the fold values
+        and ``bifurcations`` (:meth:`BifurcationPoint.to_dict`)."""
+        return {"parameter": self.parameter, "success": bool(self.success), "reason": self.reason,
+                "solve_time": self.solve_time, "points": self.records(),
+                "folds": [float(self.values[i]) for i in self.folds],
+                "bifurcations": [b.to_dict() for b in self.bifurcations]}
 
     def plot(self, path=None, ax=None, measure: str = "amplitude"):
         """Branch plot: ``measure`` ("amplitude": max |x_k| with k = meta['amplitude_state'],
@@ -121,10 +136,175 @@ def _stability(sol: PeriodicSolution, how: Optional[str]):
     sol.extra["stability_method"] = how
 
 
-def continuation(problem, parameter: str, start: float, stop: float,
+def _scale(tr) -> np.ndarray:
+    """Square roots of the weights of the scaled norm on y = (z, lam)."""
+    w = np.ones(tr.nz + 1)
+    w[tr.slices["X"]] = 1.0 / tr.M
+    if "A" in tr.slices:
+        w[tr.slices["A"]] = 1.0 / tr.M
+    return np.sqrt(w)
+
+
+class _Curve:
+    """The continuation equations ``r(z, lam) = 0`` of one transcription in ``y = (z, lam)``:
+    extended Jacobian, tangent, corrector and unpacking (used by :func:`continuation` and by
+    the refinement in :mod:`.bifurcation`).  ``scale`` holds the square roots of the weights
+    of the scaled norm; tangents are unit vectors in the scaled coordinates ``scale * y``."""
+
+    def __init__(self, tr, parameter: str, max_corrector: int = 8, direction: float = 1.0):
+        self.parameter = parameter
+        self.max_corrector = int(max_corrector)
+        self.direction = float(direction)
+        self.set_transcription(tr)
+
+    def set_transcription(self, tr, pfix=None):
+        k = 0
+        for v in tr.fixed_params:
+            if v.name == self.parameter:
+                break
+            k += v.size
+        else:
+            raise ValueError(f"parameter {self.parameter!r} is an unknown of the problem, not a continuation parameter")
+        self.tr, self.k = tr, k
+        self.pfix = (tr.pfix_value if pfix is None else np.asarray(pfix, float)).copy()
+        self.scale = _scale(tr)
+        self.tol = tr.method.tol
+        self.autonomous = tr.autonomous
+
+    def pf(self, lam) -> np.ndarray:
+        pf = self.pfix.copy()
+        pf[self.k] = lam
+        return pf
+
+    def full(self, y, xref):
+        """Residual (nr,) and extended Jacobian ``[dr/dz, dr/dlam]`` (sparse, (nr, nz + 1))."""
+        r, Jz, Jp = self.tr.jacobians(y[:-1], self.pf(y[-1]), xref)
+        return r, sp.hstack([Jz, sp.csc_matrix(Jp[:, self.k:self.k + 1])]).tocsc()
+
+    def scaled_jacobian(self, y, xref):
+        return (self.full(y, xref)[1] @ sp.diags(1.0 / self.scale)).tocsc()
+
+    def tangent(self, y, xref, v_prev=None) -> np.ndarray:
+        """Unit tangent (scaled coordinates): bordered system ``[J S^-1; v_prev^T] v = [0; 1]``
+        (first point: ``v_prev = e_lam`` towards ``stop``), normalised."""
+        Js = self.scaled_jacobian(y, xref)
+        if v_prev is None:
+            v_prev = np.zeros(self.tr.nz + 1)
+            v_prev[-1] = self.direction
+        A = sp.vstack([Js, sp.csr_matrix(v_prev[None, :])]).tocsc()
+        rhs = np.zeros(A.shape[0])
+        rhs[-1] = 1.0
+        v = sparse_solve(A, rhs)
+        return v / np.linalg.norm(v)
+
+    def correct(self, yp, v, xref, start=None):
+        """Newton on ``r = 0`` and ``v . (S y - yp) = 0`` from ``start`` (default ``yp``; both
+        scaled ``yp``, unscaled ``start``).  Returns (y, converged, iterations)."""
+        sq, tol = self.scale, self.tol
+        yc = yp / sq if start is None else np.array(start, float)
+        ok = False
+        it = 0
+        for it in range(1, self.max_corrector + 1):
+            r, J = self.full(yc, xref)
+            g = np.r_[r, v @ (sq * yc - yp)]
+            if np.max(np.abs(g)) <= tol:
+                ok = True
+                it -= 1
+                break
+            JJ = sp.vstack([J, sp.csr_matrix((v * sq)[None, :])]).tocsc()
+            if not np.all(np.isfinite(JJ.data)) or not np.all(np.isfinite(g)):
+                break
+            dy = sparse_solve(JJ, -g)
+            yc = yc + dy
+            if np.max(np.abs(dy)) < 1e-14 * (1 + np.max(np.abs(yc))):
+                r, _ = self.full(yc, xref)
+                ok = np.max(np.abs(r)) <= 1e3 * tol
+                break
+        return yc, ok, it
+
+    def unpack(self, y, xref, iterations: int = 0) -> PeriodicSolution:
+        """The orbit at ``y`` (not verified); ``extra['parameter_value']`` set."""
+        pf = self.pf(y[-1])
+        r = np.asarray(self.tr.residual(y[:-1], pf, xref)).ravel()
+        sol = self.tr.unpack(np.array(y[:-1]), pf, residual=float(np.max(np.abs(r))), iterations=iterations,
+                             status="converged", success=True, reason=None, solve_time=0.0)
+        sol.extra["parameter_value"] = float(y[-1])
+        return sol
+
+
+class _DoubledGuess:
+    """A guess of period 2T for :meth:`Transcription.initial_guess`: the T-orbit ``sol`` on the
+    doubled span plus ``eps`` times a T-antiperiodic ``mode``."""
+
+    def __init__(self, sol, mode=None, eps: float = 0.0):
+        self._sol, self._mode, self._eps = sol, mode, float(eps)
+        self.period = 2 * sol.period
+        self.params = dict(sol.params)
+        self.nu, self.R, self.u, self.axis = sol.nu, None, None, sol.axis
+
+    def __call__(self, t):
+        x = self._sol(t)
+        return x if self._mode is None or self._eps == 0 else x + self._eps * self._mode(t)
+
+
+def _switch_start(point, parameter, direction_sign, eps, stability, max_corrector):
+    """First point of the branch that bifurcates at ``point``: (curve, y, v, xref, solution) or a
+    failure reason (str)."""
+    sol0 = point.solution
+    tr = sol0.transcription
+    if point.type == "branch-point":
+        curve = _Curve(tr, parameter, max_corrector)
+        curve.set_transcription(tr, sol0.pfix)
+        y0 = np.r_[sol0.z, point.value]
+        d = np.asarray(point.direction, float)
+        if d.shape != y0.shape:
+            raise ValueError(f"`switch_at`.direction has shape {d.shape}, expected {y0.shape} (the (z, lam) space "
+                             f"of the point's transcription)")
+    else:  # period doubling: the 2T orbit, an ordinary orbit of period ~2T of the same problem
+        if not (tr.autonomous and tr.free_T) or tr.has_att or tr.problem.nu:
+            raise ValueError("`switch_at` of type 'period-doubling' needs an autonomous problem without attitude "
+                             "or controls (the doubled orbit must be free to take the period ~2T)")
+        m = tr.method
+        M2 = 2 * tr.M + 1
+        method2 = FourierCollocation(points=M2, form=m.form, attitude=m.attitude, tol=m.tol, max_iter=m.max_iter,
+                                     verify_tol=m.verify_tol)
+        tr2 = method2.transcribe(sol0.problem, fixed={parameter: float(point.value)})
+        curve = _Curve(tr2, parameter, max_corrector)
+        z2 = tr2.initial_guess(_DoubledGuess(sol0))
+        y0 = np.r_[z2, point.value]
+        from .bifurcation import period_doubling_mode
+        mode, _ = period_doubling_mode(sol0)
+        X2 = mode(sol0.problem.t0_value + 2 * sol0.period * np.arange(M2) / M2)
+        d = np.zeros_like(y0)
+        d[tr2.slices["X"]] = X2.ravel()
+    sq = curve.scale
+    xref = y0[curve.tr.slices["X"]].copy()
+    ds_vec = sq * d * float(direction_sign)
+    ds_vec /= np.linalg.norm(ds_vec)
+    step = float(eps)
+    for _ in range(6):
+        y1, ok, it = curve.correct(sq * y0 + step * ds_vec, ds_vec, xref)
+        if ok:
+            sol = curve.unpack(y1, xref, it)
+            sol.verify()
+            if sol.success:
+                xr = sol.x.ravel().copy()
+                v = curve.tangent(y1, xr, ds_vec)
+                if v @ ds_vec < 0:
+                    v = -v
+                sol.extra["fold"] = False
+                _stability(sol, stability)
+                return curve, y1, v, xr, sol
+        step *= 0.5
+    return f"no point found on the bifurcating branch within {eps:.2e} (scaled) of {parameter} = {point.value:.10g}"
+
+
+def continuation(problem, parameter: str, start: Optional[float], stop: float,
                  method: Optional[FourierCollocation] = None, guess=None, steps: int = 40,
                  ds: Optional[float] = None, ds_max: Optional[float] = None, max_points: Optional[int] = None,
-                 stability: Optional[str] = "hill", max_corrector: int = 8, refine: int = 2) -> Branch:
+                 stability: Optional[str] = "hill", max_corrector: int = 8, refine: int = 2,
+                 detect=True, switch_at=None, switch_direction: int = 1,
+                 switch_step: Optional[float] = None) -> Branch:
     """Continue a periodic solution of ``problem`` in ``parameter`` from ``start`` to ``stop``.
 
     Parameters
@@ -133,6 +313,7 @@ def continuation(problem, parameter: str, start: float, stop: float,
     parameter : str
         Name of a (scalar) problem parameter.
     start, stop : float
+        ``start`` may be None with ``switch_at`` (it is the point's value).
     method : FourierCollocation, optional
     guess : PeriodicSolution, optional
         Guess for the first point (default: the problem's guess).
@@ -147,18 +328,49 @@ def continuation(problem, parameter: str, start: float, stop: float,
     refine : int
         How many times the grid may be refined (M -> 2M + 1) when a new point does not
         pass verification.
+    detect : bool or iterable of str
+        Bifurcation types to detect, refine and report in ``Branch.bifurcations``
+        (:data:`~.bifurcation.BIFURCATION_TYPES`; True: all, "neimark-sacker" skipped for a
+        conservative problem; False: none, only ``Branch.folds`` by the tangent).  No detection
+        across a step where the grid was refined (the test functions change dimension).
+    switch_at : BifurcationPoint, optional
+        Start on the branch bifurcating at this point (a "branch-point", or a
+        "period-doubling" of an autonomous problem: the 2T orbit, on a grid of 2M + 1 points):
+        step ``switch_step`` (default ``ds``) off the old branch along
+        ``switch_direction * point.direction``, correct on the hyperplane orthogonal to it, then
+        ordinary continuation towards ``stop`` (which the new branch need not reach).
+    switch_direction : {+1, -1}
+    switch_step : float, optional
 
     Returns
     -------
     Branch
     """
-    method = method or FourierCollocation(points=33)
+    from .bifurcation import (BifurcationPoint, changed, is_conservative, parse_detect, refine as refine_point,
+                              test_values)
+    kinds = parse_detect(detect)
     names = [v.name for v in problem.parameters]
     if parameter not in names:
         raise ValueError(f"unknown continuation parameter {parameter!r}; valid: {names}")
     var = problem.parameters[names.index(parameter)]
     if var.size != 1:
         raise ValueError(f"continuation parameter {parameter!r} must be scalar, has {var.size} entries")
+    if switch_at is not None:
+        if not isinstance(switch_at, BifurcationPoint):
+            raise ValueError(f"Expected `switch_at` to be a BifurcationPoint, got {type(switch_at).__name__}")
+        if switch_at.type not in ("branch-point", "period-doubling"):
+            raise ValueError(f"Expected `switch_at` of type 'branch-point' or 'period-doubling' (a branch to switch "
+                             f"to), got a {switch_at.type!r} point")
+        if switch_at.parameter != parameter:
+            raise ValueError(f"`switch_at` was found in {switch_at.parameter!r}, not in `parameter` {parameter!r}")
+        if switch_at.direction is None:
+            raise ValueError("`switch_at` has no bifurcating direction")
+        if switch_direction not in (1, -1):
+            raise ValueError(f"Expected `switch_direction` in (+1, -1), got {switch_direction!r}")
+        if start is None:
+            start = switch_at.value
+    if start is None:
+        raise ValueError("`start` is required unless `switch_at` is given")
     start, stop = float(start), float(stop)
     if start == stop:
         raise ValueError("`start` and `stop` must differ")
@@ -166,87 +378,50 @@ def continuation(problem, parameter: str, start: float, stop: float,
     if steps < 1:
         raise ValueError(f"Expected `steps` >= 1, got {steps}")
     t_begin = time.perf_counter()
-    tr = method.transcribe(problem, fixed={parameter: start})
-    if parameter not in [v.name for v in tr.fixed_params]:
-        raise ValueError(f"parameter {parameter!r} is an unknown of the problem, not a continuation parameter")
-    k = 0
-    for v in tr.fixed_params:
-        if v.name == parameter:
-            break
-        k += v.size
-    pfix = tr.pfix_value.copy()
-    z = tr.initial_guess(guess)
-    first = tr.solve(z, pfix=pfix)
-    if not first.success:
-        return Branch(parameter, [], [], False, f"no periodic solution at {parameter} = {start}: {first.reason}",
-                      time.perf_counter() - t_begin)
-    first.extra["parameter_value"] = start
-    first.extra["fold"] = False
-    _stability(first, stability)
+    direction = np.sign(stop - start)
+    ds0 = abs(stop - start) / steps
+    if switch_at is None:
+        method = method or FourierCollocation(points=33)
+        tr = method.transcribe(problem, fixed={parameter: start})
+        curve = _Curve(tr, parameter, max_corrector, direction)
+        z = tr.initial_guess(guess)
+        first = tr.solve(z, pfix=curve.pfix)
+        if not first.success:
+            return Branch(parameter, [], [], False, f"no periodic solution at {parameter} = {start}: {first.reason}",
+                          time.perf_counter() - t_begin)
+        first.extra["parameter_value"] = start
+        first.extra["fold"] = False
+        _stability(first, stability)
+        y = np.r_[first.z, start]
+        xref = first.x.ravel().copy()
+        v = curve.tangent(y, xref, None)
+    else:
+        out = _switch_start(switch_at, parameter, switch_direction, ds0 if switch_step is None else switch_step,
+                            stability, max_corrector)
+        if isinstance(out, str):
+            return Branch(parameter, [], [], False, out, time.perf_counter() - t_begin)
+        curve, y, v, xref, first = out
+        curve.direction = direction
+        tr = curve.tr
+        method = tr.method
+    if "neimark-sacker" in kinds and is_conservative(first):
+        kinds = tuple(k for k in kinds if k != "neimark-sacker")
     points = [first]
     folds = []
-    M = tr.M
-    w = np.ones(tr.nz + 1)
-    w[tr.slices["X"]] = 1.0 / M
-    if "A" in tr.slices:
-        w[tr.slices["A"]] = 1.0 / M
-    sq = np.sqrt(w)
-    ds0 = abs(stop - start) / steps
+    bifs = []
+    tests_prev = test_values(curve, y, v, xref, first, kinds) if kinds else {}
     ds = ds0 if ds is None else float(ds)
     ds_max = 4 * ds0 if ds_max is None else float(ds_max)
     ds_min = 1e-5 * ds0
     max_points = 20 * steps if max_points is None else int(max_points)
-    direction = np.sign(stop - start)
-    y = np.r_[first.z, start]
-    xref = first.x.ravel().copy()
-    v_prev = None
     reason = None
     refinements = 0
-    tol = method.tol
-
-    def full(y, xref):
-        pf = pfix.copy()
-        pf[k] = y[-1]
-        r, Jz, Jp = tr.jacobians(y[:-1], pf, xref)
-        return r, sp.hstack([Jz, sp.csc_matrix(Jp[:, k:k + 1])]).tocsc()
-
-    def tangent(y, xref, v_prev):
-        # bordered system [J S^-1; v_prev^T] v = [0; 1] (first: v_prev = e_lam), then normalised
-        _, J = full(y, xref)
-        Js = J @ sp.diags(1.0 / sq)
-        if v_prev is None:
-            v_prev = np.zeros(tr.nz + 1)
-            v_prev[-1] = direction
-        A = sp.vstack([Js, sp.csr_matrix(v_prev[None, :])]).tocsc()
-        rhs = np.zeros(A.shape[0])
-        rhs[-1] = 1.0
-        v = sparse_solve(A, rhs)
-        return v / np.linalg.norm(v)
-
-    v = tangent(y, xref, None)
     while len(points) < max_points:
+        sq = curve.scale
         yh = sq * y
         accepted = False
         while ds >= ds_min:
-            yp = yh + ds * v
-            yc = yp / sq
-            ok = False
-            for it in range(1, max_corrector + 1):
-                r, J = full(yc, xref)
-                g = np.r_[r, v @ (sq * yc - yp)]
-                if np.max(np.abs(g)) <= tol:
-                    ok = True
-                    it -= 1
-                    break
-                JJ = sp.vstack([J, sp.csr_matrix((v * sq)[None, :])]).tocsc()
-                if not np.all(np.isfinite(JJ.data)) or not np.all(np.isfinite(g)):
-                    break
-                dy = sparse_solve(JJ, -g)
-                yc = yc + dy
-                if np.max(np.abs(dy)) < 1e-14 * (1 + np.max(np.abs(yc))):
-                    r, _ = full(yc, xref)
-                    ok = np.max(np.abs(r)) <= 1e3 * tol
-                    break
+            yc, ok, it = curve.correct(yh + ds * v, v, xref)
             if ok:
                 accepted = True
                 break
@@ -255,41 +430,32 @@ def continuation(problem, parameter: str, start: float, stop: float,
             reason = f"step size fell below {ds_min:.1e} at {parameter} = {y[-1]:.6g}"
             break
         lam_new = yc[-1]
-        crossed = (lam_new - stop) * direction >= 0
+        crossed = (lam_new - stop) * direction >= 0 and (y[-1] - stop) * direction < 0
         if crossed:  # natural-parameter solve exactly at stop from the interpolated point
             s = (stop - y[-1]) / (lam_new - y[-1]) if lam_new != y[-1] else 1.0
             zg = y[:-1] + s * (yc[:-1] - y[:-1])
-            pf = pfix.copy()
-            pf[k] = stop
-            zc, res, itn, st = tr.newton(zg, pfix=pf, xref=xref)
+            zc, res, itn, st = tr.newton(zg, pfix=curve.pf(stop), xref=xref)
             if st != "converged":
                 reason = f"final solve at {parameter} = {stop} failed ({st})"
                 break
             yc = np.r_[zc, stop]
-        pf = pfix.copy()
-        pf[k] = yc[-1]
-        r = np.asarray(tr.residual(yc[:-1], pf, xref)).ravel()
-        sol = tr.unpack(yc[:-1], pf, residual=float(np.max(np.abs(r))), iterations=it, status="converged",
-                        success=True, reason=None, solve_time=0.0)
+        y_prev, v_prev, xref_prev = y, v, xref
+        sol = curve.unpack(yc, xref, it)
         sol.verify()
         v_orient = v
         if not sol.success and refinements < refine:
             # the grid no longer resolves the orbit: refine it (M -> 2M + 1) and re-solve here
             finer = FourierCollocation(points=2 * tr.M + 1, form=method.form, attitude=method.attitude,
                                        tol=method.tol, max_iter=method.max_iter, verify_tol=method.verify_tol)
-            tr2 = finer.transcribe(problem, fixed={parameter: float(yc[-1])})
+            tr2 = finer.transcribe(tr.problem, fixed={parameter: float(yc[-1])})
             z2 = tr2.initial_guess(sol)
-            z2, res2, _, st2 = tr2.newton(z2, pfix=tr2.pfix_value, xref=tr2.xref_value)
+            pf2 = tr2.pfix_value.copy()
+            z2, res2, _, st2 = tr2.newton(z2, pfix=pf2, xref=tr2.xref_value)
             if st2 == "converged":
                 refinements += 1
-                tr, M = tr2, tr2.M
-                pfix = tr2.pfix_value.copy()
-                w = np.ones(tr.nz + 1)
-                w[tr.slices["X"]] = 1.0 / M
-                if "A" in tr.slices:
-                    w[tr.slices["A"]] = 1.0 / M
-                sq = np.sqrt(w)
-                sol = tr.unpack(z2, pfix, residual=res2, iterations=it, status="converged", success=True,
+                curve.set_transcription(tr2, pf2)
+                tr = tr2
+                sol = tr.unpack(z2, pf2, residual=res2, iterations=it, status="converged", success=True,
                                 reason=None, solve_time=0.0)
                 sol.verify()
                 yc = np.r_[z2, yc[-1]]
@@ -297,7 +463,8 @@ def continuation(problem, parameter: str, start: float, stop: float,
                 v_orient = np.zeros(tr.nz + 1)
                 v_orient[-1] = np.sign(v[-1]) or 1.0
         sol.extra["parameter_value"] = float(yc[-1])
-        v_new = tangent(yc, sol.x.ravel(), v_orient)
+        xref_new = sol.x.ravel().copy()
+        v_new = curve.tangent(yc, xref_new, v_orient)
         if v_new @ v_orient < 0:
             v_new = -v_new
         fold = bool(np.sign(v_new[-1]) != np.sign(v[-1]) and abs(v[-1]) > 0 and v_orient is v)
@@ -305,12 +472,19 @@ def continuation(problem, parameter: str, start: float, stop: float,
         _stability(sol, stability)
         if fold:
             folds.append(len(points))
+        tests_new = test_values(curve, yc, v_new, xref_new, sol, kinds) if kinds and sol.success else {}
+        if v_orient is v and tests_prev and tests_new:
+            for kind in changed(tests_prev, tests_new):
+                bp = refine_point(curve, kind, y_prev, v_prev, xref_prev, yc, index=len(points))
+                if bp is not None:
+                    bifs.append(bp)
+        tests_prev = tests_new
         points.append(sol)
         if not sol.success:
             reason = f"point at {parameter} = {yc[-1]:.6g} failed verification: {sol.reason}"
             break
         y, v = yc, v_new
-        xref = sol.x.ravel().copy()
+        xref = xref_new
         if it <= 3:
             ds = min(1.5 * ds, ds_max)
         elif it > 5:
@@ -320,7 +494,8 @@ def continuation(problem, parameter: str, start: float, stop: float,
     else:
         reason = f"max_points = {max_points} reached before {parameter} = {stop}"
     ok = reason is None
-    return Branch(parameter, points, folds, ok, reason, time.perf_counter() - t_begin)
+    bifs.sort(key=lambda b: (b.index, b.extra.get("arclength", 0.0)))
+    return Branch(parameter, points, folds, ok, reason, time.perf_counter() - t_begin, bifurcations=bifs)
 
 
 def find_orbit(problem, method: Optional[FourierCollocation] = None, guess=None, steps: int = 20,

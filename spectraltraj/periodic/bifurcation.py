@@ -1,0 +1,478 @@
+"""Bifurcations of periodic orbits along a continued branch: test functions, refinement,
+classification and the data needed to switch branches.
+
+Test functions (evaluated at every accepted point of :func:`~.continuation.continuation`):
+
+* **fold** (limit point): the parameter component of the unit tangent ``v`` of the branch in
+  the scaled ``(z, lam)`` space changes sign;
+* **branch point** (e.g. a symmetry-breaking pitchfork): ``sign det [J; v^T]`` with ``J = [J_z
+  J_lam]`` the extended Jacobian of the harmonic-balance equations.  ``[J; v^T]`` is regular at
+  regular points *and at folds*, singular exactly where the null space of ``J`` becomes 2-D,
+  so the sign changes at a branch point and not at a fold.  The trivial multipliers at +1 of
+  autonomous (time shift) and conservative (time shift and the integral) problems do not
+  enter: the transcription's phase condition and unfolding parameter remove them from ``J_z``;
+* **period doubling**: ``sign det H_-`` with ``H_- = blockdiag(A(t_j)) - kron(D_-, I)`` the Hill
+  operator on *T-antiperiodic* functions (``u(t + T) = -u(t)``: the half-integer harmonics of the
+  doubled span), sampled on an even number ``N`` of points of one period (``D_-`` the
+  spectral differentiation of the half-integer harmonics ``k + 1/2``, ``k < N/2``, which ``N``
+  points represent exactly).  ``H_-`` is real and singular exactly when a Floquet multiplier
+  is -1; complex eigenvalues come in conjugate pairs, so the sign changes when a real
+  multiplier passes through -1;
+* **Neimark-Sacker**: ``prod (|mu|^2 - 1)`` over the complex-conjugate pairs of (Hill)
+  multipliers.  Skipped for volume-preserving (conservative) problems — every multiplier of a
+  conservative system comes with its reciprocal, the elliptic ones sit *on* the unit circle, and
+  the product is identically ~0 — recognised by ``|prod mu| = 1`` (Liouville) at the first point
+  or by ``problem.meta['conservative']``.
+
+Refinement: a sign change between two points is located by Brent's method on the test
+function along the branch (each evaluation: a corrector solve on the hyperplane
+``v0 . (y - y0) = s`` of the bracket's first point), with smooth bordered scalars ``g`` in
+place of the determinants (``[A b; c^T 0] [w; g] = [0; 1]``, ``b, c`` the smallest singular
+vectors of ``A`` at the bracket), then, for folds, Newton on the minimally augmented system
+``r(z, lam) = 0, g(z, lam) = 0`` (``g`` of ``J_z``; its gradient by a central difference of the
+Jacobian along the null vector).  The refined orbit is re-integrated (``verify``) and its
+multipliers computed by monodromy (:func:`floquet_multipliers`) and Hill's method.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+from scipy.optimize import brentq
+
+from spectraltraj.basis import Fourier
+
+from .solution import PeriodicSolution
+from .stability import floquet_multipliers, hill_exponents, linearization
+
+__all__ = ["BifurcationPoint", "BIFURCATION_TYPES", "parse_detect", "antiperiodic_hill_operator",
+           "bordered_scalar", "period_doubling_mode"]
+
+#: the bifurcation types detected along a branch
+BIFURCATION_TYPES = ("fold", "branch-point", "period-doubling", "neimark-sacker")
+
+
+@dataclass
+class BifurcationPoint:
+    """A detected and refined bifurcation of a branch of periodic orbits.
+
+    Attributes
+    ----------
+    type : {"fold", "branch-point", "period-doubling", "neimark-sacker"}
+    parameter : str
+        The continuation parameter.
+    value : float
+        Refined parameter value.
+    solution : PeriodicSolution
+        Refined orbit at the point (re-integrated: ``solution.success``, ``solution.defect``).
+    multipliers : ndarray, shape (n,), complex
+        Floquet multipliers by monodromy (:func:`floquet_multipliers`), by decreasing modulus.
+    hill_multipliers : ndarray, shape (n,), complex
+        The same by Hill's method (:func:`hill_exponents`).
+    index : int
+        The point lies between ``branch.points[index - 1]`` and ``branch.points[index]``.
+    tangent : ndarray, shape (nz + 1,) or None
+        Branch tangent at the point in the ``(z, lam)`` coordinates of the transcription
+        (unit length in the scaled norm ``sum_X z^2 / M + sum_rest z^2 + lam^2``).
+    direction : ndarray or None
+        Bifurcating direction, for :func:`continuation(..., switch_at=point)`:
+        branch point: shape (nz + 1,), the vector of the 2-D null space of ``[J_z J_lam]``
+        orthogonal to ``tangent`` (same coordinates and norm); period doubling: shape
+        (M, nx), the Floquet mode of the multiplier -1 at the orbit's nodes (over
+        ``[T, 2T)`` it is the negative), unit RMS; None otherwise.
+    refined : bool
+        The refinement converged: Brent bracket below ``1e-12`` in the scaled arclength (and,
+        for folds, the augmented Newton converged), and the orbit verified.
+    test_value : float
+        Final value of the (bordered) test function.
+    extra : dict
+        ``"interval"`` (parameter values of the bracketing points), ``"singular_values"``
+        (smallest ones of the extended Jacobian at a branch point), ``"critical_multiplier"``.
+    """
+
+    type: str
+    parameter: str
+    value: float
+    solution: PeriodicSolution
+    multipliers: np.ndarray
+    hill_multipliers: np.ndarray
+    index: int
+    tangent: Optional[np.ndarray] = None
+    direction: Optional[np.ndarray] = None
+    refined: bool = False
+    test_value: float = float("nan")
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def period(self) -> float:
+        return float(self.solution.period)
+
+    @property
+    def amplitude(self) -> float:
+        return float(self.solution.amplitude())
+
+    def critical_multiplier(self, hill: bool = False) -> complex:
+        """The multiplier that crosses: nearest +1 (fold, branch point; for an autonomous
+        problem the trivial one is removed first), nearest -1 (period doubling), nearest the
+        unit circle among the complex ones (Neimark-Sacker)."""
+        m = np.asarray(self.hill_multipliers if hill else self.multipliers, complex)
+        return critical_multiplier(m, self.type, self.solution.transcription.autonomous)
+
+    def to_dict(self) -> dict:
+        """JSON-ready record."""
+        pair = lambda m: [[float(np.real(x)), float(np.imag(x))] for x in m]
+        return {"type": self.type, "parameter": self.parameter, "value": float(self.value),
+                "period": self.period, "amplitude": self.amplitude, "multipliers": pair(self.multipliers),
+                "hill_multipliers": pair(self.hill_multipliers), "refined": bool(self.refined),
+                "index": int(self.index), "test_value": float(self.test_value)}
+
+    def __repr__(self):
+        return (f"BifurcationPoint({self.type!r}, {self.parameter}={self.value:.12g}, period={self.period:.10g}, "
+                f"refined={self.refined})")
+
+
+def critical_multiplier(m, kind: str, autonomous: bool) -> complex:
+    m = np.asarray(m, complex)
+    if kind in ("fold", "branch-point"):
+        if autonomous and m.size > 1:
+            m = np.delete(m, int(np.argmin(np.abs(m - 1))))
+        return complex(m[int(np.argmin(np.abs(m - 1)))])
+    if kind == "period-doubling":
+        return complex(m[int(np.argmin(np.abs(m + 1)))])
+    cplx = m[np.abs(m.imag) > 1e-10]
+    if cplx.size == 0:
+        return complex("nan")
+    return complex(cplx[int(np.argmin(np.abs(np.abs(cplx) - 1)))])
+
+
+def parse_detect(detect, conservative: bool = False) -> tuple:
+    """The bifurcation types to detect from ``continuation(detect=...)``.
+
+    ``True``: all of :data:`BIFURCATION_TYPES` (without "neimark-sacker" for a conservative
+    problem); ``False`` / ``None``: none; an iterable (or a single name): those types.
+    """
+    if detect is None or detect is False:
+        return ()
+    if detect is True:
+        return tuple(t for t in BIFURCATION_TYPES if not (conservative and t == "neimark-sacker"))
+    items = [detect] if isinstance(detect, str) else list(detect)
+    for t in items:
+        if t not in BIFURCATION_TYPES:
+            raise ValueError(f"Expected `detect` types in {BIFURCATION_TYPES}, got {t!r}")
+    return tuple(t for t in BIFURCATION_TYPES if t in items)
+
+
+# ---------------------------------------------------------------------------- linear algebra
+def bordered_scalar(A, b, c) -> float:
+    """``g`` of ``[A b; c^T 0] [w; g] = [0; 1]`` (``A`` square): a smooth scalar that vanishes
+    exactly where ``A`` is singular (``g = -det A / det [A b; c^T 0]`` up to the sign)."""
+    A = A.toarray() if sp.issparse(A) else np.asarray(A, float)
+    n = A.shape[0]
+    B = np.zeros((n + 1, n + 1))
+    B[:n, :n] = A
+    B[:n, n] = b
+    B[n, :n] = c
+    rhs = np.zeros(n + 1)
+    rhs[-1] = 1.0
+    return float(sla.solve(B, rhs, check_finite=False)[-1])
+
+
+def _borders(A):
+    """Left and right singular vectors of the smallest singular value of ``A`` (and all of them)."""
+    A = A.toarray() if sp.issparse(A) else np.asarray(A, float)
+    U, S, Vt = np.linalg.svd(A)
+    return U[:, -1], Vt[-1], S
+
+
+def _det_sign(A) -> float:
+    A = A.toarray() if sp.issparse(A) else np.asarray(A, float)
+    s, _ = np.linalg.slogdet(A)
+    return float(np.real(s))
+
+
+def _antiperiodic_D(N: int, T: float) -> np.ndarray:
+    """Spectral differentiation of T-antiperiodic functions on ``N`` (even) points of
+    ``[0, T)``: the 2N-point Fourier matrix of the doubled span folded with ``u_{j+N} = -u_j``."""
+    D2 = Fourier(2 * N, period=2 * T).D
+    return D2[:N, :N] - D2[:N, N:]
+
+
+def _points_for(sol) -> int:
+    M = sol.points
+    return M + 1 if M % 2 else M
+
+
+def antiperiodic_hill_operator(sol: PeriodicSolution, N: Optional[int] = None, lin=None):
+    """Hill operator on T-antiperiodic functions, ``blockdiag(A(t_j)) - kron(D_-, I_n)``.
+
+    Parameters
+    ----------
+    sol : PeriodicSolution
+    N : int, optional
+        Even number of sample points over one period (default: M, or M + 1 for odd M).
+    lin : tuple, optional
+        ``linearization(sol)`` if already built.
+
+    Returns
+    -------
+    H : ndarray, shape (N n, N n)
+    t : ndarray, shape (N,)
+    n : int
+        Dimension of the linearisation.
+    """
+    N = _points_for(sol) if N is None else int(N)
+    if N % 2:
+        raise ValueError(f"Expected an even `N`, got {N}")
+    if sol.transcription.span != 1:
+        raise ValueError("the period-doubling test needs a one-period grid")
+    A, n, _ = lin if lin is not None else linearization(sol)
+    T = sol.period
+    tt = sol.problem.t0_value + T * np.arange(N) / N
+    y = sol(tt)
+    if sol.R is not None:
+        y = np.hstack([y, np.transpose(sol.attitude(tt), (0, 2, 1)).reshape(N, 9)])
+    Aj = np.asarray(A.map(N)(tt, y.T)).reshape(n, N, n).transpose(1, 0, 2)
+    H = -np.kron(_antiperiodic_D(N, T), np.eye(n))
+    for j in range(N):
+        H[j * n:(j + 1) * n, j * n:(j + 1) * n] += Aj[j]
+    return H, tt, n
+
+
+def period_doubling_mode(sol: PeriodicSolution, N: Optional[int] = None):
+    """Floquet mode of the multiplier -1 (the null vector of :func:`antiperiodic_hill_operator`).
+
+    Returns
+    -------
+    mode : callable ``t -> (len(t), n)``
+        T-antiperiodic trigonometric interpolant of the mode (unit RMS over a period).
+    sigma : float
+        Relative smallest singular value of the operator (~0 at a period doubling).
+    """
+    H, tt, n = antiperiodic_hill_operator(sol, N)
+    N = tt.size
+    U, S, Vt = np.linalg.svd(H)
+    u = Vt[-1].reshape(N, n)
+    u = u / np.sqrt(np.mean(np.sum(u ** 2, axis=1)))
+    k = np.unravel_index(np.argmax(np.abs(u)), u.shape)
+    u = u * np.sign(u[k])
+    T = sol.period
+    basis = Fourier(2 * N, period=2 * T)
+    vals = np.vstack([u, -u])
+    t0 = sol.problem.t0_value
+
+    def mode(t):
+        t = np.atleast_1d(np.asarray(t, float)) - t0
+        return basis.interpolation_matrix(t) @ vals
+    return mode, float(S[-1] / S[0])
+
+
+# ---------------------------------------------------------------------------- test functions
+def is_conservative(sol: PeriodicSolution) -> bool:
+    """Volume-preserving flow (``|prod mu| = 1``, Liouville) or ``meta['conservative']``."""
+    meta = sol.problem.meta
+    if "conservative" in meta:
+        return bool(meta["conservative"])
+    m = sol.floquet if sol.floquet is not None else hill_exponents(sol)[1]
+    return bool(abs(np.sum(np.log(np.abs(np.asarray(m, complex))))) < 1e-7)
+
+
+def _ns_value(m) -> float:
+    m = np.asarray(m, complex)
+    pairs = m[m.imag > 1e-8 * np.maximum(1.0, np.abs(m))]
+    return float(np.prod(np.abs(pairs) ** 2 - 1.0)) if pairs.size else 1.0
+
+
+def test_values(curve, y, v, xref, sol, kinds) -> dict:
+    """Sign-carrying test values at an accepted point (see the module docstring)."""
+    out = {}
+    if "fold" in kinds:
+        out["fold"] = float(v[-1])
+    if "branch-point" in kinds:
+        J = curve.scaled_jacobian(y, xref)
+        out["branch-point"] = _det_sign(sp.vstack([J, sp.csr_matrix(v[None, :])]))
+    if "period-doubling" in kinds:
+        out["period-doubling"] = _det_sign(antiperiodic_hill_operator(sol)[0])
+    if "neimark-sacker" in kinds:
+        m = sol.floquet if sol.floquet is not None else hill_exponents(sol)[1]
+        out["neimark-sacker"] = _ns_value(m)
+    return out
+
+
+def changed(prev: dict, new: dict) -> list:
+    """Types whose test value changed sign between two points (in BIFURCATION_TYPES order)."""
+    return [k for k in BIFURCATION_TYPES if k in prev and k in new and np.sign(prev[k]) != np.sign(new[k])]
+
+
+# ---------------------------------------------------------------------------- refinement
+def refine(curve, kind: str, y0, v0, xref, y1, index: int, tol_s: float = 1e-13) -> Optional[BifurcationPoint]:
+    """Locate the ``kind`` bifurcation between the points ``y0`` (tangent ``v0``) and ``y1``.
+
+    ``curve`` is the continuation's equation object (``scale``, ``correct``,
+    ``tangent``, ``scaled_jacobian``, ``full``, ``unpack``, ``parameter``).  Returns None if the
+    test function shows no sign change along the re-corrected branch (a spurious detection).
+    """
+    sq = curve.scale
+    yh0 = sq * y0
+    s1 = float(v0 @ (sq * y1 - yh0))
+    cache = {}
+
+    def point(s):
+        key = float(s)
+        if key not in cache:
+            if s == 0.0:
+                cache[key] = y0.copy()
+            else:
+                yc, ok, _ = curve.correct(yh0 + s * v0, v0, xref, start=_start_for(s))
+                cache[key] = yc if ok else None
+        return cache[key]
+
+    def _start_for(s):  # warm start: the corrected point of the nearest evaluated s
+        best = None
+        for k, yk in cache.items():
+            if yk is not None and (best is None or abs(k - s) < abs(best[0] - s)):
+                best = (k, yk)
+        if best is None:
+            return None
+        return best[1] + (s - best[0]) * v0 / sq
+
+    if kind == "fold":
+        def G(s):
+            y = point(s)
+            return curve.tangent(y, xref, v0)[-1]
+    elif kind == "branch-point":
+        A0 = sp.vstack([curve.scaled_jacobian(y0, xref), sp.csr_matrix(v0[None, :])])
+        A1 = sp.vstack([curve.scaled_jacobian(y1, xref), sp.csr_matrix(v0[None, :])])
+        b, c, _ = min((_borders(A0), _borders(A1)), key=lambda t: t[2][-1])
+
+        def G(s):
+            y = point(s)
+            A = sp.vstack([curve.scaled_jacobian(y, xref), sp.csr_matrix(v0[None, :])])
+            return bordered_scalar(A, b, c)
+    elif kind == "period-doubling":
+        s0 = curve.unpack(y0, xref)
+        N = _points_for(s0)
+        H0 = antiperiodic_hill_operator(s0, N)[0]
+        H1 = antiperiodic_hill_operator(curve.unpack(y1, xref), N)[0]
+        b, c, _ = min((_borders(H0), _borders(H1)), key=lambda t: t[2][-1])
+
+        def G(s):
+            return bordered_scalar(antiperiodic_hill_operator(curve.unpack(point(s), xref), N)[0], b, c)
+    elif kind == "neimark-sacker":
+        def G(s):
+            m = hill_exponents(curve.unpack(point(s), xref))[1]
+            cm = critical_multiplier(m, kind, curve.autonomous)
+            return float(abs(cm) - 1.0) if np.isfinite(cm) else float("nan")
+    else:  # pragma: no cover - validated by parse_detect
+        raise ValueError(f"Expected `kind` in {BIFURCATION_TYPES}, got {kind!r}")
+
+    try:
+        g0, g1 = G(0.0), G(s1)
+    except (TypeError, ValueError, np.linalg.LinAlgError):
+        return None
+    if not (np.isfinite(g0) and np.isfinite(g1)) or np.sign(g0) == np.sign(g1):
+        return None
+    ok = True
+    try:
+        s_star, rr = brentq(G, 0.0, s1, xtol=tol_s, rtol=4 * np.finfo(float).eps, maxiter=100, full_output=True)
+        ok = rr.converged
+    except (TypeError, ValueError, np.linalg.LinAlgError):
+        return None
+    y = point(s_star)
+    if y is None:
+        return None
+    gval = float(G(s_star))
+    tangent = curve.tangent(y, xref, v0) if kind != "branch-point" else None
+    direction = None
+    extra = {"interval": [float(y0[-1]), float(y1[-1])], "arclength": float(s_star)}
+    if kind == "fold":
+        yn, gn, conv = _fold_newton(curve, y, xref, tangent)
+        if conv:
+            y, gval = yn, gn
+            tangent = curve.tangent(y, xref, v0)
+        ok = ok and conv
+        extra["augmented_newton"] = bool(conv)
+    if kind == "branch-point":
+        J = curve.scaled_jacobian(y, xref).toarray()
+        _, S, Vt = np.linalg.svd(J)
+        Nsp = Vt[-2:]  # 2-D null space (rows, orthonormal)
+        t = Nsp.T @ (Nsp @ v0)
+        t /= np.linalg.norm(t)
+        d = Nsp.T @ (Nsp @ _perp(Nsp, t))
+        d /= np.linalg.norm(d)
+        k = int(np.argmax(np.abs(d)))
+        d *= np.sign(d[k])
+        tangent, direction = t / sq, d / sq  # (z, lam) coordinates, unit in the scaled norm
+        extra["singular_values"] = S[-3:].tolist()
+    sol = curve.unpack(y, xref)
+    sol.verify()
+    if kind == "period-doubling":
+        mode, sigma = period_doubling_mode(sol)
+        direction = mode(sol.t)
+        extra["mode_sigma"] = sigma
+    sol.extra["parameter_value"] = float(y[-1])
+    fm = floquet_multipliers(sol)
+    hm = hill_exponents(sol)[1]
+    sol.floquet = hm
+    if kind != "branch-point" and tangent is not None:
+        tangent = tangent / sq  # (z, lam) coordinates, unit in the scaled norm
+    extra["critical_multiplier"] = [float(np.real(critical_multiplier(fm, kind, curve.autonomous))),
+                                    float(np.imag(critical_multiplier(fm, kind, curve.autonomous)))]
+    return BifurcationPoint(type=kind, parameter=curve.parameter, value=float(y[-1]), solution=sol,
+                            multipliers=fm, hill_multipliers=hm, index=index, tangent=tangent,
+                            direction=direction, refined=bool(ok and sol.success), test_value=gval, extra=extra)
+
+
+def _perp(Nsp, t):
+    """The unit vector of span(rows of Nsp) orthogonal to t (t in the span)."""
+    a = Nsp @ t
+    q = np.array([-a[1], a[0]])
+    return Nsp.T @ q
+
+
+def _fold_newton(curve, y, xref, v, max_iter: int = 6):
+    """Newton on the minimally augmented fold system ``r(z, lam) = 0``, ``g(z, lam) = 0`` with
+    ``[J_z b; c^T 0] [w; g] = [0; 1]``, ``b, c`` the singular vectors of ``J_z`` at the start,
+    ``grad g = -wl^T d(J_z w)/dy`` by a central difference along ``(w, 0)``.
+
+    Returns (y, g, converged)."""
+    y = np.array(y, float)
+    nz = y.size - 1
+    r, J = curve.full(y, xref)
+    Jz = J[:, :nz].toarray()
+    if Jz.shape[0] != nz:
+        return y, float("nan"), False
+    bl, br, _ = _borders(Jz)
+    tol = curve.tol
+    n = nz
+    B = np.zeros((n + 1, n + 1))
+    for it in range(max_iter + 1):
+        r, J = curve.full(y, xref)
+        Jd = J.toarray()
+        B[:n, :n] = Jd[:, :nz]
+        B[:n, n] = bl
+        B[n, :n] = br
+        B[n, n] = 0.0
+        e = np.zeros(n + 1)
+        e[-1] = 1.0
+        sol = sla.solve(B, e, check_finite=False)
+        w, g = sol[:n], sol[n]
+        wl = sla.solve(B.T, e, check_finite=False)[:n]
+        if np.max(np.abs(r)) <= tol and abs(g) <= 1e-11:
+            return y, float(g), True
+        if it == max_iter:
+            break
+        h = 1e-6 / max(1.0, np.max(np.abs(w)))
+        ew = np.r_[w, 0.0]
+        _, Jp = curve.full(y + h * ew, xref)
+        _, Jm = curve.full(y - h * ew, xref)
+        dJw = (Jp - Jm).toarray() / (2 * h)  # d(J(y) w)/dy along (w, 0): (n, nz + 1)
+        gy = -(wl @ dJw)
+        A = np.vstack([Jd, gy[None, :]])
+        dy = sla.solve(A, -np.r_[r, g], check_finite=False)
+        y = y + dy
+        if not np.all(np.isfinite(y)):
+            return y, float("nan"), False
+    return y, float(g), False

@@ -1,0 +1,190 @@
+"""Bifurcations along harmonic-balance branches (spectraltraj.periodic.bifurcation): detection,
+refinement, classification and branch switching, against independent shooting references
+(problems/shooting.py, problems/rossler.py) and Floquet (monodromy) vs Hill multipliers."""
+import numpy as np
+import pytest
+
+from problems.periodic import _rhs_numeric, duffing, shoot_autonomous
+from problems.rossler import pitchfork_oscillator, rossler, rossler_period_doubling, shoot_rossler
+from problems.shooting import duffing_system, pitchfork_reference, shoot_bifurcation_forced
+from spectraltraj.periodic import (BifurcationPoint, FourierCollocation, continuation, floquet_multipliers,
+                                   hill_exponents, is_stable)
+
+
+# ----------------------------------------------------------------------------- Duffing folds
+@pytest.fixture(scope="module")
+def duffing_branch():
+    return continuation(duffing(Omega=1.0), "Omega", 1.0, 1.4, method=FourierCollocation(points=21), steps=4)
+
+
+def test_duffing_folds_refined_against_shooting(duffing_branch):
+    br = duffing_branch
+    assert br.success, br.reason
+    assert [b.type for b in br.bifurcations] == ["fold", "fold"]  # nothing else on this branch
+    assert [b.index for b in br.bifurcations] == br.folds
+    for b in br.bifurcations:
+        assert b.refined and b.solution.success
+        # beyond both bracketing points (a fold is a parameter extremum)
+        ends = br.values[[b.index - 1, b.index]]
+        assert np.all(ends < b.value) or np.all(ends > b.value)
+        ref = shoot_bifurcation_forced(duffing_system(), b.solution.x[0], b.value + 1e-4, lambda W: 2 * np.pi / W)
+        assert ref["residual"] < 1e-10
+        assert abs(b.value - ref["value"]) < 1e-8  # measured 1.6e-13 and 1.5e-14
+        assert np.max(np.abs(b.solution.x[0] - ref["x0"])) < 1e-6
+        # a multiplier at +1, by monodromy and by Hill's method (non-autonomous: no trivial one)
+        assert abs(b.critical_multiplier() - 1) < 1e-6
+        assert abs(b.critical_multiplier(hill=True) - b.critical_multiplier()) < 1e-6
+        assert abs(b.tangent[-1]) < 1e-9  # the branch turns: no parameter component
+    values = sorted(b.value for b in br.bifurcations)
+    # the one-harmonic balance folds are close by (hb1: Omega where the cubic has a double root)
+    assert 1.10 < values[0] < 1.13 and 1.26 < values[1] < 1.28
+
+
+def test_duffing_stability_changes_exactly_at_the_folds(duffing_branch):
+    br = duffing_branch
+    st = br.stable  # Hill's method at every point
+    changes = [i for i in range(1, len(st)) if st[i] != st[i - 1]]
+    assert changes == [b.index for b in br.bifurcations]
+    # 1e-8 before each refined fold there are two orbits, one stable and one not (by monodromy);
+    # 1e-8 beyond it there is none
+    delta = 1e-8
+    for b in br.bifurcations:
+        sol = b.solution
+        tr = sol.transcription
+        side = np.sign(br.values[b.index - 1] - b.value)
+        for s in (side, -side):
+            W = np.array([b.value + s * delta])
+            found = []
+            for sgn in (1, -1):  # guesses on both sheets: along the null direction of J_z
+                z0 = sol.z + sgn * 1e-3 * b.tangent[:-1]
+                z, res, it, status = tr.newton(z0, pfix=W, xref=sol.x.ravel())
+                if status == "converged":
+                    p = tr.unpack(z, W, residual=res, iterations=it, status=status, success=True, reason=None,
+                                  solve_time=0.0)
+                    found.append((np.max(np.abs(z - sol.z)), is_stable(floquet_multipliers(p), autonomous=False)))
+            if s == side:
+                assert len(found) == 2
+                assert sorted(f[1] for f in found) == [False, True]
+                assert all(1e-5 < f[0] < 1e-2 for f in found)  # ~ sqrt(delta) from the fold
+            else:
+                assert not found
+
+
+# ----------------------------------------------------------------------------- Rössler period doubling
+@pytest.fixture(scope="module")
+def rossler_branch():
+    pr = rossler(c=2.7)
+    return pr, continuation(pr, "c", 2.7, 3.0, method=FourierCollocation(points=61), steps=6)
+
+
+def test_rossler_period_doubling_against_shooting(rossler_branch):
+    pr, br = rossler_branch
+    assert br.success, br.reason
+    assert [b.type for b in br.bifurcations] == ["period-doubling"]
+    b = br.bifurcations[0]
+    assert b.refined and b.solution.success
+    c_ref, x0, T, mult, res = rossler_period_doubling(b.solution.x[0], b.period, b.value + 1e-3)
+    assert res < 1e-10
+    assert abs(b.value - c_ref) < 1e-8  # measured 1.1e-11 (c* = 2.8324450278)
+    assert abs(b.period - T) < 1e-8
+    # -1 by monodromy and by Hill's method; the trivial +1 of an autonomous orbit
+    assert abs(b.critical_multiplier() + 1) < 1e-6
+    assert abs(b.critical_multiplier(hill=True) - b.critical_multiplier()) < 1e-6
+    assert np.min(np.abs(b.multipliers - 1)) < 1e-8
+    assert np.min(np.abs(mult + 1)) < 1e-9
+    # stable before, unstable after (a real multiplier left the unit disk through -1)
+    assert br.stable[b.index - 1] and not br.stable[b.index]
+
+
+def test_rossler_doubled_branch(rossler_branch):
+    pr, br = rossler_branch
+    b = br.bifurcations[0]
+    br2 = continuation(pr, "c", None, 3.0, switch_at=b, steps=6, max_points=4)
+    assert len(br2.points) == 4 and all(p.success for p in br2.points)
+    assert br2.points[0].points == 2 * b.solution.points + 1
+    c = br2.values
+    assert np.all(c > b.value) and np.all(np.diff(c) > 0)  # supercritical: the 2T orbits exist for c > c*
+    for p in br2.points:
+        assert abs(p.period / b.period - 2) < 1e-3
+        # a genuine 2T orbit: x(t + T2/2) != x(t)
+        half = np.max(np.abs(p(p.t + p.period / 2) - p.x))
+        assert half > 1e-3
+        fm = floquet_multipliers(p)
+        _, hm = hill_exponents(p)
+        for m in fm:
+            assert np.min(np.abs(hm - m)) < 1e-6 * max(1.0, abs(m))
+        # stable: the +1 of the doubled orbit at c* (the square of -1) moves inside the circle
+        assert is_stable(fm, autonomous=True)
+    # the doubled orbit against single shooting of period ~2T
+    p = br2.points[-1]
+    x0, T2, mult = shoot_rossler(p.x[0], p.period, c=p.params["c"])
+    assert abs(T2 - p.period) < 1e-8
+    fm = floquet_multipliers(p)
+    assert np.max(np.abs(np.sort_complex(fm) - np.sort_complex(mult))) < 1e-6
+    # near c* the doubled orbit's critical multiplier tends to (-1)^2 = 1
+    crit = [np.sort(np.abs(q.floquet))[-2] for q in br2.points]
+    assert 1 - crit[0] < 1e-2 and np.all(np.diff(crit) < 0)
+
+
+# ----------------------------------------------------------------------------- pitchfork
+@pytest.fixture(scope="module")
+def pitchfork_branch():
+    pr = pitchfork_oscillator(mu=0.5, lam=1.5)
+    return pr, continuation(pr, "lam", 1.5, 2.5, method=FourierCollocation(points=41), steps=5)
+
+
+def test_pitchfork_branch_point_against_quadrature(pitchfork_branch):
+    pr, br = pitchfork_branch
+    assert br.success, br.reason
+    assert [b.type for b in br.bifurcations] == ["branch-point"]  # the branch does not turn
+    b = br.bifurcations[0]
+    lam_ref, T_ref, _ = pitchfork_reference(0.5)
+    assert b.refined and b.solution.success
+    assert abs(b.value - lam_ref) < 1e-9  # measured 8e-14
+    assert abs(b.period - T_ref) < 1e-9
+    # two multipliers at +1 (trivial, transverse) by monodromy and Hill
+    assert abs(b.critical_multiplier() - 1) < 1e-6
+    assert abs(b.critical_multiplier(hill=True) - b.critical_multiplier()) < 1e-6
+    # the null space of the extended Jacobian is 2-D at the point
+    sv = b.extra["singular_values"]
+    assert sv[-1] < 1e-10 * sv[-2]
+    # bifurcating direction: pure z (the symmetry-breaking mode), orthogonal to the tangent e_lam
+    tr = b.solution.transcription
+    dX = b.direction[tr.slices["X"]].reshape(-1, 3)
+    assert np.max(np.abs(dX[:, :2])) < 1e-10 and np.max(np.abs(dX[:, 2])) > 0.1
+    assert abs(b.direction[-1]) < 1e-10 and abs(abs(b.tangent[-1]) - 1) < 1e-10
+
+
+@pytest.mark.parametrize("sign", [1, -1])
+def test_pitchfork_switching(pitchfork_branch, sign):
+    pr, br = pitchfork_branch
+    b = br.bifurcations[0]
+    br2 = continuation(pr, "lam", None, 2.5, switch_at=b, switch_direction=sign, steps=5, max_points=3)
+    assert len(br2.points) == 3 and all(p.success for p in br2.points)
+    for p in br2.points:
+        assert p.params["lam"] > b.value  # supercritical
+        z = p.x[:, 2]
+        assert np.sign(np.mean(z)) == sign and np.min(np.abs(z)) > 1e-3  # off the invariant plane z = 0
+    # a point of the new branch against single shooting of the full system
+    p = br2.points[-1]
+    x0, T, defect = shoot_autonomous(_rhs_numeric(pr, p=[p.params["lam"]]), p.x[0], p.period * 1.001, fix_index=1)
+    assert defect < 1e-10
+    # (M = 41 resolves the larger orbit off the plane to ~1e-7: measured 2.3e-7 in x0, 9e-13 in T)
+    assert abs(T - p.period) < 1e-9 and np.max(np.abs(x0 - p.x[0])) < max(1e-6, 10 * p.defect)
+
+
+# ----------------------------------------------------------------------------- bad input
+def test_bad_detect_and_switch_at(duffing_branch):
+    with pytest.raises(ValueError, match="`detect`.*'hopf'"):
+        continuation(duffing(Omega=1.0), "Omega", 1.0, 1.4, detect=["fold", "hopf"])
+    fold = duffing_branch.bifurcations[0]
+    assert isinstance(fold, BifurcationPoint)
+    with pytest.raises(ValueError, match="`switch_at`.*'fold'"):
+        continuation(duffing(Omega=1.0), "Omega", None, 1.4, switch_at=fold)
+    with pytest.raises(ValueError, match="`switch_at`"):
+        continuation(duffing(Omega=1.0), "Omega", None, 1.4, switch_at="fold")
+    rec = fold.to_dict()
+    assert {"type", "parameter", "value", "period", "amplitude", "multipliers", "hill_multipliers",
+            "refined"} <= set(rec)
+    d = duffing_branch.to_dict()
+    assert [x["type"] for x in d["bifurcations"]] == ["fold", "fold"]
