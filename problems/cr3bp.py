@@ -331,7 +331,7 @@ def cr3bp_halo(mu: float = EARTH_MOON_MU, libration: str = "L1", family: str = "
     pr = _spatial_problem("cr3bp-halo", mu, jacobi, period, sundman=sundman,
                           jacobi_guess=cl - 0.02, period_guess=3.0)
     seed = _LazySeed(mu, libration, family, jacobi, period, sundman)
-    pr.meta.update(amplitude_state=2, default_points=61 if not sundman else 81, branch_measure="period",
+    pr.meta.update(amplitude_state=2, default_points=61 if not sundman else 101, branch_measure="period",
                    libration=libration, family=family, spatial=True, guess_state=seed, period_guess=seed,
                    reference={f"x_{libration}": xl, f"C_{libration}": cl})
     if jacobi is not None and jacobi >= cl:
@@ -347,10 +347,13 @@ class _LazySeed:
 
     def __init__(self, *key):
         self.key = key
+        self.sol = None
 
     def _sol(self):
-        mu, libration, family, jacobi, period, sundman = self.key
-        return halo_orbit(mu, libration, family, jacobi=jacobi, period=period, sundman=sundman)
+        if self.sol is None:
+            mu, libration, family, jacobi, period, sundman = self.key
+            self.sol = halo_orbit(mu, libration, family, jacobi=jacobi, period=period, sundman=sundman)
+        return self.sol
 
     def __call__(self, t):
         sol = self._sol()
@@ -583,17 +586,27 @@ def shoot_halo(state0, jacobi=None, period=None, z0=None, mu=EARTH_MOON_MU, tol=
     s = np.asarray(state0, float)
     sgn_y = np.sign(s[4]) if s[4] else 1.0
     p = np.array([s[0], s[2] if kind != "z0" else float(val), s[4]])
+    idx = [0, 2] if kind == "z0" else [0, 1, 2]
+    r, J, th = _crossing_residual(mu, p, (kind, float(val)), sgn_y)
     for _ in range(max_iter):
-        r, J, th = _crossing_residual(mu, p, (kind, float(val)), sgn_y)
         if np.max(np.abs(r)) <= tol:
             break
         dp = np.linalg.solve(J, -r)
-        if kind == "z0":
-            p[[0, 2]] += dp
-        else:
-            p += dp
-        if np.max(np.abs(dp)) < 1e-15:
-            r, J, th = _crossing_residual(mu, p, (kind, float(val)), sgn_y)
+        a = min(1.0, 0.02 / max(np.max(np.abs(dp)), 1e-300))  # steps limited to 0.02, then backtracking
+        for _ in range(20):
+            q = p.copy()
+            q[idx] += a * dp
+            try:
+                rq, Jq, tq = _crossing_residual(mu, q, (kind, float(val)), sgn_y)
+            except ValueError:
+                rq = None
+            if rq is not None and np.linalg.norm(rq) < np.linalg.norm(r) * (1 - 1e-4 * a) + 1e-14:
+                break
+            a *= 0.5
+        if rq is None:
+            break
+        p, r, J, th = q, rq, Jq, tq
+        if np.max(np.abs(a * dp)) < 1e-15:
             break
     if np.max(np.abs(r)) > 1e3 * tol:
         raise ValueError(f"halo differential correction did not converge (residual {np.max(np.abs(r)):.1e})")
@@ -822,6 +835,7 @@ def halo_branch_point(mu=EARTH_MOON_MU, libration="L1", points=61):
     return _branch_point(_check_mu(mu), _check_libration(libration), int(points))[0]
 
 
+@functools.lru_cache(maxsize=32)
 def _switch(mu, libration, family, points, step=0.01):
     """First halo orbit of the requested family past the branch point (branch switch in
     ``jacobi``; the direction sign whose orbit has the requested family)."""
@@ -879,13 +893,17 @@ def halo_orbit(mu=EARTH_MOON_MU, libration="L1", family="northern", jacobi=None,
     if jacobi is not None and not float(jacobi) < cl:
         raise ValueError(f"Expected `jacobi` < C({libration}) = {cl:.10f} (no halo orbit above it), got {jacobi}")
     method = method or FourierCollocation(points=101 if sundman else 61)
+    bp = halo_branch_point(mu, libration, 61)
+    if jacobi is not None and not float(jacobi) < bp.value:
+        raise ValueError(f"Expected `jacobi` < {bp.value:.10f}: the {libration} halo family bifurcates from the "
+                         f"Lyapunov family there and lies below it (Earth-Moon families), got {jacobi}")
     start, _ = _switch(mu, libration, family, 61)
     guess = _to_sundman(mu, start) if sundman else start
     name, target = ("jacobi", float(jacobi)) if jacobi is not None else ("period", float(period))
     fixed = {name: float(start.params[name])}
     pr = _halo_problem(mu, libration, family, fixed.get("jacobi"), fixed.get("period"), sundman, guess=guess)
     br = continuation(pr, name, fixed[name], target, method=method, guess=None, steps=steps, stability=None,
-                      detect=False)
+                      detect=False, max_points=8 * steps)
     if not br.points:
         raise ValueError(f"halo continuation failed at the start: {br.reason}")
     last = br.points[-1]
