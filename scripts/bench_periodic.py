@@ -8,7 +8,16 @@ result is within 1e-10 of the reference is timed (best of 5).  Accuracy: the per
 autonomous cases, max |x(0) - x_ref(0)| for the forced Duffing response (its period is
 known).  Writes section "periodic" of docs/benchmarks.md.
 
-    MPLBACKEND=Agg python scripts/bench_periodic.py [--no-write]
+Frequency response (issue 12): the forced Duffing response over Omega 0.8 -> 2.2 (both folds)
+with ~200 curve points by harmonic-balance continuation
+(:func:`spectraltraj.periodic.response.frequency_response`: pseudo-arclength, Hill stability,
+folds detected and refined) against shooting-based pseudo-arclength continuation in
+(q0, v0, Omega) (variational equations for the monodromy matrix and the Omega-sensitivity,
+same number of points, monodromy stability, folds refined by
+:func:`problems.shooting.shoot_bifurcation_forced`), both run in the same process; each refined
+fold against a tight shooting fold (rtol 1e-13).
+
+    MPLBACKEND=Agg python scripts/bench_periodic.py [--no-write] [--frequency-response-only]
 """
 from __future__ import annotations
 
@@ -195,7 +204,183 @@ def run_case(case):
     return row
 
 
+# ------------------------------------------------------------------ frequency response (issue 12)
+FR_RANGE = (0.8, 2.2)
+FR_POINTS = 200     # target number of curve points
+FR_M = 25           # HB grid: max |q| resolved to ~1e-11 up to the resonance peak
+FR_RTOL = 1e-11     # shooting integrator tolerance (comparable accuracy)
+
+
+def _duffing_variational(Om, zeta=0.05, kappa=1.0, gamma=0.1, P=0.18):
+    """numpy right-hand side of (x, Phi, s): the flow, the monodromy matrix and the sensitivity
+    ``s = dx/dOmega`` at fixed time of the forced Duffing oscillator."""
+    def f(t, y):
+        q, v = y[0], y[1]
+        A = np.array([[0.0, 1.0], [-kappa - 3 * gamma * q ** 2, -zeta]])
+        Phi = y[2:6].reshape(2, 2)
+        sv = y[6:8]
+        fx = np.array([v, P * np.cos(Om * t) - zeta * v - kappa * q - gamma * q ** 3])
+        fO = np.array([0.0, -P * t * np.sin(Om * t)])
+        return np.r_[fx, (A @ Phi).ravel(), A @ sv + fO]
+    return f
+
+
+def shooting_map(y, rtol=FR_RTOL):
+    """``F(q0, v0, Omega) = phi_T(x0) - x0`` (T = 2 pi / Omega), its Jacobian (2, 3) and the
+    monodromy matrix."""
+    Om = y[2]
+    T = 2 * np.pi / Om
+    f = _duffing_variational(Om)
+    sol = solve_ivp(f, (0.0, T), np.r_[y[:2], 1.0, 0.0, 0.0, 1.0, 0.0, 0.0], method="DOP853", rtol=rtol,
+                    atol=rtol)
+    e = sol.y[:, -1]
+    Phi = e[2:6].reshape(2, 2)
+    dT = -2 * np.pi / Om ** 2
+    dF = e[6:8] + f(T, e)[:2] * dT
+    return e[:2] - y[:2], np.hstack([Phi - np.eye(2), dF[:, None]]), Phi
+
+
+def shooting_continuation(x0, start, stop, ds, rtol=FR_RTOL, tol=1e-10, max_points=2000):
+    """Pseudo-arclength continuation of the shooting equations in y = (q0, v0, Omega), fixed
+    step ``ds`` (halved on a failed corrector), tangent = null vector of the 2 x 3 Jacobian
+    (cross product of its rows), folds = sign change of the Omega component of the tangent,
+    refined by :func:`problems.shooting.shoot_bifurcation_forced`; stability from the monodromy
+    eigenvalues.  Returns dict(values, x0 (n, 2), stable, folds (refined dicts), success)."""
+    from problems.shooting import duffing_system, shoot_bifurcation_forced
+    direction = np.sign(stop - start)
+    x = fsolve(lambda z: shooting_map(np.r_[z, start], rtol)[0], x0, xtol=1e-13)
+    y = np.r_[x, start]
+    F, J, Phi = shooting_map(y, rtol)
+    t = np.cross(J[0], J[1])
+    t *= direction * np.sign(t[2]) / np.linalg.norm(t)
+    Y, stab, brackets = [y], [bool(np.all(np.abs(np.linalg.eigvals(Phi)) <= 1 + 1e-5))], []
+    success = False
+    while len(Y) < max_points:
+        h = ds
+        while h > 1e-6 * ds:
+            yp = y + h * t
+            yc, ok = yp.copy(), False
+            for _ in range(8):
+                F, J, Phi = shooting_map(yc, rtol)
+                g = np.r_[F, t @ (yc - yp)]
+                if np.max(np.abs(g)) < tol:
+                    ok = True
+                    break
+                yc = yc + np.linalg.solve(np.vstack([J, t]), -g)
+            if ok:
+                break
+            h *= 0.5
+        if not ok:
+            break
+        if (yc[2] - stop) * direction >= 0:  # natural-parameter solve exactly at stop
+            xs = fsolve(lambda z: shooting_map(np.r_[z, stop], rtol)[0], yc[:2], xtol=1e-13)
+            yc = np.r_[xs, stop]
+            F, J, Phi = shooting_map(yc, rtol)
+            success = True
+        tn = np.cross(J[0], J[1])
+        tn /= np.linalg.norm(tn)
+        if tn @ t < 0:
+            tn = -tn
+        if np.sign(tn[2]) != np.sign(t[2]):
+            brackets.append(len(Y))
+        Y.append(yc)
+        stab.append(bool(np.all(np.abs(np.linalg.eigvals(Phi)) <= 1 + 1e-5)))
+        y, t = yc, tn
+        if success:
+            break
+    Y = np.array(Y)
+    folds = [shoot_bifurcation_forced(duffing_system(), Y[i, :2], Y[i, 2], lambda Om: 2 * np.pi / Om,
+                                      rtol=rtol, atol=rtol) for i in brackets]
+    return {"values": Y[:, 2], "x0": Y[:, :2], "stable": np.array(stab), "folds": folds, "indices": brackets,
+            "success": success}
+
+
+def _arclength(x0, values):
+    Y = np.column_stack([x0, values])
+    return float(np.sum(np.linalg.norm(np.diff(Y, axis=0), axis=1)))
+
+
+def bench_frequency_response(points=FR_POINTS):
+    """HB frequency response (~``points`` curve points) vs shooting continuation (same count)."""
+    from problems.shooting import duffing_system, shoot_bifurcation_forced
+    from spectraltraj.periodic.response import frequency_response
+    a, b = FR_RANGE
+    method = FourierCollocation(points=FR_M)
+    # the continuation's step control puts ~2.5 curve points per initial step on this curve
+    steps = max(2, int(round(points / 2.45)))
+    # instrumentation only: time spent in the per-point re-integration check (PeriodicSolution.verify)
+    from spectraltraj.periodic.solution import PeriodicSolution
+    verify, spent = PeriodicSolution.verify, [0.0]
+
+    def timed_verify(self, *a, **k):
+        t = time.perf_counter()
+        try:
+            return verify(self, *a, **k)
+        finally:
+            spent[0] += time.perf_counter() - t
+    PeriodicSolution.verify = timed_verify
+    try:
+        t0 = time.perf_counter()
+        fr = frequency_response(duffing(Omega=a), "Omega", a, b, points=steps, method=method)
+        t_hb = time.perf_counter() - t0
+    finally:
+        PeriodicSolution.verify = verify
+    x0_hb = np.array([p.x[0] for p in fr.branch.points])
+    n = fr.values.size
+    ds = _arclength(x0_hb, fr.values) / (n - 1)
+    t0 = time.perf_counter()
+    sh = shooting_continuation(x0_hb[0] + 1e-3, a, b, ds)
+    t_sh = time.perf_counter() - t0
+    # tight shooting folds: the reference of both
+    refs = [shoot_bifurcation_forced(duffing_system(), f["x0"], f["value"], lambda Om: 2 * np.pi / Om,
+                                     rtol=1e-13, atol=1e-13) for f in sh["folds"]]
+    return {"hb_time": t_hb, "hb_verify_time": spent[0], "hb_points": n, "hb_success": fr.success, "hb_reason": fr.reason,
+            "hb_stable_changes": (np.flatnonzero(np.diff(fr.stable.astype(int))) + 1).tolist(),
+            "hb_fold_indices": [f.index for f in fr.folds], "steps": steps,
+            "hb_folds": [(f.value, f.refined, f.amplitude) for f in fr.folds],
+            "shoot_time": t_sh, "shoot_points": len(sh["values"]), "shoot_success": sh["success"],
+            "shoot_folds": [f["value"] for f in sh["folds"]], "ref_folds": [r["value"] for r in refs],
+            "ref_residual": [r["residual"] for r in refs], "ds": ds}
+
+
+def frequency_response_text(r) -> str:
+    lines = [f"Forced Duffing (zeta 0.05, kappa 1, gamma 0.1, P 0.18), Omega {FR_RANGE[0]} -> {FR_RANGE[1]}: "
+             f"harmonic-balance continuation (`frequency_response(..., points={r['steps']})`, "
+             f"`FourierCollocation(points={FR_M})`, Hill stability, every point re-integrated once, folds "
+             f"detected and refined) against shooting-based pseudo-arclength continuation in (q0, v0, Omega) "
+             f"(DOP853 rtol {FR_RTOL:.0e} on a numpy right-hand side with the variational equations, fixed "
+             f"step {r['ds']:.3g} = the HB curve's length in (q0, v0, Omega) / (points - 1), monodromy stability, "
+             f"folds refined by `shoot_bifurcation_forced`); one run each in the same process.", "",
+             "| method | curve points | reached 2.2 | time [s] | time / point [ms] | fold 1 | fold 2 "
+             "| fold errors vs shooting rtol 1e-13 |", "|---|---|---|---|---|---|---|---|"]
+    ref = r["ref_folds"]
+
+    def errs(vals):
+        if len(vals) != len(ref):
+            return "fold count differs"
+        return ", ".join(f"{abs(v - w):.1e}" for v, w in zip(vals, ref))
+    hbv = [f[0] for f in r["hb_folds"]]
+    for name, t, n, ok, vals in (("HB continuation", r["hb_time"], r["hb_points"], r["hb_success"], hbv),
+                                 ("shooting continuation", r["shoot_time"], r["shoot_points"],
+                                  r["shoot_success"], r["shoot_folds"])):
+        fv = " | ".join(f"{v:.12f}" for v in vals) if len(vals) == 2 else " | ".join(["-", "-"])
+        lines.append(f"| {name} | {n} | {ok} | {t:.2f} | {1e3 * t / max(n, 1):.1f} | {fv} | {errs(vals)} |")
+    lines += ["", f"shooting / HB time: {r['shoot_time'] / r['hb_time']:.2f}x (same process). Of the HB time, "
+              f"{r['hb_verify_time']:.2f} s ({100 * r['hb_verify_time'] / r['hb_time']:.0f}%) is the re-integration "
+              f"check of every point (`PeriodicSolution.verify`, DOP853 on the CasADi right-hand side); without it "
+              f"the ratio would be {r['shoot_time'] / max(r['hb_time'] - r['hb_verify_time'], 1e-9):.2f}x. "
+              f"Reference folds (shooting rtol 1e-13): {', '.join(f'{v:.12f}' for v in ref)}; HB stability "
+              f"changes at curve points {r['hb_stable_changes']}, refined folds between points "
+              f"{r['hb_fold_indices']} (index: between points index-1 and index)."]
+    return "\n".join(lines)
+
+
 def main():
+    if "--frequency-response-only" in sys.argv:
+        r = bench_frequency_response()
+        print(r, flush=True)
+        print(frequency_response_text(r))
+        return
     rows = []
     for case in CASES:
         r = run_case(case)
@@ -231,6 +416,9 @@ def main():
         lines.append(f"| {r['name']} | {hs} | {ss} | {ratio} | {cells[0]} | {cells[1]} | {r['agree']:.1e} |")
     lines += ["", "`ref check`: the fine-grid HB reference against shooting at rtol 1e-13.",
               "", "Command: `MPLBACKEND=Agg python scripts/bench_periodic.py`"]
+    fr = bench_frequency_response()
+    print(fr, flush=True)
+    lines += ["", "### frequency response: harmonic-balance vs shooting continuation", "", frequency_response_text(fr)]
     text = "\n".join(lines)
     print(text)
     if "--no-write" in sys.argv:

@@ -379,7 +379,8 @@ def frequency_response(problem, parameter: str = "Omega", start: Optional[float]
         parameter value to ``start`` when they differ).
     backbone : Backbone or Problem or None
         A computed :class:`Backbone`, or the backbone problem (see :mod:`problems.nnm`), whose
-        backbone is computed from its amplitude up to 1.1x the largest response amplitude.
+        backbone is computed on the same grid (``method``) from its amplitude (at most a
+        quarter of the largest response amplitude) up to 1.1x the largest response amplitude.
     stability : {"hill", "floquet"}
     backbone_points : int, optional
         Continuation steps of the backbone (default ``max(10, points // 4)``).
@@ -423,7 +424,7 @@ def frequency_response(problem, parameter: str = "Omega", start: Optional[float]
         elif amp.size:
             name = backbone.meta.get("amplitude_parameter")
             a0 = float(backbone.meta.get("param_values", {}).get(name, 0.1 * amp.max()))
-            bb = _compute_backbone(backbone, min(a0, 0.25 * amp.max()), 1.1 * amp.max(),
+            bb = _compute_backbone(backbone, min(a0, 0.25 * amp.max()), 1.1 * amp.max(), method=method,
                                    points=backbone_points or max(10, points // 4))
         if bb is not None and not bb.success:
             success = False
