@@ -102,8 +102,6 @@ def test_stability_changes_only_at_folds(fr):
 
 
 def test_folds_refined_where_the_curve_turns(fr):
-    if not hasattr(fr.branch, "bifurcations"):
-        pytest.skip("bifurcation API (Branch.bifurcations) not available in spectraltraj.periodic.continuation")
     assert len(fr.folds) == 2
     assert [b.index for b in fr.folds] == sorted(fr.branch.folds)
     for b in fr.folds:
@@ -133,6 +131,7 @@ def test_first_point_continued_from_the_problems_own_frequency():
 def test_to_dict_and_plot(fr, tmp_path):
     d = json.loads(json.dumps(fr.to_dict()))
     assert d["parameter"] == "Omega" and d["success"] is True and d["reason"] is None
+    assert d["problem"] == "duffing" and d["grid_points"] == 25 and d["harmonics"] == 12
     assert len(d["points"]) == fr.values.size
     rec = d["points"][fr.branch.folds[0]]
     assert set(rec) == {"parameter", "amplitude", "harmonics", "stable", "period", "multipliers"}
@@ -148,6 +147,13 @@ def test_to_dict_and_plot(fr, tmp_path):
     path = tmp_path / "fr.png"
     fr.plot(path)
     assert path.stat().st_size > 10000
+
+
+def test_unfinished_curve_is_not_a_success():
+    fr3 = frequency_response(duffing(Omega=0.8), "Omega", 0.8, 2.2, points=4, method=FourierCollocation(points=25),
+                             max_points=3)
+    assert not fr3.success and "max_points" in fr3.reason
+    assert fr3.values.size == 3 and fr3.values[-1] < 2.2
 
 
 # ----------------------------------------------------------------------------- backbone

@@ -16,7 +16,6 @@ The grid (``method``) is the caller's; this module never builds problems.
 """
 from __future__ import annotations
 
-import inspect
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -106,7 +105,7 @@ def _default_method(problem) -> FourierCollocation:
     return FourierCollocation(points=int(problem.meta.get("default_points", 33)))
 
 
-def _first_guess(problem, parameter, start, method, guess, steps=10):
+def _first_guess(problem, parameter, start, method, guess, steps=4):
     """The orbit at ``start``: ``guess`` if given; else, when the problem's guess belongs to
     another value of ``parameter``, the orbit there continued to ``start``."""
     if guess is not None:
@@ -114,7 +113,7 @@ def _first_guess(problem, parameter, start, method, guess, steps=10):
     value = float(problem.meta["param_values"][parameter])
     if value == start:
         return None, None
-    br = continuation(problem, parameter, value, start, method=method, steps=steps, stability=None)
+    br = continuation(problem, parameter, value, start, method=method, steps=steps, stability=None, detect=False)
     if not br.success or not br.points:
         return None, f"continuation of the problem's orbit from {parameter} = {value:g} to {start:g} failed: " \
                      f"{br.reason}"
@@ -126,10 +125,8 @@ def _multipliers(m):
 
 
 def _continue(problem, parameter, start, stop, method, guess, steps, stability, detect, options):
-    kw = dict(method=method, guess=guess, steps=steps, stability=stability, **options)
-    if "detect" in inspect.signature(continuation).parameters:
-        kw["detect"] = detect
-    return continuation(problem, parameter, start, stop, **kw)
+    return continuation(problem, parameter, start, stop, method=method, guess=guess, steps=steps,
+                        stability=stability, detect=detect, **options)
 
 
 # ---------------------------------------------------------------------------- backbone
@@ -284,7 +281,8 @@ class FrequencyResponse:
         return float(self.values[i]), float(self.amplitude[i])
 
     def to_dict(self) -> dict:
-        """JSON-ready record: ``parameter``, ``success``, ``reason``, ``points`` =
+        """JSON-ready record: ``parameter``, ``success``, ``reason``, ``problem`` (name),
+        ``amplitude_state``, ``grid_points`` (M of the first point), ``harmonics`` (K), ``points`` =
         ``[{parameter, amplitude, harmonics, stable, period, multipliers}]``, ``folds`` and
         ``bifurcations`` = ``[{type, parameter, value, period, amplitude, multipliers, ...}]``
         (``BifurcationPoint.to_dict()``), ``backbone`` = ``[{parameter, value, frequency,
@@ -296,15 +294,19 @@ class FrequencyResponse:
                             "harmonics": self.harmonics[i].tolist(), "stable": bool(self.stable[i]),
                             "period": float(self.period[i]),
                             "multipliers": _multipliers(pts[i].floquet if i < len(pts) else None)})
+        first = pts[0] if pts else None
         return {"parameter": self.parameter, "success": bool(self.success), "reason": self.reason,
-                "points": records, "folds": [_bif_dict(b) for b in self.folds],
-                "bifurcations": [_bif_dict(b) for b in self.bifurcations],
+                "problem": None if first is None else first.problem.name,
+                "amplitude_state": None if first is None else int(first.problem.meta.get("amplitude_state", 0)),
+                "grid_points": None if first is None else int(first.points),
+                "harmonics": int(self.harmonics.shape[1] - 1), "points": records, "folds": [b.to_dict() for b in self.folds],
+                "bifurcations": [b.to_dict() for b in self.bifurcations],
                 "backbone": None if self.backbone is None else self.backbone.to_dict(),
                 "backbone_success": None if self.backbone is None else bool(self.backbone.success)}
 
     def plot(self, path=None, ax=None):
         """One figure: the response curve (stable solid, unstable dashed), the refined folds
-        (``x``) and the backbone curve (frequency against amplitude).  Returns the axes; saves
+        (``x``), other detected bifurcations (open markers) and the backbone curve (frequency against amplitude).  Returns the axes; saves
         to ``path`` (if given) when the figure is its own."""
         import matplotlib.pyplot as plt
         own = ax is None
@@ -326,6 +328,13 @@ class FrequencyResponse:
         if self.folds:
             ax.plot([b.value for b in self.folds], [b.amplitude for b in self.folds], "kx", ms=9, mew=2,
                     label="fold (refined)")
+        others = {}
+        for bp in self.bifurcations:
+            if bp.type != "fold":
+                others.setdefault(bp.type, []).append(bp)
+        for n, (kind, bps) in enumerate(sorted(others.items())):
+            ax.plot([bp.value for bp in bps], [bp.amplitude for bp in bps], "os^v"[n % 4], mfc="none", color="k",
+                    label=kind)
         if self.backbone is not None and self.backbone.frequency.size:
             ax.plot(self.backbone.frequency, self.backbone.amplitude, "-", color="0.4", lw=1.0, label="backbone")
         k = 0
@@ -341,16 +350,6 @@ class FrequencyResponse:
                 fig.savefig(path, dpi=130)
                 plt.close(fig)
         return ax
-
-
-def _bif_dict(b) -> dict:
-    d = b.to_dict()
-    d.setdefault("type", b.type)
-    d.setdefault("parameter", b.parameter)
-    d.setdefault("value", float(b.value))
-    d.setdefault("period", float(b.period))
-    d.setdefault("amplitude", float(b.amplitude))
-    return d
 
 
 def frequency_response(problem, parameter: str = "Omega", start: Optional[float] = None,
