@@ -14,6 +14,7 @@ matrix is -1: shooting residual plus ``det(Phi + I) = 0``, least squares with DO
 """
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
 
@@ -23,7 +24,7 @@ from .periodic import _simulated_guess, shoot_autonomous
 from .shooting import monodromy, shoot_bifurcation_autonomous
 
 __all__ = ["rossler", "rossler_rhs", "rossler_jacobian", "shoot_rossler", "rossler_period_doubling",
-           "pitchfork_oscillator"]
+           "pitchfork_oscillator", "forced_vanderpol"]
 
 
 def rossler_rhs(a: float = 0.2, b: float = 0.2, c: float = 2.5):
@@ -162,4 +163,43 @@ def pitchfork_oscillator(mu: float = 0.5, lam: float = 1.5) -> Problem:
     pr.meta.update(param_values={"lam": lam}, period_guess=T0, amplitude_state=2, default_points=41,
                    guess_state=lambda t: np.stack([2 * np.cos(w * np.asarray(t)), -2 * w * np.sin(w * np.asarray(t)),
                                                    0 * np.asarray(t)], -1))
+    return pr
+
+
+# ---------------------------------------------------------------------------- forced Van der Pol
+def forced_vanderpol(mu: float = 0.2, P: float = 0.5, Omega: float = 1.0) -> Problem:
+    """Forced Van der Pol oscillator ``x'' - mu (1 - x^2) x' + x = P cos(Omega t)`` (the forced,
+    frequency-locked response; ``Omega`` a problem parameter with the period tied to it by the
+    event ``tf Omega = 2 pi``, like :func:`problems.periodic.duffing`).
+
+    Leaving the 1:1 locking region the locked response loses stability by a Neimark-Sacker
+    bifurcation (strong forcing): for this planar system the pair of multipliers has
+    ``|mu|^2 = det Phi = exp(mu int_0^T (1 - x^2) dt)``, so it crosses the unit circle where the
+    mean of ``x^2`` over the response is 1 (:func:`problems.shooting.shoot_bifurcation_forced`
+    with ``kind="neimark-sacker"`` is the shooting reference).  The guess is the one-harmonic
+    response ``a cos(Omega t - phi)`` of the averaged equations (largest amplitude root).
+    """
+    mu, P, Om = float(mu), float(P), float(Omega)
+    if not mu > 0 or not Om > 0:
+        raise ValueError(f"Expected `mu` > 0 and `Omega` > 0, got {mu}, {Om}")
+    pr = Problem("forced-vanderpol")
+    x = pr.state("x")
+    v = pr.state("v")
+    W = pr.parameter("Omega", lower=1e-3, guess=Om)
+    pr.dynamics(x, v)
+    pr.dynamics(v, mu * (1 - x ** 2) * v - x + P * ca.cos(W * pr.t))
+    T0 = 2 * np.pi / Om
+    pr.set_time(tf=None, tf_bounds=(1e-3, 1e4), tf_guess=T0)
+    pr.event_constraint(pr.tf * W - 2 * np.pi)
+    pr.periodic = True
+    # one-harmonic balance: x = a cos(W t - phi): ((1 - W^2) a)^2 + (mu W a (1 - a^2/4))^2 = P^2
+    # in s = a^2: (mu W)^2 s^3 / 16 - (mu W)^2 s^2 / 2 + ((1 - W^2)^2 + (mu W)^2) s - P^2 = 0
+    s = np.roots([(mu * Om) ** 2 / 16, -(mu * Om) ** 2 / 2, (1 - Om ** 2) ** 2 + (mu * Om) ** 2, -P ** 2])
+    s = np.sort(s[(np.abs(s.imag) < 1e-9) & (s.real > 0)].real)
+    a = float(np.sqrt(s[-1])) if s.size else P
+    phi = np.arctan2(-mu * Om * (1 - a ** 2 / 4), 1 - Om ** 2)
+    pr.meta.update(param_values={"Omega": Om}, period_guess=T0, amplitude_state=0, default_points=31,
+                   constants={"mu": mu, "P": P},
+                   guess_state=lambda t: np.stack([a * np.cos(Om * np.asarray(t) - phi),
+                                                   -a * Om * np.sin(Om * np.asarray(t) - phi)], -1))
     return pr

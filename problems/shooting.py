@@ -6,7 +6,9 @@ bifurcation points from Gauss-Newton (:func:`scipy.optimize.least_squares`, 3-po
 finite-difference Jacobian) on
 
 * a forced (known period ``T(p)``) response: ``phi_T(x0; p) - x0 = 0`` plus
-  ``det(Phi - I) = 0`` (fold; a multiplier at +1) or ``det(Phi + I) = 0`` (period doubling);
+  ``det(Phi - I) = 0`` (fold; a multiplier at +1), ``det(Phi + I) = 0`` (period doubling) or
+  ``det(Phi^(2) - I) = 0`` (Neimark-Sacker; ``Phi^(2)`` the second compound matrix, whose
+  eigenvalues are the products of pairs of multipliers);
 * an autonomous orbit: ``phi_T(x0; p) - x0 = 0`` with one component of ``x0`` held (the
   section), plus ``det(Phi + I) = 0`` (period doubling).
 
@@ -19,8 +21,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import least_squares
 
-__all__ = ["flow_and_monodromy", "monodromy", "shoot_bifurcation_forced", "shoot_bifurcation_autonomous",
-           "duffing_system", "pitchfork_reference"]
+__all__ = ["flow_and_monodromy", "monodromy", "second_compound", "shoot_bifurcation_forced",
+           "shoot_bifurcation_autonomous", "duffing_system", "forced_vanderpol_system", "pitchfork_rhs", "pitchfork_reference"]
 
 
 def flow_and_monodromy(rhs, jac, x0, T, t0: float = 0.0, rtol: float = 1e-12, atol: float = 1e-12):
@@ -61,13 +63,30 @@ def _sorted_eigs(Phi):
     return m[np.argsort(-np.abs(m))]
 
 
+def second_compound(A) -> np.ndarray:
+    """Second compound matrix of ``A`` (n, n): the action on ``R^n ^ R^n``, shape (n(n-1)/2,)*2,
+    entries ``det A[(p, q), (r, s)]`` over index pairs ``p < q``, ``r < s``; its eigenvalues
+    are the products ``mu_i mu_j`` (i < j) of the eigenvalues of ``A``."""
+    A = np.asarray(A, float)
+    n = A.shape[0]
+    pairs = [(p, q) for p in range(n) for q in range(p + 1, n)]
+    C = np.empty((len(pairs), len(pairs)))
+    for i, (p, q) in enumerate(pairs):
+        for j, (r, s) in enumerate(pairs):
+            C[i, j] = A[p, r] * A[q, s] - A[p, s] * A[q, r]
+    return C
+
+
 def _test(Phi, kind):
     n = Phi.shape[0]
     if kind == "fold":
         return np.linalg.det(Phi - np.eye(n))
     if kind == "period-doubling":
         return np.linalg.det(Phi + np.eye(n))
-    raise ValueError(f"Expected `kind` in ('fold', 'period-doubling'), got {kind!r}")
+    if kind == "neimark-sacker":  # a pair mu_i mu_j = 1 (|mu| = 1 for a complex pair)
+        C = second_compound(Phi)
+        return np.linalg.det(C - np.eye(C.shape[0]))
+    raise ValueError(f"Expected `kind` in ('fold', 'period-doubling', 'neimark-sacker'), got {kind!r}")
 
 
 def shoot_bifurcation_forced(system, x0, p0, period, kind: str = "fold", rtol: float = 1e-12,
@@ -85,7 +104,7 @@ def shoot_bifurcation_forced(system, x0, p0, period, kind: str = "fold", rtol: f
         Guess of the parameter value.
     period : callable ``p -> T``
         The forcing period (e.g. ``2 pi / Omega``).
-    kind : {"fold", "period-doubling"}
+    kind : {"fold", "period-doubling", "neimark-sacker"}
 
     Returns
     -------
@@ -167,6 +186,29 @@ def duffing_system(zeta: float = 0.05, kappa: float = 1.0, gamma: float = 0.1, P
             return np.array([[0.0, 1.0], [-kappa - 3 * gamma * s[0] ** 2, -zeta]])
         return rhs, jac
     return system
+
+
+def forced_vanderpol_system(mu: float = 0.2, P: float = 0.5):
+    """``Omega -> (rhs, jac)`` of ``x'' - mu (1 - x^2) x' + x = P cos(Omega t)`` in numpy."""
+    def system(Om):
+        def rhs(t, s):
+            x, v = s
+            return np.array([v, mu * (1 - x ** 2) * v - x + P * np.cos(Om * t)])
+
+        def jac(t, s):
+            x, v = s
+            return np.array([[0.0, 1.0], [-2 * mu * x * v - 1.0, mu * (1 - x ** 2)]])
+        return rhs, jac
+    return system
+
+
+def pitchfork_rhs(mu: float = 0.5, lam: float = 2.0):
+    """numpy right-hand side of the pitchfork test oscillator
+    (:func:`problems.rossler.pitchfork_oscillator`)."""
+    def rhs(t, s):
+        x, v, z = s
+        return np.array([v, mu * (1 - x ** 2 + z ** 2) * v - x, (lam - x ** 2) * z - z ** 3])
+    return rhs
 
 
 def pitchfork_reference(mu: float = 0.5, rtol: float = 1e-12, atol: float = 1e-12):

@@ -4,9 +4,10 @@ refinement, classification and branch switching, against independent shooting re
 import numpy as np
 import pytest
 
-from problems.periodic import _rhs_numeric, duffing, shoot_autonomous
-from problems.rossler import pitchfork_oscillator, rossler, rossler_period_doubling, shoot_rossler
-from problems.shooting import duffing_system, pitchfork_reference, shoot_bifurcation_forced
+from problems.periodic import duffing, shoot_autonomous
+from problems.rossler import forced_vanderpol, pitchfork_oscillator, rossler, rossler_period_doubling, shoot_rossler
+from problems.shooting import (duffing_system, forced_vanderpol_system, pitchfork_reference, pitchfork_rhs,
+                               shoot_bifurcation_forced)
 from spectraltraj.periodic import (BifurcationPoint, FourierCollocation, continuation, floquet_multipliers,
                                    hill_exponents, is_stable)
 
@@ -167,10 +168,31 @@ def test_pitchfork_switching(pitchfork_branch, sign):
         assert np.sign(np.mean(z)) == sign and np.min(np.abs(z)) > 1e-3  # off the invariant plane z = 0
     # a point of the new branch against single shooting of the full system
     p = br2.points[-1]
-    x0, T, defect = shoot_autonomous(_rhs_numeric(pr, p=[p.params["lam"]]), p.x[0], p.period * 1.001, fix_index=1)
+    x0, T, defect = shoot_autonomous(pitchfork_rhs(0.5, p.params["lam"]), p.x[0], p.period * 1.001, fix_index=1)
     assert defect < 1e-10
     # (M = 41 resolves the larger orbit off the plane to ~1e-7: measured 2.3e-7 in x0, 9e-13 in T)
     assert abs(T - p.period) < 1e-9 and np.max(np.abs(x0 - p.x[0])) < max(1e-6, 10 * p.defect)
+
+
+# ----------------------------------------------------------------------------- Neimark-Sacker
+def test_forced_vanderpol_neimark_sacker_against_shooting():
+    pr = forced_vanderpol(mu=0.2, P=0.5, Omega=1.05)
+    br = continuation(pr, "Omega", 1.05, 1.3, method=FourierCollocation(points=31), steps=3)
+    assert br.success, br.reason
+    assert [b.type for b in br.bifurcations] == ["neimark-sacker"]
+    b = br.bifurcations[0]
+    assert b.refined and b.solution.success
+    ref = shoot_bifurcation_forced(forced_vanderpol_system(0.2, 0.5), b.solution.x[0], b.value + 1e-4,
+                                   lambda W: 2 * np.pi / W, kind="neimark-sacker")
+    assert ref["residual"] < 1e-10
+    assert abs(b.value - ref["value"]) < 1e-8  # measured 8e-14 (Omega = 1.1545493405)
+    # a complex pair on the unit circle, by monodromy and Hill's method
+    m = b.critical_multiplier()
+    assert abs(abs(m) - 1) < 1e-6 and abs(m.imag) > 0.1
+    assert abs(b.critical_multiplier(hill=True) - m) < 1e-6 or abs(b.critical_multiplier(hill=True) - np.conj(m)) < 1e-6
+    # Liouville for this planar system: |mu|^2 = exp(mu int (1 - x^2) dt), so mean(x^2) = 1 here
+    assert abs(np.mean(b.solution.x[:, 0] ** 2) - 1) < 1e-8
+    assert br.stable[b.index - 1] and not br.stable[b.index]
 
 
 # ----------------------------------------------------------------------------- bad input

@@ -275,7 +275,10 @@ def is_conservative(sol: PeriodicSolution) -> bool:
     meta = sol.problem.meta
     if "conservative" in meta:
         return bool(meta["conservative"])
-    m = sol.floquet if sol.floquet is not None else hill_exponents(sol)[1]
+    try:
+        m = sol.floquet if sol.floquet is not None else hill_exponents(sol)[1]
+    except ValueError:
+        return False
     return bool(abs(np.sum(np.log(np.abs(np.asarray(m, complex))))) < 1e-7)
 
 
@@ -286,7 +289,9 @@ def _ns_value(m) -> float:
 
 
 def test_values(curve, y, v, xref, sol, kinds) -> dict:
-    """Sign-carrying test values at an accepted point (see the module docstring)."""
+    """Sign-carrying test values at an accepted point (see the module docstring); a type whose
+    test does not apply (period doubling / Neimark-Sacker without a one-period linearisation,
+    e.g. the quaternion metric on 2T or a precessing attitude coupled to the dynamics) is left out."""
     out = {}
     if "fold" in kinds:
         out["fold"] = float(v[-1])
@@ -294,10 +299,16 @@ def test_values(curve, y, v, xref, sol, kinds) -> dict:
         J = curve.scaled_jacobian(y, xref)
         out["branch-point"] = _det_sign(sp.vstack([J, sp.csr_matrix(v[None, :])]))
     if "period-doubling" in kinds:
-        out["period-doubling"] = _det_sign(antiperiodic_hill_operator(sol)[0])
+        try:
+            out["period-doubling"] = _det_sign(antiperiodic_hill_operator(sol)[0])
+        except ValueError:  # no linearisation / not a one-period grid: not tested
+            pass
     if "neimark-sacker" in kinds:
-        m = sol.floquet if sol.floquet is not None else hill_exponents(sol)[1]
-        out["neimark-sacker"] = _ns_value(m)
+        try:
+            m = sol.floquet if sol.floquet is not None else hill_exponents(sol)[1]
+            out["neimark-sacker"] = _ns_value(m)
+        except ValueError:
+            pass
     return out
 
 
