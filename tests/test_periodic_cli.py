@@ -86,3 +86,74 @@ def test_console_script_no_traceback():
                         "--param", "inertia=1,1,2"], capture_output=True, text=True)
     assert r.returncode == 1
     assert "Traceback" not in r.stderr and "no periodic orbit" in r.stdout
+
+
+# ----------------------------------------------------------------------------- families (issue 12)
+def test_duffing_frequency_response_folds_and_backbone(tmp_path, capsys):
+    """``--continue Omega=...`` on the forced Duffing: the frequency response with both folds refined
+    (equal to shooting-based fold refinement to 1e-8), stability changing at them, the backbone."""
+    from problems.periodic import shoot_forced
+    from problems.shooting import duffing_system, shoot_bifurcation_forced
+
+    js, png = tmp_path / "f.json", tmp_path / "f.png"
+    rc = main(["periodic", "--problem", "duffing", "--continue", "Omega=0.8:2.2", "--steps", "30",
+               "--points", "21", "--json", str(js), "--plot", str(png)])
+    assert rc == 0
+    r = json.loads(js.read_text())
+    folds = [b for b in r["bifurcations"] if b["type"] == "fold"]
+    assert len(folds) == 2 and all(b["refined"] for b in folds)
+    for b in folds:  # independent: single shooting + det(Phi - I) = 0 in (x0, Omega)
+        ref = shoot_bifurcation_forced(duffing_system(), b["initial_state"], b["value"] + 1e-3,
+                                       lambda w: 2 * np.pi / w, kind="fold")
+        assert ref["residual"] < 1e-9
+        assert abs(ref["value"] - b["value"]) < 1e-8, (ref["value"], b["value"])
+    om = np.array([p["params"]["Omega"] for p in r["branch"]])
+    stable = np.array([p["stable"] for p in r["branch"]])
+    changes = np.flatnonzero(stable[1:] != stable[:-1])
+    assert len(changes) == 2  # the middle branch between the folds, and nowhere else
+    for i, b in zip(changes, sorted(folds, key=lambda b: b["index"])):
+        assert min(om[i], om[i + 1]) - 1e-9 <= b["value"] <= max(om[i], om[i + 1]) + 1e-9 or \
+            abs(om[i] - b["value"]) < 2e-2
+    fr = r["frequency_response"]
+    assert fr["backbone_success"] and len(fr["backbone"]) > 3
+    # a response point against single shooting: max |q| to 1e-8
+    p = r["branch"][len(r["branch"]) // 4]
+    w = p["params"]["Omega"]
+    rhs = lambda t, x: [x[1], 0.18 * np.cos(w * t) - 0.05 * x[1] - x[0] - 0.1 * x[0] ** 3]
+    x0, defect, amax = shoot_forced(rhs, [p["amplitude"], 0.0], 2 * np.pi / w)
+    # shoot_forced samples max |q| on 4001 points (low by ~5e-7 here): maximise the dense output
+    from scipy.integrate import solve_ivp
+    from scipy.optimize import minimize_scalar
+    orbit = solve_ivp(rhs, (0, 2 * np.pi / w), x0, method="DOP853", rtol=1e-13, atol=1e-13, dense_output=True)
+    tt = np.linspace(0, 2 * np.pi / w, 4001)
+    k = int(np.argmax(np.abs(orbit.sol(tt)[0])))
+    best = minimize_scalar(lambda t: -abs(orbit.sol(t)[0]), bounds=(tt[max(k - 1, 0)], tt[min(k + 1, 4000)]),
+                           method="bounded", options={"xatol": 1e-12})
+    assert defect < 1e-10 and abs(-best.fun - p["amplitude"]) < 1e-8 and amax <= -best.fun + 1e-15
+    assert png.stat().st_size > 1000
+    assert "fold at" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["--problem", "vanderpol", "--switch-branch"], "--switch-branch needs --continue"),
+    (["--problem", "duffing", "--continue", "Omega=-1:2"], "Omega"),
+    (["--problem", "cr3bp-lyapunov", "--param", "libration=L3"], "libration"),
+    (["--problem", "cr3bp-halo", "--param", "family=eastern", "--param", "jacobi=3.1"], "family"),
+    (["--problem", "cr3bp-halo", "--param", "jacobi=3.1", "--param", "period=2.7"], "exactly one"),
+])
+def test_family_bad_input_exit_2(argv, needle, capsys):
+    rc = main(["periodic"] + argv)
+    err = capsys.readouterr().err.strip()
+    assert rc == 2, err
+    assert len(err.splitlines()) == 1 and needle in err
+
+
+def test_switch_without_branch_point_exit_1_branch_kept(tmp_path, capsys):
+    js = tmp_path / "v.json"
+    rc = main(["periodic", "--problem", "vanderpol", "--continue", "mu=1:1.2", "--steps", "3", "--points", "81",
+               "--switch-branch", "--json", str(js)])
+    assert rc == 1
+    r = json.loads(js.read_text())
+    assert r["success"] is False and "no branch point or period doubling" in r["reason"]
+    assert len(r["branch"]) >= 3 and abs(r["branch"][-1]["params"]["mu"] - 1.2) < 1e-12
+    assert "FAILED" in capsys.readouterr().out

@@ -3,12 +3,24 @@
 Examples::
 
     spectraltraj periodic --problem vanderpol --param mu=1
-    spectraltraj periodic --problem duffing --continue Omega=0.5:1.6 --plot duffing.png
+    spectraltraj periodic --problem duffing --continue Omega=0.5:2.2 --plot duffing.png
     spectraltraj periodic --problem cr3bp-lyapunov --param jacobi=3.15 --json orbit.json
+    spectraltraj periodic --problem cr3bp-lyapunov --param libration=L2 --param spatial=1 \
+        --continue jacobi=3.17:3.10 --switch-branch --json halo.json --plot halo.png
+    spectraltraj periodic --problem cr3bp-halo --param libration=L2 --param family=southern \
+        --param period=1.5111 --json nrho.json
     spectraltraj periodic --problem torque-free --param inertia=1,2,3 --param omega0=1,0.1,0.5
 
-Exit codes: 0 orbit found, 1 no orbit (JSON still written with ``success: false`` and
-the reason), 2 bad input (one line on stderr).
+With ``--continue`` every point of the branch is recorded (parameter, period, amplitude,
+stability, Floquet multipliers) with the detected and refined bifurcations
+(``bifurcations: [{type, parameter, value, period, amplitude, multipliers}]``); with
+``--switch-branch`` the continuation switches at the first branch point or period doubling
+and follows the new family to STOP (``switched``).  A forced problem with a known backbone
+(``duffing``) continued in its forcing frequency gives the frequency response (harmonic
+amplitudes, refined folds, the backbone curve on the same figure).
+
+Exit codes: 0 orbit found, 1 no orbit or a continuation that stopped (JSON still written with
+``success: false``, the reason and the branch computed so far), 2 bad input (one line on stderr).
 """
 from __future__ import annotations
 
@@ -40,6 +52,11 @@ def register(subparsers) -> None:
     p.add_argument("--continue", dest="cont", metavar="NAME=START:STOP",
                    help="pseudo-arclength continuation of NAME from START to STOP")
     p.add_argument("--steps", metavar="K", default="40", help="initial continuation step |STOP-START|/K")
+    p.add_argument("--switch-branch", action="store_true",
+                   help="with --continue: switch at the first branch point or period doubling and follow "
+                        "the new family to STOP")
+    p.add_argument("--switch-direction", choices=("+1", "-1"), default="+1",
+                   help="side of the bifurcating direction the switched branch starts on")
     p.add_argument("--form", choices=("differentiation", "birkhoff"), default="differentiation")
     p.add_argument("--attitude", choices=("matrix", "quaternion", "quaternion2T"), default="matrix",
                    help="attitude representation (quaternion variants for comparison only)")
@@ -100,6 +117,8 @@ def run(args) -> int:
         if name in valid:
             params[name] = a
     steps = parse_int(args.steps, "--steps")
+    if args.switch_branch and cont is None:
+        raise UsageError("--switch-branch needs --continue NAME=START:STOP")
     check_output(args.json, "--json")
     check_output(args.plot, "--plot", figure=True)
     try:
@@ -156,28 +175,180 @@ def _solve(args, problem, method, cont, params, M, steps, user_grid) -> int:
         record["problem"] = args.problem
         record.setdefault("floquet_multipliers", None)
         record.setdefault("stable", None)
+        if problem.meta.get("spatial"):
+            record.update(_cr3bp_keys(sol))
         ok = bool(sol.success)
         _print_single(record)
         if args.plot and ok:
             _plot_orbit(sol, args.plot)
+        if args.json is not None:
+            with open(args.json, "w") as fh:
+                json.dump(jsonable(record), fh, indent=1)
+        return 0 if ok else 1
+    name, a, b = cont
+    response = _backbone_problem(problem, name)
+    if response is not None:  # forced problem continued in its forcing frequency
+        from spectraltraj.periodic.response import frequency_response
+        fr = frequency_response(problem, name, a, b, points=steps, method=method, backbone=response)
+        br = fr.branch
+        record = _branch_record(args.problem, params, M, br) if br is not None else \
+            {"problem": args.problem, "params": params, "points": M, "continuation": name, "branch": [],
+             "folds": [], "bifurcations": []}
+        record["frequency_response"] = fr.to_dict()
+        record["success"] = bool(fr.success and br is not None and br.points)
+        record["reason"] = fr.reason
+        figure = (lambda path: fr.plot(path)) if br is not None and br.points else None
     else:
-        br = continuation(problem, cont[0], cont[1], cont[2], method=method, steps=steps)
-        recs = br.records()
-        for r in recs:
-            r["problem"] = args.problem
-        record = {"problem": args.problem, "params": params, "points": M, "continuation": cont[0],
-                  "success": bool(br.success and br.points), "reason": br.reason,
-                  "folds": [recs[i]["params"][cont[0]] for i in br.folds],
-                  "branch": recs, "solve_time": br.solve_time}
-        ok = record["success"]
-        print(f"{args.problem}: branch in {cont[0]} with {len(recs)} points, folds at "
-              f"{[round(f, 6) for f in record['folds']]}" + ("" if ok else f"; FAILED: {br.reason}"))
-        if args.plot and br.points:
-            br.plot(args.plot, measure=problem.meta.get("branch_measure", "amplitude"))
+        br = continuation(problem, name, a, b, method=method, steps=steps)
+        record = _branch_record(args.problem, params, M, br)
+        figure = None
+        if args.switch_branch and br.points:
+            record["switched"] = sw = _switch(problem, name, b, method, steps, br, int(args.switch_direction))
+            record["success"] = record["success"] and sw["success"]
+            if not sw["success"]:
+                record["reason"] = sw["reason"]
+            if sw.get("_branch") is not None:
+                other = sw.pop("_branch")
+                figure = lambda path: _plot_branches(problem, [br, other], path)
+        if figure is None and br.points:
+            figure = lambda path: _plot_branches(problem, [br], path)
+    ok = bool(record["success"])
+    bifs = record.get("bifurcations", [])
+    desc = ", ".join(f"{d['type']} at {d['value']:.10g}" for d in bifs) or "no bifurcation"
+    print(f"{args.problem}: branch in {name} with {len(record['branch'])} points; {desc}"
+          + ("" if ok else f"; FAILED: {record['reason']}"))
+    if "switched" in record:
+        sw = record["switched"]
+        print(f"  switched at {sw.get('at', {}).get('type')} {name} = {sw.get('at', {}).get('value')}: "
+              f"{len(sw.get('branch', []))} points" + ("" if sw["success"] else f"; FAILED: {sw['reason']}"))
+    if args.plot and figure is not None:
+        figure(args.plot)
     if args.json is not None:
         with open(args.json, "w") as fh:
             json.dump(jsonable(record), fh, indent=1)
     return 0 if ok else 1
+
+
+def _backbone_problem(problem, name):
+    """The backbone problem of a forced problem continued in its forcing frequency, else None."""
+    if name != "Omega":
+        return None
+    try:
+        from problems.nnm import backbone_of
+        return backbone_of(problem)
+    except (ImportError, ValueError):
+        return None
+
+
+def _branch_record(problem_name, params, M, br) -> dict:
+    recs = br.records()
+    for r in recs:
+        r["problem"] = problem_name
+    return {"problem": problem_name, "params": params, "points": M, "continuation": br.parameter,
+            "success": bool(br.success and br.points), "reason": br.reason,
+            "folds": [recs[i]["params"][br.parameter] for i in br.folds],
+            "bifurcations": [_bifurcation_record(p) for p in br.bifurcations],
+            "branch": recs, "solve_time": br.solve_time}
+
+
+def _bifurcation_record(point) -> dict:
+    """``BifurcationPoint.to_dict()`` plus the orbit's state at t0 (``initial_state``)."""
+    d = point.to_dict()
+    d["initial_state"] = [float(v) for v in point.solution.x[0]]
+    return d
+
+
+def _switch(problem, name, stop, method, steps, br, direction) -> dict:
+    """Continue the family that branches off ``br`` at its first branch point / period doubling."""
+    from spectraltraj.periodic import continuation
+    at = next((p for p in br.bifurcations if p.type in ("branch-point", "period-doubling")), None)
+    if at is None:
+        return {"success": False, "reason": "no branch point or period doubling on the branch to switch at",
+                "branch": [], "bifurcations": []}
+    new = continuation(problem, name, None, stop, method=method, steps=steps, switch_at=at,
+                       switch_direction=direction)
+    out = _branch_record(problem.name, {}, method.points, new)
+    out.pop("params")
+    out["at"] = _bifurcation_record(at)
+    out["_branch"] = new if new.points else None
+    return out
+
+
+def _cr3bp_keys(sol) -> dict:
+    """Halo / spatial CR3BP keys: period, jacobi, the state at the x-z plane crossing (t = 0,
+    where the phase condition puts y = 0), stability indices."""
+    from problems.cr3bp import stability_indices
+    out = {"period": float(sol.params["period"]) if "period" in sol.params else float(sol.period),
+           "jacobi": float(sol.params["jacobi"]) if "jacobi" in sol.params else None,
+           "initial_state": [float(v) for v in sol.x[0, :6]] if np.all(np.isfinite(sol.x)) else None,
+           "stability_index": None}
+    if sol.success and sol.floquet is not None:
+        out["stability_index"] = [float(v) for v in np.atleast_1d(stability_indices(sol.floquet))]
+    return out
+
+
+def _stability_index(sol) -> float:
+    """``(r + 1/r) / 2`` with ``r`` the largest modulus of the non-trivial Floquet multipliers
+    (the trivial ones nearest +1 removed: one for an autonomous orbit, two for a conservative
+    family); 1 for a neutrally stable orbit, large for a strongly unstable one."""
+    m = np.asarray(sol.floquet if sol.floquet is not None else [], complex)
+    trivial = (1 if sol.transcription.autonomous else 0) + (1 if sol.problem.meta.get("spatial")
+                                                              or "jacobi" in sol.params else 0)
+    for _ in range(min(trivial, m.size)):
+        m = np.delete(m, int(np.argmin(np.abs(m - 1))))
+    if not m.size:
+        return float("nan")
+    r = float(np.max(np.abs(m)))
+    return 0.5 * (r + 1.0 / r)
+
+
+def _plot_branches(problem, branches, path) -> None:
+    """Branch figure: the measure against the parameter (stable solid, unstable dashed) and the
+    stability index against the parameter, bifurcations marked on both; for spatial orbits
+    also the family in 3-D coloured by stability."""
+    import matplotlib
+    import matplotlib.pyplot as plt
+    spatial = bool(problem.meta.get("spatial"))
+    measure = problem.meta.get("branch_measure", "amplitude")
+    n = 3 if spatial else 2
+    fig = plt.figure(figsize=(5.2 * n, 4.3))
+    ax = fig.add_subplot(1, n, n - 1)
+    axs = fig.add_subplot(1, n, n)
+    marks = {"fold": "kx", "branch-point": "ko", "period-doubling": "ms", "neimark-sacker": "c^"}
+    seen = set()
+    for k, br in enumerate(branches):
+        br.plot(ax=ax, measure=measure)
+        idx = np.array([_stability_index(p) for p in br.points])
+        axs.semilogy(br.values, idx, "-", color=f"C{k}", lw=1, label="switched branch" if k else "branch")
+        for b in br.bifurcations:
+            y = b.period if measure == "period" else b.amplitude
+            lab = None if b.type in seen else b.type
+            ax.plot([b.value], [y], marks.get(b.type, "k*"), ms=8, label=lab)
+            sol = b.solution
+            sol.floquet = b.multipliers
+            axs.semilogy([b.value], [_stability_index(sol)], marks.get(b.type, "k*"), ms=8, label=lab)
+            seen.add(b.type)
+    for a in (ax, axs):
+        handles, labels = a.get_legend_handles_labels()
+        uniq = dict(zip(labels, handles))
+        a.legend(uniq.values(), uniq.keys(), fontsize=8)
+    axs.set_xlabel(branches[0].parameter)
+    axs.set_ylabel("stability index (|mu|max + 1/|mu|max) / 2")
+    axs.grid(True, alpha=0.3, which="both")
+    if spatial:
+        ax3 = fig.add_subplot(1, n, 1, projection="3d")
+        for br in branches:
+            for p in br.points[:: max(1, len(br.points) // 25)]:
+                t = p.problem.t0_value + np.linspace(0, p.period, 300)
+                X = p(t)
+                ax3.plot(X[:, 0], X[:, 1], X[:, 2], color="C0" if p.extra.get("stable") else "C3", lw=0.7)
+        ax3.set_xlabel("x")
+        ax3.set_ylabel("y")
+        ax3.set_zlabel("z")
+        ax3.set_title("family (blue stable, red unstable)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def _print_single(r) -> None:
