@@ -450,7 +450,15 @@ final code gave cold ratios 7.9-9.1x, 8.5-9.9x, 5.3-6.0x and 4.1-9.5x for the fo
   right-hand side; with the library's CasADi right-hand side each shooting evaluation costs
   ~10x more.
 * Full-period single shooting of the unstable Lyapunov orbit (largest multiplier ~2e3) from the
-  same linearised guess does not converge; harmonic balance converges from it in 4 Newton steps."""
+  same linearised guess does not converge; harmonic balance converges from it in 4 Newton steps.
+* Frequency response (measured at 41de36f, load ~4 on 2 cores): 203 points each, HB continuation
+  44-56 s against shooting-based continuation 32-42 s (ratio 0.72-0.75x: harmonic balance is the
+  slower one end to end).  78% of the HB time is the re-integration check of every curve point
+  (``PeriodicSolution.verify``: 8 DOP853 segments on the CasADi right-hand side, one Python call per
+  stage), which costs about as much as a shooting corrector; without it the HB continuation would
+  be ~3.4x faster than the shooting one.  Both find the same folds; the HB refined folds agree
+  with the tight shooting folds to 2e-14 (shooting at rtol 1e-11: 3e-12), and the HB stability
+  changes exactly at the refined folds."""
 
 if __name__ == "__main__":
     main()
