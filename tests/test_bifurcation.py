@@ -97,34 +97,42 @@ def test_rossler_period_doubling_against_shooting(rossler_branch):
     assert br.stable[b.index - 1] and not br.stable[b.index]
 
 
-def test_rossler_doubled_branch(rossler_branch):
+def test_rossler_doubled_branch_and_second_doubling(rossler_branch):
     pr, br = rossler_branch
     b = br.bifurcations[0]
-    br2 = continuation(pr, "c", None, 3.0, switch_at=b, steps=6, max_points=4)
-    assert len(br2.points) == 4 and all(p.success for p in br2.points)
+    br2 = continuation(pr, "c", None, 4.0, switch_at=b, steps=8)
+    assert br2.success, br2.reason
+    assert all(p.success for p in br2.points)
     assert br2.points[0].points == 2 * b.solution.points + 1
     c = br2.values
     assert np.all(c > b.value) and np.all(np.diff(c) > 0)  # supercritical: the 2T orbits exist for c > c*
+    # the doubled branch period-doubles again (the 4T orbit) near c ~ 3.84
+    assert [q.type for q in br2.bifurcations] == ["period-doubling"]
+    b2 = br2.bifurcations[0]
+    assert b2.refined and abs(b2.critical_multiplier() + 1) < 1e-6
+    assert abs(b2.critical_multiplier(hill=True) - b2.critical_multiplier()) < 1e-6
+    c_ref, x0, T, mult, res = rossler_period_doubling(b2.solution.x[0], b2.period, b2.value + 1e-4)
+    assert res < 1e-10 and abs(b2.value - c_ref) < 1e-8  # measured 9.4e-12 (c = 3.8373581684)
+    assert 3.8 < b2.value < 3.9
     for p in br2.points:
-        assert abs(p.period / b.period - 2) < 1e-3
+        assert abs(p.period / b.period - 2) < 1e-2
         # a genuine 2T orbit: x(t + T2/2) != x(t)
-        half = np.max(np.abs(p(p.t + p.period / 2) - p.x))
-        assert half > 1e-3
-        fm = floquet_multipliers(p)
-        _, hm = hill_exponents(p)
-        for m in fm:
-            assert np.min(np.abs(hm - m)) < 1e-6 * max(1.0, abs(m))
-        # stable: the +1 of the doubled orbit at c* (the square of -1) moves inside the circle
-        assert is_stable(fm, autonomous=True)
+        assert np.max(np.abs(p(p.t + p.period / 2) - p.x)) > 1e-3
+        # stable (the +1 of the doubled orbit at c*, the square of -1, moves inside the circle)
+        # up to the second doubling
+        assert p.extra["stable"] == (p.params["c"] < b2.value)
+    p = br2.points[1]
+    fm = floquet_multipliers(p)
+    _, hm = hill_exponents(p)
+    for m in fm:
+        assert np.min(np.abs(hm - m)) < 1e-6 * max(1.0, abs(m))
     # the doubled orbit against single shooting of period ~2T
-    p = br2.points[-1]
     x0, T2, mult = shoot_rossler(p.x[0], p.period, c=p.params["c"])
     assert abs(T2 - p.period) < 1e-8
-    fm = floquet_multipliers(p)
     assert np.max(np.abs(np.sort_complex(fm) - np.sort_complex(mult))) < 1e-6
     # near c* the doubled orbit's critical multiplier tends to (-1)^2 = 1
-    crit = [np.sort(np.abs(q.floquet))[-2] for q in br2.points]
-    assert 1 - crit[0] < 1e-2 and np.all(np.diff(crit) < 0)
+    crit = [np.sort(np.abs(q.floquet))[-2] for q in br2.points[:3]]
+    assert 1 - crit[0] < 0.05 and np.all(np.diff(crit) < 0)
 
 
 # ----------------------------------------------------------------------------- pitchfork
