@@ -15,6 +15,7 @@ from scipy.optimize import minimize_scalar
 from problems.nnm import (backbone_of, duffing_amplitude_limit, duffing_backbone, duffing_backbone_frequency,
                           duffing_backbone_period_quadrature)
 from problems.periodic import duffing, shoot_forced
+from problems.shooting import duffing_system, shoot_bifurcation_forced
 from spectraltraj.periodic import FourierCollocation, floquet_multipliers, is_stable
 from spectraltraj.periodic.response import Backbone, FrequencyResponse, backbone, frequency_response
 
@@ -117,6 +118,11 @@ def test_folds_refined_where_the_curve_turns(fr):
         # saddle-node: a monodromy multiplier at +1
         assert np.min(np.abs(np.asarray(b.multipliers) - 1)) < 1e-5
     assert 1.25 < fr.folds[0].value < 1.3 and 1.08 < fr.folds[1].value < 1.15
+    # and they are the folds of the shooting equations (phi_T(x0) = x0, det(Phi - I) = 0)
+    for b in fr.folds:
+        ref = shoot_bifurcation_forced(duffing_system(ZETA, KAPPA, GAMMA, P), b.solution.x[0] + 1e-4,
+                                       b.value + 1e-4, lambda Om: 2 * np.pi / Om)
+        assert ref["residual"] < 1e-10 and abs(b.value - ref["value"]) < 1e-9
 
 
 def test_first_point_continued_from_the_problems_own_frequency():
