@@ -335,8 +335,15 @@ class FrequencyResponse:
         for n, (kind, bps) in enumerate(sorted(others.items())):
             ax.plot([bp.value for bp in bps], [bp.amplitude for bp in bps], "os^v"[n % 4], mfc="none", color="k",
                     label=kind)
-        if self.backbone is not None and self.backbone.frequency.size:
-            ax.plot(self.backbone.frequency, self.backbone.amplitude, "-", color="0.4", lw=1.0, label="backbone")
+        bb = self.backbone
+        if bb is not None and bb.frequency.size:
+            w, a = bb.frequency, bb.amplitude
+            try:  # a smooth curve through the computed points (amplitude monotonic along it)
+                a = np.linspace(a.min(), a.max(), 400)
+                w = bb.frequency_at(a)
+            except ValueError:
+                w, a = bb.frequency, bb.amplitude
+            ax.plot(w, a, "-", color="0.4", lw=1.0, label="backbone")
         k = 0
         if self.branch is not None and self.branch.points:
             k = int(self.branch.points[0].problem.meta.get("amplitude_state", 0))
