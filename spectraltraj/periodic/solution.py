@@ -230,14 +230,26 @@ class PeriodicSolution:
             Rend = exp_so3(self.nu * T * self.axis) @ self.R[0]
             end[nx:] = Rend.T.ravel()
         targets = np.vstack([Y[1:], end[None, :]])
-        rhs = self.rhs()
+        # the S pieces are integrated together, as one stacked system in the local time
+        # tau in [0, T / S] (one mapped CasADi call per right-hand side evaluation instead of S:
+        # the Python call overhead is most of the cost); DOP853's error norm is the RMS over
+        # all components, so the tolerances are divided by sqrt(S) to keep each piece's own
+        # error where an integration of it alone would put it
+        e = self.rhs_expression()
+        F = ca.Function("rhs", [e["t"], e["y"], e["u"]], [e["rhs"]]).map(S)
+        ny, nu = Y.shape[1], self.problem.nu
+
+        def stacked(tau, y):
+            tt = tk + tau
+            U = self.control(tt).T if nu else np.zeros((0, S))
+            return np.asarray(F(tt[None, :], y.reshape(S, ny).T, U)).T.ravel()
         tol = self.transcription.method.verify_tol
         seg, ok = np.full(S, np.inf), True
         try:
-            for k in range(S):
-                sol = solve_ivp(rhs, (tk[k], tk[k] + T / S), Y[k], method="DOP853", rtol=rtol, atol=atol)
-                ok = ok and sol.success
-                seg[k] = float(np.max(np.abs(sol.y[:, -1] - targets[k])))
+            sq = np.sqrt(S)
+            sol = solve_ivp(stacked, (0.0, T / S), Y.ravel(), method="DOP853", rtol=rtol / sq, atol=atol / sq)
+            ok = bool(sol.success)
+            seg = np.max(np.abs(sol.y[:, -1].reshape(S, ny) - targets), axis=1)
         except Exception as exc:  # pragma: no cover - integrator failure
             self.defect, self.success, self.reason = np.inf, False, f"re-integration failed: {exc}"
             return Verification(success=False, max_defect=np.inf, segment_errors=seg, rtol=rtol, tolerance=tol,
