@@ -534,7 +534,10 @@ def _crossing_residual(mu, p, fixed, sgn_y):
     cross.terminal = True
     cross.direction = -sgn_y
     # skip t = 0 (y(0) = 0): start the event search after a short arc
-    sol = _integrate(mu, s0, 50.0, stm=True, events=cross)
+    t_skip = 0.05
+    a = _integrate(mu, s0, t_skip, stm=True)
+    sol = solve_ivp(cr3bp_rhs(mu, True), (t_skip, 50.0), a.y[:, -1], method="DOP853", rtol=_RTOL, atol=_ATOL,
+                    events=cross)
     if not sol.t_events[0].size:
         raise ValueError("the orbit does not return to the x-z plane")
     t = sol.t_events[0][0]
@@ -743,7 +746,10 @@ def shoot_halo_family(mu=EARTH_MOON_MU, libration="L1", family="northern", stop=
             q = p + h * v
             ok = False
             for it in range(12):
-                r, J, th = _crossing_residual(mu, q, ("free", 0.0), sgn_y)
+                try:
+                    r, J, th = _crossing_residual(mu, q, ("free", 0.0), sgn_y)
+                except ValueError:
+                    break
                 g = np.r_[r, v @ (q - p) - h]
                 if np.max(np.abs(g)) <= 1e-13:
                     ok = True
@@ -753,6 +759,8 @@ def shoot_halo_family(mu=EARTH_MOON_MU, libration="L1", family="northern", stop=
                 if np.max(np.abs(dq)) < 1e-15:
                     ok = np.max(np.abs(r)) <= 1e-11
                     break
+            # reject a corrector that left the family (jumped, or reversed the crossing direction)
+            ok = ok and np.sign(q[2]) == sgn_y and np.linalg.norm(q - p - h * v) < 0.5 * h
             if ok or h < 1e-6:
                 break
             h *= 0.5
@@ -882,30 +890,15 @@ def halo_orbit(mu=EARTH_MOON_MU, libration="L1", family="northern", jacobi=None,
     PeriodicSolution
         ``success`` False (with the reason) when the target is not reached on the family.
     """
-    from spectraltraj.periodic import FourierCollocation, continuation
     mu = _check_mu(mu)
     libration = _check_libration(libration)
     family = _check_family(family)
     if (jacobi is None) == (period is None):
         raise ValueError("give exactly one of `jacobi` and `period` (the other is an unknown), got "
                          f"jacobi={jacobi!r}, period={period!r}")
-    _, cl = cr3bp_libration(mu, libration)
-    if jacobi is not None and not float(jacobi) < cl:
-        raise ValueError(f"Expected `jacobi` < C({libration}) = {cl:.10f} (no halo orbit above it), got {jacobi}")
-    method = method or FourierCollocation(points=101 if sundman else 61)
-    bp = halo_branch_point(mu, libration, 61)
-    if jacobi is not None and not float(jacobi) < bp.value:
-        raise ValueError(f"Expected `jacobi` < {bp.value:.10f}: the {libration} halo family bifurcates from the "
-                         f"Lyapunov family there and lies below it (Earth-Moon families), got {jacobi}")
-    start, _ = _switch(mu, libration, family, 61)
-    guess = _to_sundman(mu, start) if sundman else start
     name, target = ("jacobi", float(jacobi)) if jacobi is not None else ("period", float(period))
-    fixed = {name: float(start.params[name])}
-    pr = _halo_problem(mu, libration, family, fixed.get("jacobi"), fixed.get("period"), sundman, guess=guess)
-    br = continuation(pr, name, fixed[name], target, method=method, guess=None, steps=steps, stability=None,
-                      detect=False, max_points=8 * steps)
-    if not br.points:
-        raise ValueError(f"halo continuation failed at the start: {br.reason}")
+    br = halo_family(mu, libration, family, name, target, method=method, sundman=sundman, steps=steps,
+                     stability=None, detect=False, max_points=8 * steps)
     last = br.points[-1]
     if not br.success or abs(last.extra.get("parameter_value", np.nan) - target) > 1e-12:
         last.success = False
@@ -915,3 +908,51 @@ def halo_orbit(mu=EARTH_MOON_MU, libration="L1", family="northern", jacobi=None,
             raise ValueError(f"`jacobi` = {target}: {last.reason}")
     last.extra["halo_branch"] = br
     return last
+
+
+def halo_family(mu=EARTH_MOON_MU, libration="L1", family="northern", parameter="jacobi", stop=3.1,
+                method=None, sundman=False, steps=10, stability="hill", detect=True, max_points=None):
+    """The halo family by harmonic-balance continuation from the Lyapunov -> halo branch point
+    (see :func:`halo_orbit`) to ``parameter = stop``.
+
+    Parameters
+    ----------
+    parameter : {"jacobi", "period"}
+    stop : float
+    method : FourierCollocation, optional
+        Default 61 points (101 with ``sundman``).
+    sundman : bool
+    steps : int
+    stability, detect :
+        As in :func:`spectraltraj.periodic.continuation` (stability along the family and
+        bifurcations on it).
+    max_points : int, optional
+
+    Returns
+    -------
+    Branch
+        Its first point is the first halo orbit past the branch point (``jacobi`` 0.01 below it).
+    """
+    from spectraltraj.periodic import FourierCollocation, continuation
+    mu = _check_mu(mu)
+    libration = _check_libration(libration)
+    family = _check_family(family)
+    if parameter not in ("jacobi", "period"):
+        raise ValueError(f"Expected `parameter` in ('jacobi', 'period'), got {parameter!r}")
+    _, cl = cr3bp_libration(mu, libration)
+    if parameter == "jacobi" and not float(stop) < cl:
+        raise ValueError(f"Expected `jacobi` < C({libration}) = {cl:.10f} (no halo orbit above it), got {stop}")
+    method = method or FourierCollocation(points=101 if sundman else 61)
+    bp = halo_branch_point(mu, libration, 61)
+    if parameter == "jacobi" and not float(stop) < bp.value:
+        raise ValueError(f"Expected `jacobi` < {bp.value:.10f}: the {libration} halo family bifurcates from the "
+                         f"Lyapunov family there and lies below it (Earth-Moon families), got {stop}")
+    start, _ = _switch(mu, libration, family, 61)
+    guess = _to_sundman(mu, start) if sundman else start
+    fixed = {parameter: float(start.params[parameter])}
+    pr = _halo_problem(mu, libration, family, fixed.get("jacobi"), fixed.get("period"), sundman, guess=guess)
+    br = continuation(pr, parameter, fixed[parameter], float(stop), method=method, guess=None, steps=steps,
+                      stability=stability, detect=detect, max_points=max_points)
+    if not br.points:
+        raise ValueError(f"halo continuation failed at the start: {br.reason}")
+    return br

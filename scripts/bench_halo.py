@@ -1,0 +1,204 @@
+"""Halo families of the Earth-Moon CR3BP: harmonic balance (HB) against shooting-based
+continuation, whole family, in the same process (issue 12, item 3).
+
+For each family the HB route is
+
+  spatial Lyapunov family continued in ``jacobi`` with branch-point detection ->
+  refined branch point -> branch switch (``switch_at``) -> halo family continued with
+  Hill stability at every point and bifurcation detection (``detect=True``),
+
+and the shooting route (plain scipy DOP853, rtol = atol = 1e-13) is
+
+  symmetric Lyapunov shooting + the vertical monodromy block, brentq on trace 2 ->
+  pseudo-arclength differential correction of the halo family at the x-z plane crossing ->
+  final correction at the target -> the monodromy (state transition matrix over one period)
+  of every orbit for its stability indices.
+
+Families: L1 northern from the branch point to C = 3.03 (plain Fourier, 61 points), L2 southern
+from the branch point to the 9:2 NRHO (period 1.5111; Sundman-regularised, 101 points).  Every
+cache (transcriptions, branch points, shooting families) is cleared before each timed run.
+
+Usage::
+
+    python scripts/bench_halo.py [--quick] [--figure docs/figures/halo_family.png]
+
+Prints a table (times in s, ratio = shooting / HB) and the agreement of the two routes, and
+writes the figure: the families in 3-D coloured by their largest stability index, and the
+stability indices against the Jacobi constant with the bifurcations marked.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+import sys
+import time
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+from problems import cr3bp as c  # noqa: E402
+from spectraltraj.periodic import FourierCollocation  # noqa: E402
+from spectraltraj.periodic.collocation import clear_cache  # noqa: E402
+
+MU = c.EARTH_MOON_MU
+CASES = [  # libration, family, parameter, stop, sundman, points
+    ("L1", "northern", "jacobi", 3.03, False, 61),
+    ("L2", "southern", "period", 1.5111, True, 101),
+]
+
+
+def _clear():
+    clear_cache()
+    for f in (c._branch_point, c._switch, c._family, c.lyapunov_halo_bifurcation):
+        f.cache_clear()
+
+
+def hb_route(lib, fam, par, stop, sundman, points, steps):
+    _clear()
+    t0 = time.perf_counter()
+    bp = c.halo_branch_point(MU, lib)
+    t_bp = time.perf_counter() - t0
+    br = c.halo_family(MU, lib, fam, par, stop, method=FourierCollocation(points=points), sundman=sundman,
+                       steps=steps, stability="hill", detect=True)
+    total = time.perf_counter() - t0
+    trivial = 3 if sundman else 2
+    rows = []
+    for p in br.points:
+        rows.append({"jacobi": p.params["jacobi"], "period": c.physical_period(p),
+                     "nu": c.stability_indices(p.floquet, trivial), "sol": p})
+    return {"bp": bp, "t_bp": t_bp, "total": total, "branch": br, "rows": rows}
+
+
+def _monodromy(s0, T):
+    sol = c._integrate(MU, s0, T, stm=True)
+    return sol.y[6:, -1].reshape(6, 6, order="F")
+
+
+def shooting_route(lib, fam, par, stop, ds):
+    _clear()
+    t0 = time.perf_counter()
+    b = c.lyapunov_halo_bifurcation(MU, lib)
+    t_bp = time.perf_counter() - t0
+    if par == "jacobi":
+        crit = lambda s, T: c.jacobi_constant(s, MU) <= stop
+    else:
+        crit = lambda s, T: T <= stop
+    famlist = c.shoot_halo_family(MU, lib, fam, stop=crit, ds=ds)
+    last = famlist[-1][0]
+    s_end, T_end = c.shoot_halo(last, **{par: stop}, mu=MU)
+    orbits = famlist[1:-1] + [(s_end, T_end)]
+    t_family = time.perf_counter() - t0
+    rows = []
+    for s0, T in orbits:
+        m = np.linalg.eigvals(_monodromy(s0, T))
+        rows.append({"jacobi": float(c.jacobi_constant(s0, MU)), "period": T, "nu": c.stability_indices(m, 2),
+                     "state": s0})
+    total = time.perf_counter() - t0
+    return {"bp": b, "t_bp": t_bp, "t_family": t_family, "total": total, "rows": rows}
+
+
+def figure(results, path):
+    import matplotlib
+    import matplotlib.pyplot as plt
+    from matplotlib import cm, colors
+    fig = plt.figure(figsize=(15, 5.2))
+    norm = colors.LogNorm(vmin=1.0, vmax=2e3)
+    cmap = matplotlib.colormaps["viridis"]
+    for k, (case, hb, sh) in enumerate(results):
+        lib, fam = case[0], case[1]
+        ax = fig.add_subplot(1, 3, k + 1, projection="3d")
+        for row in hb["rows"][::max(1, len(hb["rows"]) // 18)] + [hb["rows"][-1]]:
+            sol = row["sol"]
+            tt = np.linspace(0, sol.period, 600)
+            X = sol(tt)
+            nu = max(1.0, float(np.max(np.abs(row["nu"]))))
+            ax.plot(X[:, 0], X[:, 1], X[:, 2], color=cmap(norm(nu)), lw=0.9)
+        ax.scatter([1 - MU], [0], [0], color="0.4", s=25)
+        ax.set_xlabel("x")
+        ax.set_ylabel("y")
+        ax.set_zlabel("z")
+        ax.set_title(f"{lib} {fam} halo family (HB)")
+        fig.colorbar(cm.ScalarMappable(norm=norm, cmap=cmap), ax=ax, shrink=0.6, pad=0.1,
+                     label="largest |stability index|")
+    ax = fig.add_subplot(1, 3, 3)
+    for k, (case, hb, sh) in enumerate(results):
+        lib, fam = case[0], case[1]
+        C = np.array([r["jacobi"] for r in hb["rows"]])
+        nu = np.array([r["nu"] for r in hb["rows"]])
+        for j in range(nu.shape[1]):
+            ax.plot(C, nu[:, j], "-", color=f"C{k}", lw=1.2, label=f"{lib} {fam}: HB (Hill)" if j == 0 else None)
+        Cs = np.array([r["jacobi"] for r in sh["rows"]])
+        nus = np.array([r["nu"] for r in sh["rows"]])
+        ax.plot(np.repeat(Cs, nus.shape[1]), nus.ravel(), ".", color=f"C{k}", ms=3,
+                label=f"{lib} {fam}: shooting (monodromy)")
+        ax.plot([hb["bp"].value], [1.0], "k*", ms=10, label="Lyapunov -> halo branch point" if k == 0 else None)
+        for b in hb["branch"].bifurcations:
+            ax.plot([b.solution.params["jacobi"]], [1.0 if b.type != "period-doubling" else -1.0],
+                    "rv" if b.type == "period-doubling" else "ks", ms=7,
+                    label=f"{b.type} ({lib})")
+    ax.axhline(1, color="0.6", lw=0.6)
+    ax.axhline(-1, color="0.6", lw=0.6)
+    ax.set_yscale("symlog", linthresh=2)
+    ax.set_xlabel("Jacobi constant C")
+    ax.set_ylabel("stability indices (lambda + 1/lambda)/2")
+    ax.set_title("stability along the halo families")
+    ax.legend(fontsize=7, loc="upper left")
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    pathlib.Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="coarser steps (smoke run)")
+    ap.add_argument("--figure", default=str(ROOT / "docs" / "figures" / "halo_family.png"))
+    args = ap.parse_args(argv)
+    steps = 8 if args.quick else 20
+    ds = 0.03 if args.quick else 0.01
+    results = []
+    lines = []
+    hdr = (f"{'family':<14} {'route':<9} {'branch pt [s]':>13} {'family [s]':>10} {'total [s]':>9} "
+           f"{'orbits':>6} {'s/orbit':>8} {'C_bp':>17}")
+    for case in CASES:
+        lib, fam, par, stop, sundman, points = case
+        hb = hb_route(lib, fam, par, stop, sundman, points, steps)
+        sh = shooting_route(lib, fam, par, stop, ds)
+        results.append((case, hb, sh))
+        name = f"{lib} {fam}"
+        nh, ns = len(hb["rows"]), len(sh["rows"])
+        lines.append(f"{name:<14} {'HB':<9} {hb['t_bp']:>13.2f} {hb['total'] - hb['t_bp']:>10.2f} "
+                     f"{hb['total']:>9.2f} {nh:>6d} {(hb['total'] - hb['t_bp']) / nh:>8.3f} {hb['bp'].value:>17.12f}")
+        lines.append(f"{'':<14} {'shooting':<9} {sh['t_bp']:>13.2f} {sh['total'] - sh['t_bp']:>10.2f} "
+                     f"{sh['total']:>9.2f} {ns:>6d} {(sh['total'] - sh['t_bp']) / ns:>8.3f} "
+                     f"{sh['bp']['jacobi']:>17.12f}")
+        lines.append(f"{'':<14} {'ratio':<9} {sh['t_bp'] / hb['t_bp']:>13.2f} "
+                     f"{(sh['total'] - sh['t_bp']) / (hb['total'] - hb['t_bp']):>10.2f} "
+                     f"{sh['total'] / hb['total']:>9.2f} {'':>6} "
+                     f"{((sh['total'] - sh['t_bp']) / ns) / ((hb['total'] - hb['t_bp']) / nh):>8.2f}")
+        end_hb = hb["rows"][-1]["sol"]
+        end_sh = sh["rows"][-1]["state"]
+        dx = float(np.max(np.abs(end_hb.x[0][[0, 2, 4]] - end_sh[[0, 2, 4]])))
+        lines.append(f"{'':<14} end of family {par} = {stop}: HB x0, z0, vy0 = "
+                     f"{np.array2string(end_hb.x[0][[0, 2, 4]], precision=10)}, |HB - shooting| = {dx:.1e}, "
+                     f"|dC_bp| = {abs(hb['bp'].value - sh['bp']['jacobi']):.1e}, stability indices HB "
+                     f"{np.array2string(hb['rows'][-1]['nu'], precision=6)} / shooting "
+                     f"{np.array2string(sh['rows'][-1]['nu'], precision=6)}")
+        bifs = ", ".join(f"{b.type} at {b.parameter} = {b.value:.10f} (C = {b.solution.params['jacobi']:.10f})"
+                         for b in hb["branch"].bifurcations)
+        lines.append(f"{'':<14} bifurcations on the HB halo branch: {bifs or 'none'}")
+        if case is CASES[0]:
+            print(hdr)
+        print("\n".join(lines[-5:]), flush=True)
+    figure(results, args.figure)
+    print(f"figure: {args.figure}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
