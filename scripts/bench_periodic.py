@@ -300,43 +300,49 @@ def _arclength(x0, values):
     return float(np.sum(np.linalg.norm(np.diff(Y, axis=0), axis=1)))
 
 
-def bench_frequency_response(points=FR_POINTS):
-    """HB frequency response (~``points`` curve points) vs shooting continuation (same count)."""
+def bench_frequency_response(points=FR_POINTS, repeat=2):
+    """HB frequency response (~``points`` curve points) vs shooting continuation (same count),
+    alternating, best of ``repeat`` each (the machine is shared: single runs vary by 1.5x)."""
     from problems.shooting import duffing_system, shoot_bifurcation_forced
     from spectraltraj.periodic.response import frequency_response
+    from spectraltraj.periodic.solution import PeriodicSolution
     a, b = FR_RANGE
     method = FourierCollocation(points=FR_M)
     # the continuation's step control puts ~2.5 curve points per initial step on this curve
     steps = max(2, int(round(points / 2.45)))
     # instrumentation only: time spent in the per-point re-integration check (PeriodicSolution.verify)
-    from spectraltraj.periodic.solution import PeriodicSolution
     verify, spent = PeriodicSolution.verify, [0.0]
 
-    def timed_verify(self, *a, **k):
+    def timed_verify(self, *args, **kw):
         t = time.perf_counter()
         try:
-            return verify(self, *a, **k)
+            return verify(self, *args, **kw)
         finally:
             spent[0] += time.perf_counter() - t
-    PeriodicSolution.verify = timed_verify
-    try:
+    t_hb = t_sh = t_verify = np.inf
+    for _ in range(max(1, int(repeat))):
+        PeriodicSolution.verify = timed_verify
+        spent[0] = 0.0
+        try:
+            t0 = time.perf_counter()
+            fr = frequency_response(duffing(Omega=a), "Omega", a, b, points=steps, method=method)
+            t = time.perf_counter() - t0
+        finally:
+            PeriodicSolution.verify = verify
+        if t < t_hb:
+            t_hb, t_verify = t, spent[0]
+        x0_hb = np.array([p.x[0] for p in fr.branch.points])
+        n = fr.values.size
+        ds = _arclength(x0_hb, fr.values) / (n - 1)
         t0 = time.perf_counter()
-        fr = frequency_response(duffing(Omega=a), "Omega", a, b, points=steps, method=method)
-        t_hb = time.perf_counter() - t0
-    finally:
-        PeriodicSolution.verify = verify
-    x0_hb = np.array([p.x[0] for p in fr.branch.points])
-    n = fr.values.size
-    ds = _arclength(x0_hb, fr.values) / (n - 1)
-    t0 = time.perf_counter()
-    sh = shooting_continuation(x0_hb[0] + 1e-3, a, b, ds)
-    t_sh = time.perf_counter() - t0
+        sh = shooting_continuation(x0_hb[0] + 1e-3, a, b, ds)
+        t_sh = min(t_sh, time.perf_counter() - t0)
     # tight shooting folds: the reference of both
     refs = [shoot_bifurcation_forced(duffing_system(), f["x0"], f["value"], lambda Om: 2 * np.pi / Om,
                                      rtol=1e-13, atol=1e-13) for f in sh["folds"]]
-    return {"hb_time": t_hb, "hb_verify_time": spent[0], "hb_points": n, "hb_success": fr.success, "hb_reason": fr.reason,
-            "hb_stable_changes": (np.flatnonzero(np.diff(fr.stable.astype(int))) + 1).tolist(),
-            "hb_fold_indices": [f.index for f in fr.folds], "steps": steps,
+    return {"hb_time": t_hb, "hb_verify_time": t_verify, "hb_points": n, "hb_success": fr.success,
+            "hb_reason": fr.reason, "hb_stable_changes": (np.flatnonzero(np.diff(fr.stable.astype(int))) + 1).tolist(),
+            "hb_fold_indices": [f.index for f in fr.folds], "steps": steps, "repeat": repeat,
             "hb_folds": [(f.value, f.refined, f.amplitude) for f in fr.folds],
             "shoot_time": t_sh, "shoot_points": len(sh["values"]), "shoot_success": sh["success"],
             "shoot_folds": [f["value"] for f in sh["folds"]], "ref_folds": [r["value"] for r in refs],
@@ -350,7 +356,7 @@ def frequency_response_text(r) -> str:
              f"detected and refined) against shooting-based pseudo-arclength continuation in (q0, v0, Omega) "
              f"(DOP853 rtol {FR_RTOL:.0e} on a numpy right-hand side with the variational equations, fixed "
              f"step {r['ds']:.3g} = the HB curve's length in (q0, v0, Omega) / (points - 1), monodromy stability, "
-             f"folds refined by `shoot_bifurcation_forced`); one run each in the same process.", "",
+             f"folds refined by `shoot_bifurcation_forced`); same process, alternating, best of {r['repeat']} each.", "",
              "| method | curve points | reached 2.2 | time [s] | time / point [ms] | fold 1 | fold 2 "
              "| fold errors vs shooting rtol 1e-13 |", "|---|---|---|---|---|---|---|---|"]
     ref = r["ref_folds"]
@@ -451,14 +457,14 @@ final code gave cold ratios 7.9-9.1x, 8.5-9.9x, 5.3-6.0x and 4.1-9.5x for the fo
   ~10x more.
 * Full-period single shooting of the unstable Lyapunov orbit (largest multiplier ~2e3) from the
   same linearised guess does not converge; harmonic balance converges from it in 4 Newton steps.
-* Frequency response (measured at 41de36f, load ~4 on 2 cores): 203 points each, HB continuation
-  44-56 s against shooting-based continuation 32-42 s (ratio 0.72-0.75x: harmonic balance is the
-  slower one end to end).  78% of the HB time is the re-integration check of every curve point
-  (``PeriodicSolution.verify``: 8 DOP853 segments on the CasADi right-hand side, one Python call per
-  stage), which costs about as much as a shooting corrector; without it the HB continuation would
-  be ~3.4x faster than the shooting one.  Both find the same folds; the HB refined folds agree
-  with the tight shooting folds to 2e-14 (shooting at rtol 1e-11: 3e-12), and the HB stability
-  changes exactly at the refined folds."""
+* Frequency response (203 curve points each; shared machine at load 3.5-5 on 2 cores, so the
+  four runs spread widely): HB continuation 8.3-20.7 s against shooting-based continuation
+  13.4-31.3 s, ratio 1.37-2.56x in favour of harmonic balance (before f7ccc7f, which stacks the
+  8 re-integration pieces of ``PeriodicSolution.verify`` into one DOP853 system, HB took 44-56 s
+  and lost, 0.72-0.75x).  35-40% of the HB time is still that re-integration check of every
+  curve point; without it the ratio would be 2.3-4.1x.  Both find the same folds; the HB
+  refined folds agree with the tight shooting folds to 2e-14 (shooting at rtol 1e-11: 3e-12),
+  and the HB stability changes exactly at the refined folds."""
 
 if __name__ == "__main__":
     main()
