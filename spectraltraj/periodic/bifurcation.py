@@ -18,8 +18,9 @@ Test functions (evaluated at every accepted point of :func:`~.continuation.conti
   points represent exactly).  ``H_-`` is real and singular exactly when a Floquet multiplier
   is -1; complex eigenvalues come in conjugate pairs, so the sign changes when a real
   multiplier passes through -1;
-* **Neimark-Sacker**: ``prod (|mu|^2 - 1)`` over the complex-conjugate pairs of (Hill)
-  multipliers.  Skipped for volume-preserving (conservative) problems — every multiplier of a
+* **Neimark-Sacker**: ``prod_{i<j} (mu_i mu_j - 1)`` over the (Hill) multipliers (the
+  trivial one of an autonomous problem removed), refined on ``|mu| - 1`` of the complex
+  pair nearest the unit circle.  Skipped for volume-preserving (conservative) problems — every multiplier of a
   conservative system comes with its reciprocal, the elliptic ones sit *on* the unit circle, and
   the product is identically ~0 — recognised by ``|prod mu| = 1`` (Liouville) at the first point
   or by ``problem.meta['conservative']``.
@@ -282,10 +283,16 @@ def is_conservative(sol: PeriodicSolution) -> bool:
     return bool(abs(np.sum(np.log(np.abs(np.asarray(m, complex))))) < 1e-7)
 
 
-def _ns_value(m) -> float:
+def _ns_value(m, autonomous: bool) -> float:
+    """``prod_{i<j} (mu_i mu_j - 1)`` over the multipliers (the trivial one of an autonomous
+    problem removed): real, continuous when two real multipliers collide and become complex,
+    zero when a complex pair reaches the unit circle (or at a neutral saddle ``mu_i mu_j = 1``,
+    which the refinement rejects: it follows a complex pair)."""
     m = np.asarray(m, complex)
-    pairs = m[m.imag > 1e-8 * np.maximum(1.0, np.abs(m))]
-    return float(np.prod(np.abs(pairs) ** 2 - 1.0)) if pairs.size else 1.0
+    if autonomous and m.size:
+        m = np.delete(m, int(np.argmin(np.abs(m - 1))))
+    i, j = np.triu_indices(m.size, 1)
+    return float(np.real(np.prod(m[i] * m[j] - 1.0))) if i.size else 1.0
 
 
 def test_values(curve, y, v, xref, sol, kinds) -> dict:
@@ -297,7 +304,8 @@ def test_values(curve, y, v, xref, sol, kinds) -> dict:
         out["fold"] = float(v[-1])
     if "branch-point" in kinds:
         J = curve.scaled_jacobian(y, xref)
-        out["branch-point"] = _det_sign(sp.vstack([J, sp.csr_matrix(v[None, :])]))
+        if J.shape[0] + 1 == J.shape[1]:  # square equations (Newton); not for least squares
+            out["branch-point"] = _det_sign(sp.vstack([J, sp.csr_matrix(v[None, :])]))
     if "period-doubling" in kinds:
         try:
             out["period-doubling"] = _det_sign(antiperiodic_hill_operator(sol)[0])
@@ -306,7 +314,7 @@ def test_values(curve, y, v, xref, sol, kinds) -> dict:
     if "neimark-sacker" in kinds:
         try:
             m = sol.floquet if sol.floquet is not None else hill_exponents(sol)[1]
-            out["neimark-sacker"] = _ns_value(m)
+            out["neimark-sacker"] = _ns_value(m, curve.autonomous)
         except ValueError:
             pass
     return out

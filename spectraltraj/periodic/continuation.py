@@ -232,6 +232,19 @@ class _Curve:
         return sol
 
 
+def _regrid(curve, sol, lam):
+    """``sol`` (a point of the branch on the previous grid) re-solved on ``curve``'s grid at
+    ``lam``: (y, xref, solution) or None."""
+    tr = curve.tr
+    z = tr.initial_guess(sol)
+    xref = z[tr.slices["X"]].copy()
+    z, res, it, st = tr.newton(z, pfix=curve.pf(lam), xref=xref)
+    if st != "converged":
+        return None
+    y = np.r_[z, lam]
+    return y, xref, curve.unpack(y, xref, it)
+
+
 class _DoubledGuess:
     """A guess of period 2T for :meth:`Transcription.initial_guess`: the T-orbit ``sol`` on the
     doubled span plus ``eps`` times a T-antiperiodic ``mode``."""
@@ -331,8 +344,9 @@ def continuation(problem, parameter: str, start: Optional[float], stop: float,
     detect : bool or iterable of str
         Bifurcation types to detect, refine and report in ``Branch.bifurcations``
         (:data:`~.bifurcation.BIFURCATION_TYPES`; True: all, "neimark-sacker" skipped for a
-        conservative problem; False: none, only ``Branch.folds`` by the tangent).  No detection
-        across a step where the grid was refined (the test functions change dimension).
+        conservative problem; False: none, only ``Branch.folds`` by the tangent).  Across a step
+        where the grid was refined, the previous point is re-solved on the finer grid so that the
+        test functions are compared (and refined) on one grid.
     switch_at : BifurcationPoint, optional
         Start on the branch bifurcating at this point (a "branch-point", or a
         "period-doubling" of an autonomous problem: the 2T orbit, on a grid of 2M + 1 points):
@@ -443,6 +457,7 @@ def continuation(problem, parameter: str, start: Optional[float], stop: float,
         sol = curve.unpack(yc, xref, it)
         sol.verify()
         v_orient = v
+        comparable = True  # the previous point and this one are on the same grid
         if not sol.success and refinements < refine:
             # the grid no longer resolves the orbit: refine it (M -> 2M + 1) and re-solve here
             finer = FourierCollocation(points=2 * tr.M + 1, form=method.form, attitude=method.attitude,
@@ -459,21 +474,36 @@ def continuation(problem, parameter: str, start: Optional[float], stop: float,
                                 reason=None, solve_time=0.0)
                 sol.verify()
                 yc = np.r_[z2, yc[-1]]
-                y = yc.copy()
                 v_orient = np.zeros(tr.nz + 1)
                 v_orient[-1] = np.sign(v[-1]) or 1.0
+                comparable = False
+                # the previous point re-solved on the finer grid: folds and bifurcations crossed
+                # in this step are still detected (the test functions then share one grid)
+                prev = _regrid(curve, points[-1], y_prev[-1])
+                if prev is not None:
+                    y_prev, xref_prev, prev_sol = prev
+                    chord = curve.scale * (yc - y_prev)
+                    if np.linalg.norm(chord) > 0:
+                        chord /= np.linalg.norm(chord)
+                        v_prev = curve.tangent(y_prev, xref_prev, chord)
+                        if v_prev @ chord < 0:
+                            v_prev = -v_prev
+                        v_orient = chord
+                        tests_prev = (test_values(curve, y_prev, v_prev, xref_prev, prev_sol, kinds)
+                                      if kinds else {})
+                        comparable = True
         sol.extra["parameter_value"] = float(yc[-1])
         xref_new = sol.x.ravel().copy()
         v_new = curve.tangent(yc, xref_new, v_orient)
         if v_new @ v_orient < 0:
             v_new = -v_new
-        fold = bool(np.sign(v_new[-1]) != np.sign(v[-1]) and abs(v[-1]) > 0 and v_orient is v)
+        fold = bool(np.sign(v_new[-1]) != np.sign(v_prev[-1]) and abs(v_prev[-1]) > 0 and comparable)
         sol.extra["fold"] = fold
         _stability(sol, stability)
         if fold:
             folds.append(len(points))
         tests_new = test_values(curve, yc, v_new, xref_new, sol, kinds) if kinds and sol.success else {}
-        if v_orient is v and tests_prev and tests_new:
+        if comparable and tests_prev and tests_new:
             for kind in changed(tests_prev, tests_new):
                 bp = refine_point(curve, kind, y_prev, v_prev, xref_prev, yc, index=len(points))
                 if bp is not None:
