@@ -221,6 +221,7 @@ def test_resonance_peak_lies_on_the_backbone(fr):
     (dict(start=0.8, stop=1.2, points=2.5), "`points`"),
     (dict(start=0.8, stop=1.2, stability="none"), "`stability`"),
     (dict(start=0.8, stop=1.2, backbone="duffing"), "`backbone`"),
+    (dict(start=0.8, stop=1.2, backbone=duffing()), "`backbone`"),  # no amplitude parameter
     (dict(stop=1.2), "`start`"),
 ])
 def test_frequency_response_rejects_bad_input(kw, match):

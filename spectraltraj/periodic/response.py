@@ -12,7 +12,9 @@
   :mod:`problems.nnm` for the unfolding formulation that makes it a square system); returns a
   :class:`Backbone` (frequency ``2 pi / T`` against amplitude).
 
-The grid (``method``) is the caller's; this module never builds problems.
+The grid (``method``) is the caller's; this module never builds problems.  ``problem.meta``
+keys read here: ``param_values`` (the continued parameter must be fixed), ``amplitude_state``,
+``default_points`` (default grid), ``amplitude_parameter`` (backbone problems).
 """
 from __future__ import annotations
 
@@ -124,11 +126,6 @@ def _multipliers(m):
     return None if m is None else [[float(np.real(x)), float(np.imag(x))] for x in np.asarray(m)]
 
 
-def _continue(problem, parameter, start, stop, method, guess, steps, stability, detect, options):
-    return continuation(problem, parameter, start, stop, method=method, guess=guess, steps=steps,
-                        stability=stability, detect=detect, **options)
-
-
 # ---------------------------------------------------------------------------- backbone
 @dataclass
 class Backbone:
@@ -204,7 +201,8 @@ def backbone(problem, start: float, stop: float, parameter: Optional[str] = None
         amplitude to ``start`` when they differ).
     **options
         Passed to :func:`~spectraltraj.periodic.continuation.continuation` (``ds_max``,
-        ``refine``, ...).  The stability of a conservative orbit is neutral: none is computed.
+        ``refine``, ...).  By default ``stability=None`` (the multipliers of a conservative
+        orbit sit on the unit circle) and ``detect=False``.
 
     Returns
     -------
@@ -221,9 +219,9 @@ def backbone(problem, start: float, stop: float, parameter: Optional[str] = None
     g, why = _first_guess(problem, parameter, start, method, guess)
     if why is not None:
         return Backbone(parameter, *(np.zeros(0) for _ in range(4)), None, False, why)
-    opts = dict(options)
-    opts.pop("stability", None)
-    br = _continue(problem, parameter, start, stop, method, g, points, None, False, opts)
+    options.setdefault("stability", None)
+    options.setdefault("detect", False)
+    br = continuation(problem, parameter, start, stop, method=method, guess=g, steps=points, **options)
     pts = [p for p in br.points if p.success]
     T = np.array([p.period for p in pts])
     return Backbone(parameter, np.array([p.extra["parameter_value"] for p in pts]), 2 * np.pi / T,
@@ -361,7 +359,7 @@ class FrequencyResponse:
 
 def frequency_response(problem, parameter: str = "Omega", start: Optional[float] = None,
                        stop: Optional[float] = None, points: int = 200, method: Optional[FourierCollocation] = None,
-                       guess=None, backbone=None, stability: str = "hill",
+                       guess=None, backbone=None, stability: str = "hill", detect=True,
                        backbone_points: Optional[int] = None, **options) -> FrequencyResponse:
     """Frequency response of a forced problem by harmonic-balance continuation.
 
@@ -388,11 +386,14 @@ def frequency_response(problem, parameter: str = "Omega", start: Optional[float]
         backbone is computed on the same grid (``method``) from its amplitude (at most a
         quarter of the largest response amplitude) up to 1.1x the largest response amplitude.
     stability : {"hill", "floquet"}
+    detect : bool or iterable of str
+        Bifurcation detection of :func:`~spectraltraj.periodic.continuation.continuation`
+        (folds need ``True`` or a set containing ``"fold"``).
     backbone_points : int, optional
         Continuation steps of the backbone (default ``max(10, points // 4)``).
     **options
         Passed to :func:`~spectraltraj.periodic.continuation.continuation` (``ds_max``,
-        ``max_points``, ``refine``, ``detect``, ...).
+        ``max_points``, ``refine``, ...).
 
     Returns
     -------
@@ -403,16 +404,24 @@ def frequency_response(problem, parameter: str = "Omega", start: Optional[float]
     points = _check_points(points)
     if stability not in ("hill", "floquet"):
         raise ValueError(f"Expected `stability` in ('hill', 'floquet'), got {stability!r}")
-    if backbone is not None and not isinstance(backbone, Backbone) and not hasattr(backbone, "parameters"):
-        raise ValueError(f"Expected `backbone` to be a Backbone, a backbone Problem or None, got {backbone!r}")
+    bvar = None
+    if backbone is not None and not isinstance(backbone, Backbone):
+        if not hasattr(backbone, "parameters"):
+            raise ValueError(f"Expected `backbone` to be a Backbone, a backbone Problem or None, got {backbone!r}")
+        name = backbone.meta.get("amplitude_parameter")
+        try:
+            bvar = _parameter_variable(backbone, name)
+        except ValueError as exc:
+            raise ValueError(f"Expected `backbone` with meta['amplitude_parameter'] naming a fixed scalar "
+                             f"parameter, got {name!r} ({exc})") from None
     method = method or _default_method(problem)
-    detect = options.pop("detect", True)
     g, why = _first_guess(problem, parameter, start, method, guess)
     empty = np.zeros(0)
     if why is not None:
         return FrequencyResponse(parameter, empty, empty, np.zeros((0, 1)), np.zeros(0, bool), empty, [], None,
                                  None, False, why)
-    br = _continue(problem, parameter, start, stop, method, g, points, stability, detect, options)
+    br = continuation(problem, parameter, start, stop, method=method, guess=g, steps=points, stability=stability,
+                      detect=detect, **options)
     pts = [p for p in br.points if p.success]
     K = min(((p.points - 1) // 2 for p in pts), default=0)
     values = np.array([p.extra["parameter_value"] for p in pts])
@@ -420,7 +429,7 @@ def frequency_response(problem, parameter: str = "Omega", start: Optional[float]
     harm = np.array([harmonic_amplitudes(p, harmonics=K) for p in pts]).reshape(len(pts), K + 1)
     stable = np.array([bool(p.extra.get("stable")) for p in pts], bool)
     period = np.array([p.period for p in pts])
-    bifs = list(getattr(br, "bifurcations", None) or [])
+    bifs = list(br.bifurcations)
     folds = [b for b in bifs if b.type == "fold"]
     success, reason = bool(br.success), br.reason
     bb = None
@@ -428,9 +437,9 @@ def frequency_response(problem, parameter: str = "Omega", start: Optional[float]
         if isinstance(backbone, Backbone):
             bb = backbone
         elif amp.size:
-            name = backbone.meta.get("amplitude_parameter")
-            a0 = float(backbone.meta.get("param_values", {}).get(name, 0.1 * amp.max()))
-            bb = _compute_backbone(backbone, min(a0, 0.25 * amp.max()), 1.1 * amp.max(), method=method,
+            a0 = float(backbone.meta["param_values"][bvar.name])
+            top = min(1.1 * amp.max(), float(bvar.upper[0]))  # inside its domain (e.g. below a separatrix)
+            bb = _compute_backbone(backbone, min(a0, 0.25 * amp.max()), top, method=method,
                                    points=backbone_points or max(10, points // 4))
         if bb is not None and not bb.success:
             success = False
