@@ -4,12 +4,13 @@ refinement, classification and branch switching, against independent shooting re
 import numpy as np
 import pytest
 
-from problems.periodic import duffing, shoot_autonomous
+from problems.periodic import cr3bp_lyapunov, duffing, shoot_autonomous
 from problems.rossler import forced_vanderpol, pitchfork_oscillator, rossler, rossler_period_doubling, shoot_rossler
 from problems.shooting import (duffing_system, forced_vanderpol_system, pitchfork_reference, pitchfork_rhs,
                                shoot_bifurcation_forced)
 from spectraltraj.periodic import (BifurcationPoint, FourierCollocation, continuation, floquet_multipliers,
                                    hill_exponents, is_stable)
+from spectraltraj.periodic.bifurcation import is_conservative, parse_detect
 
 
 # ----------------------------------------------------------------------------- Duffing folds
@@ -35,6 +36,7 @@ def test_duffing_folds_refined_against_shooting(duffing_branch):
         # a multiplier at +1, by monodromy and by Hill's method (non-autonomous: no trivial one)
         assert abs(b.critical_multiplier() - 1) < 1e-6
         assert abs(b.critical_multiplier(hill=True) - b.critical_multiplier()) < 1e-6
+        assert b.extra["multiplier_check"]
         assert abs(b.tangent[-1]) < 1e-9  # the branch turns: no parameter component
     values = sorted(b.value for b in br.bifurcations)
     # the one-harmonic balance folds are close by (hb1: Omega where the cubic has a double root)
@@ -142,6 +144,22 @@ def pitchfork_branch():
     return pr, continuation(pr, "lam", 1.5, 2.5, method=FourierCollocation(points=41), steps=5)
 
 
+def test_pitchfork_bad_switch_arguments(pitchfork_branch):
+    pr, br = pitchfork_branch
+    b = br.bifurcations[0]
+    with pytest.raises(ValueError, match="`switch_direction`"):
+        continuation(pr, "lam", None, 2.5, switch_at=b, switch_direction=0)
+    with pytest.raises(ValueError, match="`switch_at`.*'lam'.*'c'"):
+        continuation(rossler(c=2.7), "c", None, 3.0, switch_at=b)
+
+
+def test_branch_plot_marks_bifurcations(rossler_branch, tmp_path):
+    pr, br = rossler_branch
+    ax = br.plot(tmp_path / "b.png")
+    assert "PD" in [t.get_text() for t in ax.get_legend().get_texts()]
+    assert (tmp_path / "b.png").stat().st_size > 1000
+
+
 def test_pitchfork_branch_point_against_quadrature(pitchfork_branch):
     pr, br = pitchfork_branch
     assert br.success, br.reason
@@ -203,6 +221,17 @@ def test_forced_vanderpol_neimark_sacker_against_shooting():
     assert br.stable[b.index - 1] and not br.stable[b.index]
 
 
+def test_neimark_sacker_skipped_for_conservative_problems():
+    # Liouville: |prod mu| = 1 for the CR3BP (its elliptic multipliers sit on the unit circle),
+    # not for the damped forced Van der Pol
+    s = FourierCollocation(points=61).solve(cr3bp_lyapunov(jacobi=3.17))
+    assert s.success and is_conservative(s)
+    assert parse_detect(True, conservative=True) == ("fold", "branch-point", "period-doubling")
+    f = FourierCollocation(points=31).solve(forced_vanderpol(Omega=1.05))
+    assert f.success and not is_conservative(f)
+    assert "neimark-sacker" in parse_detect(True)
+
+
 # ----------------------------------------------------------------------------- bad input
 def test_bad_detect_and_switch_at(duffing_branch):
     with pytest.raises(ValueError, match="`detect`.*'hopf'"):
@@ -213,6 +242,8 @@ def test_bad_detect_and_switch_at(duffing_branch):
         continuation(duffing(Omega=1.0), "Omega", None, 1.4, switch_at=fold)
     with pytest.raises(ValueError, match="`switch_at`"):
         continuation(duffing(Omega=1.0), "Omega", None, 1.4, switch_at="fold")
+    with pytest.raises(ValueError, match="`start`"):
+        continuation(duffing(Omega=1.0), "Omega", None, 1.4)
     rec = fold.to_dict()
     assert {"type", "parameter", "value", "period", "amplitude", "multipliers", "hill_multipliers",
             "refined"} <= set(rec)

@@ -49,11 +49,16 @@ from spectraltraj.basis import Fourier
 from .solution import PeriodicSolution
 from .stability import floquet_multipliers, hill_exponents, linearization
 
-__all__ = ["BifurcationPoint", "BIFURCATION_TYPES", "parse_detect", "antiperiodic_hill_operator",
+__all__ = ["BifurcationPoint", "BIFURCATION_TYPES", "MULTIPLIER_CHECK_TOL", "parse_detect", "is_conservative", "antiperiodic_hill_operator",
            "bordered_scalar", "period_doubling_mode"]
 
 #: the bifurcation types detected along a branch
 BIFURCATION_TYPES = ("fold", "branch-point", "period-doubling", "neimark-sacker")
+
+#: largest distance of the critical monodromy multiplier from +1 / -1 / the unit circle for
+#: ``extra['multiplier_check']`` (loose: at the Lyapunov -> halo branch point of the CR3BP four
+#: multipliers sit at +1 in a Jordan-like cluster and move by ~sqrt(perturbation))
+MULTIPLIER_CHECK_TOL = 1e-4
 
 
 @dataclass
@@ -90,8 +95,12 @@ class BifurcationPoint:
     test_value : float
         Final value of the (bordered) test function.
     extra : dict
-        ``"interval"`` (parameter values of the bracketing points), ``"singular_values"``
-        (smallest ones of the extended Jacobian at a branch point), ``"critical_multiplier"``.
+        ``"interval"`` (parameter values of the bracketing points), ``"arclength"`` (scaled,
+        from the first one), ``"singular_values"`` (smallest ones of the extended Jacobian at a
+        branch point), ``"critical_multiplier"`` (monodromy) and ``"multiplier_check"`` (it is
+        within :data:`MULTIPLIER_CHECK_TOL` of +1 / -1 / the unit circle), ``"augmented_newton"``
+        (folds), ``"mode_sigma"`` (period doubling: relative smallest singular value of the
+        antiperiodic Hill operator).
     """
 
     type: str
@@ -128,7 +137,8 @@ class BifurcationPoint:
         return {"type": self.type, "parameter": self.parameter, "value": float(self.value),
                 "period": self.period, "amplitude": self.amplitude, "multipliers": pair(self.multipliers),
                 "hill_multipliers": pair(self.hill_multipliers), "refined": bool(self.refined),
-                "index": int(self.index), "test_value": float(self.test_value)}
+                "index": int(self.index), "test_value": float(self.test_value),
+                "multiplier_check": self.extra.get("multiplier_check")}
 
     def __repr__(self):
         return (f"BifurcationPoint({self.type!r}, {self.parameter}={self.value:.12g}, period={self.period:.10g}, "
@@ -437,8 +447,12 @@ def refine(curve, kind: str, y0, v0, xref, y1, index: int, tol_s: float = 1e-13)
     sol.floquet = hm
     if kind != "branch-point" and tangent is not None:
         tangent = tangent / sq  # (z, lam) coordinates, unit in the scaled norm
-    extra["critical_multiplier"] = [float(np.real(critical_multiplier(fm, kind, curve.autonomous))),
-                                    float(np.imag(critical_multiplier(fm, kind, curve.autonomous)))]
+    cm = critical_multiplier(fm, kind, curve.autonomous)
+    extra["critical_multiplier"] = [float(np.real(cm)), float(np.imag(cm))]
+    # cross-check by the multipliers (monodromy): the classification must show in them
+    target = {"fold": 1.0, "branch-point": 1.0, "period-doubling": -1.0}.get(kind)
+    miss = abs(cm - target) if target is not None else abs(abs(cm) - 1.0)
+    extra["multiplier_check"] = bool(np.isfinite(miss) and miss < MULTIPLIER_CHECK_TOL)
     return BifurcationPoint(type=kind, parameter=curve.parameter, value=float(y[-1]), solution=sol,
                             multipliers=fm, hill_multipliers=hm, index=index, tangent=tangent,
                             direction=direction, refined=bool(ok and sol.success), test_value=gval, extra=extra)

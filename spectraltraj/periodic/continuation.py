@@ -88,7 +88,8 @@ class Branch:
 
     def plot(self, path=None, ax=None, measure: str = "amplitude"):
         """Branch plot: ``measure`` ("amplitude": max |x_k| with k = meta['amplitude_state'],
-        or "period") against the parameter; stable parts solid, unstable dashed, folds marked."""
+        or "period") against the parameter; stable parts solid, unstable dashed, folds and the
+        other bifurcations (BP, PD, NS) marked."""
         import matplotlib
         import matplotlib.pyplot as plt
         own = ax is None
@@ -113,6 +114,12 @@ class Branch:
             i = j + 1
         if self.folds:
             ax.plot(lam[self.folds], amp[self.folds], "kx", label="fold")
+        marks = {"branch-point": ("o", "BP"), "period-doubling": ("s", "PD"), "neimark-sacker": ("^", "NS")}
+        for kind, (mk, lab) in marks.items():
+            pts = [b for b in self.bifurcations if b.type == kind]
+            if pts:
+                val = [b.period if measure == "period" else b.solution.amplitude(k) for b in pts]
+                ax.plot([b.value for b in pts], val, mk, mfc="none", color="k", label=lab)
         ax.set_xlabel(self.parameter)
         ax.set_ylabel(ylabel)
         ax.legend()
