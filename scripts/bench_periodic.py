@@ -458,8 +458,8 @@ final code gave cold ratios 7.9-9.1x, 8.5-9.9x, 5.3-6.0x and 4.1-9.5x for the fo
 * Full-period single shooting of the unstable Lyapunov orbit (largest multiplier ~2e3) from the
   same linearised guess does not converge; harmonic balance converges from it in 4 Newton steps.
 * Frequency response (203 curve points each; shared machine at load 3.5-5 on 2 cores, so the
-  four runs spread widely): HB continuation 8.3-20.7 s against shooting-based continuation
-  13.4-31.3 s, ratio 1.37-2.56x in favour of harmonic balance (before f7ccc7f, which stacks the
+  five runs spread widely): HB continuation 7.7-20.7 s against shooting-based continuation
+  13.4-31.3 s, ratio 1.37-2.56x (the two best-of-2 runs: 1.37x and 2.20x) in favour of harmonic balance (before f7ccc7f, which stacks the
   8 re-integration pieces of ``PeriodicSolution.verify`` into one DOP853 system, HB took 44-56 s
   and lost, 0.72-0.75x).  35-40% of the HB time is still that re-integration check of every
   curve point; without it the ratio would be 2.3-4.1x.  Both find the same folds; the HB
