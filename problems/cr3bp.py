@@ -93,6 +93,27 @@ def _check_libration(libration):
     return libration
 
 
+#: below this period a halo target is regularised by default (orbits approaching the Moon)
+SUNDMAN_PERIOD = 2.5
+
+
+def _as_bool(value, name):
+    """A flag from Python or the command line (True/False, 1/0, "true"/"false", "yes"/"no")."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, float, np.integer, np.floating)) and value in (0, 1):
+        return bool(value)
+    if isinstance(value, str) and value.strip().lower() in ("true", "false", "yes", "no", "1", "0"):
+        return value.strip().lower() in ("true", "yes", "1")
+    raise ValueError(f"Expected `{name}` to be a flag (True/False, 1/0), got {value!r}")
+
+
+def _auto_sundman(sundman, period):
+    if sundman is None:
+        return period is not None and float(period) < SUNDMAN_PERIOD
+    return _as_bool(sundman, "sundman")
+
+
 def _check_family(family):
     if family not in HALO_FAMILIES:
         raise ValueError(f"Expected `family` in {HALO_FAMILIES}, got {family!r}")
@@ -250,6 +271,7 @@ def cr3bp_lyapunov(mu: float = EARTH_MOON_MU, jacobi: float = 3.17, libration: s
     """
     mu = _check_mu(mu)
     libration = _check_libration(libration)
+    spatial = _as_bool(spatial, "spatial")
     jacobi = float(jacobi)
     xl, cl = cr3bp_libration(mu, libration)
     guess, T0 = _linear_guess(mu, xl, cl, jacobi, spatial)
@@ -283,7 +305,7 @@ def cr3bp_lyapunov(mu: float = EARTH_MOON_MU, jacobi: float = 3.17, libration: s
 
 
 def cr3bp_halo(mu: float = EARTH_MOON_MU, libration: str = "L1", family: str = "northern",
-               jacobi=None, period=None, sundman: bool = False) -> Problem:
+               jacobi=None, period=None, sundman=None) -> Problem:
     """Halo orbit about L1 or L2 of the CR3BP with a given Jacobi constant or period.
 
     Parameters
@@ -295,10 +317,11 @@ def cr3bp_halo(mu: float = EARTH_MOON_MU, libration: str = "L1", family: str = "
     jacobi, period : float, optional
         Exactly one: the fixed parameter; the other is an unknown (continue the family in
         ``"jacobi"`` or ``"period"``).
-    sundman : bool
+    sundman : bool, optional
         Time regularisation ``dt/ds = r2`` with the clock state ``tau`` (module docstring):
         states ``(x, y, z, vx, vy, vz, tau)``, the transcription's period is the s-period,
         ``params['period']`` the physical one.  For orbits close to the Moon (NRHOs).
+        Default (None): regularised for a ``period`` below :data:`SUNDMAN_PERIOD` = 2.5.
 
     Returns
     -------
@@ -327,6 +350,7 @@ def cr3bp_halo(mu: float = EARTH_MOON_MU, libration: str = "L1", family: str = "
         period = float(period)
         if not (np.isfinite(period) and period > 0):
             raise ValueError(f"Expected `period` > 0, got {period}")
+    sundman = _auto_sundman(sundman, period)
     xl, cl = cr3bp_libration(mu, libration)
     pr = _spatial_problem("cr3bp-halo", mu, jacobi, period, sundman=sundman,
                           jacobi_guess=cl - 0.02, period_guess=3.0)
@@ -630,16 +654,17 @@ def nrho_9_2_reference():
     return {"period": 1.5111, "x0": 1.0220, "z0": -0.1821, "vy0": -0.1033}
 
 
-def stability_indices(multipliers, trivial: int = 2) -> np.ndarray:
+def stability_indices(multipliers, trivial=None) -> np.ndarray:
     """Stability indices ``nu = (lambda + 1/lambda) / 2`` of the non-trivial reciprocal pairs.
 
     Parameters
     ----------
     multipliers : array_like, complex, shape (n,)
         Floquet multipliers (6 for the spatial CR3BP, 7 with the Sundman clock).
-    trivial : int
-        How many multipliers closest to 1 are trivial (2 for the spatial CR3BP: the flow
-        direction and the energy; the clock state of the regularised problem adds one).
+    trivial : int, optional
+        How many multipliers closest to 1 are trivial (2 for the CR3BP: the flow direction and
+        the energy; the clock state of the regularised problem adds one).  Default: ``n - 4``
+        for spatial orbits (n >= 6: two non-trivial pairs), ``n - 2`` for planar ones.
 
     Returns
     -------
@@ -647,6 +672,8 @@ def stability_indices(multipliers, trivial: int = 2) -> np.ndarray:
         Real parts, largest |nu| first; |nu| > 1 unstable, |nu| <= 1 (on the unit circle) stable.
     """
     m = np.asarray(multipliers, complex)
+    if trivial is None:
+        trivial = m.size - 4 if m.size >= 6 else m.size - 2
     keep = np.argsort(np.abs(m - 1))[trivial:]
     m = m[keep]
     nu = np.real((m + 1 / m) / 2)
@@ -861,7 +888,7 @@ def _switch(mu, libration, family, points, step=0.01):
 
 
 def halo_orbit(mu=EARTH_MOON_MU, libration="L1", family="northern", jacobi=None, period=None, method=None,
-               sundman=False, steps=10):
+               sundman=None, steps=10):
     """Halo orbit by harmonic balance, found by continuation alone.
 
     The spatial Lyapunov family is continued in ``jacobi`` from near the libration point
@@ -881,7 +908,8 @@ def halo_orbit(mu=EARTH_MOON_MU, libration="L1", family="northern", jacobi=None,
         Exactly one.
     method : FourierCollocation, optional
         Grid of the final continuation (default 61 points, 101 with ``sundman``).
-    sundman : bool
+    sundman : bool, optional
+        Default (None): regularised for a ``period`` below :data:`SUNDMAN_PERIOD`.
     steps : int
         Initial continuation step ``|stop - start| / steps``.
 
@@ -897,6 +925,7 @@ def halo_orbit(mu=EARTH_MOON_MU, libration="L1", family="northern", jacobi=None,
         raise ValueError("give exactly one of `jacobi` and `period` (the other is an unknown), got "
                          f"jacobi={jacobi!r}, period={period!r}")
     name, target = ("jacobi", float(jacobi)) if jacobi is not None else ("period", float(period))
+    sundman = _auto_sundman(sundman, period)
     br = halo_family(mu, libration, family, name, target, method=method, sundman=sundman, steps=steps,
                      stability=None, detect=False, max_points=8 * steps)
     last = br.points[-1]
@@ -942,6 +971,7 @@ def halo_family(mu=EARTH_MOON_MU, libration="L1", family="northern", parameter="
     _, cl = cr3bp_libration(mu, libration)
     if parameter == "jacobi" and not float(stop) < cl:
         raise ValueError(f"Expected `jacobi` < C({libration}) = {cl:.10f} (no halo orbit above it), got {stop}")
+    sundman = _as_bool(sundman, "sundman")
     method = method or FourierCollocation(points=101 if sundman else 61)
     bp = halo_branch_point(mu, libration, 61)
     if parameter == "jacobi" and not float(stop) < bp.value:

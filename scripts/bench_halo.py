@@ -88,8 +88,11 @@ def shooting_route(lib, fam, par, stop, ds):
     else:
         crit = lambda s, T: T <= stop
     famlist = c.shoot_halo_family(MU, lib, fam, stop=crit, ds=ds)
-    last = famlist[-1][0]
-    s_end, T_end = c.shoot_halo(last, **{par: stop}, mu=MU)
+    # the target between the last two orbits: linear interpolation of the crossing, then correction
+    (sa, Ta), (sb, Tb) = famlist[-2], famlist[-1]
+    ga, gb = (c.jacobi_constant(sa, MU), c.jacobi_constant(sb, MU)) if par == "jacobi" else (Ta, Tb)
+    w = (stop - ga) / (gb - ga)
+    s_end, T_end = c.shoot_halo(sa + w * (sb - sa), **{par: stop}, mu=MU)
     orbits = famlist[1:-1] + [(s_end, T_end)]
     t_family = time.perf_counter() - t0
     rows = []

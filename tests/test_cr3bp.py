@@ -83,6 +83,9 @@ def test_lyapunov_no_orbit_and_bad_input():
         cr3bp_libration(MU, "L4")
     with pytest.raises(ValueError, match="`state`"):
         jacobi_constant(np.zeros(5))
+    with pytest.raises(ValueError, match="`spatial`"):
+        cr3bp_lyapunov(spatial="maybe")
+    assert cr3bp_lyapunov(spatial="1").nx == 6 and cr3bp_lyapunov(spatial=0.0).nx == 4  # command-line flags
 
 
 # ----------------------------------------------------------------------------- bifurcation
@@ -185,6 +188,10 @@ def test_halo_bad_input():
         cr3bp_halo()
     with pytest.raises(ValueError, match="`period`"):
         cr3bp_halo(period=-1.0)
+    with pytest.raises(ValueError, match="`sundman`"):
+        cr3bp_halo(period=2.0, sundman="often")
+    # regularised by default only for short periods (orbits approaching the Moon)
+    assert cr3bp_halo(period=1.6).nx == 7 and cr3bp_halo(period=3.0).nx == 6 and cr3bp_halo(jacobi=3.1).nx == 6
     with pytest.raises(ValueError, match="`jacobi` and `period`"):
         halo_orbit(MU, "L1", "northern")
     with pytest.raises(ValueError, match="`family`"):
