@@ -113,7 +113,6 @@ def duffing_backbone(kappa: float = 1.0, gamma: float = 0.1, amplitude: float = 
     ``meta['amplitude_parameter'] = "A"``; ``meta['constants']`` holds ``kappa, gamma``.
     The guess is the one-harmonic balance ``q = A cos(w t)``, ``w^2 = kappa + 3 gamma A^2 / 4``.
     """
-    import casadi as ca
     kappa, gamma = _check_duffing(kappa, gamma)
     A = float(amplitude)
     lim = duffing_amplitude_limit(kappa, gamma)
