@@ -165,7 +165,8 @@ def test_nrho_9_2_by_regularised_harmonic_balance():
     # the regularisation is what keeps the grid small: perilune at ~0.009 from the Moon
     r2 = np.hypot(np.hypot(sol.x[:, 0] - 1 + MU, sol.x[:, 1]), sol.x[:, 2])
     assert r2.min() < 0.012 and sol.points <= 101 and sol.spectral_tail < 1e-9
-    plain = FourierCollocation(points=sol.points).solve(cr3bp_halo(MU, "L2", "southern", period=lit["period"]),
+    plain = FourierCollocation(points=sol.points).solve(cr3bp_halo(MU, "L2", "southern", period=lit["period"],
+                                                                   sundman=False),
                                                         guess=orbit_guess(ref, lit["period"]))
     assert not plain.success  # plain Fourier on the same number of points misses closure
     # stability: Floquet (monodromy) and Hill agree; one unstable pair with a negative multiplier
