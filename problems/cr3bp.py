@@ -26,6 +26,19 @@ independent variable becomes ``s`` with ``dt/ds = r2`` (eccentric-anomaly-like n
 Moon), an extra periodic clock state ``tau`` with ``tau' = r2 - rate``, ``tau(0) = 0`` gives
 the physical time ``t = rate s + tau(s)``; the s-period ``S`` is the transcription's period
 and the event ``rate S - period = 0`` ties the physical period (a parameter) to it.
+Measured on the 9:2 NRHO (perilune ~0.009 from the Moon): 101 points give a spectral tail of
+1.5e-10 and agree with shooting to 4e-11; plain Fourier collocation still misses closure by
+6.6e-6 on 801 points (2.8e-3 on 401).  Period targets below :data:`SUNDMAN_PERIOD` are
+regularised by default.
+
+The halo symmetry ``(t, y, vx, vz) -> (-t, -y, -vx, -vz)`` is not used to halve the unknowns
+(the full-period grid keeps the generic transcription and its bifurcation tests).
+
+Harmonic-balance route to a halo orbit (:func:`halo_orbit`, :func:`halo_family`): the spatial
+Lyapunov family continued in ``jacobi`` with branch-point detection, the refined branch point,
+the branch switch (``switch_at``) and continuation of the halo family.  Shooting references:
+:func:`lyapunov_initial_state`, :func:`lyapunov_halo_bifurcation`, :func:`shoot_halo`,
+:func:`shoot_halo_family`.
 """
 from __future__ import annotations
 
