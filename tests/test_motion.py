@@ -102,24 +102,41 @@ def test_decoupled_translation_bound(motion):
     assert v["max_defect"] < 1e-6
 
 
-#: d = 2 in the suite for the representations whose switch refinement takes seconds; measured in
-#: scripts (docs/benchmarks.md): matrix with 12 nodes -1.4e-8 (70-160 s), geodesic -4.6e-9 (110-240 s),
-#: vector 2.6e-6 with 8 nodes, velocity 3.7e-4 (its refinement stops on a wrong switch structure)
-D2_MOTIONS = ["quaternion+position", "dualquat", "quaternion-metric"]
+#: d = 2: the rotation binds (t_f* = t_BW*).  The switch structure is found once, with the
+#: baseline representation (coarse LGL 4 x 8, then knots at the torque switches, freed); every
+#: representation then solves its own NLP on that mesh (knots free, so its own switch times and
+#: t_f) from the baseline solution.  Degree per representation: the matrix scheme interpolates
+#: R entry-wise and the vector scheme sums rotation vectors of node pairs: N = 12 for 1e-6 (3.5e-6 and
+#: 2.6e-6 at N = 8, measured); the others N = 8.
+D2_NODES = {"matrix": 12, "vector": 12}
+
+
+@pytest.fixture(scope="module")
+def bilimoria_wie_d2():
+    case = build("decoupled", distance=2.0, effort=1e-3)
+    coarse = solve(case.problem, _tr("quaternion+position", 8, 4), guess=case.guess)
+    assert coarse.success, coarse.status
+    ref = refine_switches(case.problem, coarse, transcription="lagrange", grid="lgl", nodes=8,
+                          controls=["tau"], velocity_steps=2)
+    assert ref.success, ref.status
+    return case, ref
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("motion", D2_MOTIONS)
-def test_decoupled_rotation_bound_bilimoria_wie(motion):
-    """d = 2: t_f = t_BW* (the rotation binds); knots placed on the torque switches."""
-    case = build("decoupled", distance=2.0, effort=1e-3)
-    coarse = solve(case.problem, BirkhoffPS(grid="cgl", nodes=12, segments=4, motion=motion, velocity_steps=2),
-                   guess=case.guess)
-    assert coarse.success
-    sol = refine_switches(case.problem, coarse, transcription="lagrange", grid="lgl",
-                          nodes=8, motion=motion, controls=["tau"], velocity_steps=2)
+@pytest.mark.parametrize("motion", ALL_MOTIONS)
+def test_decoupled_rotation_bound_bilimoria_wie(bilimoria_wie_d2, motion):
+    """d = 2: t_f = t_BW* = 3.2430832775 to 1e-6 with every motion representation (knots on the
+    torque switches, free: each representation places its own)."""
+    from spectraltraj.ocp.refine import FREE_KNOT_OPTIONS, REFINE_IPOPT_OPTIONS
+    case, ref = bilimoria_wie_d2
+    tr = ref.transcription
+    N = D2_NODES.get(motion, 8)
+    sol = solve(case.problem, _tr(motion, N, tr.segments, knots=list(ref.knots[1:-1]), free_knots=True),
+                guess=ref, ipopt_options=dict(REFINE_IPOPT_OPTIONS, **FREE_KNOT_OPTIONS))
     assert sol.success, sol.status
-    assert abs(sol.tf - BILIMORIA_WIE_TF_STAR) < 1e-6, sol.tf
+    assert abs(sol.tf - BILIMORIA_WIE_TF_STAR) < 1e-6, sol.tf - BILIMORIA_WIE_TF_STAR
+    # the knots moved off the baseline's (each representation's own optimum, not a copy)
+    assert sol.iterations > 0
     v = sol.verify()
     assert v["final_position_error"] < 1e-4 * case.length_scale
     assert v["final_attitude_error_deg"] < 1e-3

@@ -250,6 +250,8 @@ class Transcribed:
         for s, g in enumerate(grids):
             groups.setdefault((g.family, g.N), []).append(s)
         self.Wt = {}
+        #: per segment group: (segment function, its mapped arguments, segments, first g row, rows per segment)
+        self.segment_calls = []
         for key, segs in groups.items():
             g = grids[segs[0]]
             fun, parts = self._segment_function(g)
@@ -269,6 +271,7 @@ class Transcribed:
             Gm, Jm = fun.map(k)(*args)
             size = int(Gm.shape[0])
             off = self._size
+            self.segment_calls.append((fun, args, list(segs), off, size))
             for j, s in enumerate(segs):
                 o = off + j * size
                 for name, shape, _lo, _up, inner in parts:
@@ -328,13 +331,86 @@ class Transcribed:
         bargs = [x0s, xfs, ca.MX(self.t0), T, P, Pv0, Pvf]
         if pf.event_lower.size:
             self._add("events", pf.boundary(*bargs), pf.event_lower, pf.event_upper)
-        J = J + pf.mayer(*bargs)
+        self.J_mayer = pf.mayer(*bargs)
+        J = J + self.J_mayer
         self.J = J
         self.wsym = b.vector()
         self.gsym = ca.vertcat(*self.g) if self.g else ca.MX(0, 1)
         self.lbg_v = np.concatenate(self.lbg) if self.lbg else np.zeros(0)
         self.ubg_v = np.concatenate(self.ubg) if self.ubg else np.zeros(0)
         self.unpack = ca.Function("unpack", [self.wsym], [T, taus, P])
+
+    # ------------------------------------------------------------------ derivatives
+    def derivative_functions(self):
+        """``grad_f``, ``jac_g`` and ``hess_lag`` of the NLP for ``casadi.nlpsol``, assembled from the
+        derivatives of each segment *type* (not of the whole expanded graph).
+
+        CasADi's own Hessian of the expanded NLP colours the whole graph: its cost grows with
+        the number of segments, and it is paid again on every mesh of an hp refinement.  Here
+        the segment function of each grid type is expanded once, its Jacobian, gradient and
+        Lagrangian Hessian are formed in SX on the segment's own inputs (a few hundred
+        variables) and cached (:data:`DERIVATIVE_CACHE`, keyed by the serialised segment
+        function, so a later pass, mesh or solve with the same segment type reuses them); the
+        NLP's derivatives are their mapped evaluations scattered by the (linear) selections of
+        the segment inputs from the decision vector, plus those of the few remaining
+        constraints (group, boundary, events, Mayer cost), expanded directly.  Same values as
+        CasADi's (up to rounding).
+
+        Returns
+        -------
+        dict
+            ``{"grad_f": Function, "jac_g": Function, "hess_lag": Function}`` (nlpsol options).
+        """
+        w = self.wsym
+        nw, ng = int(w.numel()), int(self.gsym.numel())
+        pp = ca.MX.sym("p", 0, 1)
+        lf = ca.MX.sym("lam_f")
+        lam = ca.MX.sym("lam_g", ng)
+        grad, H = ca.MX(nw, 1), ca.MX(nw, nw)
+        jac_rows = []
+        for fun, args, segs, off, size in self.segment_calls:
+            k = len(segs)
+            D1, D2, nz = _segment_derivatives(fun)
+            Z = []
+            for j in range(k):
+                parts = []
+                for i, a in enumerate(args):
+                    ci = int(fun.size2_in(i))
+                    aj = a[:, j * ci:(j + 1) * ci] if int(a.shape[1]) == k * ci and k > 1 else a
+                    parts.append(ca.vec(aj))
+                Z.append(ca.vertcat(*parts))
+            Zm = ca.horzcat(*Z)
+            A = ca.Function("sel", [w], [ca.jacobian(ca.vec(Zm), w)])
+            Aall = ca.sparsify(A(ca.DM.zeros(nw, 1)))
+            Lm = ca.reshape(lam[off:off + size * k], size, k)
+            Jg, gJ = D1[0].map(k)(Zm), D1[1].map(k)(Zm)
+            Hs = D2.map(k)(Zm, lf, Lm)
+            for j in range(k):
+                Aj = Aall[j * nz:(j + 1) * nz, :]
+                grad = grad + ca.mtimes(Aj.T, gJ[:, j])
+                H = H + ca.mtimes(Aj.T, ca.mtimes(Hs[:, j * nz:(j + 1) * nz], Aj))
+                jac_rows.append(ca.mtimes(Jg[:, j * nz:(j + 1) * nz], Aj))
+        rest = self.g[len(self.segment_calls):]
+        g_rest = ca.vertcat(*rest) if rest else ca.MX(0, 1)
+        n_rest = int(g_rest.numel())
+        R = ca.Function("rest", [w], [self.J_mayer, g_rest]).expand()
+        ws, lfs, lrs = ca.SX.sym("w", nw), ca.SX.sym("lf"), ca.SX.sym("lr", n_rest)
+        fr, gr = R(ws)
+        R1 = (ca.Function("rest_jac", [ws], [ca.jacobian(gr, ws)]),
+              ca.Function("rest_grad", [ws], [ca.gradient(fr, ws)]))
+        R2 = ca.Function("rest_d2", [ws, lfs, lrs], [ca.hessian(lfs * fr + ca.dot(lrs, gr), ws)[0]])
+        Jr, gradr = R1[0](w), R1[1](w)
+        Hr = R2(w, lf, lam[ng - n_rest:])
+        grad = grad + gradr
+        H = H + Hr
+        jac = ca.vertcat(*jac_rows, Jr)
+        #: (w) -> (J, g), expanded (the NLP's own f and g)
+        self.oracle = ca.Function("oracle", [w], [self.J, self.gsym]).expand()
+        f, gv = self.oracle(w)
+        return {"grad_f": ca.Function("nlp_grad_f", [w, pp], [f, grad], ["x", "p"], ["f", "grad_f_x"]),
+                "jac_g": ca.Function("nlp_jac_g", [w, pp], [gv, jac], ["x", "p"], ["g", "jac_g_x"]),
+                "hess_lag": ca.Function("nlp_hess_l", [w, pp, lf, lam], [ca.triu(H)],
+                                        ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])}
 
     # ------------------------------------------------------------------ one segment
     def _segment_function(self, g):
@@ -741,6 +817,35 @@ class Transcribed:
     def bounds(self):
         return self.blocks.flat(self.blocks.lb), self.blocks.flat(self.blocks.ub)
 
+
+
+#: derivative functions of segment types, keyed by the serialised segment function (see
+#: :meth:`Transcribed.derivative_functions`); bounded FIFO
+DERIVATIVE_CACHE = {}
+DERIVATIVE_CACHE_SIZE = 64
+
+
+def _segment_derivatives(fun):
+    """``(z, lam_f, lam_g) -> (g, J, dg/dz, dJ/dz, d2(lam_f J + lam_g' g)/dz2)`` of a segment
+    function on its stacked inputs ``z`` (SX, cached), and ``z``'s size."""
+    import hashlib
+    key = hashlib.sha1(fun.serialize().encode()).hexdigest()
+    hit = DERIVATIVE_CACHE.get(key)
+    if hit is not None:
+        return hit
+    fe = fun.expand()
+    ins = [ca.SX.sym(f"z{i}", fe.sparsity_in(i)) for i in range(fe.n_in())]
+    z = ca.vertcat(*[ca.vec(v) for v in ins])
+    G, Js = fe(*ins)
+    lf, lg = ca.SX.sym("lf"), ca.SX.sym("lg", G.numel())
+    Lag = lf * Js + ca.dot(lg, G)
+    D1 = (ca.Function("segment_jac", [z], [ca.jacobian(G, z)]),
+          ca.Function("segment_grad", [z], [ca.gradient(Js, z)]))
+    D2 = ca.Function("segment_d2", [z, lf, lg], [ca.hessian(Lag, z)[0]])
+    if len(DERIVATIVE_CACHE) >= DERIVATIVE_CACHE_SIZE:
+        DERIVATIVE_CACHE.pop(next(iter(DERIVATIVE_CACHE)))
+    DERIVATIVE_CACHE[key] = (D1, D2, int(z.numel()))
+    return DERIVATIVE_CACHE[key]
 
 
 def _tag(name, s):

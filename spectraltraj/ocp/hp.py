@@ -3,9 +3,12 @@
 Every pass solves on the current mesh (warm-started from the best solution so
 far), estimates the error of every segment and builds the next mesh:
 
-1. **Switches.**  A bounded control that changes sign about the middle of its
-   range strictly inside a segment (``Solution.switching_times``) is a
-   discontinuity no polynomial resolves: a knot goes there, first fixed, then
+1. **Switches.**  A switch of a bang-bang control component (:func:`bang_switches`: two
+   saturated runs of opposite sign separated by at most :data:`SWITCH_POINTS` unsaturated
+   control points; not a mere mid-range sign change, which a smooth interior arc has too) or
+   a junction of an interior (singular or path-constrained) arc between saturated runs,
+   strictly inside a segment, is a discontinuity (of the control or of its derivative) no
+   polynomial resolves: a knot goes there, first fixed, then
    free (same pass, warm start), so that it settles on the switch.  Such knots
    stay free in later passes.  This is needed even when the error estimate is
    small: a coarse bang-bang solution is a *feasible*, well-integrated
@@ -72,15 +75,94 @@ def bang_components(sol, share=0.5, rel=1e-2):
     return out
 
 
+#: a control point is saturated within this fraction of its half range from a bound
+SATURATION = 0.1
+#: a transition between two saturated runs over at most this many (distinct) unsaturated control
+#: points is a switch (a jump smeared by the polynomial); a longer one is an interior arc
+#: (singular or on a path constraint), whose two junctions get knots
+SWITCH_POINTS = 3
+#: switches of different components closer than this fraction of the horizon are one
+SIMULTANEOUS = 5e-3
+
+
+def bang_switches(sol, comps=None, saturation=SATURATION, switch_points=SWITCH_POINTS):
+    """Switch and arc-junction times of bang-bang control components, from their saturated runs.
+
+    A sign change about mid-range is not enough on a multi-component bang-bang problem: a
+    component that leaves its bound for an interior (singular or constrained) arc crosses zero
+    smoothly inside the arc, and the polynomial control rings next to every jump.  Here a
+    control point is *saturated* when within ``saturation`` of its half range from a bound; two
+    consecutive saturated points of opposite sign with at most ``switch_points`` unsaturated
+    points between them enclose a **switch** (located where the control crosses mid-range); a
+    longer unsaturated stretch is an **interior arc**, and both of its **junctions** (where the
+    control leaves and reaches the saturation level) are returned.  Ringing (same sign, short
+    gap) is ignored.
+
+    Parameters
+    ----------
+    sol : Solution
+    comps : sequence of int, optional
+        Control components (default :func:`bang_components`).
+
+    Returns
+    -------
+    ndarray, shape (k,)
+        Sorted times.
+    """
+    if comps is None:
+        comps = bang_components(sol)
+    pr = sol.problem
+    lo, hi = np.asarray(pr.u_lower, float), np.asarray(pr.u_upper, float)
+    t = np.concatenate([np.asarray(ts, float) for ts in sol._seg_t])
+    U = np.concatenate([np.asarray(Us)[:, :lo.size] for Us in sol._Us])
+    out = []
+
+    def level(a, b, c, lev):
+        """Time between points a and b where |c| crosses lev (linear)."""
+        ca_, cb_ = abs(c[a]), abs(c[b])
+        if t[b] <= t[a] or ca_ == cb_:
+            return float(t[a])
+        return float(t[a] + (t[b] - t[a]) * np.clip((ca_ - lev) / (ca_ - cb_), 0.0, 1.0))
+
+    for i in comps:
+        mid, half = 0.5 * (lo[i] + hi[i]), 0.5 * (hi[i] - lo[i])
+        c = (U[:, i] - mid) / half
+        sat = np.where(np.abs(c) >= 1.0 - saturation)[0]
+        for j, k in zip(sat[:-1], sat[1:]):
+            same = c[j] * c[k] > 0
+            if k == j + 1 and same:
+                continue
+            between = np.unique(np.round(t[j + 1:k], 12))
+            between = between[(between > t[j] + 1e-12) & (between < t[k] - 1e-12)].size
+            if between <= switch_points:
+                if same:
+                    continue                     # ringing next to a bound
+                for a in range(j, k):            # first mid-range crossing
+                    if c[a] * c[a + 1] <= 0 and c[a] != c[a + 1]:
+                        out.append(float(t[a] + (t[a + 1] - t[a]) * c[a] / (c[a] - c[a + 1])))
+                        break
+            else:
+                out.append(level(j, j + 1, c, 1.0 - saturation))
+                out.append(level(k - 1, k, c, 1.0 - saturation))
+    return np.sort(np.asarray(out, float))
+
+
 def _switch_fractions(sol, margin):
-    """Interior switch times of the bang-bang components (:func:`bang_components`) as mesh
-    fractions (those within ``margin`` of either end dropped)."""
+    """Interior switch and arc-junction times of the bang-bang components (:func:`bang_switches`)
+    as mesh fractions (those within ``margin`` of either end dropped, simultaneous ones --
+    within :data:`SIMULTANEOUS` of the horizon -- merged)."""
     comps = bang_components(sol)
     if not comps:
         return []
     t0, tf = sol.knot_times[0], sol.knot_times[-1]
-    frac = (np.asarray(sol.switching_times(component=comps), float) - t0) / (tf - t0)
-    return [float(f) for f in frac if margin < f < 1.0 - margin]
+    frac = (bang_switches(sol, comps) - t0) / (tf - t0)
+    merged = []
+    for f in np.sort(frac):
+        if merged and f - merged[-1][-1] < SIMULTANEOUS:
+            merged[-1].append(f)
+        else:
+            merged.append([f])
+    return [float(np.mean(m)) for m in merged if margin < np.mean(m) < 1.0 - margin]
 
 
 def _unmatched(sol, switches, atol=1e-7):

@@ -32,6 +32,10 @@ DEFAULT_IPOPT_OPTIONS = {
 }
 
 
+#: assemble the NLP derivatives from cached per-segment-type derivatives
+#: (:meth:`~spectraltraj.ocp._nlp.Transcribed.derivative_functions`) when the NLP is expanded
+SEGMENT_DERIVATIVES = True
+
 #: extra defaults when warm starting from a Solution (small barrier: stay near the guess)
 WARM_START_OPTIONS = {"mu_init": 1e-8, "mu_strategy": "monotone"}
 
@@ -125,8 +129,20 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
     if scale:
         opts = scale.ipopt_options(opts)
     nlp = scale.nlp if scale else {"x": tp.wsym, "f": tp.J, "g": tp.gsym}
-    solver = ca.nlpsol("solver", "ipopt", nlp, {"ipopt": opts, "print_time": bool(verbose),
-                                                "expand": bool(expand), "error_on_fail": False})
+    nlp_opts = {"ipopt": opts, "print_time": bool(verbose), "expand": bool(expand), "error_on_fail": False}
+    if expand and scale is None and SEGMENT_DERIVATIVES and opts.get("hessian_approximation") == "exact":
+        # derivatives per segment type (cached across meshes and solves), not CasADi's of the whole
+        # expanded graph; the oracle (f, g) expanded here, so that nlpsol expands nothing else
+        try:
+            derivatives = tp.derivative_functions()
+        except RuntimeError:        # a graph that does not expand (e.g. a CVODES integrator node)
+            derivatives = None
+        if derivatives is not None:
+            xs = ca.SX.sym("w", tp.wsym.sparsity())
+            f_sx, g_sx = tp.oracle(xs)
+            nlp = {"x": xs, "f": f_sx, "g": g_sx}
+            nlp_opts.update(derivatives, expand=False)
+    solver = ca.nlpsol("solver", "ipopt", nlp, nlp_opts)
     args = dict(x0=w0, lbx=lbx, ubx=ubx, lbg=tp.lbg_v, ubg=tp.ubg_v)
     if scale:
         args = scale.arguments(solver, **args)
