@@ -62,15 +62,22 @@ def hb_route(lib, fam, par, stop, sundman, points, steps):
     t0 = time.perf_counter()
     bp = c.halo_branch_point(MU, lib)
     t_bp = time.perf_counter() - t0
-    br = c.halo_family(MU, lib, fam, par, stop, method=FourierCollocation(points=points), sundman=sundman,
-                       steps=steps, stability="hill", detect=True)
-    total = time.perf_counter() - t0
-    trivial = 3 if sundman else 2
+    t0 = time.perf_counter()
+    c._switch(MU, lib, fam, 61)
+    t_switch = time.perf_counter() - t0
+    kw = dict(method=FourierCollocation(points=points), sundman=sundman, steps=steps)
+    t0 = time.perf_counter()
+    c.halo_family(MU, lib, fam, par, stop, stability=None, detect=False, **kw)
+    t_cont = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    br = c.halo_family(MU, lib, fam, par, stop, stability="hill", detect=True, **kw)
+    t_stab = time.perf_counter() - t0
     rows = []
     for p in br.points:
         rows.append({"jacobi": p.params["jacobi"], "period": c.physical_period(p),
-                     "nu": c.stability_indices(p.floquet, trivial), "sol": p})
-    return {"bp": bp, "t_bp": t_bp, "total": total, "branch": br, "rows": rows}
+                     "nu": c.stability_indices(p.floquet), "sol": p})
+    return {"bp": bp, "t_bp": t_bp, "t_switch": t_switch, "t_cont": t_cont, "t_stab": t_stab,
+            "branch": br, "rows": rows}
 
 
 def _monodromy(s0, T):
@@ -87,6 +94,7 @@ def shooting_route(lib, fam, par, stop, ds):
         crit = lambda s, T: c.jacobi_constant(s, MU) <= stop
     else:
         crit = lambda s, T: T <= stop
+    t0 = time.perf_counter()
     famlist = c.shoot_halo_family(MU, lib, fam, stop=crit, ds=ds)
     # the target between the last two orbits: linear interpolation of the crossing, then correction
     (sa, Ta), (sb, Tb) = famlist[-2], famlist[-1]
@@ -95,13 +103,32 @@ def shooting_route(lib, fam, par, stop, ds):
     s_end, T_end = c.shoot_halo(sa + w * (sb - sa), **{par: stop}, mu=MU)
     orbits = famlist[1:-1] + [(s_end, T_end)]
     t_family = time.perf_counter() - t0
+    t0 = time.perf_counter()
     rows = []
     for s0, T in orbits:
         m = np.linalg.eigvals(_monodromy(s0, T))
         rows.append({"jacobi": float(c.jacobi_constant(s0, MU)), "period": T, "nu": c.stability_indices(m, 2),
                      "state": s0})
-    total = time.perf_counter() - t0
-    return {"bp": b, "t_bp": t_bp, "t_family": t_family, "total": total, "rows": rows}
+    t_mono = time.perf_counter() - t0
+    return {"bp": b, "t_bp": t_bp, "t_family": t_family, "t_mono": t_mono, "rows": rows}
+
+
+def nrho_grids():
+    """The 9:2 NRHO on plain and regularised grids: closure defect, spectral tail, time."""
+    lit = c.nrho_9_2_reference()
+    ref, T = c.shoot_halo([lit["x0"], 0, lit["z0"], 0, lit["vy0"], 0], period=lit["period"], mu=MU)
+    print("9:2 NRHO (period 1.5111) from the shooting orbit as guess: grid, closure defect (DOP853 re-integration), "
+          "spectral tail, |x0 - shooting|, solve time")
+    for sundman, M in ((True, 61), (True, 101), (False, 201), (False, 401), (False, 801)):
+        clear_cache()
+        pr = c.cr3bp_halo(MU, "L2", "southern", period=lit["period"], sundman=sundman)
+        g = c.orbit_guess(ref, T, mu=MU, sundman=sundman)
+        t0 = time.perf_counter()
+        sol = FourierCollocation(points=M).solve(pr, guess=g)
+        dt = time.perf_counter() - t0
+        dx = float(np.max(np.abs(sol.x[0][[0, 2, 4]] - ref[[0, 2, 4]])))
+        print(f"  {'Sundman' if sundman else 'plain':<8} M = {M:>4d}: defect {sol.defect:.1e}, tail "
+              f"{sol.spectral_tail:.1e}, |dx0| {dx:.1e}, {dt:.2f} s, success {sol.success}", flush=True)
 
 
 def figure(results, path):
@@ -165,39 +192,48 @@ def main(argv=None):
     steps = 8 if args.quick else 20
     ds = 0.03 if args.quick else 0.01
     results = []
-    lines = []
-    hdr = (f"{'family':<14} {'route':<9} {'branch pt [s]':>13} {'family [s]':>10} {'total [s]':>9} "
-           f"{'orbits':>6} {'s/orbit':>8} {'C_bp':>17}")
+    hdr = (f"{'family':<12} {'route':<9} {'branch pt':>9} {'switch':>7} {'family':>7} {'+stab.':>7} "
+           f"{'total':>7} {'total+stab.':>11} {'orbits':>6}")
+    print("times in s; 'family': continuation of the halo family (shooting: + final correction), '+stab.': "
+          "family with stability at every orbit (HB: Hill + bifurcation detection; shooting: monodromy)")
+    print(hdr)
     for case in CASES:
         lib, fam, par, stop, sundman, points = case
         hb = hb_route(lib, fam, par, stop, sundman, points, steps)
         sh = shooting_route(lib, fam, par, stop, ds)
         results.append((case, hb, sh))
-        name = f"{lib} {fam}"
+        name = f"{lib} {fam[0].upper()}"
         nh, ns = len(hb["rows"]), len(sh["rows"])
-        lines.append(f"{name:<14} {'HB':<9} {hb['t_bp']:>13.2f} {hb['total'] - hb['t_bp']:>10.2f} "
-                     f"{hb['total']:>9.2f} {nh:>6d} {(hb['total'] - hb['t_bp']) / nh:>8.3f} {hb['bp'].value:>17.12f}")
-        lines.append(f"{'':<14} {'shooting':<9} {sh['t_bp']:>13.2f} {sh['total'] - sh['t_bp']:>10.2f} "
-                     f"{sh['total']:>9.2f} {ns:>6d} {(sh['total'] - sh['t_bp']) / ns:>8.3f} "
-                     f"{sh['bp']['jacobi']:>17.12f}")
-        lines.append(f"{'':<14} {'ratio':<9} {sh['t_bp'] / hb['t_bp']:>13.2f} "
-                     f"{(sh['total'] - sh['t_bp']) / (hb['total'] - hb['t_bp']):>10.2f} "
-                     f"{sh['total'] / hb['total']:>9.2f} {'':>6} "
-                     f"{((sh['total'] - sh['t_bp']) / ns) / ((hb['total'] - hb['t_bp']) / nh):>8.2f}")
+        h_tot = hb["t_bp"] + hb["t_switch"] + hb["t_cont"]
+        h_stab = hb["t_bp"] + hb["t_switch"] + hb["t_stab"]
+        s_tot = sh["t_bp"] + sh["t_family"]
+        s_stab = s_tot + sh["t_mono"]
+        lines = [
+            f"{name:<12} {'HB':<9} {hb['t_bp']:>9.2f} {hb['t_switch']:>7.2f} {hb['t_cont']:>7.2f} "
+            f"{hb['t_stab']:>7.2f} {h_tot:>7.2f} {h_stab:>11.2f} {nh:>6d}",
+            f"{'':<12} {'shooting':<9} {sh['t_bp']:>9.2f} {'-':>7} {sh['t_family']:>7.2f} "
+            f"{sh['t_family'] + sh['t_mono']:>7.2f} {s_tot:>7.2f} {s_stab:>11.2f} {ns:>6d}",
+            f"{'':<12} {'ratio':<9} {sh['t_bp'] / hb['t_bp']:>9.2f} {'':>7} "
+            f"{sh['t_family'] / (hb['t_switch'] + hb['t_cont']):>7.2f} "
+            f"{(sh['t_family'] + sh['t_mono']) / (hb['t_switch'] + hb['t_stab']):>7.2f} {s_tot / h_tot:>7.2f} "
+            f"{s_stab / h_stab:>11.2f}",
+        ]
         end_hb = hb["rows"][-1]["sol"]
         end_sh = sh["rows"][-1]["state"]
         dx = float(np.max(np.abs(end_hb.x[0][[0, 2, 4]] - end_sh[[0, 2, 4]])))
-        lines.append(f"{'':<14} end of family {par} = {stop}: HB x0, z0, vy0 = "
-                     f"{np.array2string(end_hb.x[0][[0, 2, 4]], precision=10)}, |HB - shooting| = {dx:.1e}, "
-                     f"|dC_bp| = {abs(hb['bp'].value - sh['bp']['jacobi']):.1e}, stability indices HB "
+        lines.append(f"  {lib} {fam}, grid {points}{' (Sundman)' if sundman else ''}: C_bp HB "
+                     f"{hb['bp'].value:.13f} / shooting {sh['bp']['jacobi']:.13f} "
+                     f"(|d| = {abs(hb['bp'].value - sh['bp']['jacobi']):.1e})")
+        lines.append(f"  end {par} = {stop}: HB (x0, z0, vy0) = {np.array2string(end_hb.x[0][[0, 2, 4]], precision=10)}"
+                     f", |HB - shooting| = {dx:.1e}, period {c.physical_period(end_hb):.10f}, "
+                     f"C = {end_hb.params['jacobi']:.10f}; stability indices HB "
                      f"{np.array2string(hb['rows'][-1]['nu'], precision=6)} / shooting "
                      f"{np.array2string(sh['rows'][-1]['nu'], precision=6)}")
         bifs = ", ".join(f"{b.type} at {b.parameter} = {b.value:.10f} (C = {b.solution.params['jacobi']:.10f})"
                          for b in hb["branch"].bifurcations)
-        lines.append(f"{'':<14} bifurcations on the HB halo branch: {bifs or 'none'}")
-        if case is CASES[0]:
-            print(hdr)
-        print("\n".join(lines[-5:]), flush=True)
+        lines.append(f"  bifurcations on the HB halo branch: {bifs or 'none'}")
+        print("\n".join(lines), flush=True)
+    nrho_grids()
     figure(results, args.figure)
     print(f"figure: {args.figure}")
     return 0

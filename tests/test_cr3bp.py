@@ -141,6 +141,16 @@ def test_halo_from_branch_switch_against_differential_correction(libration, C):
 
 
 @needs_api
+def test_halo_builder_guess_is_the_continuation_route():
+    # the builder's lazy guess (what the command line solves from) runs halo_orbit
+    from spectraltraj.periodic import find_orbit
+    sol = find_orbit(cr3bp_halo(MU, "L1", "southern", jacobi=3.16))
+    assert sol.success and halo_class(sol.x) == "southern" and sol.params["jacobi"] == 3.16
+    ref, T = shoot_halo(sol.x[0] + [1e-4, 0, 1e-4, 0, -1e-4, 0], jacobi=3.16)
+    assert abs(sol.period - T) < 1e-9 and np.max(np.abs(sol.x[0] - ref)) < 1e-9
+
+
+@needs_api
 def test_halo_continued_in_period_against_differential_correction():
     T = 3.30
     sol = halo_orbit(MU, "L2", "northern", period=T)
