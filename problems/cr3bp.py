@@ -869,7 +869,7 @@ def _branch_point(mu, libration, points):
     C0 = cl - 0.004
     lyap = cr3bp_lyapunov(mu, C0, libration, spatial=True)
     br = continuation(lyap, "jacobi", C0, cl - 0.05, method=FourierCollocation(points=points), steps=8,
-                      detect=("branch-point",), stability=None)
+                      detect=True, stability=None)
     pts = [b for b in getattr(br, "bifurcations", []) if b.type == "branch-point"]
     if not pts:
         raise ValueError(f"no Lyapunov -> halo branch point found on the {libration} Lyapunov family "

@@ -134,6 +134,13 @@ def test_halo_from_branch_switch_against_differential_correction(libration, C):
         ref, T = shoot_halo(x0 + [1e-3, 0, -1e-3, 0, 1e-3, 0], jacobi=C)
         assert abs(sol.period - T) < 1e-9
         assert np.max(np.abs(x0[[0, 2, 4]] - ref[[0, 2, 4]])) < 1e-9
+    # the convention: the sign of z at the x-z plane crossing farther from the Moon (apolune) is the family's
+    moon = np.array([1 - MU, 0, 0])
+    for sol, sgn in ((north, 1), (south, -1)):
+        ends = sol(np.array([0.0, sol.period / 2]))  # the two crossings of a y-symmetric orbit
+        assert np.max(np.abs(ends[:, 1])) < 1e-10
+        far = ends[np.argmax(np.linalg.norm(ends[:, :3] - moon, axis=1))]
+        assert np.sign(far[2]) == sgn
     # northern and southern mirror each other (z -> -z)
     mirror = np.array([1, 1, -1, 1, 1, -1])
     assert np.max(np.abs(north.x[0] - south.x[0] * mirror)) < 1e-10
