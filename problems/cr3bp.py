@@ -367,7 +367,7 @@ def cr3bp_halo(mu: float = EARTH_MOON_MU, libration: str = "L1", family: str = "
     xl, cl = cr3bp_libration(mu, libration)
     pr = _spatial_problem("cr3bp-halo", mu, jacobi, period, sundman=sundman,
                           jacobi_guess=cl - 0.02, period_guess=3.0)
-    seed = _LazySeed(mu, libration, family, jacobi, period, sundman)
+    seed = _LazySeed(pr.meta, pr.nx, mu, libration, family, jacobi, period, sundman)
     pr.meta.update(amplitude_state=2, default_points=61 if not sundman else 101, branch_measure="period",
                    libration=libration, family=family, spatial=True, guess_state=seed, period_guess=seed,
                    reference={f"x_{libration}": xl, f"C_{libration}": cl})
@@ -380,29 +380,40 @@ def cr3bp_halo(mu: float = EARTH_MOON_MU, libration: str = "L1", family: str = "
 
 class _LazySeed:
     """Guess of :func:`cr3bp_halo` computed on first use: ``seed(t)`` the states,
-    ``float(seed)`` the (transcription) period."""
+    ``float(seed)`` the (transcription) period.  When the continuation route finds no orbit,
+    ``meta['no_orbit']`` is set to its reason (the solve is then not attempted) and the guess
+    is a placeholder."""
 
-    def __init__(self, *key):
-        self.key = key
+    def __init__(self, meta, nx, *key):
+        self.meta, self.nx, self.key = meta, nx, key
         self.sol = None
+        self.failed = None
 
     def _sol(self):
-        if self.sol is None:
+        if self.sol is None and self.failed is None:
             mu, libration, family, jacobi, period, sundman = self.key
-            self.sol = halo_orbit(mu, libration, family, jacobi=jacobi, period=period, sundman=sundman)
+            try:
+                sol = halo_orbit(mu, libration, family, jacobi=jacobi, period=period, sundman=sundman)
+            except ValueError as exc:
+                self.failed = str(exc)
+            else:
+                if sol.success:
+                    self.sol = sol
+                else:
+                    self.failed = sol.reason
+            if self.failed is not None:
+                self.meta.setdefault("no_orbit", self.failed)
         return self.sol
 
     def __call__(self, t):
         sol = self._sol()
-        if not sol.success:
-            raise ValueError(f"no halo orbit guess: {sol.reason}")
+        if sol is None:
+            return np.zeros((len(np.atleast_1d(t)), self.nx))
         return sol(t)
 
     def __float__(self):
         sol = self._sol()
-        if not sol.success:
-            raise ValueError(f"no halo orbit guess: {sol.reason}")
-        return float(sol.period)
+        return 3.0 if sol is None else float(sol.period)
 
 
 # ---------------------------------------------------------------------------- shooting references

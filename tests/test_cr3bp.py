@@ -225,6 +225,9 @@ def test_halo_jacobi_above_the_branch_point_has_no_orbit():
     bp = halo_branch_point(MU, "L1")
     with pytest.raises(ValueError, match="`jacobi`"):
         halo_orbit(MU, "L1", "northern", jacobi=bp.value + 2e-3)
+    # the builder (command line): no orbit, with the reason, and no solve attempted
+    sol = FourierCollocation(points=21).solve(cr3bp_halo(MU, "L1", "northern", jacobi=bp.value + 2e-3))
+    assert not sol.success and sol.status == "not attempted" and "`jacobi`" in sol.reason
 
 
 def test_stability_indices_of_a_lyapunov_orbit():
