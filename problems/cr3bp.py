@@ -55,7 +55,8 @@ __all__ = ["EARTH_MOON_MU", "LIBRATION_POINTS", "HALO_FAMILIES", "jacobi_constan
            "cr3bp_l1", "cr3bp_lyapunov", "cr3bp_halo", "cr3bp_rhs", "shoot_lyapunov_spatial",
            "lyapunov_initial_state", "vertical_monodromy", "lyapunov_halo_bifurcation", "shoot_halo",
            "halo_orbit", "halo_family", "halo_state", "physical_period", "stability_indices", "halo_class",
-           "nrho_9_2_reference", "mirror_solution"]
+           "nrho_9_2_reference", "mirror_solution", "halo_branch_point", "OrbitGuess", "orbit_guess",
+           "SUNDMAN_PERIOD"]
 
 EARTH_MOON_MU = 0.012150585609624
 LIBRATION_POINTS = ("L1", "L2")
