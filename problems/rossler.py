@@ -20,8 +20,9 @@ from scipy.integrate import solve_ivp
 
 from spectraltraj.ocp import Problem
 
-from .periodic import _simulated_guess, shoot_autonomous
 from .shooting import monodromy, shoot_bifurcation_autonomous
+
+# problems.periodic imports this module (its problem table): its helpers are imported where used
 
 __all__ = ["rossler", "rossler_rhs", "rossler_jacobian", "shoot_rossler", "rossler_period_doubling",
            "pitchfork_oscillator", "forced_vanderpol"]
@@ -79,6 +80,7 @@ def rossler(a: float = 0.2, b: float = 0.2, c: float = 2.5, transient: float = 6
     pr.dynamics(x, -y - z)
     pr.dynamics(y, x + a * y)
     pr.dynamics(z, b + z * (x - cc))
+    from .periodic import _simulated_guess
     rhs = rossler_rhs(a, b, c)
     x0 = solve_ivp(rhs, (0, transient), [1.0, 1.0, 0.0], rtol=1e-9, atol=1e-11).y[:, -1]
     # start the guess where x is maximal along y = 0 crossings is not needed: any phase works
@@ -101,6 +103,7 @@ def shoot_rossler(x0, T0, a: float = 0.2, b: float = 0.2, c: float = 2.5, fix_in
     multipliers : ndarray, shape (3,), complex
         Eigenvalues of the monodromy matrix (DOP853, rtol 1e-12), by decreasing modulus.
     """
+    from .periodic import shoot_autonomous
     rhs = rossler_rhs(a, b, c)
     xs, T, defect = shoot_autonomous(rhs, x0, T0, fix_index)
     if defect > 1e-9:

@@ -29,9 +29,13 @@ Refinement: a sign change between two points is located by Brent's method on the
 function along the branch (each evaluation: a corrector solve on the hyperplane
 ``v0 . (y - y0) = s`` of the bracket's first point), with smooth bordered scalars ``g`` in
 place of the determinants (``[A b; c^T 0] [w; g] = [0; 1]``, ``b, c`` the smallest singular
-vectors of ``A`` at the bracket), then, for folds, Newton on the minimally augmented system
+vectors of ``A`` at the bracket), then Newton on a regular augmented system: for folds the minimally augmented system
 ``r(z, lam) = 0, g(z, lam) = 0`` (``g`` of ``J_z``; its gradient by a central difference of the
-Jacobian along the null vector).  The refined orbit is re-integrated (``verify``) and its
+Jacobian along the null vector), for branch points the Moore-Keller system
+``r + beta psi = 0, J^T psi = 0, |psi| = 1`` (regular at a simple branch point, where the
+arclength corrector used by the bracketing is singular).  Where the determinant sign changes
+but the bordered scalar does not (borders from too far away), the bracket is first shrunk by
+bisection on the sign.  The refined orbit is re-integrated (``verify``) and its
 multipliers computed by monodromy (:func:`floquet_multipliers`) and Hill's method.
 """
 from __future__ import annotations
@@ -59,6 +63,10 @@ BIFURCATION_TYPES = ("fold", "branch-point", "period-doubling", "neimark-sacker"
 #: ``extra['multiplier_check']`` (loose: at the Lyapunov -> halo branch point of the CR3BP four
 #: multipliers sit at +1 in a Jordan-like cluster and move by ~sqrt(perturbation))
 MULTIPLIER_CHECK_TOL = 1e-4
+
+#: a refined branch point / period doubling must make its matrix singular to this relative level
+#: (smallest over largest singular value), else ``refined`` is False
+SINGULAR_TOL = 1e-9
 
 
 @dataclass
@@ -90,10 +98,14 @@ class BifurcationPoint:
         (M, nx), the Floquet mode of the multiplier -1 at the orbit's nodes (over
         ``[T, 2T)`` it is the negative), unit RMS; None otherwise.
     refined : bool
-        The refinement converged: Brent bracket below ``1e-12`` in the scaled arclength (and,
-        for folds, the augmented Newton converged), and the orbit verified.
+        The refinement converged: Brent bracket below ``1e-13`` in the scaled arclength (and,
+        for folds, the augmented Newton converged; for branch points / period doublings, the
+        extended Jacobian / antiperiodic Hill operator singular to :data:`SINGULAR_TOL`), and the
+        orbit verified.
     test_value : float
-        Final value of the (bordered) test function.
+        Final value of the test function: the bordered scalar (fold: of ``J_z`` after the
+        augmented Newton; period doubling: of the antiperiodic Hill operator), the relative
+        smallest singular value of ``[J_z J_lam]`` (branch point), ``|mu| - 1`` (Neimark-Sacker).
     extra : dict
         ``"interval"`` (parameter values of the bracketing points), ``"arclength"`` (scaled,
         from the first one), ``"singular_values"`` (smallest ones of the extended Jacobian at a
@@ -346,71 +358,80 @@ def refine(curve, kind: str, y0, v0, xref, y1, index: int, tol_s: float = 1e-13)
     sq = curve.scale
     yh0 = sq * y0
     s1 = float(v0 @ (sq * y1 - yh0))
-    cache = {}
+    cache = {s1: np.array(y1, float)}  # the accepted end point (a fresh correction near a branch
+    # point may land on the other branch)
 
     def point(s):
         key = float(s)
         if key not in cache:
+            cache[key] = None
             if s == 0.0:
                 cache[key] = y0.copy()
-            else:
-                yc, ok, _ = curve.correct(yh0 + s * v0, v0, xref, start=_start_for(s))
-                cache[key] = yc if ok else None
+            else:  # warm start from the nearest corrected point, else from the predictor
+                for start in (_start_for(s), None):
+                    yc, ok, _ = curve.correct(yh0 + s * v0, v0, xref, start=start, max_iter=30)
+                    if ok:
+                        cache[key] = yc
+                        break
+        if cache[key] is None:
+            raise _NoPoint(f"no corrector convergence at s = {s}")
         return cache[key]
 
     def _start_for(s):  # warm start: the corrected point of the nearest evaluated s
         best = None
-        for k, yk in cache.items():
+        for k, yk in list(cache.items()):
             if yk is not None and (best is None or abs(k - s) < abs(best[0] - s)):
                 best = (k, yk)
         if best is None:
             return None
         return best[1] + (s - best[0]) * v0 / sq
 
-    if kind == "fold":
-        def G(s):
-            y = point(s)
-            return curve.tangent(y, xref, v0)[-1]
-    elif kind == "branch-point":
-        A0 = sp.vstack([curve.scaled_jacobian(y0, xref), sp.csr_matrix(v0[None, :])])
-        A1 = sp.vstack([curve.scaled_jacobian(y1, xref), sp.csr_matrix(v0[None, :])])
-        b, c, _ = min((_borders(A0), _borders(A1)), key=lambda t: t[2][-1])
+    if kind in ("branch-point", "period-doubling"):
+        if kind == "branch-point":
+            def A_of(s):
+                y = point(s)
+                return sp.vstack([curve.scaled_jacobian(y, xref), sp.csr_matrix(v0[None, :])]).toarray()
+        else:
+            N = _points_for(curve.unpack(y0, xref))
 
-        def G(s):
-            y = point(s)
-            A = sp.vstack([curve.scaled_jacobian(y, xref), sp.csr_matrix(v0[None, :])])
-            return bordered_scalar(A, b, c)
-    elif kind == "period-doubling":
-        s0 = curve.unpack(y0, xref)
-        N = _points_for(s0)
-        H0 = antiperiodic_hill_operator(s0, N)[0]
-        H1 = antiperiodic_hill_operator(curve.unpack(y1, xref), N)[0]
-        b, c, _ = min((_borders(H0), _borders(H1)), key=lambda t: t[2][-1])
-
-        def G(s):
-            return bordered_scalar(antiperiodic_hill_operator(curve.unpack(point(s), xref), N)[0], b, c)
-    elif kind == "neimark-sacker":
-        def G(s):
-            m = hill_exponents(curve.unpack(point(s), xref))[1]
-            cm = critical_multiplier(m, kind, curve.autonomous)
-            return float(abs(cm) - 1.0) if np.isfinite(cm) else float("nan")
-    else:  # pragma: no cover - validated by parse_detect
-        raise ValueError(f"Expected `kind` in {BIFURCATION_TYPES}, got {kind!r}")
-
+            def A_of(s):
+                return antiperiodic_hill_operator(curve.unpack(point(s), xref), N)[0]
+        try:
+            # branch points are polished by Newton on the Moore-Keller system: a coarse bracket will do
+            bp = kind == "branch-point"
+            found = _locate_singular(A_of, 0.0, s1, tol_s, coarse=1e-3 * abs(s1) if bp else 0.0, brent=not bp)
+        except (_NoPoint, ValueError, np.linalg.LinAlgError):
+            return None
+        if found is None:
+            return None
+        s_star, G, ok = found
+    else:
+        if kind == "fold":
+            def G(s):
+                y = point(s)
+                return curve.tangent(y, xref, v0)[-1]
+        elif kind == "neimark-sacker":
+            def G(s):
+                m = hill_exponents(curve.unpack(point(s), xref))[1]
+                cm = critical_multiplier(m, kind, curve.autonomous)
+                return float(abs(cm) - 1.0) if np.isfinite(cm) else float("nan")
+        else:  # pragma: no cover - validated by parse_detect
+            raise ValueError(f"Expected `kind` in {BIFURCATION_TYPES}, got {kind!r}")
+        try:
+            g0, g1 = G(0.0), G(s1)
+        except (_NoPoint, ValueError, np.linalg.LinAlgError):
+            return None
+        if not (np.isfinite(g0) and np.isfinite(g1)) or np.sign(g0) == np.sign(g1):
+            return None
+        try:
+            s_star, rr = brentq(G, 0.0, s1, xtol=tol_s, rtol=4 * np.finfo(float).eps, maxiter=100,
+                                full_output=True)
+            ok = rr.converged
+        except (_NoPoint, ValueError, np.linalg.LinAlgError):
+            return None
     try:
-        g0, g1 = G(0.0), G(s1)
-    except (TypeError, ValueError, np.linalg.LinAlgError):
-        return None
-    if not (np.isfinite(g0) and np.isfinite(g1)) or np.sign(g0) == np.sign(g1):
-        return None
-    ok = True
-    try:
-        s_star, rr = brentq(G, 0.0, s1, xtol=tol_s, rtol=4 * np.finfo(float).eps, maxiter=100, full_output=True)
-        ok = rr.converged
-    except (TypeError, ValueError, np.linalg.LinAlgError):
-        return None
-    y = point(s_star)
-    if y is None:
+        y = point(s_star)
+    except _NoPoint:
         return None
     gval = float(G(s_star))
     tangent = curve.tangent(y, xref, v0) if kind != "branch-point" else None
@@ -424,6 +445,11 @@ def refine(curve, kind: str, y0, v0, xref, y1, index: int, tol_s: float = 1e-13)
         ok = ok and conv
         extra["augmented_newton"] = bool(conv)
     if kind == "branch-point":
+        yn, res, conv = _branch_point_newton(curve, y, xref)
+        extra["augmented_newton"] = bool(conv)
+        if conv:
+            y = yn
+        ok = conv
         J = curve.scaled_jacobian(y, xref).toarray()
         _, S, Vt = np.linalg.svd(J)
         Nsp = Vt[-2:]  # 2-D null space (rows, orthonormal)
@@ -435,12 +461,21 @@ def refine(curve, kind: str, y0, v0, xref, y1, index: int, tol_s: float = 1e-13)
         d *= np.sign(d[k])
         tangent, direction = t / sq, d / sq  # (z, lam) coordinates, unit in the scaled norm
         extra["singular_values"] = S[-3:].tolist()
+        gval = float(S[-1] / S[0])
+        if not S[-1] <= SINGULAR_TOL * S[0]:  # only nearly rank-deficient: not a branch point
+            ok = False
+            extra["note"] = (f"the extended Jacobian is only nearly rank-deficient there (sigma_min / sigma_max = "
+                             f"{S[-1] / S[0]:.1e}): an imperfect bifurcation, e.g. a symmetry the grid breaks at "
+                             f"the truncation level (a half-period time shift on an odd grid), or a jump between "
+                             f"nearby branches")
     sol = curve.unpack(y, xref)
     sol.verify()
     if kind == "period-doubling":
         mode, sigma = period_doubling_mode(sol)
         direction = mode(sol.t)
         extra["mode_sigma"] = sigma
+        if not sigma <= SINGULAR_TOL:
+            ok = False
     sol.extra["parameter_value"] = float(y[-1])
     fm = floquet_multipliers(sol)
     hm = hill_exponents(sol)[1]
@@ -458,11 +493,152 @@ def refine(curve, kind: str, y0, v0, xref, y1, index: int, tol_s: float = 1e-13)
                             direction=direction, refined=bool(ok and sol.success), test_value=gval, extra=extra)
 
 
+class _NoPoint(RuntimeError):
+    """The corrector found no point of the branch at that arclength."""
+
+
+def _locate_singular(A_of, lo: float, hi: float, tol: float, max_iter: int = 60, coarse: float = 0.0,
+                     brent: bool = True):
+    """Where the square matrix ``A_of(s)`` becomes singular in ``[lo, hi]`` (``sign det`` differs
+    at the ends): Brent on the bordered scalar with borders (smallest singular vectors) from the
+    end with the smaller singular value; when that scalar shows no sign change or Brent lands on
+    a pole (the bordered matrix itself singular: borders from too far away), bisect on
+    ``sign det`` and retry with borders from the shrunken bracket.
+
+    Bisection stops at a bracket of ``coarse`` (unconverged; for a Newton polish afterwards);
+    ``brent=False``: bisection only.
+
+    Returns (s, G, converged) with ``G`` the last bordered scalar, or None (no sign change)."""
+    sgn = lambda s: _det_sign(A_of(s))
+    f_lo, f_hi = sgn(lo), sgn(hi)
+    if f_lo == f_hi or f_lo == 0 or f_hi == 0:
+        return None
+    G = None
+    for _ in range(max_iter):
+        b, c, _ = min((_borders(A_of(lo)), _borders(A_of(hi))), key=lambda t: t[2][-1])
+        G = (lambda b, c: (lambda s: bordered_scalar(A_of(s), b, c)))(b, c)
+        g_lo, g_hi = G(lo), G(hi)
+        if brent and np.isfinite(g_lo) and np.isfinite(g_hi) and np.sign(g_lo) != np.sign(g_hi):
+            try:
+                s_star, rr = brentq(G, lo, hi, xtol=tol, rtol=4 * np.finfo(float).eps, maxiter=100,
+                                    full_output=True)
+                g = G(s_star)
+                if rr.converged and abs(g) <= 1e-6 * max(abs(g_lo), abs(g_hi)):
+                    return s_star, G, True
+            except _NoPoint:
+                pass
+        if abs(hi - lo) <= tol:
+            return 0.5 * (lo + hi), G, True
+        if abs(hi - lo) <= coarse:
+            return 0.5 * (lo + hi), G, False
+        for frac in (0.5, 0.3, 0.7, 0.1, 0.9):  # a point where the corrector converges
+            mid = lo + frac * (hi - lo)
+            try:
+                f = sgn(mid)
+                break
+            except _NoPoint:
+                continue
+        else:
+            raise _NoPoint(f"no corrector convergence inside [{lo}, {hi}]")
+        if f == f_lo:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi), G, False
+
+
 def _perp(Nsp, t):
     """The unit vector of span(rows of Nsp) orthogonal to t (t in the span)."""
     a = Nsp @ t
     q = np.array([-a[1], a[0]])
     return Nsp.T @ q
+
+
+def _branch_point_newton(curve, y, xref, max_iter: int = 10):
+    """Newton on the regular branch-point system (Moore / Keller)
+
+        ``r(y) + beta psi = 0``,  ``J(y)^T psi = 0``,  ``psi . psi = 1``
+
+    in ``(y, psi, beta)`` (``J = [J_z J_lam]``, ``psi`` the left null vector, ``beta = 0`` at the
+    solution); regular at a simple branch point, where the arclength corrector is singular.  The
+    Hessian of ``psi . r`` by central differences of the Jacobian along the coordinates
+    (``2 (nz + 1)`` Jacobian evaluations per iteration).
+
+    Returns (y, residual, converged)."""
+    y = np.array(y, float)
+    n1 = y.size
+    r, J = curve.full(y, xref)
+    n = r.size
+    if n + 1 != n1:
+        return y, float("nan"), False
+    U = np.linalg.svd(J.toarray())[0]
+    psi, beta = U[:, -1].copy(), 0.0
+    tol = curve.tol
+    res = float("inf")
+    for it in range(max_iter + 1):
+        r, J = curve.full(y, xref)
+        Jd = J.toarray()
+        F = np.r_[r + beta * psi, Jd.T @ psi, psi @ psi - 1.0]
+        res = float(np.max(np.abs(F)))
+        if np.max(np.abs(r)) <= tol and np.max(np.abs(Jd.T @ psi)) <= 1e3 * tol and abs(beta) <= tol:
+            return y, res, True
+        if it == max_iter or not np.isfinite(res):
+            break
+        H = _hessian_psi_r(curve, y, xref, psi)
+        A = np.zeros((2 * n + 2, 2 * n + 2))
+        A[:n, :n1] = Jd
+        A[:n, n1:n1 + n] = beta * np.eye(n)
+        A[:n, -1] = psi
+        A[n:n + n1, :n1] = H
+        A[n:n + n1, n1:n1 + n] = Jd.T
+        A[-1, n1:n1 + n] = 2 * psi
+        try:
+            d = sla.solve(A, -F, check_finite=False)
+        except (np.linalg.LinAlgError, ValueError):
+            break
+        y = y + d[:n1]
+        psi = psi + d[n1:n1 + n]
+        beta = beta + d[-1]
+    return y, res, False
+
+
+def _hessian_psi_r(curve, y, xref, psi) -> np.ndarray:
+    """Hessian of ``psi . r(y)`` (shape (nz + 1, nz + 1)) by central differences of ``J(y)^T psi``.
+
+    Without an attitude the node states enter ``r`` nonlinearly only through ``f`` at their own
+    node (the Fourier operators are linear; events act on node 0; the phase condition is linear),
+    so the state-state part is block diagonal by node: state ``i`` of *every* node is perturbed at
+    once (``nx`` evaluations), the other unknowns (period, free parameters, ``lam``) one by one.
+    With an attitude (the grid velocity couples nodes) every coordinate is perturbed alone."""
+    tr = curve.tr
+    n1 = y.size
+    g = lambda yy: curve.full(yy, xref)[1].T @ psi
+    hs = 1e-6 * (1.0 + np.abs(y))
+    H = np.zeros((n1, n1))
+    xs = tr.slices["X"]
+    colour = not tr.has_att and not tr.problem.nu
+    if colour:
+        M, nx = tr.M, tr.nx
+        nodes = np.arange(xs.start, xs.stop).reshape(M, nx)
+        for i in range(nx):
+            cols = nodes[:, i]
+            h = float(np.max(hs[cols]))
+            e = np.zeros(n1)
+            e[cols] = h
+            d = (g(y + e) - g(y - e)) / (2 * h)  # rows (j, k) of node j: H[(j, k), (j, i)]
+            for j in range(M):
+                H[nodes[j], nodes[j, i]] = d[nodes[j]]
+        single = [k for k in range(n1) if not xs.start <= k < xs.stop]
+    else:
+        single = list(range(n1))
+    for k in single:
+        e = np.zeros(n1)
+        e[k] = hs[k]
+        H[:, k] = (g(y + e) - g(y - e)) / (2 * hs[k])
+    if colour and single:  # the other rows of the state columns, by symmetry
+        X = np.arange(xs.start, xs.stop)
+        H[np.ix_(single, X)] = H[np.ix_(X, single)].T
+    return 0.5 * (H + H.T)
 
 
 def _fold_newton(curve, y, xref, v, max_iter: int = 6):

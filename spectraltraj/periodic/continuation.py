@@ -204,14 +204,15 @@ class _Curve:
         v = sparse_solve(A, rhs)
         return v / np.linalg.norm(v)
 
-    def correct(self, yp, v, xref, start=None):
+    def correct(self, yp, v, xref, start=None, max_iter: Optional[int] = None):
         """Newton on ``r = 0`` and ``v . (S y - yp) = 0`` from ``start`` (default ``yp``; both
-        scaled ``yp``, unscaled ``start``).  Returns (y, converged, iterations)."""
+        scaled ``yp``, unscaled ``start``), at most ``max_iter`` (default ``max_corrector``)
+        iterations.  Returns (y, converged, iterations)."""
         sq, tol = self.scale, self.tol
         yc = yp / sq if start is None else np.array(start, float)
         ok = False
         it = 0
-        for it in range(1, self.max_corrector + 1):
+        for it in range(1, (self.max_corrector if max_iter is None else int(max_iter)) + 1):
             r, J = self.full(yc, xref)
             g = np.r_[r, v @ (sq * yc - yp)]
             if np.max(np.abs(g)) <= tol:
