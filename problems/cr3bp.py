@@ -389,6 +389,14 @@ class _LazySeed:
         self.meta, self.nx, self.key = meta, nx, key
         self.sol = None
         self.failed = None
+        #: the message when the request itself is invalid (e.g. a Jacobi constant above the
+        #: family's branch point): a usage error, not a failed solve
+        self.invalid = None
+
+    def resolve(self):
+        """Run the continuation route now; returns the orbit or None (then ``failed`` says why,
+        and ``invalid`` too when the arguments admit no orbit on the family)."""
+        return self._sol()
 
     def _sol(self):
         if self.sol is None and self.failed is None:
@@ -396,7 +404,7 @@ class _LazySeed:
             try:
                 sol = halo_orbit(mu, libration, family, jacobi=jacobi, period=period, sundman=sundman)
             except ValueError as exc:
-                self.failed = str(exc)
+                self.failed = self.invalid = str(exc)
             else:
                 if sol.success:
                     self.sol = sol

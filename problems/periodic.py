@@ -368,6 +368,8 @@ def shoot_forced(rhs, x0, T, rtol=1e-12, atol=1e-12):
     return sol.x, float(np.max(np.abs(sol.fun))), float(np.max(np.abs(traj[0])))
 
 
+from problems.rossler import rossler as _rossler  # noqa: E402  (the period-doubling cascade)
+
 #: command-line names -> builders
 PROBLEMS = {
     "vanderpol": vanderpol,
@@ -376,4 +378,5 @@ PROBLEMS = {
     "torque-free": torque_free,
     "gravity-gradient": gravity_gradient,
     "cr3bp-halo": cr3bp_halo,
+    "rossler": _rossler,
 }

@@ -14,19 +14,6 @@ from spectraltraj.periodic import FourierCollocation, floquet_multipliers, hill_
 MU = EARTH_MOON_MU
 
 
-def _has_bifurcation_api():
-    try:
-        from spectraltraj.periodic.bifurcation import BifurcationPoint  # noqa: F401
-    except ImportError:
-        return False
-    import inspect
-    from spectraltraj.periodic import continuation
-    return "switch_at" in inspect.signature(continuation).parameters
-
-
-needs_api = pytest.mark.skipif(not _has_bifurcation_api(), reason="bifurcation API not available")
-
-
 # ----------------------------------------------------------------------------- basics
 def test_libration_points_and_jacobi_constant():
     x1, c1 = cr3bp_libration(MU, "L1")
@@ -110,7 +97,6 @@ def test_bifurcation_shooting_and_hb_jacobian_singularity(libration, lit):
     assert sig[0] < 1e-7 * sig[1]
 
 
-@needs_api
 @pytest.mark.parametrize("libration", ["L1", "L2"])
 def test_branch_point_hb_against_shooting_monodromy(libration):
     bp = halo_branch_point(MU, libration)
@@ -120,7 +106,6 @@ def test_branch_point_hb_against_shooting_monodromy(libration):
 
 
 # ----------------------------------------------------------------------------- halos
-@needs_api
 @pytest.mark.parametrize("libration,C", [("L1", 3.15), ("L2", 3.12)])
 def test_halo_from_branch_switch_against_differential_correction(libration, C):
     north = halo_orbit(MU, libration, "northern", jacobi=C)
@@ -147,7 +132,6 @@ def test_halo_from_branch_switch_against_differential_correction(libration, C):
     assert abs(north.period - south.period) < 1e-10
 
 
-@needs_api
 def test_halo_builder_guess_is_the_continuation_route():
     # the builder's lazy guess (what the command line solves from) runs halo_orbit
     from spectraltraj.periodic import find_orbit
@@ -157,7 +141,6 @@ def test_halo_builder_guess_is_the_continuation_route():
     assert abs(sol.period - T) < 1e-9 and np.max(np.abs(sol.x[0] - ref)) < 1e-9
 
 
-@needs_api
 def test_halo_continued_in_period_against_differential_correction():
     T = 3.30
     sol = halo_orbit(MU, "L2", "northern", period=T)
@@ -168,7 +151,6 @@ def test_halo_continued_in_period_against_differential_correction():
     assert abs(sol.params["jacobi"] - jacobi_constant(ref)) < 1e-9
 
 
-@needs_api
 def test_nrho_9_2_by_regularised_harmonic_balance():
     lit = nrho_9_2_reference()
     sol = halo_orbit(MU, "L2", "southern", period=lit["period"], sundman=True)
@@ -220,7 +202,6 @@ def test_halo_bad_input():
     assert "C(L1)" in cr3bp_halo(jacobi=c1 + 0.01).meta["no_orbit"]
 
 
-@needs_api
 def test_halo_jacobi_above_the_branch_point_has_no_orbit():
     bp = halo_branch_point(MU, "L1")
     with pytest.raises(ValueError, match="`jacobi`"):

@@ -157,3 +157,49 @@ def test_switch_without_branch_point_exit_1_branch_kept(tmp_path, capsys):
     assert r["success"] is False and "no branch point or period doubling" in r["reason"]
     assert len(r["branch"]) >= 3 and abs(r["branch"][-1]["params"]["mu"] - 1.2) < 1e-12
     assert "FAILED" in capsys.readouterr().out
+
+
+def test_halo_orbit_json_against_differential_correction(tmp_path):
+    """``--problem cr3bp-halo``: the orbit the HB route gives (Lyapunov family, branch point,
+    switch, continuation) against differential correction at the x-z crossing."""
+    from problems.cr3bp import shoot_halo
+    js = tmp_path / "h.json"
+    rc = main(["periodic", "--problem", "cr3bp-halo", "--param", "libration=L1", "--param", "family=northern",
+               "--param", "jacobi=3.15", "--json", str(js)])
+    assert rc == 0
+    r = json.loads(js.read_text())
+    assert {"period", "jacobi", "initial_state", "stability_index", "floquet_multipliers", "success"} <= set(r)
+    assert r["success"] is True and r["jacobi"] == 3.15
+    s0 = np.array(r["initial_state"])
+    assert s0.shape == (6,) and abs(s0[1]) < 1e-12  # the x-z plane crossing
+    ref, T = shoot_halo(s0, jacobi=3.15)
+    assert abs(T - r["period"]) < 1e-9 and np.max(np.abs(ref - s0)) < 1e-9
+    nu = np.array(r["stability_index"])
+    assert nu[0] > 100 and abs(nu[1]) < 1  # one hyperbolic, one elliptic pair (L1 halo at C = 3.15)
+
+
+def test_halo_jacobi_above_the_branch_point_exit_2(capsys):
+    rc = main(["periodic", "--problem", "cr3bp-halo", "--param", "libration=L1", "--param", "jacobi=3.18"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1 and "`jacobi` < 3.17435195" in err
+
+
+def test_rossler_period_doubling_and_doubled_branch(tmp_path):
+    """``--switch-branch`` at the Rossler period doubling: the point against shooting
+    (det(Phi + I) = 0), the switched branch has twice the period."""
+    from problems.rossler import rossler_period_doubling
+    js, png = tmp_path / "r.json", tmp_path / "r.png"
+    rc = main(["periodic", "--problem", "rossler", "--param", "c=2.6", "--continue", "c=2.6:3.0", "--steps", "8",
+               "--switch-branch", "--json", str(js), "--plot", str(png)])
+    assert rc == 0
+    r = json.loads(js.read_text())
+    pd = [b for b in r["bifurcations"] if b["type"] == "period-doubling"]
+    assert len(pd) == 1 and pd[0]["refined"]
+    c, _, T, mult, res = rossler_period_doubling(pd[0]["initial_state"], pd[0]["period"], pd[0]["value"] + 1e-3)
+    assert res < 1e-9 and abs(c - pd[0]["value"]) < 1e-8 and abs(T - pd[0]["period"]) < 1e-8
+    sw = r["switched"]
+    assert sw["success"] and sw["at"]["type"] == "period-doubling"
+    doubled = sw["branch"][-1]
+    assert abs(doubled["params"]["c"] - 3.0) < 1e-12
+    assert abs(sw["branch"][0]["period"] / pd[0]["period"] - 2) < 1e-3  # starts as the doubled orbit
+    assert png.stat().st_size > 1000

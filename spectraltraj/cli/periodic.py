@@ -41,7 +41,7 @@ def register(subparsers) -> None:
                     "forced responses, CR3BP Lyapunov orbits, rigid-body motions; Floquet "
                     "stability; pseudo-arclength continuation in one parameter.")
     p.add_argument("--problem", required=True, metavar="NAME",
-                   help="vanderpol, duffing, cr3bp-lyapunov, torque-free, gravity-gradient")
+                   help="vanderpol, duffing, cr3bp-lyapunov, torque-free, gravity-gradient, cr3bp-halo, rossler")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE[,VALUE...]",
                    help="problem parameter (repeatable)")
     g = p.add_mutually_exclusive_group()
@@ -130,6 +130,11 @@ def run(args) -> int:
         if not any(f"`{name}`" in msg for name in params):  # e.g. float() on a list: say which --param
             msg += f" (in --param {' '.join(args.param)})"
         raise UsageError(f"{args.problem}: {msg}") from None
+    seed = problem.meta.get("guess_state")
+    if cont is None and hasattr(seed, "resolve"):  # a guess by continuation (cr3bp-halo): bad values show here
+        seed.resolve()
+        if seed.invalid:
+            raise UsageError(f"{args.problem}: {seed.invalid}")
     if cont is not None:
         cnames = [v.name for v in problem.parameters if v.name in problem.meta.get("param_values", {})]
         if cont[0] not in cnames:
@@ -287,25 +292,26 @@ def _cr3bp_keys(sol) -> dict:
     return out
 
 
-def _stability_index(sol) -> float:
-    """``(r + 1/r) / 2`` with ``r`` the largest modulus of the non-trivial Floquet multipliers
-    (the trivial ones nearest +1 removed: one for an autonomous orbit, two for a conservative
-    family); 1 for a neutrally stable orbit, large for a strongly unstable one."""
-    m = np.asarray(sol.floquet if sol.floquet is not None else [], complex)
-    trivial = (1 if sol.transcription.autonomous else 0) + (1 if sol.problem.meta.get("spatial")
-                                                              or "jacobi" in sol.params else 0)
-    for _ in range(min(trivial, m.size)):
-        m = np.delete(m, int(np.argmin(np.abs(m - 1))))
-    if not m.size:
+def _largest_multiplier(sol, multipliers=None) -> float:
+    """Largest modulus of the non-trivial Floquet multipliers (the ones nearest +1 removed: one
+    for an autonomous orbit, one more per integral of a conservative family, the clock of a
+    regularised one); below 1: stable, above: unstable."""
+    m = np.asarray(sol.floquet if multipliers is None else multipliers, complex)
+    if m.size == 0:
         return float("nan")
-    r = float(np.max(np.abs(m)))
-    return 0.5 * (r + 1.0 / r)
+    trivial = 1 if sol.transcription.autonomous else 0
+    if "jacobi" in sol.params:  # CR3BP: the Jacobi integral, and the Sundman clock if present
+        trivial += 1 + int("tau" in [v.name for v in sol.problem.states])
+    for _ in range(min(trivial, m.size - 1)):
+        m = np.delete(m, int(np.argmin(np.abs(m - 1))))
+    return float(np.max(np.abs(m)))
 
 
 def _plot_branches(problem, branches, path) -> None:
-    """Branch figure: the measure against the parameter (stable solid, unstable dashed) and the
-    stability index against the parameter, bifurcations marked on both; for spatial orbits
-    also the family in 3-D coloured by stability."""
+    """Branch figure: the measure against the parameter (stable solid, unstable dashed, the
+    bifurcations marked by ``Branch.plot``) and the largest non-trivial Floquet multiplier
+    against the parameter with the bifurcations; for spatial orbits also the family in 3-D
+    coloured by stability."""
     import matplotlib
     import matplotlib.pyplot as plt
     spatial = bool(problem.meta.get("spatial"))
@@ -318,22 +324,19 @@ def _plot_branches(problem, branches, path) -> None:
     seen = set()
     for k, br in enumerate(branches):
         br.plot(ax=ax, measure=measure)
-        idx = np.array([_stability_index(p) for p in br.points])
-        axs.semilogy(br.values, idx, "-", color=f"C{k}", lw=1, label="switched branch" if k else "branch")
+        mu = np.array([_largest_multiplier(p) if p.floquet is not None else np.nan for p in br.points])
+        axs.semilogy(br.values, mu, "-", color=f"C{k}", lw=1, label="switched branch" if k else "branch")
         for b in br.bifurcations:
-            y = b.period if measure == "period" else b.amplitude
-            lab = None if b.type in seen else b.type
-            ax.plot([b.value], [y], marks.get(b.type, "k*"), ms=8, label=lab)
-            sol = b.solution
-            sol.floquet = b.multipliers
-            axs.semilogy([b.value], [_stability_index(sol)], marks.get(b.type, "k*"), ms=8, label=lab)
+            axs.semilogy([b.value], [_largest_multiplier(b.solution, b.multipliers)], marks.get(b.type, "k*"),
+                         ms=8, label=None if b.type in seen else b.type)
             seen.add(b.type)
-    for a in (ax, axs):
-        handles, labels = a.get_legend_handles_labels()
-        uniq = dict(zip(labels, handles))
-        a.legend(uniq.values(), uniq.keys(), fontsize=8)
+    handles, labels = ax.get_legend_handles_labels()
+    uniq = dict(zip(labels, handles))  # one entry per label over the branches
+    ax.legend(uniq.values(), uniq.keys(), fontsize=8)
+    axs.axhline(1.0, color="0.5", lw=0.8)
+    axs.legend(fontsize=8)
     axs.set_xlabel(branches[0].parameter)
-    axs.set_ylabel("stability index (|mu|max + 1/|mu|max) / 2")
+    axs.set_ylabel("largest non-trivial |Floquet multiplier|")
     axs.grid(True, alpha=0.3, which="both")
     if spatial:
         ax3 = fig.add_subplot(1, n, 1, projection="3d")
