@@ -45,6 +45,13 @@ from spectraltraj.periodic import FourierCollocation  # noqa: E402
 from spectraltraj.periodic.collocation import clear_cache  # noqa: E402
 
 MU = c.EARTH_MOON_MU
+OUT: list = []  # every printed line, for docs/benchmarks.md
+
+
+def say(text: str) -> None:
+    print(text, flush=True)
+    OUT.append(text)
+
 CASES = [  # libration, family, parameter, stop, sundman, points
     ("L1", "northern", "jacobi", 3.03, False, 61),
     ("L2", "southern", "period", 1.5111, True, 101),
@@ -117,7 +124,7 @@ def nrho_grids():
     """The 9:2 NRHO on plain and regularised grids: closure defect, spectral tail, time."""
     lit = c.nrho_9_2_reference()
     ref, T = c.shoot_halo([lit["x0"], 0, lit["z0"], 0, lit["vy0"], 0], period=lit["period"], mu=MU)
-    print("9:2 NRHO (period 1.5111) from the shooting orbit as guess: grid, closure defect (DOP853 re-integration), "
+    say("9:2 NRHO (period 1.5111) from the shooting orbit as guess: grid, closure defect (DOP853 re-integration), "
           "spectral tail, |x0 - shooting|, solve time")
     for sundman, M in ((True, 61), (True, 101), (False, 201), (False, 401), (False, 801)):
         clear_cache()
@@ -127,7 +134,7 @@ def nrho_grids():
         sol = FourierCollocation(points=M).solve(pr, guess=g)
         dt = time.perf_counter() - t0
         dx = float(np.max(np.abs(sol.x[0][[0, 2, 4]] - ref[[0, 2, 4]])))
-        print(f"  {'Sundman' if sundman else 'plain':<8} M = {M:>4d}: defect {sol.defect:.1e}, tail "
+        say(f"  {'Sundman' if sundman else 'plain':<8} M = {M:>4d}: defect {sol.defect:.1e}, tail "
               f"{sol.spectral_tail:.1e}, |dx0| {dx:.1e}, {dt:.2f} s, success {sol.success}", flush=True)
 
 
@@ -188,15 +195,16 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="coarser steps (smoke run)")
     ap.add_argument("--figure", default=str(ROOT / "docs" / "figures" / "halo_family.png"))
+    ap.add_argument("--no-write", action="store_true", help="do not update docs/benchmarks.md")
     args = ap.parse_args(argv)
     steps = 8 if args.quick else 20
     ds = 0.03 if args.quick else 0.01
     results = []
     hdr = (f"{'family':<12} {'route':<9} {'branch pt':>9} {'switch':>7} {'family':>7} {'+stab.':>7} "
            f"{'total':>7} {'total+stab.':>11} {'orbits':>6}")
-    print("times in s; 'family': continuation of the halo family (shooting: + final correction), '+stab.': "
+    say("times in s; 'family': continuation of the halo family (shooting: + final correction), '+stab.': "
           "family with stability at every orbit (HB: Hill + bifurcation detection; shooting: monodromy)")
-    print(hdr)
+    say(hdr)
     for case in CASES:
         lib, fam, par, stop, sundman, points = case
         hb = hb_route(lib, fam, par, stop, sundman, points, steps)
@@ -232,12 +240,20 @@ def main(argv=None):
         bifs = ", ".join(f"{b.type} at {b.parameter} = {b.value:.10f} (C = {b.solution.params['jacobi']:.10f})"
                          for b in hb["branch"].bifurcations)
         lines.append(f"  bifurcations on the HB halo branch: {bifs or 'none'}")
-        print("\n".join(lines), flush=True)
+        say("\n".join(lines))
     nrho_grids()
     figure(results, args.figure)
     print(f"figure: {args.figure}")
-    return 0
+    load = os.getloadavg()[0]
+    text = ("```\n" + "\n".join(OUT) + "\n```\n\nCommand: `MPLBACKEND=Agg python scripts/bench_halo.py` "
+            f"(also run by `scripts/bench_periodic.py`); 1-minute load average at the end {load:.1f} on 2 cores.  "
+            "Figure: `docs/figures/halo_family.png`.")
+    if not args.no_write:
+        sys.path.insert(0, str(ROOT / "scripts"))
+        from _benchdoc import write_section
+        write_section("halo", "## halo families: harmonic balance vs shooting continuation (issue 12)\n\n" + text)
+    return text
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    main()

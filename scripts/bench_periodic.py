@@ -17,7 +17,7 @@ same number of points, monodromy stability, folds refined by
 :func:`problems.shooting.shoot_bifurcation_forced`), both run in the same process; each refined
 fold against a tight shooting fold (rtol 1e-13).
 
-    MPLBACKEND=Agg python scripts/bench_periodic.py [--no-write] [--frequency-response-only]
+    MPLBACKEND=Agg python scripts/bench_periodic.py [--no-write] [--frequency-response-only] [--no-families]
 """
 from __future__ import annotations
 
@@ -425,6 +425,10 @@ def main():
     fr = bench_frequency_response()
     print(fr, flush=True)
     lines += ["", "### frequency response: harmonic-balance vs shooting continuation", "", frequency_response_text(fr)]
+    if "--no-families" not in sys.argv:  # whole halo families (Lyapunov -> halo -> NRHO): scripts/bench_halo.py
+        import bench_halo
+        halo = bench_halo.main(["--no-write"])  # its table goes into this section
+        lines += ["", "### whole families: Lyapunov -> halo -> NRHO (scripts/bench_halo.py, same process)", "", halo]
     text = "\n".join(lines)
     print(text)
     if "--no-write" in sys.argv:
