@@ -22,6 +22,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import least_squares
 
 __all__ = ["flow_and_monodromy", "monodromy", "second_compound", "shoot_bifurcation_forced",
+           "shoot_symmetry_breaking_forced",
            "shoot_bifurcation_autonomous", "duffing_system", "forced_vanderpol_system", "pitchfork_rhs", "pitchfork_reference"]
 
 
@@ -172,6 +173,38 @@ def shoot_bifurcation_autonomous(system, x0, T0, p0, fix_index: int, kind: str =
     rhs, jac = system(u[-1])
     Phi = monodromy(rhs, jac, state(u), u[-2], rtol=rtol, atol=atol)
     return float(u[-1]), state(u), float(u[-2]), _sorted_eigs(Phi), float(np.max(np.abs(res(u))))
+
+
+def shoot_symmetry_breaking_forced(system, x0, p0, period, rtol: float = 1e-12, atol: float = 1e-12):
+    """Symmetry-breaking pitchfork of a Z2-symmetric forced response, ``f(-x, t + T/2) = -f(x, t)``
+    (e.g. the Duffing oscillator with odd restoring force): the symmetric orbits are the fixed
+    points of the half-period map ``G(x0) = -phi_{T/2}(x0)``, ``Phi_T = (dG)^2``; they lose the
+    symmetry where ``dG = -Phi_{T/2}`` has the eigenvalue -1 (a period doubling of ``G``; a +1 of
+    ``Phi_T`` while the symmetric branch does not turn).  Unknowns (x0, p); equations
+    ``-phi_{T/2}(x0) - x0 = 0`` and ``det(Phi_{T/2} - I) = 0`` (regular there, unlike the
+    full-period system).
+
+    Returns
+    -------
+    dict
+        ``value``, ``x0``, ``period``, ``multipliers`` (of the full monodromy ``Phi_{T/2}^2``),
+        ``half_multipliers`` (of ``dG``), ``residual``.
+    """
+    x0 = np.asarray(x0, float)
+    n = x0.size
+
+    def res(u):
+        rhs, jac = system(u[-1])
+        xh, Ph = flow_and_monodromy(rhs, jac, u[:n], 0.5 * period(u[-1]), rtol=rtol, atol=atol)
+        return np.r_[-xh - u[:n], np.linalg.det(Ph - np.eye(n))]
+    sol = least_squares(res, np.r_[x0, float(p0)], jac="3-point", xtol=1e-15, ftol=1e-15, gtol=1e-15,
+                        max_nfev=200)
+    u = sol.x
+    rhs, jac = system(u[-1])
+    Ph = monodromy(rhs, jac, u[:n], 0.5 * period(u[-1]), rtol=rtol, atol=atol)
+    return {"value": float(u[-1]), "x0": u[:n].copy(), "period": float(period(u[-1])),
+            "multipliers": _sorted_eigs(Ph @ Ph), "half_multipliers": _sorted_eigs(-Ph),
+            "residual": float(np.max(np.abs(res(u))))}
 
 
 def duffing_system(zeta: float = 0.05, kappa: float = 1.0, gamma: float = 0.1, P: float = 0.18):

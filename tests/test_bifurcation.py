@@ -4,10 +4,11 @@ refinement, classification and branch switching, against independent shooting re
 import numpy as np
 import pytest
 
-from problems.periodic import cr3bp_lyapunov, duffing, shoot_autonomous
+from problems.periodic import cr3bp_lyapunov, duffing, shoot_autonomous, shoot_forced
 from problems.rossler import forced_vanderpol, pitchfork_oscillator, rossler, rossler_period_doubling, shoot_rossler
 from problems.shooting import (duffing_system, forced_vanderpol_system, pitchfork_reference, pitchfork_rhs,
-                               shoot_bifurcation_forced)
+                               shoot_bifurcation_forced, shoot_symmetry_breaking_forced)
+from spectraltraj.basis import Fourier
 from spectraltraj.periodic import (BifurcationPoint, FourierCollocation, continuation, floquet_multipliers,
                                    hill_exponents, is_stable)
 from spectraltraj.periodic.bifurcation import is_conservative, parse_detect
@@ -198,6 +199,41 @@ def test_pitchfork_switching(pitchfork_branch, sign):
     assert defect < 1e-10
     # (M = 41 resolves the larger orbit off the plane to ~1e-7: measured 2.3e-7 in x0, 9e-13 in T)
     assert abs(T - p.period) < 1e-9 and np.max(np.abs(x0 - p.x[0])) < max(1e-6, 10 * p.defect)
+
+
+def test_symmetric_duffing_pitchfork_against_half_period_shooting():
+    # q'' + 0.1 q' + q^3 = 5 cos(Omega t) is Z2-symmetric, (q, t) -> (-q, t + T/2); its symmetric
+    # response loses the symmetry in a pitchfork (a multiplier +1 while the branch does not turn).
+    # An even grid keeps the symmetry exactly (t + T/2 is a shift by M/2 nodes); on an odd grid
+    # aliasing breaks it at the truncation level and the pitchfork is (slightly) imperfect.
+    pr = duffing(zeta=0.1, kappa=0.0, gamma=1.0, P=5.0, Omega=0.9, branch="upper")
+    br = continuation(pr, "Omega", 0.9, 0.66, method=FourierCollocation(points=100), steps=3,
+                      detect=("fold", "branch-point"))
+    assert br.success, br.reason
+    assert [b.type for b in br.bifurcations] == ["branch-point"]
+    b = br.bifurcations[0]
+    assert b.refined and b.extra["augmented_newton"] and b.extra["singular_values"][-1] < 1e-10
+    system = duffing_system(0.1, 0.0, 1.0, 5.0)
+    ref = shoot_symmetry_breaking_forced(system, b.solution.x[0], b.value + 1e-4, lambda W: 2 * np.pi / W)
+    assert ref["residual"] < 1e-10
+    assert abs(b.value - ref["value"]) < 1e-8  # measured 1.6e-14 (Omega* = 0.67836973096)
+    assert np.min(np.abs(ref["half_multipliers"] + 1)) < 1e-9  # the half-period map doubles
+    assert abs(b.critical_multiplier() - 1) < 1e-6
+    assert abs(b.critical_multiplier(hill=True) - b.critical_multiplier()) < 1e-6
+    s = b.solution
+    assert np.max(np.abs(s(s.t + s.period / 2) + s.x)) < 1e-10  # the orbit is symmetric
+    # the bifurcating direction is not: d(t + T/2) = +d(t) (even harmonics; the orbit's are odd)
+    d = b.direction[s.transcription.slices["X"]].reshape(-1, 2)
+    shift = Fourier(s.points, period=s.period).interpolation_matrix(s.t + s.period / 2)
+    assert np.max(np.abs(shift @ d - d)) < 1e-8 and np.max(np.abs(d)) > 0.1
+    # switching: asymmetric orbits, against single shooting
+    br2 = continuation(pr, "Omega", None, 0.66, switch_at=b, steps=3, max_points=3)
+    assert len(br2.points) == 3 and all(p.success for p in br2.points)
+    p = br2.points[-1]
+    assert np.max(np.abs(p(p.t + p.period / 2) + p.x)) > 1e-2
+    W = p.params["Omega"]
+    x0, defect, _ = shoot_forced(system(W)[0], p.x[0], 2 * np.pi / W)
+    assert defect < 1e-10 and np.max(np.abs(x0 - p.x[0])) < 1e-7  # measured 3.9e-9
 
 
 # ----------------------------------------------------------------------------- Neimark-Sacker

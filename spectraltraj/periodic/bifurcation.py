@@ -25,6 +25,14 @@ Test functions (evaluated at every accepted point of :func:`~.continuation.conti
   the product is identically ~0 — recognised by ``|prod mu| = 1`` (Liouville) at the first point
   or by ``problem.meta['conservative']``.
 
+Symmetry-breaking pitchforks are exact branch points only if the *discrete* equations keep the
+symmetry: ``z -> -z`` type symmetries (the CR3BP halo bifurcation) are kept on any grid, but a
+symmetry with a half-period time shift (``(q, t) -> (-q, t + T/2)`` of the forced Duffing
+oscillator) only on an even grid, where ``t + T/2`` is a shift by ``M/2`` nodes; on an odd grid
+aliasing breaks it at the truncation level, the pitchfork is slightly imperfect and may be
+missed or stepped across.  Two crossings of one test function within one step cancel (not
+detected): keep the steps small where bifurcations are dense.
+
 Refinement: a sign change between two points is located by Brent's method on the test
 function along the branch (each evaluation: a corrector solve on the hyperplane
 ``v0 . (y - y0) = s`` of the bracket's first point), with smooth bordered scalars ``g`` in
