@@ -1,6 +1,8 @@
 """Bifurcations along harmonic-balance branches (spectraltraj.periodic.bifurcation): detection,
 refinement, classification and branch switching, against independent shooting references
 (problems/shooting.py, problems/rossler.py) and Floquet (monodromy) vs Hill multipliers."""
+import json
+
 import numpy as np
 import pytest
 
@@ -283,5 +285,6 @@ def test_bad_detect_and_switch_at(duffing_branch):
     rec = fold.to_dict()
     assert {"type", "parameter", "value", "period", "amplitude", "multipliers", "hill_multipliers",
             "refined"} <= set(rec)
-    d = duffing_branch.to_dict()
+    d = json.loads(json.dumps(duffing_branch.to_dict()))
     assert [x["type"] for x in d["bifurcations"]] == ["fold", "fold"]
+    assert d["folds"] == duffing_branch.values[duffing_branch.folds].tolist()  # the points after the folds

@@ -90,7 +90,6 @@ class Branch:
         """Branch plot: ``measure`` ("amplitude": max |x_k| with k = meta['amplitude_state'],
         or "period") against the parameter; stable parts solid, unstable dashed, folds and the
         other bifurcations (BP, PD, NS) marked."""
-        import matplotlib
         import matplotlib.pyplot as plt
         own = ax is None
         if own:
