@@ -11,6 +11,7 @@ from problems.rossler import forced_vanderpol, pitchfork_oscillator, rossler, ro
 from problems.shooting import (duffing_system, forced_vanderpol_system, pitchfork_reference, pitchfork_rhs,
                                shoot_bifurcation_forced, shoot_symmetry_breaking_forced)
 from spectraltraj.basis import Fourier
+from spectraltraj.ocp import Problem
 from spectraltraj.periodic import (BifurcationPoint, FourierCollocation, continuation, floquet_multipliers,
                                    hill_exponents, is_stable)
 from spectraltraj.periodic.bifurcation import is_conservative, parse_detect
@@ -74,6 +75,43 @@ def test_duffing_stability_changes_exactly_at_the_folds(duffing_branch):
                 assert all(1e-5 < f[0] < 1e-2 for f in found)  # ~ sqrt(delta) from the fold
             else:
                 assert not found
+
+
+def _bautin(lam0):
+    """x' = g x - y, y' = g y + x, g = lam + 2 rho - rho^2 (rho = x^2 + y^2): circular limit cycles
+    rho = 1 +- sqrt(1 + lam), period 2 pi, a fold of limit cycles at lam = -1, rho = 1 (closed form)."""
+    pr = Problem("bautin")
+    x, y = pr.state("x"), pr.state("y")
+    la = pr.parameter("lam", guess=lam0)
+    g = la + 2 * (x ** 2 + y ** 2) - (x ** 2 + y ** 2) ** 2
+    pr.dynamics(x, g * x - y)
+    pr.dynamics(y, g * y + x)
+    pr.set_time(tf=None, tf_bounds=(1.0, 20.0), tf_guess=2 * np.pi)
+    pr.periodic = True
+    r = np.sqrt(1 + np.sqrt(1 + lam0))
+    pr.meta.update(param_values={"lam": lam0}, period_guess=2 * np.pi,
+                   guess_state=lambda t: r * np.stack([np.cos(np.asarray(t)), np.sin(np.asarray(t))], -1))
+    return pr
+
+
+def test_fold_of_limit_cycles_closed_form():
+    # autonomous: the fold is refined with the phase condition and the free period in J_z
+    br = continuation(_bautin(-0.5), "lam", -0.5, -1.5, method=FourierCollocation(points=9), steps=4, max_points=6)
+    assert [b.type for b in br.bifurcations] == ["fold"]
+    b = br.bifurcations[0]
+    assert b.refined and b.extra["augmented_newton"]
+    assert abs(b.value + 1) < 1e-10  # measured 5e-13
+    assert abs(b.period - 2 * np.pi) < 1e-10 and abs(b.amplitude - 1) < 1e-10
+    # the radial multiplier exp(T d/dr [r g]) = 1 joins the trivial one
+    assert np.max(np.abs(b.multipliers - 1)) < 1e-6 and np.max(np.abs(b.hill_multipliers - 1)) < 1e-6
+    # stable outer cycles before, unstable inner cycles after (the radial multiplier is closed form:
+    # exp(2 pi rho dg/drho) with dg/drho = 2 - 2 rho)
+    for p in br.points[:b.index + 2]:
+        rho = p.amplitude() ** 2
+        mu = np.exp(2 * np.pi * 2 * rho * (2 - 2 * rho))
+        assert p.extra["stable"] == (mu < 1)
+        assert np.min(np.abs(p.floquet - mu)) < 1e-8 * max(1.0, mu)
+    assert br.stable[b.index - 1] and not br.stable[b.index]
 
 
 # ----------------------------------------------------------------------------- Rössler period doubling
