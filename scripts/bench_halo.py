@@ -187,7 +187,7 @@ def figure(results, path):
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
     pathlib.Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=90)
     plt.close(fig)
 
 
