@@ -567,7 +567,8 @@ def find_orbit(problem, method: Optional[FourierCollocation] = None, guess=None,
     target = problem.meta.get("param_values", {}).get(name)
     if target is None or float(target) == float(value):
         return sol
-    br = continuation(problem, name, float(value), float(target), method=method, steps=steps, stability=None)
+    br = continuation(problem, name, float(value), float(target), method=method, steps=steps, stability=None,
+                      detect=False)
     if not br.success or not br.points:
         sol.reason = f"{sol.reason}; continuation from {name} = {value} failed: {br.reason}"
         return sol
