@@ -128,6 +128,15 @@ def _auto_sundman(sundman, period):
     return _as_bool(sundman, "sundman")
 
 
+def _check_halo_request(mu, libration, family, jacobi, period):
+    """Validated (mu, libration, family) of a halo request with exactly one of jacobi / period."""
+    out = _check_mu(mu), _check_libration(libration), _check_family(family)
+    if (jacobi is None) == (period is None):
+        raise ValueError("give exactly one of `jacobi` and `period` (the other is an unknown), got "
+                         f"jacobi={jacobi!r}, period={period!r}")
+    return out
+
+
 def _check_family(family):
     if family not in HALO_FAMILIES:
         raise ValueError(f"Expected `family` in {HALO_FAMILIES}, got {family!r}")
@@ -350,12 +359,7 @@ def cr3bp_halo(mu: float = EARTH_MOON_MU, libration: str = "L1", family: str = "
         Unknown ``libration`` / ``family``, both or neither of ``jacobi`` / ``period``, a
         non-finite or non-positive value.
     """
-    mu = _check_mu(mu)
-    libration = _check_libration(libration)
-    family = _check_family(family)
-    if (jacobi is None) == (period is None):
-        raise ValueError("give exactly one of `jacobi` and `period` (the other is an unknown), got "
-                         f"jacobi={jacobi!r}, period={period!r}")
+    mu, libration, family = _check_halo_request(mu, libration, family, jacobi, period)
     if jacobi is not None:
         jacobi = float(jacobi)
         if not np.isfinite(jacobi):
@@ -951,12 +955,7 @@ def halo_orbit(mu=EARTH_MOON_MU, libration="L1", family="northern", jacobi=None,
     PeriodicSolution
         ``success`` False (with the reason) when the target is not reached on the family.
     """
-    mu = _check_mu(mu)
-    libration = _check_libration(libration)
-    family = _check_family(family)
-    if (jacobi is None) == (period is None):
-        raise ValueError("give exactly one of `jacobi` and `period` (the other is an unknown), got "
-                         f"jacobi={jacobi!r}, period={period!r}")
+    mu, libration, family = _check_halo_request(mu, libration, family, jacobi, period)
     name, target = ("jacobi", float(jacobi)) if jacobi is not None else ("period", float(period))
     sundman = _auto_sundman(sundman, period)
     br = halo_family(mu, libration, family, name, target, method=method, sundman=sundman, steps=steps,

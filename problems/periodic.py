@@ -298,6 +298,23 @@ def gravity_gradient(e: float = 0.0, inertia=(1.0, 1.6, 2.0)) -> Problem:
     return pr
 
 
+# ---------------------------------------------------------------------------- periodic optimal control
+def periodic_tracking() -> Problem:
+    """Periodic optimal control with a closed-form answer: minimise
+    ``int_0^{2 pi} (x - cos t)^2 + u^2 dt`` with ``x' = u`` and x periodic.  Euler-Lagrange
+    ``x'' = x - cos t`` gives ``x* = cos(t) / 2``, ``u* = -sin(t) / 2`` and the optimal cost
+    ``pi / 2`` (needs ``FourierCollocation(solver="ipopt")``)."""
+    pr = Problem("tracking")
+    x = pr.state("x")
+    u = pr.control("u")
+    pr.dynamics(x, u)
+    pr.minimize_lagrange((x - ca.cos(pr.t)) ** 2 + u ** 2)
+    pr.set_time(tf=2 * np.pi)
+    pr.periodic = True
+    pr.meta["reference"] = {"objective": np.pi / 2}
+    return pr
+
+
 # ---------------------------------------------------------------------------- shooting references
 def shoot_autonomous(rhs, x0, T0, fix_index, rtol=1e-12, atol=1e-12, xtol=1e-13, extra=None):
     """Independent single-shooting reference for an autonomous periodic orbit: solve
@@ -351,7 +368,7 @@ def shoot_lyapunov(jacobi, x0, mu=EARTH_MOON_MU, rtol=1e-13, atol=1e-13):
         sol = solve_ivp(rhs, (0, 20.0), start(x), method="DOP853", rtol=rtol, atol=atol, events=cross)
         return sol.y_events[0][0][2], sol.t_events[0][0]
 
-    from scipy.optimize import brentq, newton
+    from scipy.optimize import newton
     xs = newton(lambda x: half(x)[0], x0[0], x1=x0[0] + 1e-4, tol=1e-14, maxiter=50)
     return start(xs), 2 * half(xs)[1]
 

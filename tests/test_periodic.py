@@ -288,13 +288,8 @@ def test_ipopt_feasibility_matches_newton(vdp1):
 def test_periodic_optimal_control_tracking_closed_form():
     # min int_0^{2pi} (x - cos t)^2 + u^2 dt, x' = u, x periodic: Euler-Lagrange x'' = x - cos t
     # gives x* = cos(t) / 2, u* = -sin(t) / 2 and the optimal cost pi / 2
-    pr = Problem("tracking")
-    x = pr.state("x")
-    u = pr.control("u")
-    pr.dynamics(x, u)
-    pr.minimize_lagrange((x - ca.cos(pr.t)) ** 2 + u ** 2)
-    pr.set_time(tf=2 * np.pi)
-    pr.periodic = True
+    from problems.periodic import periodic_tracking
+    pr = periodic_tracking()
     s = FourierCollocation(points=15, solver="ipopt").solve(pr)
     assert s.success
     assert np.max(np.abs(s.x[:, 0] - 0.5 * np.cos(s.t))) < 1e-9

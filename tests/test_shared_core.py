@@ -1,6 +1,5 @@
 """What the optimal-control and the periodic solvers share: one IPOPT option merge, one
 verification record."""
-import casadi as ca
 import numpy as np
 import pytest
 
@@ -9,18 +8,20 @@ from spectraltraj.ocp.options import merge_ipopt_options
 from spectraltraj.ocp.verification import Verification
 from spectraltraj.periodic import FourierCollocation
 
-from problems.periodic import vanderpol
+from problems.periodic import periodic_tracking, vanderpol
 
 
-def _tracking():
-    # min int_0^{2pi} (x - cos t)^2 + u^2 dt, x' = u, x periodic: x* = cos(t) / 2, J* = pi / 2
-    pr = Problem("tracking")
-    x = pr.state("x")
-    u = pr.control("u")
-    pr.dynamics(x, u)
-    pr.minimize_lagrange((x - ca.cos(pr.t)) ** 2 + u ** 2)
-    pr.set_time(tf=2 * np.pi)
-    pr.periodic = True
+def _double_integrator(umax=None):
+    # x'' = u from rest at 0 to rest at 1 in t = 1, min int u^2: u* = 6 - 12 t (a polynomial)
+    pr = Problem("di")
+    x, v = pr.state("x"), pr.state("v")
+    u = pr.control("u", lower=None if umax is None else -umax, upper=umax)
+    pr.dynamics(x, v)
+    pr.dynamics(v, u)
+    pr.boundary(x, initial=0.0, final=1.0)
+    pr.boundary(v, initial=0.0, final=0.0)
+    pr.minimize_lagrange(u ** 2)
+    pr.set_time(tf=1.0)
     return pr
 
 
@@ -37,21 +38,12 @@ def test_merge_order_and_prefix():
 def test_bad_ipopt_options_rejected_by_both_solvers(bad, needle):
     with pytest.raises(ValueError, match=needle):
         FourierCollocation(points=15, solver="ipopt", ipopt_options=bad)
-    pr = Problem("di")
-    x, v = pr.state("x"), pr.state("v")
-    u = pr.control("u", lower=-1, upper=1)
-    pr.dynamics(x, v)
-    pr.dynamics(v, u)
-    pr.boundary(x, initial=0.0, final=1.0)
-    pr.boundary(v, initial=0.0, final=0.0)
-    pr.minimize_lagrange(u ** 2)
-    pr.set_time(tf=2.0)
     with pytest.raises(ValueError, match=needle):
-        solve(pr, LagrangePS(nodes=6), ipopt_options=bad)
+        solve(_double_integrator(umax=10.0), LagrangePS(nodes=6), ipopt_options=bad)
 
 
 def test_periodic_ipopt_options_are_used():
-    pr = _tracking()
+    pr = periodic_tracking()
     full = FourierCollocation(points=15, solver="ipopt").solve(pr)
     assert full.success and abs(full.extra["objective"] - np.pi / 2) < 1e-9
     cut = FourierCollocation(points=15, solver="ipopt", ipopt_options={"max_iter": 1}).solve(pr)
@@ -73,16 +65,7 @@ def test_both_verify_return_the_same_record():
     coarse = FourierCollocation(points=41).solve(vanderpol(1.0)).verify()
     assert coarse.max_defect > 1e4 * vp.max_defect and vp.max_defect < 1e-9
 
-    pr = Problem("di")
-    x, v = pr.state("x"), pr.state("v")
-    u = pr.control("u")
-    pr.dynamics(x, v)
-    pr.dynamics(v, u)
-    pr.boundary(x, initial=0.0, final=1.0)
-    pr.boundary(v, initial=0.0, final=0.0)
-    pr.minimize_lagrange(u ** 2)
-    pr.set_time(tf=1.0)
-    sol = solve(pr, LagrangePS(nodes=6))
+    sol = solve(_double_integrator(), LagrangePS(nodes=6))
     vo = sol.verify()
     assert isinstance(vo, Verification)
     # the optimum u = 6 - 12 t is a polynomial of the grid: re-integration is exact
