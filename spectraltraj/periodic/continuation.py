@@ -359,7 +359,11 @@ def continuation(problem, parameter: str, start: Optional[float], stop: float,
         "period-doubling" of an autonomous problem: the 2T orbit, on a grid of 2M + 1 points):
         step ``switch_step`` (default ``ds``) off the old branch along
         ``switch_direction * point.direction``, correct on the hyperplane orthogonal to it, then
-        ordinary continuation towards ``stop`` (which the new branch need not reach).
+        ordinary continuation towards ``stop`` (which the new branch need not reach: a
+        supercritical branch goes its own way; bound it with ``max_points``).  The problem and
+        grid are the point's (``point.solution.transcription``; ``method`` is not used), the first
+        point of the new branch is ``Branch.points[0]``.  A period doubling of a forced problem
+        (period tied to the forcing) cannot be switched: the 2T orbit needs a two-period grid.
     switch_direction : {+1, -1}
     switch_step : float, optional
 
