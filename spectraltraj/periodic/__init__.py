@@ -13,16 +13,22 @@
   and stability along the :class:`Branch`; bifurcations (fold, branch point, period
   doubling, Neimark-Sacker) detected, refined and reported as :class:`BifurcationPoint` in
   ``Branch.bifurcations``, and branch switching (``switch_at=``), see :mod:`.bifurcation`.
+* :func:`frequency_response` (forced problems continued in the forcing frequency: response
+  curve, harmonic amplitudes, refined folds, stability, backbone) and :func:`backbone`
+  (unforced, undamped nonlinear normal modes continued in amplitude), see :mod:`.response`.
 
 ``problem.meta`` keys read here: ``param_values`` (fixed parameter values; other parameters
 are unknowns), ``guess_state``, ``guess_attitude``, ``period_guess``, ``attitude_axis``,
-``no_orbit``, ``default_points``, ``homotopy``, ``amplitude_state``.
+``no_orbit``, ``default_points``, ``homotopy``, ``amplitude_state``, ``amplitude_parameter``
+(backbones), ``conservative`` (no Neimark-Sacker test).
 """
 from .collocation import FourierCollocation, PeriodicSolution, Transcription, solve_periodic
 from .stability import floquet_multipliers, hill_exponents, is_stable, linearization
 from .continuation import Branch, continuation, find_orbit
 from .bifurcation import BIFURCATION_TYPES, BifurcationPoint
+from .response import Backbone, FrequencyResponse, backbone, frequency_response, harmonic_amplitudes
 
 __all__ = ["FourierCollocation", "PeriodicSolution", "Transcription", "solve_periodic", "find_orbit",
            "floquet_multipliers", "hill_exponents", "is_stable", "linearization", "continuation", "Branch",
-           "BifurcationPoint", "BIFURCATION_TYPES"]
+           "BifurcationPoint", "BIFURCATION_TYPES", "frequency_response", "FrequencyResponse", "backbone",
+           "Backbone", "harmonic_amplitudes"]
