@@ -237,7 +237,9 @@ def _points_for(sol) -> int:
 
 
 def antiperiodic_hill_operator(sol: PeriodicSolution, N: Optional[int] = None, lin=None):
-    """Hill operator on T-antiperiodic functions, ``blockdiag(A(t_j)) - kron(D_-, I_n)``.
+    """Hill operator on T-antiperiodic functions, ``blockdiag(A(t_j)) - kron(D_-, I_n)``
+    (``T = sol.orbit_period``: on a state-only ``span``-period grid the orbit's period ``span``
+    times the problem's).
 
     Parameters
     ----------
@@ -257,10 +259,11 @@ def antiperiodic_hill_operator(sol: PeriodicSolution, N: Optional[int] = None, l
     N = _points_for(sol) if N is None else int(N)
     if N % 2:
         raise ValueError(f"Expected an even `N`, got {N}")
-    if sol.transcription.span != 1:
-        raise ValueError("the period-doubling test needs a one-period grid")
+    tr = sol.transcription
+    if tr.span != getattr(tr, "orbit_span", 1):
+        raise ValueError("the period-doubling test needs a grid over one period of the orbit")
     A, n, _ = lin if lin is not None else linearization(sol)
-    T = sol.period
+    T = sol.orbit_period
     tt = sol.problem.t0_value + T * np.arange(N) / N
     y = sol(tt)
     if sol.R is not None:
@@ -289,7 +292,7 @@ def period_doubling_mode(sol: PeriodicSolution, N: Optional[int] = None):
     u = u / np.sqrt(np.mean(np.sum(u ** 2, axis=1)))
     k = np.unravel_index(np.argmax(np.abs(u)), u.shape)
     u = u * np.sign(u[k])
-    T = sol.period
+    T = sol.orbit_period
     basis = Fourier(2 * N, period=2 * T)
     vals = np.vstack([u, -u])
     t0 = sol.problem.t0_value

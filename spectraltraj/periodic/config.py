@@ -8,6 +8,8 @@ import functools
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Optional
 
+import numpy as np
+
 from spectraltraj.interpolation.representation import Representation, make_representation
 from spectraltraj.ocp.options import merge_ipopt_options
 
@@ -70,7 +72,8 @@ MAX_POINTS = 10001
 
 
 class FourierCollocation:
-    """Harmonic-balance transcription on M equispaced points of one period.
+    """Harmonic-balance transcription on M equispaced points of one period (or of ``span``
+    periods).
 
     Parameters
     ----------
@@ -94,6 +97,15 @@ class FourierCollocation:
         Options of IPOPT (``solver="ipopt"``) over :data:`IPOPT_DEFAULTS`, key by key, as
         ``spectraltraj.ocp.solve(..., ipopt_options=)`` takes them (one validation and merge,
         :func:`spectraltraj.ocp.options.merge_ipopt_options`).
+    span : int
+        Problems without attitude only: the M points cover ``span`` periods ``T`` of the
+        problem (``tf - t0``, known or an unknown tied to the forcing by the problem's events,
+        which stay as they are), and every state is collocated on ``span T``: the orbit is
+        ``span T``-periodic (e.g. ``span=2``: the period-doubled response of a forced
+        oscillator, :func:`~.continuation.continuation` ``switch_at`` a period doubling).
+        Verification, Floquet multipliers and Hill's method then refer to the period
+        ``span T``.  With an attitude the span is the scheme's (:data:`ATTITUDE_SCHEMES`) and
+        ``span`` must be 1.
 
     Notes
     -----
@@ -106,7 +118,7 @@ class FourierCollocation:
     def __init__(self, points: Optional[int] = None, harmonics: Optional[int] = None,
                  form: str = "differentiation", attitude: str = "matrix", solver: str = "newton",
                  tol: float = 1e-12, max_iter: int = 60, verify_tol: float = 1e-6,
-                 ipopt_options: Optional[dict] = None):
+                 ipopt_options: Optional[dict] = None, span: int = 1):
         if (points is None) == (harmonics is None):
             raise ValueError("give exactly one of `points` and `harmonics`")
         if harmonics is not None:
@@ -125,6 +137,9 @@ class FourierCollocation:
             raise ValueError(f"Expected `attitude` in {_ATTITUDES}, got {attitude!r}")
         if solver not in ("newton", "ipopt"):
             raise ValueError(f"Expected `solver` in ('newton', 'ipopt'), got {solver!r}")
+        if isinstance(span, bool) or not isinstance(span, (int, np.integer)) or span < 1:
+            raise ValueError(f"Expected `span` an integer >= 1, got {span!r}")
+        self.span = int(span)
         self.points = points
         self.form = form
         self.attitude = attitude
@@ -136,10 +151,16 @@ class FourierCollocation:
         self.ipopt_options = dict(merge_ipopt_options({}, ipopt_options))
 
     def with_points(self, points: int) -> "FourierCollocation":
-        """The same method (form, attitude, solver, tolerances, IPOPT options) on ``points`` points."""
+        """The same method (form, attitude, solver, tolerances, IPOPT options, span) on ``points`` points."""
         return FourierCollocation(points=points, form=self.form, attitude=self.attitude, solver=self.solver,
                                   tol=self.tol, max_iter=self.max_iter, verify_tol=self.verify_tol,
-                                  ipopt_options=self.ipopt_options)
+                                  ipopt_options=self.ipopt_options, span=self.span)
+
+    def with_span(self, span: int) -> "FourierCollocation":
+        """The same method (form, attitude, solver, tolerances, IPOPT options, points) on ``span`` periods."""
+        return FourierCollocation(points=self.points, form=self.form, attitude=self.attitude, solver=self.solver,
+                                  tol=self.tol, max_iter=self.max_iter, verify_tol=self.verify_tol,
+                                  ipopt_options=self.ipopt_options, span=span)
 
     @property
     def harmonics(self) -> int:
@@ -156,8 +177,9 @@ class FourierCollocation:
         return attitude_representation(self.attitude)
 
     def __repr__(self):
+        sp = f", span={self.span}" if self.span != 1 else ""
         return (f"FourierCollocation(points={self.points}, form={self.form!r}, attitude={self.attitude!r}, "
-                f"solver={self.solver!r})")
+                f"solver={self.solver!r}{sp})")
 
     def transcribe(self, problem, fixed=None) -> "Transcription":
         """Build the collocation equations (see :class:`Transcription`)."""

@@ -15,7 +15,7 @@ parameter) are continued along their solution curve in ``y = (z, lam)``:
 * bifurcations (``detect``): folds, branch points, period doublings and Neimark-Sacker points
   detected by test functions, refined and classified (:mod:`.bifurcation`), in
   ``Branch.bifurcations``; ``switch_at`` starts on the branch bifurcating at a branch point
-  or (autonomous problems) the period-doubled branch;
+  or on the period-doubled branch (forced problems: on a grid over two forcing periods);
 * stability of every point by Hill's method (default) or
   :func:`~spectraltraj.periodic.stability.floquet_multipliers`; the integral phase condition is re-referenced to the last point.
 
@@ -254,17 +254,39 @@ def _regrid(curve, sol, lam):
 
 class _DoubledGuess:
     """A guess of period 2T for :meth:`Transcription.initial_guess`: the T-orbit ``sol`` on the
-    doubled span plus ``eps`` times a T-antiperiodic ``mode``."""
+    doubled span plus ``eps`` times a T-antiperiodic ``mode``.  ``period`` is ``2 sol.period``
+    (an autonomous orbit on a grid of the same span) or, with ``forced``, ``sol.period`` (the
+    problem's period stays the forcing period; the grid has twice the span)."""
 
-    def __init__(self, sol, mode=None, eps: float = 0.0):
+    def __init__(self, sol, mode=None, eps: float = 0.0, forced: bool = False):
         self._sol, self._mode, self._eps = sol, mode, float(eps)
-        self.period = 2 * sol.period
+        self.period = sol.period if forced else 2 * sol.period
         self.params = dict(sol.params)
         self.nu, self.R, self.u, self.axis = sol.nu, None, None, sol.axis
 
     def __call__(self, t):
         x = self._sol(t)
         return x if self._mode is None or self._eps == 0 else x + self._eps * self._mode(t)
+
+
+def _doubled_mode(point, M2: int) -> np.ndarray:
+    """The -1 Floquet mode ``point.direction`` (M, nx) at the nodes of the orbit's period T_o,
+    extended T_o-antiperiodically to ``[T_o, 2 T_o)`` (the negative) and resampled by
+    trigonometric interpolation (2M nodes over 2 T_o) at ``M2`` equispaced points of
+    ``[0, 2 T_o)``, shape (M2, nx)."""
+    from spectraltraj.basis import Fourier
+    sol0 = point.solution
+    d = np.asarray(point.direction, float)
+    M, nx = sol0.points, sol0.problem.nx
+    if d.shape != (M, nx):
+        raise ValueError(f"`switch_at`.direction of a period doubling has shape {d.shape}, expected {(M, nx)} "
+                         f"(the -1 Floquet mode at the orbit's nodes)")
+    if not np.all(np.isfinite(d)) or not np.any(d):
+        raise ValueError("`switch_at`.direction of a period doubling is zero or not finite (expected the -1 "
+                         "Floquet mode at the orbit's nodes)")
+    T2 = 2 * sol0.orbit_period
+    basis = Fourier(2 * M, period=T2)
+    return basis.interpolation_matrix(T2 * np.arange(M2) / M2) @ np.vstack([d, -d])
 
 
 def _switch_start(point, parameter, direction_sign, eps, stability, max_corrector):
@@ -280,21 +302,24 @@ def _switch_start(point, parameter, direction_sign, eps, stability, max_correcto
         if d.shape != y0.shape:
             raise ValueError(f"`switch_at`.direction has shape {d.shape}, expected {y0.shape} (the (z, lam) space "
                              f"of the point's transcription)")
-    else:  # period doubling: the 2T orbit, an ordinary orbit of period ~2T of the same problem
-        if not (tr.autonomous and tr.free_T) or tr.has_att or tr.problem.nu:
-            raise ValueError("`switch_at` of type 'period-doubling' needs an autonomous problem without attitude "
-                             "or controls (the doubled orbit must be free to take the period ~2T)")
+    else:  # period doubling: the 2T orbit
+        if tr.has_att or tr.problem.nu:
+            raise ValueError("`switch_at` of type 'period-doubling' needs a problem without attitude or controls")
+        # autonomous (period free): an ordinary orbit of period ~2T of the same problem, on a
+        # grid of the same span; otherwise (forced: the period is tied to the forcing by the
+        # events) the problem's period stays T and the grid covers twice the span
+        forced = not (tr.autonomous and tr.free_T)
         m = tr.method
         M2 = 2 * tr.M + 1
+        span = getattr(tr, "orbit_span", 1)
         method2 = FourierCollocation(points=M2, form=m.form, attitude=m.attitude, tol=m.tol, max_iter=m.max_iter,
-                                     verify_tol=m.verify_tol)
+                                     verify_tol=m.verify_tol, span=2 * span if forced else span)
         tr2 = method2.transcribe(sol0.problem, fixed={parameter: float(point.value)})
         curve = _Curve(tr2, parameter, max_corrector)
-        z2 = tr2.initial_guess(_DoubledGuess(sol0))
+        curve.set_transcription(tr2, sol0.pfix)
+        z2 = tr2.initial_guess(_DoubledGuess(sol0, forced=forced))
         y0 = np.r_[z2, point.value]
-        from .bifurcation import period_doubling_mode
-        mode, _ = period_doubling_mode(sol0)
-        X2 = mode(sol0.problem.t0_value + 2 * sol0.period * np.arange(M2) / M2)
+        X2 = _doubled_mode(point, M2)
         d = np.zeros_like(y0)
         d[tr2.slices["X"]] = X2.ravel()
     sq = curve.scale
@@ -356,14 +381,16 @@ def continuation(problem, parameter: str, start: Optional[float], stop: float,
         test functions are compared (and refined) on one grid.
     switch_at : BifurcationPoint, optional
         Start on the branch bifurcating at this point (a "branch-point", or a
-        "period-doubling" of an autonomous problem: the 2T orbit, on a grid of 2M + 1 points):
+        "period-doubling": the 2T orbit on a grid of 2M + 1 points -- of the same span for an
+        autonomous problem, whose period becomes ~2T; of twice the span for a forced one, whose
+        period stays the forcing period T, ``FourierCollocation(span=2)``, with the guess the
+        T-orbit sampled on the doubled span plus a multiple of the -1 Floquet mode):
         step ``switch_step`` (default ``ds``) off the old branch along
         ``switch_direction * point.direction``, correct on the hyperplane orthogonal to it, then
         ordinary continuation towards ``stop`` (which the new branch need not reach: a
         supercritical branch goes its own way; bound it with ``max_points``).  The problem and
         grid are the point's (``point.solution.transcription``; ``method`` is not used), the first
-        point of the new branch is ``Branch.points[0]``.  A period doubling of a forced problem
-        (period tied to the forcing) cannot be switched: the 2T orbit needs a two-period grid.
+        point of the new branch is ``Branch.points[0]``.
     switch_direction : {+1, -1}
     switch_step : float, optional
 
@@ -472,7 +499,8 @@ def continuation(problem, parameter: str, start: Optional[float], stop: float,
         if not sol.success and refinements < refine:
             # the grid no longer resolves the orbit: refine it (M -> 2M + 1) and re-solve here
             finer = FourierCollocation(points=2 * tr.M + 1, form=method.form, attitude=method.attitude,
-                                       tol=method.tol, max_iter=method.max_iter, verify_tol=method.verify_tol)
+                                       tol=method.tol, max_iter=method.max_iter, verify_tol=method.verify_tol,
+                                       span=getattr(method, "span", 1))
             tr2 = finer.transcribe(tr.problem, fixed={parameter: float(yc[-1])})
             z2 = tr2.initial_guess(sol)
             pf2 = tr2.pfix_value.copy()
@@ -561,7 +589,7 @@ def find_orbit(problem, method: Optional[FourierCollocation] = None, guess=None,
             break
         finer = FourierCollocation(points=2 * sol.points + 1, form=method.form, attitude=method.attitude,
                                    solver=method.solver, tol=method.tol, max_iter=method.max_iter,
-                                   verify_tol=method.verify_tol)
+                                   verify_tol=method.verify_tol, span=getattr(method, "span", 1))
         sol = finer.solve(problem, guess=sol)
         method = finer
     hom = problem.meta.get("homotopy")

@@ -35,6 +35,9 @@ class PeriodicSolution:
     q : ndarray, shape (M, 4) or None
         Node quaternions (quaternion metrics).
     period : float
+        The problem's period ``T`` (``tf - t0``; a forcing period stays one).
+    orbit_period : float
+        Period of the orbit, ``orbit_span T`` (see :attr:`Transcription.orbit_span`).
     params : dict
         All problem parameters (fixed and solved for).
     success : bool
@@ -78,6 +81,12 @@ class PeriodicSolution:
     @property
     def span(self) -> float:
         return self.transcription.span * self.period
+
+    @property
+    def orbit_period(self) -> float:
+        """Period of the orbit: ``orbit_span * period`` (``2 T`` for a period-doubled
+        response on a span-2 grid; the problem's period ``T`` otherwise)."""
+        return getattr(self.transcription, "orbit_span", 1) * self.period
 
     @property
     def t(self) -> np.ndarray:
@@ -128,7 +137,7 @@ class PeriodicSolution:
         return float(self.harmonic_content()[-1])
 
     def amplitude(self, index: Optional[int] = None, samples: int = 2001) -> float:
-        """max |x_index| over the period (dense trigonometric interpolant)."""
+        """max |x_index| over the grid's span (``span`` periods; dense trigonometric interpolant)."""
         if index is None:
             index = int(self.problem.meta.get("amplitude_state", 0))
         from scipy.optimize import minimize_scalar
@@ -200,7 +209,7 @@ class PeriodicSolution:
         """Re-integrate the orbit with DOP853 and set ``defect``; ``success = False`` if it
         exceeds the method's ``verify_tol``.
 
-        The period is cut into ``segments`` equal pieces; each is integrated from the
+        The period of the orbit (:attr:`orbit_period`) is cut into ``segments`` equal pieces; each is integrated from the
         trigonometric interpolant (node 0 for the first) and must land on the start of the
         next one, the last on ``x(0)`` (and ``exp(nu T skew(a)) R(0)``).  ``defect`` is the
         largest mismatch.  Short segments keep the check meaningful for strongly unstable
@@ -214,7 +223,7 @@ class PeriodicSolution:
             = ``defect``), ``segment_errors`` (S,) the mismatch at the end of each piece,
             ``tolerance`` = ``verify_tol``, ``success``, ``reason``.
         """
-        T = self.period
+        T = self.orbit_period
         t0 = self.problem.t0_value
         S = max(1, int(segments))
         tk = t0 + T * np.arange(S) / S
@@ -281,6 +290,8 @@ class PeriodicSolution:
             "spectral_tail": self.spectral_tail if np.all(np.isfinite(self.x)) else None,
             "harmonic_content": self.harmonic_content().tolist() if np.all(np.isfinite(self.x)) else None,
         }
+        if self.orbit_period != self.period:
+            out["orbit_period"] = self.orbit_period
         if self.floquet is not None:
             out["floquet_multipliers"] = [[float(m.real), float(m.imag)] for m in self.floquet]
             out["stable"] = self.extra.get("stable")

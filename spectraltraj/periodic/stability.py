@@ -85,7 +85,8 @@ def _attitude_coupled(fns) -> bool:
 
 
 def floquet_multipliers(solution, rtol: float = 1e-12, atol: float = 1e-12, return_monodromy: bool = False):
-    """Floquet multipliers from the monodromy matrix (variational equations, DOP853).
+    """Floquet multipliers from the monodromy matrix (variational equations, DOP853) over the
+    period of the orbit (``solution.orbit_period``: ``span T`` on a state-only ``span``-period grid).
 
     Parameters
     ----------
@@ -108,7 +109,7 @@ def floquet_multipliers(solution, rtol: float = 1e-12, atol: float = 1e-12, retu
                     [ca.vertcat(rhs(ts, ys), ca.vec(ca.mtimes(A(ts, ys), Ph)))])
     y0 = np.r_[solution.initial_value(), np.eye(n).ravel(order="F")]
     t0 = solution.problem.t0_value
-    sol = solve_ivp(lambda t, y: np.asarray(G(t, y)).ravel(), (t0, t0 + solution.period), y0,
+    sol = solve_ivp(lambda t, y: np.asarray(G(t, y)).ravel(), (t0, t0 + solution.orbit_period), y0,
                     method="DOP853", rtol=rtol, atol=atol)
     Phi = sol.y[ny:, -1].reshape(n, n, order="F")
     mult = np.linalg.eigvals(Phi)
@@ -129,17 +130,21 @@ def hill_exponents(solution, return_all: bool = False):
     -------
     exponents : ndarray, shape (n,), complex
         The ``n`` selected Floquet exponents (imaginary parts reduced to the fundamental
-        strip ``(-pi/T, pi/T]``).
+        strip ``(-pi/T, pi/T]``), ``T = solution.orbit_period`` (``span`` times the problem's
+        period on a state-only ``span``-period grid, whose M points then cover one period of the orbit).
     multipliers : ndarray, shape (n,), complex
-        ``exp(exponents T)``, sorted by decreasing modulus.
+        ``exp(exponents T)``, sorted by decreasing modulus (consistent with
+        :func:`floquet_multipliers`, the monodromy over ``T``).
     eigenvalues : ndarray, shape (M n,), complex
         Only if ``return_all``.
     """
     A, n, _ = linearization(solution)
     M = solution.points
-    T = solution.period
-    if solution.transcription.span != 1:
-        raise ValueError("Hill's method needs a one-period grid")
+    tr = solution.transcription
+    if tr.span != getattr(tr, "orbit_span", 1):
+        raise ValueError("Hill's method needs a grid over one period of the orbit (an attitude on a "
+                         f"{tr.span}-period grid is not)")
+    T = solution.orbit_period  # = span * period: the grid covers one period of the orbit
     if M % 2 == 0:
         # an even grid carries the Nyquist mode, which D cannot see (D (-1)^j = 0): its copies
         # of the exponents are degenerate with the central ones.  Use the odd grid M + 1,

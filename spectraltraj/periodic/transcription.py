@@ -34,7 +34,11 @@ class Transcription(NewtonSolver):
     rep : Representation or None
         The attitude's grid representation (``method.representation``; None without attitude).
     span : int
-        Periods covered by the M points (``method.scheme.span`` with an attitude, else 1).
+        Periods covered by the M points (``method.scheme.span`` with an attitude, else
+        ``method.span``).
+    orbit_span : int
+        Periods ``T`` of the problem in the period of the orbit: ``method.span`` without
+        attitude (a ``span T``-periodic orbit, e.g. period-doubled), 1 with one.
     residual : casadi.Function
         ``r = residual(z, pfix, xref)``: pfix the values of the fixed parameters, xref (M*nx)
         the reference of the integral phase condition.
@@ -70,7 +74,14 @@ class Transcription(NewtonSolver):
         self.has_att = att is not None
         self.att_kind = method.attitude if self.has_att else None
         self.rep = method.representation if self.has_att else None
-        self.span = method.scheme.span if self.has_att else 1
+        span = getattr(method, "span", 1)
+        if span != 1 and (self.has_att or problem.nu):
+            raise ValueError(f"`span` = {span} of the method needs a problem without attitude or controls "
+                             f"(an attitude's span is its scheme's)")
+        self.span = method.scheme.span if self.has_att else span
+        # periods T of the problem in the period of the orbit: the grid span of a state-only
+        # problem (the attitude schemes' double span is a representation device, the orbit has period T)
+        self.orbit_span = 1 if self.has_att else span
         axis = meta.get("attitude_axis") if self.has_att else None
         self.axis = None if axis is None else np.asarray(axis, float) / np.linalg.norm(axis)
         if self.axis is not None and not method.scheme.precession:
