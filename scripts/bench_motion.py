@@ -19,6 +19,14 @@ Jacobian.  Writes section "motion" of docs/benchmarks.md and docs/figures/bench_
     OPENBLAS_NUM_THREADS=1 python scripts/bench_motion.py            # default sweep (~10 min, 2 cores)
     OPENBLAS_NUM_THREADS=1 python scripts/bench_motion.py --quick    # smoke run (~3 min)
     python scripts/bench_motion.py --problems docking --motions dualquat,matrix --nodes 16 --no-doc
+    python scripts/bench_motion.py --min-time body-thrust,docking-min-time --tolerance 1e-6   # cross-table
+
+``--min-time``: the minimum-time cross-table of issue 10 -- every representation solved by hp
+refinement (``solve(..., tolerance=, max_passes=)``) from the same initial LGL mesh; per run
+t_f, its relative deviation from the baseline's, whether the tolerance was met, the
+re-integrated final position (relative to the length scale) and attitude errors, the smallest
+cone / line-of-sight margins on a 2001-point grid of the dense output (plus the nodes), the
+number of passes and the wall time.  Printed only (no docs section).
 """
 from __future__ import annotations
 
@@ -388,8 +396,69 @@ def plot(results, motions, path):
     return path
 
 
+#: initial mesh (N, S) of the minimum-time cross-table
+MIN_TIME_START = {"body-thrust": (10, 2), "docking-min-time": (16, 2)}
+
+
+def min_time_table(problems, motions, tolerance, passes, max_iter):
+    """The ``--min-time`` cross-table (see the module docstring); returns the records."""
+    from problems.motion import cone_margin_deg, los_margin_deg
+    recs = []
+    for name in problems:
+        case = build(name)
+        N, S = MIN_TIME_START.get(name, (12, 2))
+        base_tf = None
+        for m in motions:
+            t0 = time.perf_counter()
+            rec = dict(problem=name, motion=m, N=N, S=S)
+            try:
+                sol = solve(case.problem, LagrangePS(grid="lgl", nodes=N, segments=S, motion=m, velocity_steps=2),
+                            guess=case.guess, tolerance=tolerance, max_passes=passes,
+                            ipopt_options=dict(max_iter=max_iter))
+            except Exception as exc:  # noqa: BLE001 - report, do not abort the table
+                rec.update(error=f"{type(exc).__name__}: {exc}"[:200], wall=time.perf_counter() - t0)
+                recs.append(rec)
+                print(f"  {name} {m:19s} FAILED {rec['error']}", flush=True)
+                continue
+            rec.update(tf=float(sol.tf), met=bool(sol.tolerance_met), passes=len(sol.history),
+                       message=sol.message, wall=time.perf_counter() - t0,
+                       estimate=sol.error_estimate, reint=sol.reintegration_error)
+            v = sol.verify()
+            rec["pos_rel"] = float(v["final_position_error"]) / case.length_scale
+            rec["att_deg"] = float(v["final_attitude_error_deg"])
+            if case.cone_half_angle_deg is not None:
+                t = np.unique(np.concatenate([np.linspace(0.0, sol.tf, 2001), sol.t]))
+                R, r = sol(t)[case.body]
+                rec["cone"] = float(np.min(cone_margin_deg(r, case.cone_half_angle_deg)))
+                rec["los"] = float(np.min(los_margin_deg(R, r, case.los_half_angle_deg)))
+            if m == BASE:
+                base_tf = rec["tf"]
+            rec["dev"] = None if base_tf is None else (rec["tf"] - base_tf) / base_tf
+            recs.append(rec)
+            print(f"  {name} {m:19s} tf={rec['tf']:.10f} dev={_e(rec['dev'])} met={rec['met']} "
+                  f"passes={rec['passes']} pos/L={_e(rec['pos_rel'])} att={_e(rec['att_deg'])} deg "
+                  f"cone={_e(rec.get('cone'))} los={_e(rec.get('los'))} wall={rec['wall']:.1f}s | {rec['message']}",
+                  flush=True)
+    print("\n| problem | motion | t_f | rel. dev. from baseline | tolerance met | passes | final pos / L | "
+          "final att [deg] | min cone [deg] | min LOS [deg] | wall [s] |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in recs:
+        if "tf" not in r:
+            print(f"| {r['problem']} | {r['motion']} | failed: {r['error']} | | | | | | | | {r['wall']:.1f} |")
+            continue
+        print(f"| {r['problem']} | {r['motion']} | {r['tf']:.10f} | {_e(r['dev'])} | {r['met']} | {r['passes']} | "
+              f"{_e(r['pos_rel'])} | {_e(r['att_deg'])} | {_e(r.get('cone'))} | {_e(r.get('los'))} | {r['wall']:.1f} |")
+    return recs
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--min-time", metavar="PROBLEMS", help="only the minimum-time cross-table of these "
+                    "comma-separated problems (body-thrust, docking-min-time) by hp refinement")
+    ap.add_argument("--tolerance", type=float, default=1e-6, help="with --min-time: hp tolerance (default 1e-6)")
+    ap.add_argument("--max-passes", type=int, default=8, help="with --min-time: hp passes (default 8)")
+    ap.add_argument("--max-iter", type=int, default=500, help="with --min-time: IPOPT iterations per pass "
+                    "(default 500)")
     ap.add_argument("--problems", help="comma-separated variants: " + ",".join(v.key for v in VARIANTS)
                     + " (default all)")
     ap.add_argument("--motions", help="comma-separated motion representations (default all of MOTIONS; the "
@@ -405,6 +474,12 @@ def main(argv=None):
     ap.add_argument("--figure", default=str(FIGURE), help=f"figure path (default {FIGURE.relative_to(ROOT)}; "
                     "'' for none)")
     args = ap.parse_args(argv)
+    if args.min_time:
+        motions = [m.strip() for m in args.motions.split(",")] if args.motions else list(MOTIONS)
+        motions = [BASE] + [m for m in motions if m != BASE]
+        min_time_table([p.strip() for p in args.min_time.split(",")], motions, args.tolerance, args.max_passes,
+                       args.max_iter)
+        return 0
 
     keys = [ALIASES.get(k, k) for k in args.problems.split(",")] if args.problems else [v.key for v in VARIANTS]
     bad = [k for k in keys if k not in {v.key for v in VARIANTS}]

@@ -194,3 +194,41 @@ def test_worse_refinement_pass_is_rejected(monkeypatch):
     assert all("worse than the best" in e["note"] for e in h[1:])
     assert sol.objective == h[0]["objective"] < min(e["objective"] for e in h[1:])
     assert sol.success is False and "rejected" in sol.message
+
+
+# ---------------------------------------------------------------------- switch detection
+def test_bang_switches_finds_arc_junctions_not_zero_crossings():
+    """On a bang-interior-bang control the junctions of the interior arc are the points that need
+    knots; a mid-range sign change is not (the arc's control a ~ 0 changes sign many times)."""
+    from spectraltraj.ocp import Problem
+    from spectraltraj.ocp.hp import bang_switches
+    ocp = Problem("speed-limited")
+    x = ocp.state("x", 1)
+    v = ocp.state("v", 1)
+    a = ocp.control("a", 1, lower=-1, upper=1)
+    ocp.set_time(tf=None, tf_bounds=(0.1, 10.0), tf_guess=3.0)
+    ocp.dynamics(x, v)
+    ocp.dynamics(v, a)
+    ocp.boundary(x, initial=0.0, final=1.0)
+    ocp.boundary(v, initial=0.0, final=0.0)
+    ocp.path_constraint(v, upper=0.5)
+    ocp.minimize_mayer(ocp.tf)
+    sol = solve(ocp, LagrangePS(grid="lgl", nodes=12, segments=4))
+    assert sol.success, sol.status
+    assert abs(sol.tf - 2.5) < 0.01                      # measured 2.50209 (coarse)
+    junctions = bang_switches(sol, [0])
+    # analytic junctions 0.5 and 2.0; measured 0.441, 2.061 (within the node spacing there)
+    assert junctions.shape == (2,) and np.all(np.abs(junctions - [0.5, 2.0]) < 0.1), junctions
+    assert len(sol.switching_times()) > 2                # measured 11 mid-range sign changes
+
+
+def test_bang_switches_equal_sign_changes_on_pure_bang_bang():
+    """Bilimoria-Wie (every torque bang-bang): the saturated-run switches are the sign changes."""
+    from spectraltraj.ocp.hp import bang_components, bang_switches
+    pr = bilimoria_wie()
+    sol = solve(pr, LagrangePS(grid="lgl", nodes=8, segments=4), guess=eigenaxis_guess(pr))
+    assert sol.success
+    comps = bang_components(sol)
+    assert comps == [0, 1, 2]
+    new, old = bang_switches(sol, comps), sol.switching_times(component=comps)
+    assert new.shape == old.shape == (5,) and np.max(np.abs(new - old)) < 1e-12, (new, old)

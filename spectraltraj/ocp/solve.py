@@ -121,9 +121,17 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         #  Lagrange N = 100 expanded build 15 s)
         # velocity-based bodies: expanded only on small grids (their expanded Hessian is slow to
         # build beyond; measured SE(3) decoupled 2 x 13: MX 290 s, SX 12 s in all)
+        # with SEGMENT_DERIVATIVES the expanded derivatives cost per segment *type* (distinct grid
+        # families and degrees), not per segment, so the segment count no longer matters
+        # (measured docking-min-time, LGL 8 x 16: MX 0.43 s per IPOPT iteration, 36 s of 84 s in
+        # function evaluations; expanded 0.23 s per iteration, 12 s of 133 s; builds 1.4 / 2.7 s)
         pts = tp.total_points
-        small = pts <= 400 and sum(m * m for m in tp.m) * tp.nxs <= 4e4
-        expand = small and (not tp.has_link or pts <= 64)
+        if SEGMENT_DERIVATIVES and opts.get("hessian_approximation") == "exact":
+            types = {(g.family, g.N): m for g, m in zip(tp.grids, tp.m)}
+            expand = sum(m * m for m in types.values()) * tp.nxs <= 4e4 and pts <= 2000
+        else:
+            small = pts <= 400 and sum(m * m for m in tp.m) * tp.nxs <= 4e4
+            expand = small and (not tp.has_link or pts <= 64)
     scale_opts = scaling if isinstance(scaling, dict) else ({} if scaling else None)
     scale = NLPScaling(tp, w0, **scale_opts) if scale_opts is not None else None
     if scale:
