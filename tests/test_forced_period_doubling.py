@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from problems.forced import double_well_duffing, double_well_system
+from problems.periodic import torque_free
 from problems.shooting import flow_and_monodromy, shoot_bifurcation_forced
 from spectraltraj.periodic import FourierCollocation, continuation
 from spectraltraj.periodic.stability import floquet_multipliers, hill_exponents
@@ -50,6 +51,8 @@ def test_span_option_and_bad_input():
     for bad in (0, 1.5, True):
         with pytest.raises(ValueError, match="`span`"):
             FourierCollocation(points=21, span=bad)
+    with pytest.raises(ValueError, match="`span`.*attitude"):  # an attitude's span is its scheme's
+        m.transcribe(torque_free())
 
 
 def test_period_doubling_of_the_forced_response_vs_shooting(branches):
@@ -58,9 +61,9 @@ def test_period_doubling_of_the_forced_response_vs_shooting(branches):
     ref = shoot_bifurcation_forced(double_well_system(0.3, OMEGA), pd.solution.x[0], pd.value + 1e-4,
                                    lambda P: T, kind="period-doubling")
     assert ref["residual"] < 1e-10
-    assert abs(pd.value - ref["value"]) < 1e-8
-    assert np.max(np.abs(pd.solution.x[0] - ref["x0"])) < 1e-8
-    assert abs(pd.critical_multiplier() + 1) < 1e-8 and abs(pd.critical_multiplier(hill=True) + 1) < 1e-8
+    assert abs(pd.value - ref["value"]) < 1e-10
+    assert np.max(np.abs(pd.solution.x[0] - ref["x0"])) < 1e-10
+    assert abs(pd.critical_multiplier() + 1) < 1e-9 and abs(pd.critical_multiplier(hill=True) + 1) < 1e-9
     # the mode: T-antiperiodic over the doubled span, i.e. at the nodes of [0, T) only
     assert pd.direction.shape == (pd.solution.points, 2)
 
@@ -77,7 +80,7 @@ def test_switched_branch_is_2T_periodic_and_agrees_with_shooting(branches):
         P = p.extra["parameter_value"]
         x, Phi, res = _shoot_periodic(P, p.x[0], 2 * T)
         assert res < 1e-12
-        assert np.max(np.abs(x - p.x[0])) < 2e-9
+        assert np.max(np.abs(x - p.x[0])) < 1e-10
         # genuinely period-doubled: not T-periodic
         rhs, jac = double_well_system(0.3, OMEGA)(P)
         xT, _ = flow_and_monodromy(rhs, jac, x, T)
@@ -85,13 +88,16 @@ def test_switched_branch_is_2T_periodic_and_agrees_with_shooting(branches):
         # multipliers of the 2T orbit: monodromy over 2T (harmonic-balance orbit and shooting) and Hill
         fm, hm = floquet_multipliers(p), hill_exponents(p)[1]
         ms = np.linalg.eigvals(Phi)
-        assert np.max(np.abs(np.sort_complex(fm) - np.sort_complex(ms))) < 1e-8
-        assert np.max(np.abs(np.sort_complex(fm) - np.sort_complex(hm))) < 1e-8
-        assert np.max(np.abs(np.sort_complex(p.floquet) - np.sort_complex(hm))) < 1e-14  # continuation: Hill
+        assert np.max(np.abs(np.sort_complex(fm) - np.sort_complex(ms))) < 1e-9
+        assert np.max(np.abs(np.sort_complex(fm) - np.sort_complex(hm))) < 1e-9
+        assert p.defect < 1e-10  # re-integrated over 2T in 8 segments
     # the 2T branch starts at the doubling: its first point's T-shifted orbit is close to the
     # T-orbit, the amplitude (max over the span) continuous
-    assert abs(pts[0].extra["parameter_value"] - pd.value) < 1e-3
-    assert abs(pts[0].amplitude() - pd.solution.amplitude()) < 0.05
+    # a 2T orbit is no guess for a one-period grid
+    with pytest.raises(ValueError, match="`guess`"):
+        FourierCollocation(points=31).transcribe(pr, fixed={"P": 0.27}).initial_guess(pts[-1])
+    assert abs(pts[0].extra["parameter_value"] - pd.value) < 1e-4
+    assert abs(pts[0].amplitude() - pd.solution.amplitude()) < 2e-3
 
 
 def test_pitchfork_of_the_2T_orbit(branches):
@@ -112,10 +118,10 @@ def test_pitchfork_of_the_2T_orbit(branches):
     assert s2.verify().success
     fm, hm = floquet_multipliers(s2), hill_exponents(s2)[1]
     mT = pd.multipliers
-    assert np.max(np.abs(np.sort_complex(fm) - np.sort_complex(mT ** 2))) < 1e-8
-    assert np.max(np.abs(np.sort_complex(hm) - np.sort_complex(fm))) < 1e-8
+    assert np.max(np.abs(np.sort_complex(fm) - np.sort_complex(mT ** 2))) < 1e-9
+    assert np.max(np.abs(np.sort_complex(hm) - np.sort_complex(fm))) < 1e-9
     crit = fm[np.argmin(np.abs(fm - 1))]
-    assert abs(crit - 1) < 1e-8
+    assert abs(crit - 1) < 1e-9
     # first point of the doubled branch: exponent of the critical multiplier vs the T-orbit at the
     # same P by shooting (pitchfork normal form: lambda_new = -2 lambda_old + O(dP^2))
     p0 = b2.points[0]
@@ -127,7 +133,7 @@ def test_pitchfork_of_the_2T_orbit(branches):
     f0 = floquet_multipliers(p0)
     lam_new = np.log(np.real(f0[np.argmin(np.abs(f0 - 1))]))
     assert 0 < abs(lam_new) < 1e-2
-    assert lam_new / lam_old == pytest.approx(-2.0, rel=1e-2)
+    assert lam_new / lam_old == pytest.approx(-2.0, rel=3e-3)
 
 
 def test_period_doubling_of_the_doubled_branch_vs_shooting(branches):
@@ -140,7 +146,7 @@ def test_period_doubling_of_the_doubled_branch_vs_shooting(branches):
     ref = shoot_bifurcation_forced(double_well_system(0.3, OMEGA), b.solution.x[0], b.value + 1e-4,
                                    lambda P: 2 * T, kind="period-doubling")
     assert ref["residual"] < 1e-10
-    assert abs(b.value - ref["value"]) < 1e-8
-    assert np.max(np.abs(b.solution.x[0] - ref["x0"])) < 1e-8
-    assert abs(b.critical_multiplier() + 1) < 1e-8
-    assert np.max(np.abs(np.sort_complex(b.multipliers) - np.sort_complex(b.hill_multipliers))) < 1e-8
+    assert abs(b.value - ref["value"]) < 1e-10
+    assert np.max(np.abs(b.solution.x[0] - ref["x0"])) < 1e-10
+    assert abs(b.critical_multiplier() + 1) < 1e-9
+    assert np.max(np.abs(np.sort_complex(b.multipliers) - np.sort_complex(b.hill_multipliers))) < 1e-9

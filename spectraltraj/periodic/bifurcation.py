@@ -104,7 +104,8 @@ class BifurcationPoint:
         branch point: shape (nz + 1,), the vector of the 2-D null space of ``[J_z J_lam]``
         orthogonal to ``tangent`` (same coordinates and norm); period doubling: shape
         (M, nx), the Floquet mode of the multiplier -1 at the orbit's nodes (over
-        ``[T, 2T)`` it is the negative), unit RMS; None otherwise.
+        ``[T, 2T)`` it is the negative, ``T`` the orbit's period ``solution.orbit_period``),
+        unit RMS; None otherwise.
     refined : bool
         The refinement converged: Brent bracket below ``1e-13`` in the scaled arclength (and,
         for folds, the augmented Newton converged; for branch points / period doublings, the

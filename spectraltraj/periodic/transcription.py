@@ -446,10 +446,17 @@ class Transcription(NewtonSolver):
 
     # ------------------------------------------------------------------ guesses
     def initial_guess(self, guess=None) -> np.ndarray:
-        """Unknown vector from a previous :class:`PeriodicSolution` or the problem's meta guess."""
+        """Unknown vector from a previous :class:`PeriodicSolution` (sampled at the grid's
+        ``span * guess.period * j / M``; a guess of orbit span ``k`` needs ``k`` to divide this
+        grid's ``orbit_span``) or the problem's meta guess, shape (nz,)."""
         pr, M, meta = self.problem, self.M, self.problem.meta
         z = np.zeros(self.nz)
         if guess is not None:
+            g_span = getattr(getattr(guess, "transcription", None), "orbit_span", 1)
+            if self.orbit_span % g_span:
+                raise ValueError(f"`guess` is periodic over {g_span} periods of the problem (a grid of span {g_span}), "
+                                 f"this grid's orbit over {self.orbit_span}: give a guess of span dividing "
+                                 f"{self.orbit_span}")
             T = guess.period
             tt = self.span * T * np.arange(M) / M
             X = guess(tt)
