@@ -48,7 +48,7 @@ MU = c.EARTH_MOON_MU
 OUT: list = []  # every printed line, for docs/benchmarks.md
 
 
-def say(text: str) -> None:
+def say(text: str, **_) -> None:
     print(text, flush=True)
     OUT.append(text)
 
