@@ -150,3 +150,19 @@ def test_period_doubling_of_the_doubled_branch_vs_shooting(branches):
     assert np.max(np.abs(b.solution.x[0] - ref["x0"])) < 1e-10
     assert abs(b.critical_multiplier() + 1) < 1e-9
     assert np.max(np.abs(np.sort_complex(b.multipliers) - np.sort_complex(b.hill_multipliers))) < 1e-9
+
+
+def test_span_2_grids_of_other_size_and_form(branches):
+    """The 2T orbit re-solved on an even grid (Hill resamples it to an odd one) and in the
+    Birkhoff form: the same orbit and multipliers as on the switched branch's grid."""
+    pr, _, _, b2 = branches
+    g = b2.points[len(b2.points) // 3]
+    P = g.extra["parameter_value"]
+    fg = floquet_multipliers(g)
+    for M, form in ((62, "differentiation"), (64, "birkhoff")):
+        s = FourierCollocation(points=M, span=2, form=form).solve(pr, guess=g, fixed={"P": P})
+        assert s.success and s.orbit_period == pytest.approx(2 * T, rel=1e-14) and s.defect < 1e-10
+        assert np.max(np.abs(s.x[0] - g.x[0])) < 1e-10
+        fm, hm = floquet_multipliers(s), hill_exponents(s)[1]
+        assert np.max(np.abs(np.sort_complex(fm) - np.sort_complex(fg))) < 1e-9
+        assert np.max(np.abs(np.sort_complex(hm) - np.sort_complex(fm))) < 1e-9

@@ -209,9 +209,9 @@ class PeriodicSolution:
         """Re-integrate the orbit with DOP853 and set ``defect``; ``success = False`` if it
         exceeds the method's ``verify_tol``.
 
-        The period of the orbit (:attr:`orbit_period`) is cut into ``segments`` equal pieces; each is integrated from the
-        trigonometric interpolant (node 0 for the first) and must land on the start of the
-        next one, the last on ``x(0)`` (and ``exp(nu T skew(a)) R(0)``).  ``defect`` is the
+        The period of the orbit (:attr:`orbit_period`) is cut into ``segments`` equal pieces;
+        each is integrated from the trigonometric interpolant (node 0 for the first) and must
+        land on the start of the next one, the last on ``x(0)`` (and ``exp(nu T skew(a)) R(0)``).  ``defect`` is the
         largest mismatch.  Short segments keep the check meaningful for strongly unstable
         orbits, where one-period closure amplifies the collocation error by the largest
         Floquet multiplier.
