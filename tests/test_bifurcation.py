@@ -320,11 +320,12 @@ def test_bad_detect_and_switch_at(duffing_branch):
         continuation(duffing(Omega=1.0), "Omega", None, 1.4, switch_at="fold")
     with pytest.raises(ValueError, match="`start`"):
         continuation(duffing(Omega=1.0), "Omega", None, 1.4)
-    # a period doubling of a forced response cannot be switched (its period is tied to the forcing)
+    # a period doubling without a usable -1 mode (zero direction) is refused by name; real forced
+    # period doublings are switched in tests/test_forced_period_doubling.py
     s = FourierCollocation(points=21).solve(duffing(Omega=1.0))
     pd = BifurcationPoint("period-doubling", "Omega", 1.0, s, s.floquet, s.floquet, 1,
                           direction=np.zeros((21, 2)))
-    with pytest.raises(ValueError, match="`switch_at`.*autonomous"):
+    with pytest.raises(ValueError, match="`switch_at`.direction of a period doubling is zero or not finite"):
         continuation(duffing(Omega=1.0), "Omega", None, 1.4, switch_at=pd)
     rec = fold.to_dict()
     assert {"type", "parameter", "value", "period", "amplitude", "multipliers", "hill_multipliers",
