@@ -187,8 +187,13 @@ def figure(results, path):
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
     pathlib.Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
+    try:  # 256-colour PNG: the README keeps its figures under 200 kB (Pillow comes with matplotlib)
+        from PIL import Image
+        Image.open(path).convert("RGB").quantize(colors=256).save(path, optimize=True)
+    except ImportError:  # pragma: no cover
+        pass
 
 
 def main(argv=None):

@@ -468,7 +468,22 @@ final code gave cold ratios 7.9-9.1x, 8.5-9.9x, 5.3-6.0x and 4.1-9.5x for the fo
   and lost, 0.72-0.75x).  35-40% of the HB time is still that re-integration check of every
   curve point; without it the ratio would be 2.3-4.1x.  Both find the same folds; the HB
   refined folds agree with the tight shooting folds to 2e-14 (shooting at rtol 1e-11: 3e-12),
-  and the HB stability changes exactly at the refined folds."""
+  and the HB stability changes exactly at the refined folds.
+* Whole families (`scripts/bench_halo.py`, same process, load 3.6-4.7; three runs): from the
+  Lyapunov branch point to the end of the family HB is 1.5-2.1x faster than shooting-based
+  continuation without stability (1.9x in the run above, both families), and with stability at
+  every orbit 1.5-2.3x on L1 but 0.76-0.96x on L2: Hill's method takes the dense eigenvalues of the
+  (7 x 101)^2 Hill matrix of every Sundman-regularised orbit (30.6 s of 37.1 s), while shooting's
+  monodromy costs one variational integration per orbit.  Locating the branch point is slower by
+  HB (0.54-0.92x): the Lyapunov family is continued with detection on 61-101 points, while
+  shooting bisects one scalar (the vertical trace) on symmetric half orbits.  Both routes agree:
+  branch points to 2.9e-13 (L1) and 1.6e-12 (L2) in C, the end orbits to 1.9e-10 and 4.0e-11.
+* The 9:2 NRHO: Sundman-regularised HB closes on 101 points (defect 2.4e-10, 0.18 s from the
+  shooting orbit); plain Fourier collocation does not close even on 801 points (6.6e-6, 12.8 s).
+* The halo symmetry (y, vx, vz odd in t) is not used to halve the unknowns: the Newton solves and
+  re-integration checks are 14-22 % of the whole-family time (column "family"), so halving the
+  harmonic-balance system would save at most that, while the dominant cost (Hill's method) does
+  not shrink with it."""
 
 if __name__ == "__main__":
     main()
