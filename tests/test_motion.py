@@ -106,9 +106,9 @@ def test_decoupled_translation_bound(motion):
 #: baseline representation (coarse LGL 4 x 8, then knots at the torque switches, freed); every
 #: representation then solves its own NLP on that mesh (knots free, so its own switch times and
 #: t_f) from the baseline solution.  Degree per representation: the matrix scheme interpolates
-#: R entry-wise and the vector scheme sums rotation vectors of node pairs: N = 12 for 1e-6 (3.5e-6 and
-#: 2.6e-6 at N = 8, measured); the others N = 8.
-D2_NODES = {"matrix": 12, "vector": 12}
+#: R entry-wise and the vector scheme sums rotation vectors of node pairs: N = 10 for 1e-6
+#: (measured t_f - t_f*: 3.5e-6 and 2.6e-6 at N = 8, 1.6e-8 and 3.1e-8 at N = 10); the others N = 8.
+D2_NODES = {"matrix": 10, "vector": 10}
 
 
 @pytest.fixture(scope="module")
@@ -131,8 +131,11 @@ def test_decoupled_rotation_bound_bilimoria_wie(bilimoria_wie_d2, motion):
     case, ref = bilimoria_wie_d2
     tr = ref.transcription
     N = D2_NODES.get(motion, 8)
+    # METIS ordering: on these dense 6-DOF segment blocks MUMPS' factorisations are 4x faster than with
+    # the library's QAMD default (measured, matrix 6 x 10: 16.1 s -> 4.1 s of IPOPT time, same t_f)
+    opts = dict(REFINE_IPOPT_OPTIONS, **FREE_KNOT_OPTIONS, mumps_pivot_order=5)
     sol = solve(case.problem, _tr(motion, N, tr.segments, knots=list(ref.knots[1:-1]), free_knots=True),
-                guess=ref, ipopt_options=dict(REFINE_IPOPT_OPTIONS, **FREE_KNOT_OPTIONS))
+                guess=ref, ipopt_options=opts)
     assert sol.success, sol.status
     assert abs(sol.tf - BILIMORIA_WIE_TF_STAR) < 1e-6, sol.tf - BILIMORIA_WIE_TF_STAR
     # the knots moved off the baseline's (each representation's own optimum, not a copy)
