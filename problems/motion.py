@@ -183,7 +183,18 @@ def decoupled(distance: float = 4.0, effort: float = 0.0) -> MotionCase:
 
 # ----------------------------------------------------------------------------- body thrust
 def body_thrust(distance: float = 10.0) -> MotionCase:
-    """Body-axes thrust: rotation and translation coupled through ``v' = R f / m``."""
+    """Body-axes thrust: rotation and translation coupled through ``v' = R f / m``.
+
+    Not a pure bang-bang problem: on the computed optimum (LGL 8 x 12, quaternion+position,
+    t_f = 5.32922) the switching function ``dH/dtau_1 = lambda_omega_1`` of the roll torque
+    vanishes over the whole horizon (largest value below 5e-4, against 0.19 for tau_2 and tau_3
+    and 0.6 to 2.3 for the forces), and tau_1 is interior at 59 of the 104 nodes: tau_1 is a
+    singular control, the optimal controls are not unique in it, and the NLP optimum is not
+    isolated: the same 8 x 12 NLP ended at t_f = 5.33021 and 5.32922 from one guess with two
+    derivative codes (same values up to rounding), and IPOPT creeps on meshes with knots at the
+    other components' switches.  The forces and tau_2, tau_3 are bang-bang (12 to 17 distinct
+    switch times found on LGL 8 x 12), symmetric about t_f / 2.
+    """
     d = _positive(distance, "distance")
     if d > 1e4:
         raise ValueError(f"`distance` must be <= 1e4, got {distance!r}")
