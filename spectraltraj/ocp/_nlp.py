@@ -382,6 +382,9 @@ class Transcribed:
             Zm = ca.horzcat(*Z)
             A = ca.Function("sel", [w], [ca.jacobian(ca.vec(Zm), w)])
             Aall = ca.sparsify(A(ca.DM.zeros(nw, 1)))
+            probe = ca.DM(np.random.default_rng(0).uniform(-1.0, 1.0, nw))
+            if float(ca.norm_inf(ca.DM(A(probe)) - Aall)) > 0.0:
+                raise RuntimeError("segment inputs are not linear in the decision vector")
             Lm = ca.reshape(lam[off:off + size * k], size, k)
             Jg, gJ = D1[0].map(k)(Zm), D1[1].map(k)(Zm)
             Hs = D2.map(k)(Zm, lf, Lm)
