@@ -265,7 +265,10 @@ def _spatial_problem(name, mu, jacobi, period, sundman=False, jacobi_guess=3.0, 
         vals["jacobi"] = float(jacobi)
     if period is not None:
         vals["period"] = float(period)
-    pr.meta.update(param_values=vals, mu=mu, sundman=bool(sundman))
+    pr.meta.update(param_values=vals, mu=mu, sundman=bool(sundman),
+                   # the physical period is a parameter (the transcription's period is in s when
+                   # regularised); trivial multipliers: time shift, Jacobi integral (+ the clock)
+                   period_parameter="period", trivial_multipliers=3 if sundman else 2, conservative=True)
     return pr
 
 
@@ -314,7 +317,7 @@ def cr3bp_lyapunov(mu: float = EARTH_MOON_MU, jacobi: float = 3.17, libration: s
         pr.event_constraint(2 * _cr3bp_potential(r0[0], r0[1], mu) - ca.sumsqr(v0) - Cj)
         pr.boundary(r, initial=[np.nan, 0.0])
         pr.periodic = True
-        pr.meta.update(param_values={"jacobi": jacobi}, mu=mu)
+        pr.meta.update(param_values={"jacobi": jacobi}, mu=mu, trivial_multipliers=2, conservative=True)
     pr.meta.update(amplitude_state=0, default_points=61, branch_measure="period",
                    homotopy=("jacobi", cl - 1e-4), libration=libration, spatial=bool(spatial))
     pr.meta["reference"] = {f"x_{libration}": xl, f"C_{libration}": cl}
@@ -706,14 +709,18 @@ def stability_indices(multipliers, trivial=None) -> np.ndarray:
     Returns
     -------
     ndarray, shape ((n - trivial) // 2,)
-        Real parts, largest |nu| first; |nu| > 1 unstable, |nu| <= 1 (on the unit circle) stable.
+        Largest |nu| first; |nu| > 1 unstable, |nu| <= 1 (on the unit circle) stable.  A
+        complex-unstable quartet (multipliers off both the real axis and the unit circle, whose
+        ``nu`` is complex) is reported as ``(|lambda| + 1/|lambda|) / 2 > 1``, so that the index
+        never calls an unstable orbit stable.
     """
     m = np.asarray(multipliers, complex)
     if trivial is None:
         trivial = m.size - 4 if m.size >= 6 else m.size - 2
     keep = np.argsort(np.abs(m - 1))[trivial:]
     m = m[keep]
-    nu = np.real((m + 1 / m) / 2)
+    quartet = (np.abs(m.imag) > 1e-9 * (1 + np.abs(m))) & (np.abs(np.abs(m) - 1) > 1e-6)
+    nu = np.where(quartet, (np.abs(m) + 1 / np.abs(m)) / 2, np.real((m + 1 / m) / 2))
     nu = nu[np.argsort(-np.abs(nu))]
     return np.array([0.5 * (nu[2 * i] + nu[2 * i + 1]) for i in range(len(nu) // 2)])
 
@@ -866,9 +873,7 @@ def halo_state(solution):
 def physical_period(solution) -> float:
     """Physical period of a CR3BP solution: the transcription's period, or
     ``params['period']`` for the regularised problem (whose transcription period is in s)."""
-    if solution.problem.meta.get("sundman"):
-        return float(solution.params["period"])
-    return float(solution.period)
+    return float(solution.physical_period)
 
 
 def mirror_solution(solution):
@@ -965,8 +970,9 @@ def halo_orbit(mu=EARTH_MOON_MU, libration="L1", family="northern", jacobi=None,
         last.success = False
         last.reason = (f"no {libration} {family} halo orbit with {name} = {target} reached on the family "
                        f"(continuation: {br.reason})")
-        if name == "jacobi":
-            raise ValueError(f"`jacobi` = {target}: {last.reason}")
+        if name == "jacobi" and br.folds:  # the family's Jacobi constant turns before the target
+            raise ValueError(f"`jacobi` = {target}: no {libration} {family} halo orbit with this Jacobi constant "
+                             f"(the family's Jacobi constant turns near {br.values[br.folds[0]]:.6f})")
     last.extra["halo_branch"] = br
     return last
 

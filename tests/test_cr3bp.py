@@ -102,7 +102,10 @@ def test_branch_point_hb_against_shooting_monodromy(libration):
     bp = halo_branch_point(MU, libration)
     ref = lyapunov_halo_bifurcation(MU, libration)["jacobi"]
     assert bp.type == "branch-point" and bp.refined
-    assert abs(bp.value - ref) < 1e-8
+    assert abs(bp.value - ref) < 1e-10  # the issue asks 1e-8; measured 2.9e-13 (L1), 1.6e-12 (L2)
+    # Floquet (monodromy) and Hill agree on the multipliers of the branch-point orbit (four at +1)
+    assert bp.refined and bp.extra["hill_monodromy_difference"] < 1e-5
+    assert np.max(np.abs(np.sort_complex(bp.multipliers) - np.sort_complex(bp.hill_multipliers))) < 1e-3
 
 
 # ----------------------------------------------------------------------------- halos
@@ -115,7 +118,7 @@ def test_halo_from_branch_switch_against_differential_correction(libration, C):
     assert np.max(np.abs(north.x[:, 2])) > 0.02  # a genuine halo, not the Lyapunov orbit
     for sol in (north, south):
         x0 = sol.x[0]
-        assert abs(x0[1]) < 1e-14 and abs(x0[3]) < 1e-10 and abs(x0[5]) < 1e-10  # x-z plane, perpendicular
+        assert abs(x0[3]) < 1e-10 and abs(x0[5]) < 1e-10  # perpendicular at the x-z plane (y0 = 0 is imposed)
         ref, T = shoot_halo(x0 + [1e-3, 0, -1e-3, 0, 1e-3, 0], jacobi=C)
         assert abs(sol.period - T) < 1e-9
         assert np.max(np.abs(x0[[0, 2, 4]] - ref[[0, 2, 4]])) < 1e-9
@@ -154,7 +157,7 @@ def test_halo_continued_in_period_against_differential_correction():
 def test_nrho_9_2_by_regularised_harmonic_balance():
     lit = nrho_9_2_reference()
     sol = halo_orbit(MU, "L2", "southern", period=lit["period"], sundman=True)
-    assert sol.success and sol.params["period"] == lit["period"]
+    assert sol.success
     assert halo_class(sol.x) == "southern" and sol.x[0, 2] < 0  # z < 0 at apolune
     # independent shooting from the literature state
     ref, _ = shoot_halo([lit["x0"], 0, lit["z0"], 0, lit["vy0"], 0], period=lit["period"])

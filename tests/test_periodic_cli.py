@@ -54,14 +54,13 @@ def test_duffing_continuation_branch(tmp_path):
     assert png.stat().st_size > 1000
 
 
-def test_no_orbit_exit_1(tmp_path, capsys):
+def test_jacobi_without_orbit_on_the_family_exit_2(tmp_path, capsys):
+    # the issue: "a Jacobi constant with no orbit on the requested family: one line naming the argument, exit 2"
     js = tmp_path / "c.json"
     rc = main(["periodic", "--problem", "cr3bp-lyapunov", "--param", "jacobi=3.5", "--json", str(js)])
-    assert rc == 1
-    r = json.loads(js.read_text())
-    assert r["success"] is False and "C(L1)" in r["reason"]
-    assert r["floquet_multipliers"] is None
-    assert "no periodic orbit" in capsys.readouterr().out
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1 and "`jacobi` = 3.5" in err and "C(L1)" in err
+    assert not js.exists()  # nothing written for a usage error
 
 
 @pytest.mark.parametrize("argv,needle", [
@@ -106,14 +105,12 @@ def test_duffing_frequency_response_folds_and_backbone(tmp_path, capsys):
         ref = shoot_bifurcation_forced(duffing_system(), b["initial_state"], b["value"] + 1e-3,
                                        lambda w: 2 * np.pi / w, kind="fold")
         assert ref["residual"] < 1e-9
-        assert abs(ref["value"] - b["value"]) < 1e-8, (ref["value"], b["value"])
-    om = np.array([p["params"]["Omega"] for p in r["branch"]])
+        assert abs(ref["value"] - b["value"]) < 1e-10, (ref["value"], b["value"])  # measured ~1e-13
     stable = np.array([p["stable"] for p in r["branch"]])
     changes = np.flatnonzero(stable[1:] != stable[:-1])
     assert len(changes) == 2  # the middle branch between the folds, and nowhere else
     for i, b in zip(changes, sorted(folds, key=lambda b: b["index"])):
-        assert min(om[i], om[i + 1]) - 1e-9 <= b["value"] <= max(om[i], om[i + 1]) + 1e-9 or \
-            abs(om[i] - b["value"]) < 2e-2
+        assert b["index"] == i + 1  # the refined fold lies between the two points where stability changes
     fr = r["frequency_response"]
     assert fr["backbone_success"] and len(fr["backbone"]) > 3
     # a response point against single shooting: max |q| to 1e-8
@@ -136,6 +133,9 @@ def test_duffing_frequency_response_folds_and_backbone(tmp_path, capsys):
 
 @pytest.mark.parametrize("argv,needle", [
     (["--problem", "vanderpol", "--switch-branch"], "--switch-branch needs --continue"),
+    (["--problem", "vanderpol", "--continue", "mu=1:-1"], "--continue STOP mu=-1.0: Expected `mu` > 0"),
+    (["--problem", "cr3bp-lyapunov", "--continue", "jacobi=3.17:3.20"], "--continue STOP jacobi=3.2 leaves the family"),
+    (["--problem", "cr3bp-halo", "--param", "jacobi=3.18", "--continue", "jacobi=3.18:3.15"], "`jacobi` < 3.17435"),
     (["--problem", "duffing", "--continue", "Omega=-1:2"], "Omega"),
     (["--problem", "cr3bp-lyapunov", "--param", "libration=L3"], "libration"),
     (["--problem", "cr3bp-halo", "--param", "family=eastern", "--param", "jacobi=3.1"], "family"),

@@ -121,17 +121,17 @@ def run(args) -> int:
         raise UsageError("--switch-branch needs --continue NAME=START:STOP")
     check_output(args.json, "--json")
     check_output(args.plot, "--plot", figure=True)
-    try:
-        with warnings.catch_warnings():  # NaN from the user's values (e.g. omega0=0,0,0): a usage error
-            warnings.simplefilter("error", RuntimeWarning)
-            problem = builder(**params)
-    except (ValueError, TypeError, RuntimeWarning) as exc:
-        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        if not any(f"`{name}`" in msg for name in params):  # e.g. float() on a list: say which --param
-            msg += f" (in --param {' '.join(args.param)})"
-        raise UsageError(f"{args.problem}: {msg}") from None
+    problem = _build(args, builder, params)
+    if cont is not None and cont[0] in valid:
+        # the range must stay in the problem's domain: the builder validates STOP too
+        end = _build(args, builder, dict(params, **{cont[0]: cont[2]}), what=f"--continue STOP {cont[0]}={cont[2]}")
+        if end.meta.get("no_orbit") and cont[0] == "jacobi":
+            raise UsageError(f"{args.problem}: --continue STOP {cont[0]}={cont[2]} leaves the family: "
+                             f"{end.meta['no_orbit']}")
+    if problem.meta.get("no_orbit") and "jacobi" in params:  # a Jacobi constant with no orbit on the family
+        raise UsageError(f"{args.problem}: `jacobi` = {params['jacobi']}: {problem.meta['no_orbit']}")
     seed = problem.meta.get("guess_state")
-    if cont is None and hasattr(seed, "resolve"):  # a guess by continuation (cr3bp-halo): bad values show here
+    if hasattr(seed, "resolve"):  # a guess by continuation (cr3bp-halo): bad values show here
         seed.resolve()
         if seed.invalid:
             raise UsageError(f"{args.problem}: {seed.invalid}")
@@ -164,8 +164,24 @@ def run(args) -> int:
         raise UsageError(f"{args.problem}: {msg}") from None
 
 
+def _build(args, builder, params, what=None):
+    """The problem from the builder; its ValueError (a bad value) is a usage error naming it."""
+    try:
+        with warnings.catch_warnings():  # NaN from the user's values (e.g. omega0=0,0,0): a usage error
+            warnings.simplefilter("error", RuntimeWarning)
+            return builder(**params)
+    except (ValueError, TypeError, RuntimeWarning) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        if what is not None:
+            msg = f"{what}: {msg}"
+        elif not any(f"`{name}`" in msg for name in params):  # e.g. float() on a list: say which --param
+            msg += f" (in --param {' '.join(args.param)})"
+        raise UsageError(f"{args.problem}: {msg}") from None
+
+
 def _solve(args, problem, method, cont, params, M, steps, user_grid) -> int:
     from spectraltraj.periodic import continuation, find_orbit, floquet_multipliers, is_stable
+    from spectraltraj.periodic.stability import trivial_multipliers
 
     if cont is None:
         sol = find_orbit(problem, method, refine=0 if user_grid else 2)
@@ -173,7 +189,8 @@ def _solve(args, problem, method, cont, params, M, steps, user_grid) -> int:
             try:
                 sol.floquet = floquet_multipliers(sol)
                 sol.extra["stability_method"] = "floquet"
-                sol.extra["stable"] = is_stable(sol.floquet, sol.transcription.autonomous)
+                sol.extra["stable"] = is_stable(sol.floquet, sol.transcription.autonomous,
+                                                trivial=trivial_multipliers(sol))
             except ValueError as exc:  # stability not defined for this representation
                 sol.extra["stability_note"] = str(exc)
         record = sol.to_dict()
@@ -191,7 +208,7 @@ def _solve(args, problem, method, cont, params, M, steps, user_grid) -> int:
                 json.dump(jsonable(record), fh, indent=1)
         return 0 if ok else 1
     name, a, b = cont
-    response = _backbone_problem(problem, name)
+    response = None if args.switch_branch else _backbone_problem(problem, name)
     if response is not None:  # forced problem continued in its forcing frequency
         from spectraltraj.periodic.response import frequency_response
         fr = frequency_response(problem, name, a, b, points=steps, method=method, backbone=response)
@@ -219,7 +236,8 @@ def _solve(args, problem, method, cont, params, M, steps, user_grid) -> int:
             figure = lambda path: _plot_branches(problem, [br], path)
     ok = bool(record["success"])
     bifs = record.get("bifurcations", [])
-    desc = ", ".join(f"{d['type']} at {d['value']:.10g}" for d in bifs) or "no bifurcation"
+    desc = ", ".join(f"{d['type']} at {d['value']:.10g}" + ("" if d["refined"] else " (not confirmed)")
+                     for d in bifs) or "no bifurcation"
     print(f"{args.problem}: branch in {name} with {len(record['branch'])} points; {desc}"
           + ("" if ok else f"; FAILED: {record['reason']}"))
     if "switched" in record:
@@ -247,8 +265,11 @@ def _backbone_problem(problem, name):
 
 def _branch_record(problem_name, params, M, br) -> dict:
     recs = br.records()
-    for r in recs:
+    for r, p in zip(recs, br.points):
         r["problem"] = problem_name
+        if p.problem.meta.get("spatial") and p.floquet is not None:  # CR3BP: stability indices along the family
+            from problems.cr3bp import stability_indices
+            r["stability_index"] = [float(v) for v in stability_indices(p.floquet)]
     return {"problem": problem_name, "params": params, "points": M, "continuation": br.parameter,
             "success": bool(br.success and br.points), "reason": br.reason,
             "folds": [recs[i]["params"][br.parameter] for i in br.folds],
@@ -266,12 +287,19 @@ def _bifurcation_record(point) -> dict:
 def _switch(problem, name, stop, method, steps, br, direction) -> dict:
     """Continue the family that branches off ``br`` at its first branch point / period doubling."""
     from spectraltraj.periodic import continuation
-    at = next((p for p in br.bifurcations if p.type in ("branch-point", "period-doubling")), None)
+    cands = [p for p in br.bifurcations if p.type in ("branch-point", "period-doubling")]
+    at = next((p for p in cands if p.refined), None)
     if at is None:
-        return {"success": False, "reason": "no branch point or period doubling on the branch to switch at",
-                "branch": [], "bifurcations": []}
-    new = continuation(problem, name, None, stop, method=method, steps=steps, switch_at=at,
-                       switch_direction=direction)
+        why = ("no branch point or period doubling on the branch to switch at" if not cands else
+               f"the {cands[0].type} at {name} = {cands[0].value:.10g} is not confirmed by its multipliers "
+               f"({cands[0].extra.get('note') or 'not refined'}): not switching there")
+        return {"success": False, "reason": why, "branch": [], "bifurcations": []}
+    try:
+        new = continuation(problem, name, None, stop, method=method, steps=steps, switch_at=at,
+                           switch_direction=direction)
+    except ValueError as exc:  # the switch itself failed (e.g. no usable bifurcating direction)
+        return {"success": False, "reason": f"switch at the {at.type} failed: {exc}", "branch": [],
+                "bifurcations": [], "at": _bifurcation_record(at)}
     out = _branch_record(problem.name, {}, method.points, new)
     out.pop("params")
     out["at"] = _bifurcation_record(at)
@@ -296,13 +324,11 @@ def _largest_multiplier(sol, multipliers=None) -> float:
     """Largest modulus of the non-trivial Floquet multipliers (the ones nearest +1 removed: one
     for an autonomous orbit, one more per integral of a conservative family, the clock of a
     regularised one); below 1: stable, above: unstable."""
+    from spectraltraj.periodic.stability import trivial_multipliers
     m = np.asarray(sol.floquet if multipliers is None else multipliers, complex)
     if m.size == 0:
         return float("nan")
-    trivial = 1 if sol.transcription.autonomous else 0
-    if "jacobi" in sol.params:  # CR3BP: the Jacobi integral, and the Sundman clock if present
-        trivial += 1 + int("tau" in [v.name for v in sol.problem.states])
-    for _ in range(min(trivial, m.size - 1)):
+    for _ in range(min(trivial_multipliers(sol), m.size - 1)):
         m = np.delete(m, int(np.argmin(np.abs(m - 1))))
     return float(np.max(np.abs(m)))
 
@@ -312,7 +338,6 @@ def _plot_branches(problem, branches, path) -> None:
     bifurcations marked by ``Branch.plot``) and the largest non-trivial Floquet multiplier
     against the parameter with the bifurcations; for spatial orbits also the family in 3-D
     coloured by stability."""
-    import matplotlib
     import matplotlib.pyplot as plt
     spatial = bool(problem.meta.get("spatial"))
     measure = problem.meta.get("branch_measure", "amplitude")

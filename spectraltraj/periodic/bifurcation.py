@@ -139,7 +139,8 @@ class BifurcationPoint:
 
     @property
     def period(self) -> float:
-        return float(self.solution.period)
+        """The orbit's period in the problem's time (:attr:`PeriodicSolution.physical_period`)."""
+        return float(self.solution.physical_period)
 
     @property
     def amplitude(self) -> float:
@@ -159,7 +160,9 @@ class BifurcationPoint:
                 "period": self.period, "amplitude": self.amplitude, "multipliers": pair(self.multipliers),
                 "hill_multipliers": pair(self.hill_multipliers), "refined": bool(self.refined),
                 "index": int(self.index), "test_value": float(self.test_value),
-                "multiplier_check": self.extra.get("multiplier_check")}
+                "multiplier_check": self.extra.get("multiplier_check"),
+                "hill_monodromy_difference": self.extra.get("hill_monodromy_difference"),
+                "note": self.extra.get("note")}
 
     def __repr__(self):
         return (f"BifurcationPoint({self.type!r}, {self.parameter}={self.value:.12g}, period={self.period:.10g}, "
@@ -495,14 +498,25 @@ def refine(curve, kind: str, y0, v0, xref, y1, index: int, tol_s: float = 1e-13)
     if kind != "branch-point" and tangent is not None:
         tangent = tangent / sq  # (z, lam) coordinates, unit in the scaled norm
     cm = critical_multiplier(fm, kind, curve.autonomous)
+    ch = critical_multiplier(hm, kind, curve.autonomous)
     extra["critical_multiplier"] = [float(np.real(cm)), float(np.imag(cm))]
-    # cross-check by the multipliers (monodromy): the classification must show in them
+    # cross-check by the multipliers: the classification must show in the monodromy's, and
+    # Hill's method must agree with the monodromy on the critical one
     target = {"fold": 1.0, "branch-point": 1.0, "period-doubling": -1.0}.get(kind)
     miss = abs(cm - target) if target is not None else abs(abs(cm) - 1.0)
     extra["multiplier_check"] = bool(np.isfinite(miss) and miss < MULTIPLIER_CHECK_TOL)
+    extra["hill_monodromy_difference"] = float(abs(ch - cm))
+    agree = bool(np.isfinite(extra["hill_monodromy_difference"])
+                 and extra["hill_monodromy_difference"] < MULTIPLIER_CHECK_TOL)
+    # refined = the location converged, the orbit re-integrates, and both multiplier checks hold
+    refined = bool(ok and sol.success and extra["multiplier_check"] and agree)
+    if ok and sol.success and not refined:
+        extra["note"] = (extra.get("note", "") + "; " if extra.get("note") else "") + (
+            "located, but the multipliers do not confirm the type (monodromy critical multiplier "
+            f"{cm:.6g}, Hill {ch:.6g})")
     return BifurcationPoint(type=kind, parameter=curve.parameter, value=float(y[-1]), solution=sol,
                             multipliers=fm, hill_multipliers=hm, index=index, tangent=tangent,
-                            direction=direction, refined=bool(ok and sol.success), test_value=gval, extra=extra)
+                            direction=direction, refined=refined, test_value=gval, extra=extra)
 
 
 class _NoPoint(RuntimeError):

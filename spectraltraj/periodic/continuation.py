@@ -32,7 +32,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .collocation import FourierCollocation, PeriodicSolution, sparse_solve
-from .stability import floquet_multipliers, hill_exponents, is_stable
+from .stability import floquet_multipliers, hill_exponents, is_stable, trivial_multipliers
 
 __all__ = ["continuation", "Branch"]
 
@@ -96,7 +96,7 @@ class Branch:
             fig, ax = plt.subplots(figsize=(6, 4))
         lam, st = self.values, self.stable
         if measure == "period":
-            amp, ylabel = np.array([p.period for p in self.points]), "period"
+            amp, ylabel = np.array([p.physical_period for p in self.points]), "period"
         else:
             k = int(self.points[0].problem.meta.get("amplitude_state", 0)) if self.points else 0
             amp, ylabel = self.amplitudes, f"amplitude max |x{k + 1}|"
@@ -138,7 +138,7 @@ def _stability(sol: PeriodicSolution, how: Optional[str]):
     else:
         mult = floquet_multipliers(sol)
     sol.floquet = mult
-    sol.extra["stable"] = is_stable(mult, sol.transcription.autonomous)
+    sol.extra["stable"] = is_stable(mult, sol.transcription.autonomous, trivial=trivial_multipliers(sol))
     sol.extra["stability_method"] = how
 
 
@@ -305,6 +305,10 @@ def _switch_start(point, parameter, direction_sign, eps, stability, max_correcto
     else:  # period doubling: the 2T orbit
         if tr.has_att or tr.problem.nu:
             raise ValueError("`switch_at` of type 'period-doubling' needs a problem without attitude or controls")
+        if parameter == tr.problem.meta.get("period_parameter"):
+            raise ValueError(f"`switch_at`: a period doubling of a family continued in its period {parameter!r} "
+                             "cannot be followed in the same parameter (the doubled orbit has twice the period); "
+                             "continue the family in another parameter (e.g. the Jacobi constant) and switch there")
         # autonomous (period free): an ordinary orbit of period ~2T of the same problem, on a
         # grid of the same span; otherwise (forced: the period is tied to the forcing by the
         # events) the problem's period stays T and the grid covers twice the span
@@ -312,8 +316,7 @@ def _switch_start(point, parameter, direction_sign, eps, stability, max_correcto
         m = tr.method
         M2 = 2 * tr.M + 1
         span = getattr(tr, "orbit_span", 1)
-        method2 = FourierCollocation(points=M2, form=m.form, attitude=m.attitude, tol=m.tol, max_iter=m.max_iter,
-                                     verify_tol=m.verify_tol, span=2 * span if forced else span)
+        method2 = m.with_points(M2).with_span(2 * span if forced else span)
         tr2 = method2.transcribe(sol0.problem, fixed={parameter: float(point.value)})
         curve = _Curve(tr2, parameter, max_corrector)
         curve.set_transcription(tr2, sol0.pfix)
@@ -424,11 +427,28 @@ def continuation(problem, parameter: str, start: Optional[float], stop: float,
     if start is None:
         raise ValueError("`start` is required unless `switch_at` is given")
     start, stop = float(start), float(stop)
+    if not (np.isfinite(start) and np.isfinite(stop)):
+        raise ValueError(f"Expected finite `start` and `stop`, got {start}, {stop}")
     if start == stop:
         raise ValueError("`start` and `stop` must differ")
+    lo, hi = float(np.min(var.lower)), float(np.max(var.upper))
+    for nm, val in (("start", start), ("stop", stop)):
+        if not lo <= val <= hi:
+            raise ValueError(f"`{nm}` = {val} leaves the domain of {parameter!r}: [{lo}, {hi}]")
+    if isinstance(steps, bool) or int(steps) != steps or steps < 1:
+        raise ValueError(f"Expected `steps` to be an integer >= 1, got {steps!r}")
     steps = int(steps)
-    if steps < 1:
-        raise ValueError(f"Expected `steps` >= 1, got {steps}")
+    if stability not in ("hill", "floquet", None):
+        raise ValueError(f"Expected `stability` in ('hill', 'floquet', None), got {stability!r}")
+    for nm, val in (("ds", ds), ("ds_max", ds_max), ("switch_step", switch_step)):
+        if val is not None and not (np.isfinite(val) and val > 0):
+            raise ValueError(f"Expected `{nm}` > 0, got {val!r}")
+    if max_points is not None and (int(max_points) != max_points or max_points < 1):
+        raise ValueError(f"Expected `max_points` to be an integer >= 1, got {max_points!r}")
+    if int(refine) != refine or refine < 0:
+        raise ValueError(f"Expected `refine` to be an integer >= 0, got {refine!r}")
+    if method is not None and not isinstance(method, FourierCollocation):
+        raise ValueError(f"Expected `method` to be a FourierCollocation, got {type(method).__name__}")
     t_begin = time.perf_counter()
     direction = np.sign(stop - start)
     ds0 = abs(stop - start) / steps
@@ -498,9 +518,7 @@ def continuation(problem, parameter: str, start: Optional[float], stop: float,
         comparable = True  # the previous point and this one are on the same grid
         if not sol.success and refinements < refine:
             # the grid no longer resolves the orbit: refine it (M -> 2M + 1) and re-solve here
-            finer = FourierCollocation(points=2 * tr.M + 1, form=method.form, attitude=method.attitude,
-                                       tol=method.tol, max_iter=method.max_iter, verify_tol=method.verify_tol,
-                                       span=getattr(method, "span", 1))
+            finer = method.with_points(2 * tr.M + 1)
             tr2 = finer.transcribe(tr.problem, fixed={parameter: float(yc[-1])})
             z2 = tr2.initial_guess(sol)
             pf2 = tr2.pfix_value.copy()
@@ -587,9 +605,7 @@ def find_orbit(problem, method: Optional[FourierCollocation] = None, guess=None,
             break
         if sol.success and sol.spectral_tail <= tail_tol:
             break
-        finer = FourierCollocation(points=2 * sol.points + 1, form=method.form, attitude=method.attitude,
-                                   solver=method.solver, tol=method.tol, max_iter=method.max_iter,
-                                   verify_tol=method.verify_tol, span=getattr(method, "span", 1))
+        finer = method.with_points(2 * sol.points + 1)
         sol = finer.solve(problem, guess=sol)
         method = finer
     hom = problem.meta.get("homotopy")

@@ -89,6 +89,16 @@ class PeriodicSolution:
         return getattr(self.transcription, "orbit_span", 1) * self.period
 
     @property
+    def physical_period(self) -> float:
+        """The period in the problem's own time: the parameter ``meta['period_parameter']`` when
+        the problem declares one (a time-regularised problem, whose transcription period is in
+        the new independent variable), else :attr:`orbit_period`."""
+        name = self.problem.meta.get("period_parameter")
+        if name is not None and name in self.params:
+            return float(self.params[name])
+        return self.orbit_period
+
+    @property
     def t(self) -> np.ndarray:
         return self.problem.t0_value + self.span * np.arange(self.points) / self.points
 
@@ -279,8 +289,8 @@ class PeriodicSolution:
             "problem": self.problem.name,
             "params": self.params,
             "points": self.points,
-            "period": self.period,
-            "amplitude": self.amplitude(0) if np.all(np.isfinite(self.x)) else None,
+            "period": self.physical_period,
+            "amplitude": self.amplitude() if np.all(np.isfinite(self.x)) else None,  # meta['amplitude_state']
             "residual": self.residual,
             "success": bool(self.success),
             "reason": self.reason,

@@ -23,6 +23,8 @@ resampled to M + 1 points (its Nyquist mode makes the Hill matrix degenerate).  
 """
 from __future__ import annotations
 
+from typing import Optional
+
 import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -30,7 +32,7 @@ from scipy.integrate import solve_ivp
 from spectraltraj.basis import Fourier
 from spectraltraj.kinematics import skew
 
-__all__ = ["floquet_multipliers", "hill_exponents", "is_stable", "linearization"]
+__all__ = ["floquet_multipliers", "hill_exponents", "is_stable", "linearization", "trivial_multipliers"]
 
 
 def linearization(solution):
@@ -198,10 +200,25 @@ def _node_states(solution):
     return y
 
 
-def is_stable(multipliers, autonomous: bool, tol: float = 1e-5) -> bool:
-    """True if every multiplier (the trivial one closest to 1 removed for autonomous
-    systems) lies in the closed unit disk up to ``tol``."""
+def trivial_multipliers(solution) -> int:
+    """How many Floquet multipliers of a solution are trivially 1: ``problem.meta
+    ['trivial_multipliers']`` when the problem says (a conservative family: the time shift and
+    each integral, e.g. 2 for the CR3BP, 3 with a Sundman clock), else 1 for an autonomous
+    problem (the time shift) and 0 for a forced one."""
+    n = solution.problem.meta.get("trivial_multipliers")
+    if n is not None:
+        return int(n)
+    return 1 if solution.transcription.autonomous else 0
+
+
+def is_stable(multipliers, autonomous: bool, tol: float = 1e-5, trivial: Optional[int] = None) -> bool:
+    """True if every non-trivial multiplier lies in the closed unit disk up to ``tol``.
+
+    ``trivial`` multipliers closest to 1 are removed first (default: 1 for autonomous systems,
+    0 otherwise; see :func:`trivial_multipliers`) -- for a conservative family the Jordan
+    partners of the trivial pair split by the integration error around 1 and must not decide."""
     m = np.asarray(multipliers, complex)
-    if autonomous and m.size:
+    k = (1 if autonomous else 0) if trivial is None else int(trivial)
+    for _ in range(min(k, m.size)):
         m = np.delete(m, int(np.argmin(np.abs(m - 1))))
     return bool(np.all(np.abs(m) <= 1 + tol))

@@ -67,7 +67,7 @@ class Transcription(NewtonSolver):
         self.problem = problem
         self.method = method
         M = self.M = method.points
-        fns = self.fns = problem.functions()
+        self.fns = problem.functions()
         meta = problem.meta
         nx = self.nx = problem.nx
         att = problem.attitude_state
