@@ -347,12 +347,18 @@ def _plot_branches(problem, branches, path) -> None:
     axs = fig.add_subplot(1, n, n)
     marks = {"fold": "kx", "branch-point": "ko", "period-doubling": "ms", "neimark-sacker": "c^"}
     seen = set()
+    if spatial:  # CR3BP families: the stability index max |nu| of the non-trivial pairs
+        from problems.cr3bp import stability_indices
+        index = lambda sol, m=None: float(np.max(np.abs(stability_indices(sol.floquet if m is None else m))))
+        ylabel = "stability index max |nu|, nu = (lambda + 1/lambda) / 2"
+    else:
+        index, ylabel = _largest_multiplier, "largest non-trivial |Floquet multiplier|"
     for k, br in enumerate(branches):
         br.plot(ax=ax, measure=measure)
-        mu = np.array([_largest_multiplier(p) if p.floquet is not None else np.nan for p in br.points])
+        mu = np.array([index(p) if p.floquet is not None else np.nan for p in br.points])
         axs.semilogy(br.values, mu, "-", color=f"C{k}", lw=1, label="switched branch" if k else "branch")
         for b in br.bifurcations:
-            axs.semilogy([b.value], [_largest_multiplier(b.solution, b.multipliers)], marks.get(b.type, "k*"),
+            axs.semilogy([b.value], [index(b.solution, b.multipliers)], marks.get(b.type, "k*"),
                          ms=8, label=None if b.type in seen else b.type)
             seen.add(b.type)
     handles, labels = ax.get_legend_handles_labels()
@@ -361,7 +367,7 @@ def _plot_branches(problem, branches, path) -> None:
     axs.axhline(1.0, color="0.5", lw=0.8)
     axs.legend(fontsize=8)
     axs.set_xlabel(branches[0].parameter)
-    axs.set_ylabel("largest non-trivial |Floquet multiplier|")
+    axs.set_ylabel(ylabel)
     axs.grid(True, alpha=0.3, which="both")
     if spatial:
         ax3 = fig.add_subplot(1, n, 1, projection="3d")
