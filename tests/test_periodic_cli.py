@@ -178,6 +178,24 @@ def test_halo_orbit_json_against_differential_correction(tmp_path):
     assert nu[0] > 100 and abs(nu[1]) < 1  # one hyperbolic, one elliptic pair (L1 halo at C = 3.15)
 
 
+def test_halo_family_by_switching_from_the_command_line(tmp_path):
+    """``--switch-branch`` on the spatial L1 Lyapunov family: the branch point against the
+    shooting monodromy value (trace of the vertical block = 2), the switched family is a halo."""
+    from problems.cr3bp import lyapunov_halo_bifurcation
+    js = tmp_path / "h.json"
+    rc = main(["periodic", "--problem", "cr3bp-lyapunov", "--param", "libration=L1", "--param", "spatial=1",
+               "--continue", "jacobi=3.18:3.16", "--steps", "6", "--switch-branch", "--json", str(js)])
+    assert rc == 0
+    r = json.loads(js.read_text())
+    bp = [b for b in r["bifurcations"] if b["type"] == "branch-point"]
+    assert len(bp) == 1 and bp[0]["refined"]
+    ref = lyapunov_halo_bifurcation(libration="L1")["jacobi"]
+    assert abs(bp[0]["value"] - ref) < 1e-10  # measured 2.9e-13
+    sw = r["switched"]
+    assert sw["success"] and sw["family"] in ("northern", "southern")
+    assert abs(sw["branch"][-1]["params"]["jacobi"] - 3.16) < 1e-12 and len(sw["branch"][-1]["stability_index"]) == 2
+
+
 def test_halo_jacobi_above_the_branch_point_exit_2(capsys):
     rc = main(["periodic", "--problem", "cr3bp-halo", "--param", "libration=L1", "--param", "jacobi=3.18"])
     err = capsys.readouterr().err.strip()

@@ -303,6 +303,10 @@ def _switch(problem, name, stop, method, steps, br, direction) -> dict:
     out = _branch_record(problem.name, {}, method.points, new)
     out.pop("params")
     out["at"] = _bifurcation_record(at)
+    if problem.meta.get("spatial") and new.points:  # which halo family the switch went onto
+        from problems.cr3bp import halo_class
+        X = new.points[-1].x
+        out["family"] = halo_class(X) if np.max(np.abs(X[:, 2])) > 1e-9 else "planar"
     out["_branch"] = new if new.points else None
     return out
 

@@ -549,6 +549,10 @@ def continuation(problem, parameter: str, start: Optional[float], stop: float,
                         tests_prev = (test_values(curve, y_prev, v_prev, xref_prev, prev_sol, kinds)
                                       if kinds else {})
                         comparable = True
+                if not comparable:  # said, not silently lost
+                    sol.extra["note"] = (f"grid refined to M = {tr.M} between {parameter} = {y_prev[-1]:.10g} and "
+                                         f"{yc[-1]:.10g} and the previous point could not be re-solved on it: "
+                                         "bifurcations in this step are not detected")
         sol.extra["parameter_value"] = float(yc[-1])
         xref_new = sol.x.ravel().copy()
         v_new = curve.tangent(yc, xref_new, v_orient)
