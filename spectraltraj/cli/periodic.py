@@ -229,8 +229,8 @@ def _solve(args, problem, method, cont, params, M, steps, user_grid) -> int:
             record["success"] = record["success"] and sw["success"]
             if not sw["success"]:
                 record["reason"] = sw["reason"]
-            if sw.get("_branch") is not None:
-                other = sw.pop("_branch")
+            other = sw.pop("_branch", None)
+            if other is not None:
                 figure = lambda path: _plot_branches(problem, [br, other], path)
         if figure is None and br.points:
             figure = lambda path: _plot_branches(problem, [br], path)
