@@ -158,7 +158,7 @@ def switch_pipeline(problem, guess, nodes, second_pass=True):
     coarse = _run(problem, BirkhoffPS(grid="cgl", nodes=12, segments=4), guess)
     sol = refine_switches(problem, coarse, transcription="birkhoff", grid="cgl",
                           nodes=12 if second_pass else nodes, ipopt_options=dict(IPOPT))
-    hist = list(sol.history)
+    hist = list(sol.refine_solutions)
     if second_pass and sol.success:
         frac = _all_switches(sol) / sol.tf
         base = dict(grid="cgl", nodes=nodes, segments=frac.size + 1, knots=frac, pure=False, min_segment=1e-4)

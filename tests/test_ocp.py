@@ -327,7 +327,7 @@ def test_refine_switches_pipeline(kind):
     from spectraltraj.ocp import refine_switches
     coarse = solve(double_integrator(), LagrangePS(grid="cgl", nodes=10))
     sol = refine_switches(double_integrator(), coarse, transcription=kind, nodes=5)
-    assert [s.transcription.segments for s in sol.history] == [1, 2, 2]
+    assert [s.transcription.segments for s in sol.refine_solutions] == [1, 2, 2]
     assert sol.transcription.free_knots and sol.success
     assert abs(sol.tf - 2.0) < 1e-6 and abs(sol.knot_times[1] - 1.0) < 1e-5
     assert sol.verify()["max_defect"] < 1e-9

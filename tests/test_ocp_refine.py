@@ -97,8 +97,8 @@ def _bw_refined(segments):
 
 def _assert_monotone(sol):
     """The kept solves form a chain that never gets worse in the order (verified, objective)."""
-    log = sol.refine_log
-    assert len(log) == len(sol.history) and log[0]["stage"] == "input" and log[0]["kept"]
+    log = sol.history
+    assert len(log) == len(sol.refine_solutions) and log[0]["stage"] == "input" and log[0]["kept"]
     assert sum(e["best"] for e in log) == 1
     best = next(e for e in log if e["best"])
     assert sol.objective == best["objective"] and sol.success
@@ -132,11 +132,11 @@ def test_refine_switches_bilimoria_wie_reaches_the_optimum_from_every_coarse_gri
     v = sol.verify()
     assert v["max_defect"] < 1e-8 and v["max_attitude_defect_deg"] < 1e-6 and v["final_attitude_error_deg"] < 1e-6
     _assert_monotone(sol)
-    best = next(e for e in sol.refine_log if e["best"])
+    best = next(e for e in sol.history if e["best"])
     assert best["stage"] == "free knots" and best["switch_knot_distance"] < 1e-9 and best["verified"]
     # the coarse solve with switches inside segments does not re-integrate: its t_f is no achievable time
     # (on 8 segments it is 3.1e-5 *below* t_f*)
-    assert sol.refine_log[0]["verified"] is False and sol.refine_log[0]["reintegration_defect"] > 1e-5
+    assert sol.history[0]["verified"] is False and sol.history[0]["reintegration_defect"] > 1e-5
     if segments == 8:
         assert coarse.tf < TF_STAR - 2e-5
 
@@ -168,13 +168,13 @@ def test_refine_switches_never_returns_a_worse_objective():
     sol = refine_switches(pr, coarse, transcription="birkhoff", grid="cgl", nodes=12, verify_tol=None, rounds=1)
     assert sol is not coarse and sol.tf == coarse.tf and sol.objective == coarse.objective
     assert sol.success and sol.transcription.segments == 8
-    log = sol.refine_log
+    log = sol.history
     assert [e["stage"] for e in log] == ["input", "fixed knots", "free knots"]
     assert log[0]["best"] and not any(e["kept"] for e in log[1:])
     for e in log[1:]:   # measured: +7.05e-5 (fixed knots) and +3.11e-5 (free knots, = t_f*) above the input
         assert e["success"] and e["objective_change"] > 2e-5 and e["reason"].startswith("rejected: objective +")
     assert abs(log[2]["tf"] - TF_STAR) < 1e-8
-    assert not hasattr(coarse, "refine_log")   # the input object is left alone
+    assert not hasattr(coarse, "refine_solutions")   # the input object is left alone
     _assert_monotone(sol)
 
 
@@ -183,8 +183,8 @@ def test_refine_switches_rejects_unconverged_candidates():
     sol = refine_switches(pr, coarse, transcription="birkhoff", grid="cgl", nodes=12, rounds=1,
                           ipopt_options={"max_iter": 3})
     assert sol.success and sol.tf == coarse.tf and sol.transcription.segments == 4
-    assert [e["success"] for e in sol.refine_log] == [True, False]   # no free-knot solve from a failed one
-    assert sol.refine_log[1]["reason"] == "rejected: not converged (IPOPT Maximum_Iterations_Exceeded)"
+    assert [e["success"] for e in sol.history] == [True, False]   # no free-knot solve from a failed one
+    assert sol.history[1]["reason"] == "rejected: not converged (IPOPT Maximum_Iterations_Exceeded)"
     assert sol.refine_stop == "pass 1: no solve converged"
 
 

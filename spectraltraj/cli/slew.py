@@ -222,7 +222,7 @@ def run(args) -> int:
             notes = [f"refined   : not possible ({str(exc).splitlines()[0]}); unrefined solution"]
         if fine is not None:
             notes = refine_notes(sol, fine)
-            refined = any(e["best"] and e["pass"] > 0 for e in fine.refine_log)
+            refined = any(e["best"] and e["pass"] > 0 for e in fine.history)
             sol = fine
     record = result_record(problem, sol, tolerance)
     record["refined"] = refined
@@ -242,9 +242,9 @@ def refine_notes(coarse, fine) -> list[str]:
 
     Reports the largest measured distance between a detected torque switch and
     its nearest knot, and whether the kept solution improved on the coarse
-    solve (or why a higher t_f replaced it), from ``fine.refine_log``.
+    solve (or why a higher t_f replaced it), from ``fine.history``.
     """
-    log = fine.refine_log
+    log = fine.history
     best = next(e for e in log if e["best"])
     first = log[0]
     lines = []

@@ -3,7 +3,7 @@
 :func:`refine_switches` is monotone: every solve it makes is a *candidate* that
 is kept only if it is better than the best solution so far (the input first),
 and an unconverged input is refused (``ValueError``), never turned into a
-success.  What happened to every candidate is recorded in ``refine_log``.
+success.  What happened to every candidate is recorded in ``Solution.history`` (one dict per solve, as the hp refinement records its passes).
 """
 from __future__ import annotations
 
@@ -161,8 +161,9 @@ def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lg
         when no candidate was kept (the input object itself is not modified).
         It carries
 
-        * ``history``: the input and every candidate solve, in order;
-        * ``refine_log``: one dict per entry of ``history`` (same order) with
+        * ``refine_solutions``: the input and every candidate solve, in order;
+        * ``history``: one dict per entry of ``refine_solutions`` (same order; the
+          pass records, as :func:`~spectraltraj.ocp.solve` with ``tolerance=`` gives them) with
           ``pass`` (0 for the input), ``stage`` ("input", "fixed knots", "free
           knots"), ``segments``, ``knots`` (times), ``objective``, ``tf``,
           ``success``, ``status``, ``iterations``, ``solve_time_s``,
@@ -322,7 +323,7 @@ def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lg
             break
     best["best"] = True
     out = best_sol if best_sol is not coarse else copy.copy(coarse)
-    out.history = history
-    out.refine_log = log
+    out.refine_solutions = history
+    out.history = log
     out.refine_stop = stop
     return out
