@@ -308,3 +308,15 @@ def test_bad_sizes_and_rest_body_are_rejected():
         FourierCollocation(points=MAX_POINTS + 1)
     with pytest.raises(ValueError, match="`omega0` must be non-zero"):
         torque_free(omega0=(0.0, 0.0, 0.0))
+
+
+def test_continuation_refines_a_too_coarse_first_grid():
+    """41 points do not resolve the mu = 1 cycle to the verification tolerance (closure 3.3e-5):
+    the first point is refined (41 -> 83) instead of failing; with refine=0 it fails, saying why."""
+    from problems.periodic import VDP_MU1_PERIOD
+    br = continuation(vanderpol(1.0), "mu", 1.0, 1.2, method=FourierCollocation(points=41), steps=3)
+    assert br.success, br.reason
+    first = br.points[0]
+    assert first.points == 83 and abs(first.period - VDP_MU1_PERIOD) < 1e-10
+    stuck = continuation(vanderpol(1.0), "mu", 1.0, 1.2, method=FourierCollocation(points=41), steps=3, refine=0)
+    assert not stuck.success and "misses closure" in stuck.reason and not stuck.points

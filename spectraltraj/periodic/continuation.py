@@ -32,6 +32,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .collocation import FourierCollocation, PeriodicSolution, sparse_solve
+from .config import MAX_POINTS
 from .stability import floquet_multipliers, hill_exponents, is_stable, trivial_multipliers
 
 __all__ = ["continuation", "Branch"]
@@ -374,8 +375,8 @@ def continuation(problem, parameter: str, start: Optional[float], stop: float,
         integration; every point is still re-integrated once to verify its closure).
     max_corrector : int
     refine : int
-        How many times the grid may be refined (M -> 2M + 1) when a new point does not
-        pass verification.
+        How many times (over the whole branch) the grid may be refined (M -> 2M + 1) when a
+        point -- the first one included -- converges but does not pass verification.
     detect : bool or iterable of str
         Bifurcation types to detect, refine and report in ``Branch.bifurcations``
         (:data:`~.bifurcation.BIFURCATION_TYPES`; True: all, "neimark-sacker" skipped for a
@@ -452,12 +453,22 @@ def continuation(problem, parameter: str, start: Optional[float], stop: float,
     t_begin = time.perf_counter()
     direction = np.sign(stop - start)
     ds0 = abs(stop - start) / steps
+    first_refinements = 0
     if switch_at is None:
         method = method or FourierCollocation(points=33)
         tr = method.transcribe(problem, fixed={parameter: start})
         curve = _Curve(tr, parameter, max_corrector, direction)
         z = tr.initial_guess(guess)
         first = tr.solve(z, pfix=curve.pfix)
+        while (not first.success and first.status == "converged" and first_refinements < refine
+               and 2 * tr.M + 1 <= MAX_POINTS):
+            # converged but the orbit does not close: the grid is too coarse for the first point, refine it
+            # (M -> 2M + 1), as later points are refined
+            method = method.with_points(2 * tr.M + 1)
+            tr = method.transcribe(problem, fixed={parameter: start})
+            curve = _Curve(tr, parameter, max_corrector, direction)
+            first = tr.solve(tr.initial_guess(first), pfix=curve.pfix)
+            first_refinements += 1
         if not first.success:
             return Branch(parameter, [], [], False, f"no periodic solution at {parameter} = {start}: {first.reason}",
                           time.perf_counter() - t_begin)
@@ -487,7 +498,7 @@ def continuation(problem, parameter: str, start: Optional[float], stop: float,
     ds_min = 1e-5 * ds0
     max_points = 20 * steps if max_points is None else int(max_points)
     reason = None
-    refinements = 0
+    refinements = first_refinements  # `refine` bounds the refinements of the whole branch
     while len(points) < max_points:
         sq = curve.scale
         yh = sq * y
