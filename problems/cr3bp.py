@@ -50,6 +50,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from spectraltraj.ocp import Problem
+from spectraltraj.periodic.stability import nontrivial_multipliers
 
 __all__ = ["EARTH_MOON_MU", "LIBRATION_POINTS", "HALO_FAMILIES", "jacobi_constant", "cr3bp_libration",
            "cr3bp_l1", "cr3bp_lyapunov", "cr3bp_halo", "cr3bp_rhs", "shoot_lyapunov_spatial",
@@ -717,8 +718,7 @@ def stability_indices(multipliers, trivial=None) -> np.ndarray:
     m = np.asarray(multipliers, complex)
     if trivial is None:
         trivial = m.size - 4 if m.size >= 6 else m.size - 2
-    keep = np.argsort(np.abs(m - 1))[trivial:]
-    m = m[keep]
+    m = nontrivial_multipliers(m, trivial)
     quartet = (np.abs(m.imag) > 1e-9 * (1 + np.abs(m))) & (np.abs(np.abs(m) - 1) > 1e-6)
     nu = np.where(quartet, (np.abs(m) + 1 / np.abs(m)) / 2, np.real((m + 1 / m) / 2))
     nu = nu[np.argsort(-np.abs(nu))]

@@ -328,13 +328,11 @@ def _largest_multiplier(sol, multipliers=None) -> float:
     """Largest modulus of the non-trivial Floquet multipliers (the ones nearest +1 removed: one
     for an autonomous orbit, one more per integral of a conservative family, the clock of a
     regularised one); below 1: stable, above: unstable."""
-    from spectraltraj.periodic.stability import trivial_multipliers
+    from spectraltraj.periodic.stability import nontrivial_multipliers, trivial_multipliers
     m = np.asarray(sol.floquet if multipliers is None else multipliers, complex)
     if m.size == 0:
         return float("nan")
-    for _ in range(min(trivial_multipliers(sol), m.size - 1)):
-        m = np.delete(m, int(np.argmin(np.abs(m - 1))))
-    return float(np.max(np.abs(m)))
+    return float(np.max(np.abs(nontrivial_multipliers(m, min(trivial_multipliers(sol), m.size - 1)))))
 
 
 def _plot_branches(problem, branches, path) -> None:
@@ -399,7 +397,6 @@ def _print_single(r) -> None:
 
 
 def _plot_orbit(sol, path) -> None:
-    import matplotlib
     import matplotlib.pyplot as plt
     t = sol.problem.t0_value + np.linspace(0, sol.period, 600)
     X = sol(t)

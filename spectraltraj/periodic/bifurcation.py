@@ -59,7 +59,7 @@ from scipy.optimize import brentq
 from spectraltraj.basis import Fourier
 
 from .solution import PeriodicSolution
-from .stability import floquet_multipliers, hill_exponents, linearization
+from .stability import floquet_multipliers, hill_exponents, linearization, multiplier_pairs
 
 __all__ = ["BifurcationPoint", "BIFURCATION_TYPES", "MULTIPLIER_CHECK_TOL", "parse_detect", "is_conservative", "antiperiodic_hill_operator",
            "bordered_scalar", "period_doubling_mode"]
@@ -155,7 +155,7 @@ class BifurcationPoint:
 
     def to_dict(self) -> dict:
         """JSON-ready record."""
-        pair = lambda m: [[float(np.real(x)), float(np.imag(x))] for x in m]
+        pair = multiplier_pairs
         return {"type": self.type, "parameter": self.parameter, "value": float(self.value),
                 "period": self.period, "amplitude": self.amplitude, "multipliers": pair(self.multipliers),
                 "hill_multipliers": pair(self.hill_multipliers), "refined": bool(self.refined),

@@ -25,6 +25,7 @@ import numpy as np
 
 from .config import FourierCollocation
 from .continuation import Branch, continuation
+from .stability import multiplier_pairs
 
 __all__ = ["FrequencyResponse", "Backbone", "frequency_response", "backbone", "harmonic_amplitudes"]
 
@@ -120,10 +121,6 @@ def _first_guess(problem, parameter, start, method, guess, steps=4):
         return None, f"continuation of the problem's orbit from {parameter} = {value:g} to {start:g} failed: " \
                      f"{br.reason}"
     return br.points[-1], None
-
-
-def _multipliers(m):
-    return None if m is None else [[float(np.real(x)), float(np.imag(x))] for x in np.asarray(m)]
 
 
 # ---------------------------------------------------------------------------- backbone
@@ -288,10 +285,11 @@ class FrequencyResponse:
         pts = [p for p in self.branch.points if p.success] if self.branch is not None else []
         records = []
         for i in range(self.values.size):
+            fl = pts[i].floquet if i < len(pts) else None
             records.append({"parameter": float(self.values[i]), "amplitude": float(self.amplitude[i]),
                             "harmonics": self.harmonics[i].tolist(), "stable": bool(self.stable[i]),
                             "period": float(self.period[i]),
-                            "multipliers": _multipliers(pts[i].floquet if i < len(pts) else None)})
+                            "multipliers": None if fl is None else multiplier_pairs(fl)})
         first = pts[0] if pts else None
         return {"parameter": self.parameter, "success": bool(self.success), "reason": self.reason,
                 "problem": None if first is None else first.problem.name,

@@ -14,6 +14,8 @@ from spectraltraj.interpolation import interpolate
 from spectraltraj.kinematics import exp_so3, skew
 from spectraltraj.ocp.verification import Verification
 
+from .stability import multiplier_pairs
+
 if TYPE_CHECKING:  # pragma: no cover
     from .transcription import Transcription
 
@@ -303,7 +305,7 @@ class PeriodicSolution:
         if self.orbit_period != self.period:
             out["orbit_period"] = self.orbit_period
         if self.floquet is not None:
-            out["floquet_multipliers"] = [[float(m.real), float(m.imag)] for m in self.floquet]
+            out["floquet_multipliers"] = multiplier_pairs(self.floquet)
             out["stable"] = self.extra.get("stable")
         if self.R is not None:
             out["attitude"] = self.transcription.att_kind

@@ -32,7 +32,8 @@ from scipy.integrate import solve_ivp
 from spectraltraj.basis import Fourier
 from spectraltraj.kinematics import skew
 
-__all__ = ["floquet_multipliers", "hill_exponents", "is_stable", "linearization", "trivial_multipliers"]
+__all__ = ["floquet_multipliers", "hill_exponents", "is_stable", "linearization", "trivial_multipliers",
+           "nontrivial_multipliers", "multiplier_pairs"]
 
 
 def linearization(solution):
@@ -211,14 +212,24 @@ def trivial_multipliers(solution) -> int:
     return 1 if solution.transcription.autonomous else 0
 
 
+def nontrivial_multipliers(multipliers, trivial: int) -> np.ndarray:
+    """The multipliers without the ``trivial`` ones closest to 1 (removed one at a time)."""
+    m = np.asarray(multipliers, complex)
+    for _ in range(min(int(trivial), m.size)):
+        m = np.delete(m, int(np.argmin(np.abs(m - 1))))
+    return m
+
+
+def multiplier_pairs(multipliers) -> list:
+    """JSON-ready ``[[re, im], ...]`` of complex multipliers."""
+    return [[float(np.real(x)), float(np.imag(x))] for x in np.asarray(multipliers)]
+
+
 def is_stable(multipliers, autonomous: bool, tol: float = 1e-5, trivial: Optional[int] = None) -> bool:
     """True if every non-trivial multiplier lies in the closed unit disk up to ``tol``.
 
     ``trivial`` multipliers closest to 1 are removed first (default: 1 for autonomous systems,
     0 otherwise; see :func:`trivial_multipliers`) -- for a conservative family the Jordan
     partners of the trivial pair split by the integration error around 1 and must not decide."""
-    m = np.asarray(multipliers, complex)
-    k = (1 if autonomous else 0) if trivial is None else int(trivial)
-    for _ in range(min(k, m.size)):
-        m = np.delete(m, int(np.argmin(np.abs(m - 1))))
+    m = nontrivial_multipliers(multipliers, (1 if autonomous else 0) if trivial is None else trivial)
     return bool(np.all(np.abs(m) <= 1 + tol))
