@@ -138,7 +138,7 @@ def test_decoupled_rotation_bound_bilimoria_wie(bilimoria_wie_d2, motion):
                 guess=ref, ipopt_options=opts)
     assert sol.success, sol.status
     assert abs(sol.tf - BILIMORIA_WIE_TF_STAR) < 1e-6, sol.tf - BILIMORIA_WIE_TF_STAR
-    # the knots moved off the baseline's (each representation's own optimum, not a copy)
+    # each representation solved its own NLP from the baseline (not a copy of the baseline's answer)
     assert sol.iterations > 0
     v = sol.verify()
     assert v["final_position_error"] < 1e-4 * case.length_scale
