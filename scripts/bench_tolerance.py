@@ -308,8 +308,8 @@ def extrapolate(runs, eps):
 
 # ----------------------------------------------------------------------------- scaling table
 class _Timed:
-    """Time the steps of one `solve()` call: Transcribed(), its initial_guess() and casadi.nlpsol()
-    are wrapped in the module `spectraltraj.ocp.solve` for the duration of the call."""
+    """Time the steps of one `solve()` call: Transcribed(), its initial_guess() and
+    derivative_functions() and casadi.nlpsol() are wrapped in the module `spectraltraj.ocp.solve` for the duration of the call."""
 
     def __init__(self):
         self.times = {}
@@ -329,6 +329,12 @@ class _Timed:
                 t = time.perf_counter()
                 out = super().initial_guess(*a, **k)
                 times["guess"] = time.perf_counter() - t
+                return out
+
+            def derivative_functions(self, *a, **k):
+                t = time.perf_counter()
+                out = super().derivative_functions(*a, **k)
+                times["derivatives"] = time.perf_counter() - t
                 return out
 
         class CasadiProxy:

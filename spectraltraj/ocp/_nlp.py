@@ -341,58 +341,85 @@ class Transcribed:
         self.unpack = ca.Function("unpack", [self.wsym], [T, taus, P])
 
     # ------------------------------------------------------------------ derivatives
-    def derivative_functions(self):
+    def derivative_functions(self, expand=True):
         """``grad_f``, ``jac_g`` and ``hess_lag`` of the NLP for ``casadi.nlpsol``, assembled from the
-        derivatives of each segment *type* (not of the whole expanded graph).
+        derivatives of each segment *type* (not of the whole graph).
 
-        CasADi's own Hessian of the expanded NLP colours the whole graph: its cost grows with
-        the number of segments, and it is paid again on every mesh of an hp refinement.  Here
-        the segment function of each grid type is expanded once, its Jacobian, gradient and
-        Lagrangian Hessian are formed in SX on the segment's own inputs (a few hundred
+        CasADi's own derivatives of the NLP colour the whole graph: their cost grows with the
+        number of segments (the MX Lagrangian Hessian of 400 x 24 Birkhoff nodes: 9.4 s of
+        sparsity detection alone), and it is paid again on every mesh of an hp refinement.
+        Here the segment function of each grid type is expanded once, its Jacobian, gradient
+        and Lagrangian Hessian are formed in SX on the segment's own inputs (a few hundred
         variables) and cached (:data:`DERIVATIVE_CACHE`, keyed by the serialised segment
-        function, so a later pass, mesh or solve with the same segment type reuses them); the
-        NLP's derivatives are their mapped evaluations scattered by the (linear) selections of
-        the segment inputs from the decision vector, plus those of the few remaining
-        constraints (group, boundary, events, Mayer cost), expanded directly.  Same values as
-        CasADi's (up to rounding).
+        function, so a later pass, mesh or solve with the same segment type reuses them).  The
+        segment inputs are selections of decision variables (or constants); the selection is
+        read off numerically (:meth:`_segment_selection`), and the NLP's derivatives are the
+        mapped (``Function.map``) evaluations whose nonzeros are scattered, by one constant
+        sparse matrix per derivative, into the NLP's sparsity patterns, plus those of the few
+        remaining constraints (group, boundary, events, Mayer cost).  The graph has a fixed
+        number of nodes per segment type: the construction is linear in the number of
+        segments (numpy index arithmetic).  Same values as CasADi's (up to rounding).
+
+        Parameters
+        ----------
+        expand : bool
+            Also expand the oracle ``(w) -> (J, g)`` (:attr:`oracle`, SX evaluation); False
+            keeps it the MX graph (large grids, where the SX expansion of the dense
+            differentiation / Birkhoff products is slow to build).
 
         Returns
         -------
         dict
             ``{"grad_f": Function, "jac_g": Function, "hess_lag": Function}`` (nlpsol options).
+
+        Raises
+        ------
+        RuntimeError
+            A segment function that does not expand (e.g. a CVODES integrator node), or
+            segment inputs that are not selections of the decision vector.
         """
         w = self.wsym
         nw, ng = int(w.numel()), int(self.gsym.numel())
         pp = ca.MX.sym("p", 0, 1)
         lf = ca.MX.sym("lam_f")
         lam = ca.MX.sym("lam_g", ng)
-        grad, H = ca.MX(nw, 1), ca.MX(nw, nw)
-        jac_rows = []
+        n_seg = sum(size * len(segs) for _f, _a, segs, _o, size in self.segment_calls)
+        # nonzeros of the mapped derivatives (MX columns) and their targets in the NLP patterns
+        src = {"J": [], "g": [], "H": []}
+        tgt = {"J": [], "g": [], "H": []}
+        n_src = {"J": 0, "g": 0, "H": 0}
+
+        def collect(key, values, index, keep):
+            """``values``: MX column of nonzeros; ``index``: their targets (int array), ``keep`` mask."""
+            pos = np.flatnonzero(keep)
+            src[key].append((values, n_src[key], pos))
+            tgt[key].append(index[keep])
+            n_src[key] += int(values.numel())
+
         for fun, args, segs, off, size in self.segment_calls:
             k = len(segs)
             D1, D2, nz = _segment_derivatives(fun)
-            Z = []
-            for j in range(k):
-                parts = []
-                for i, a in enumerate(args):
-                    ci = int(fun.size2_in(i))
-                    aj = a[:, j * ci:(j + 1) * ci] if int(a.shape[1]) == k * ci and k > 1 else a
-                    parts.append(ca.vec(aj))
-                Z.append(ca.vertcat(*parts))
-            Zm = ca.horzcat(*Z)
-            A = ca.Function("sel", [w], [ca.jacobian(ca.vec(Zm), w)])
-            Aall = ca.sparsify(A(ca.DM.zeros(nw, 1)))
-            probe = ca.DM(np.random.default_rng(0).uniform(-1.0, 1.0, nw))
-            if float(ca.norm_inf(ca.DM(A(probe)) - Aall)) > 0.0:
-                raise RuntimeError("segment inputs are not linear in the decision vector")
+            sel, const = self._segment_selection(fun, args, k)               # (k, nz)
+            wc = ca.vertcat(w, ca.DM(const[sel < 0]))
+            ext = sel.copy()
+            ext[sel < 0] = nw + np.arange(int((sel < 0).sum()))
+            Zm = ca.reshape(wc[ext.reshape(-1).tolist()], nz, k)             # column j: segment j's inputs
             Lm = ca.reshape(lam[off:off + size * k], size, k)
-            Jg, gJ = D1[0].map(k)(Zm), D1[1].map(k)(Zm)
-            Hs = D2.map(k)(Zm, lf, Lm)
-            for j in range(k):
-                Aj = Aall[j * nz:(j + 1) * nz, :]
-                grad = grad + ca.mtimes(Aj.T, gJ[:, j])
-                H = H + ca.mtimes(Aj.T, ca.mtimes(Hs[:, j * nz:(j + 1) * nz], Aj))
-                jac_rows.append(ca.mtimes(Jg[:, j * nz:(j + 1) * nz], Aj))
+            Jg, gJ = D1[0].map(k)(Zm), D1[1].map(k)(Zm)                        # (size, k nz), (nz, k)
+            Hs = D2.map(k)(Zm, lf, Lm)                                         # (nz, k nz)
+            # the mapped outputs' patterns are k copies of the segment's, side by side
+            # Jacobian: nonzero (r, j nz + c) -> g row off + j size + r, w column sel[j, c]
+            r, j, zc = _tiled_triplets(D1[0].sparsity_out(0), k, Jg)
+            wcol = sel[j, zc]
+            collect("J", Jg.nz[:], wcol * ng + off + j * size + r, wcol >= 0)
+            # gradient: entry (c, j) -> w sel[j, c]
+            r, j, _ = _tiled_triplets(D1[1].sparsity_out(0), k, gJ)
+            wcol = sel[j, r]
+            collect("g", gJ.nz[:], wcol, wcol >= 0)
+            # Hessian: (r, j nz + c) -> (sel[j, r], sel[j, c]), upper triangle of the NLP's
+            r, j, zc = _tiled_triplets(D2.sparsity_out(0), k, Hs)
+            wr, wcol = sel[j, r], sel[j, zc]
+            collect("H", Hs.nz[:], wcol * nw + wr, (wr >= 0) & (wcol >= 0) & (wr <= wcol))
         rest = self.g[len(self.segment_calls):]
         g_rest = ca.vertcat(*rest) if rest else ca.MX(0, 1)
         n_rest = int(g_rest.numel())
@@ -401,19 +428,64 @@ class Transcribed:
         fr, gr = R(ws)
         R1 = (ca.Function("rest_jac", [ws], [ca.jacobian(gr, ws)]),
               ca.Function("rest_grad", [ws], [ca.gradient(fr, ws)]))
-        R2 = ca.Function("rest_d2", [ws, lfs, lrs], [ca.hessian(lfs * fr + ca.dot(lrs, gr), ws)[0]])
+        R2 = ca.Function("rest_d2", [ws, lfs, lrs], [ca.triu(ca.hessian(lfs * fr + ca.dot(lrs, gr), ws)[0])])
         Jr, gradr = R1[0](w), R1[1](w)
         Hr = R2(w, lf, lam[ng - n_rest:])
-        grad = grad + gradr
-        H = H + Hr
-        jac = ca.vertcat(*jac_rows, Jr)
-        #: (w) -> (J, g), expanded (the NLP's own f and g)
-        self.oracle = ca.Function("oracle", [w], [self.J, self.gsym]).expand()
+        for key, M, rows in (("J", Jr, n_seg), ("g", gradr, 0), ("H", Hr, 0)):
+            r, c = (np.asarray(v, int) for v in M.sparsity().get_triplet())
+            index = c * nw + r if key == "H" else (c * ng + rows + r if key == "J" else r)
+            collect(key, M.nz[:], index, np.ones(r.size, bool))
+        grad = _scatter(src["g"], tgt["g"], n_src["g"], nw, 1)
+        jac = _scatter(src["J"], tgt["J"], n_src["J"], ng, nw)
+        H = _scatter(src["H"], tgt["H"], n_src["H"], nw, nw)
+        #: (w) -> (J, g): the NLP's own f and g (expanded unless ``expand`` is False)
+        self.oracle = ca.Function("oracle", [w], [self.J, self.gsym])
+        if expand:
+            self.oracle = self.oracle.expand()
         f, gv = self.oracle(w)
         return {"grad_f": ca.Function("nlp_grad_f", [w, pp], [f, grad], ["x", "p"], ["f", "grad_f_x"]),
                 "jac_g": ca.Function("nlp_jac_g", [w, pp], [gv, jac], ["x", "p"], ["g", "jac_g_x"]),
-                "hess_lag": ca.Function("nlp_hess_l", [w, pp, lf, lam], [ca.triu(H)],
+                "hess_lag": ca.Function("nlp_hess_l", [w, pp, lf, lam], [H],
                                         ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])}
+
+    def _segment_selection(self, fun, args, k):
+        """Decision-vector index of every input of the ``k`` mapped calls of ``fun`` on ``args``.
+
+        Returns
+        -------
+        sel : ndarray of int, shape (k, nz)
+            Index into the decision vector of input ``c`` of segment ``j`` (the stacked,
+            column-major inputs of ``fun``), -1 where the input is a constant.
+        const : ndarray, shape (k, nz)
+            The constants (0 where ``sel >= 0``).
+        """
+        w = self.wsym
+        nw = int(w.numel())
+        F = ca.Function("sel", [w], list(args))
+        code = np.arange(1, nw + 1, dtype=float)
+        outs = [[np.asarray(ca.DM(v).full(), float) for v in F(x)] for x in (np.zeros(nw), code, 2.0 * code)]
+        sel_parts, const_parts = [], []
+        for i in range(len(args)):
+            ci = int(fun.size2_in(i))
+            blocks = []
+            for o in outs:
+                a = o[i]
+                rows = a.shape[0]
+                if a.shape[1] == k * ci and k > 1:
+                    # column j ci + c of the mapped argument -> column c of segment j's input
+                    b = a.reshape(rows, k, ci).transpose(1, 2, 0).reshape(k, ci * rows)
+                else:
+                    b = np.tile(a.reshape(-1, order="F"), (k, 1))
+                blocks.append(b)
+            c0, c1, c2 = blocks
+            d1, d2 = c1 - c0, c2 - c0
+            idx = np.rint(d1).astype(int) - 1
+            ok = (np.abs(d1 - (idx + 1)) == 0) & (np.abs(d2 - 2 * (idx + 1)) == 0)
+            if not np.all(ok):
+                raise RuntimeError("segment inputs are not selections of the decision vector")
+            sel_parts.append(idx)
+            const_parts.append(np.where(idx >= 0, 0.0, c0))
+        return np.concatenate(sel_parts, axis=1), np.concatenate(const_parts, axis=1)
 
     # ------------------------------------------------------------------ one segment
     def _segment_function(self, g):
@@ -679,34 +751,30 @@ class Transcribed:
         Rn = np.zeros((nb, self.nun, 3, 3))
         rn = np.zeros((nb, self.nun, 3))
 
-        def evaluate(tt):
-            d = dict(default(tt))
-            if fun is not None:
-                d.update({k: v for k, v in dict(fun(tt)).items() if v is not None})
-            return d
-
         def batch(times, side="right"):
             """x (m, nx), u (m, nu), per body (R (m, 3, 3), r (m, 3) or None) at ``times``."""
             times = np.asarray(times, float)
+            m = times.size
             if isinstance(guess, Solution):            # dense output, one call per batch
                 d = guess(times, side=side)
-                bodies = [_body_guess_batch(d, L.body, nb, times.size) for L in self.layout]
+                bodies = [_body_guess_batch(d, L.body, nb, m) for L in self.layout]
                 return np.asarray(d["x"], float), np.asarray(d["u"], float), bodies
+            x, u, bodies = default(times)
             if fun is None:
-                return default.batch(times)
-            ds = [evaluate(tt) for tt in times]
-            x = np.array([np.asarray(d["x"], float).reshape(-1)[:self.nx] for d in ds]).reshape(times.size, self.nx)
-            u = np.array([np.asarray(d["u"], float).reshape(-1)[:self.nu] for d in ds]).reshape(times.size, self.nu)
-            bodies = []
-            for L in self.layout:
-                pairs = [_body_guess(d, L.body, nb) for d in ds]
-                Rb = np.array([p_[0] for p_ in pairs]).reshape(times.size, 3, 3)
-                rb = None if pairs[0][1] is None else np.array([p_[1] for p_ in pairs])
-                bodies.append((Rb, rb))
+                return x, u, bodies
+            d = _call_batched(fun, times, [L.body.name for L in self.layout])   # vectorised if possible
+            if d.get("x") is not None:
+                x = np.asarray(d["x"], float).reshape(m, -1)[:, :self.nx]
+            if d.get("u") is not None:
+                u = np.asarray(d["u"], float).reshape(m, -1)[:, :self.nu]
+            for i, L in enumerate(self.layout):
+                R, r = _body_guess_batch(d, L.body, nb, m)
+                if R is not None:
+                    bodies[i] = (R, r if r is not None else bodies[i][1])
             return x, u, bodies
-        cols = np.concatenate([int(self.xo[s]) + np.arange(self.m[s] - (0 if s == self.S - 1 else 1))
-                               for s in range(self.S)])
-        tstate = np.concatenate([ts[s][:self.m[s] - (0 if s == self.S - 1 else 1)] for s in range(self.S)])
+        last = [self.m[s] - (0 if s == self.S - 1 else 1) for s in range(self.S)]
+        cols = np.concatenate([int(self.xo[s]) + np.arange(last[s]) for s in range(self.S)])
+        tstate = np.concatenate([ts[s][:last[s]] for s in range(self.S)])
         xg, _, bodies = batch(tstate)
         if self.nx:
             X[:self.nx, cols] = xg[:, :self.nx].T
@@ -714,15 +782,18 @@ class Transcribed:
             Rn[i, cols] = Rb
             if rb is not None:
                 rn[i, cols] = rb
-        for s in range(self.S):
-            # controls just inside the segment (a Solution's control may jump at its knots)
-            tcs = np.asarray(tc[s], float)
+        if self.nu:
+            # controls just inside each segment (a Solution's control may jump at its knots): the
+            # first point of every segment from the right, the others from the left
             if self.shooting:
-                tcs = np.array([ts[s][0] + 1e-9 * (ts[s][-1] - ts[s][0])])
-            if self.nu:
-                first = batch(tcs[:1], side="right")[1]
-                rest = batch(tcs[1:], side="left")[1] if tcs.size > 1 else np.zeros((0, self.nu))
-                U[:self.nu, int(self.uo[s]):int(self.uo[s + 1])] = np.concatenate([first, rest])[:, :self.nu].T
+                tcs = [np.array([ts[s][0] + 1e-9 * (ts[s][-1] - ts[s][0])]) for s in range(self.S)]
+            else:
+                tcs = [np.asarray(tc[s], float) for s in range(self.S)]
+            first = np.array([int(self.uo[s]) for s in range(self.S)])
+            rest = np.concatenate([np.arange(int(self.uo[s]) + 1, int(self.uo[s + 1])) for s in range(self.S)])
+            U[:self.nu, first] = batch(np.array([t_[0] for t_ in tcs]), side="right")[1][:, :self.nu].T
+            if rest.size:
+                U[:self.nu, rest] = batch(np.concatenate([t_[1:] for t_ in tcs]), side="left")[1][:, :self.nu].T
         if self.nu:
             U[:self.nu] = np.clip(U[:self.nu], pr.u_lower[:, None], pr.u_upper[:, None])
         if self.nx:
@@ -748,23 +819,24 @@ class Transcribed:
         if "A" in b.names:
             x0["A"] = A
         if "V" in b.names or self.has_link:
-            V = np.zeros((self.nxs, self.nuc))
-            Ws = {L.w_block: np.zeros(b.syms[L.w_block].shape) for L in self.layout if L.w_block}
-            for s, g in enumerate(self.grids):
-                h = (tf - self.t0) * (taus[s + 1] - taus[s])
-                cx, cu = self.segment_state_columns(s), self.segment_control_columns(s)
-                cc = (np.arange(cx.start, cx.stop)[g.coll]).tolist()
-                out = self.node.map(len(cc))(X[:, cc], U[:, cu], np.asarray(p, float).reshape(-1, 1),
-                                             tc[s][None, :], A[:, cc] if self.na else np.zeros((0, len(cc))))
-                V[:, cu] = h * np.asarray(out[0])
-                for L in self.layout:
-                    if L.w_block:
-                        wo = self.wo[L.w_block]
-                        Ws[L.w_block][:, wo[s]:wo[s + 1]] = np.asarray(out[3])[L.twist] @ \
-                            self.Wt[(L.w_block, g.family, g.N)]
+            # node function at every collocation point (one mapped call), scaled by its segment's h
+            hs = (tf - self.t0) * np.diff(taus)
+            cc = np.concatenate([np.arange(self.xo[s], self.xo[s] + self.m[s])[g.coll]
+                                 for s, g in enumerate(self.grids)]).tolist()
+            tcs = np.concatenate([tc[s] for s in range(self.S)])[None, :]
+            out = self.node.map(len(cc))(X[:, cc], U, np.asarray(p, float).reshape(-1, 1), tcs,
+                                         A[:, cc] if self.na else np.zeros((0, len(cc))))
             if "V" in b.names:
-                x0["V"] = V
-            x0.update(Ws)
+                x0["V"] = np.repeat(hs, self.nc) * np.asarray(out[0])
+            tw = np.asarray(out[3])
+            for L in self.layout:
+                if not L.w_block:
+                    continue
+                wo, Wl = self.wo[L.w_block], np.zeros(b.syms[L.w_block].shape)
+                for s, g in enumerate(self.grids):
+                    Wl[:, wo[s]:wo[s + 1]] = tw[L.twist, self.uo[s]:self.uo[s + 1]] @ \
+                        self.Wt[(L.w_block, g.family, g.N)]
+                x0[L.w_block] = Wl
         full = {nm: x0.get(nm, b.x0[nm]) for nm in b.names}
         w0 = b.flat(full)
         lb, ub = b.flat(b.lb), b.flat(b.ub)
@@ -773,6 +845,9 @@ class Transcribed:
         return np.clip(w0, lb, ub)
 
     def _default_guess(self, tf):
+        """``times (m,) -> (x (m, nx), u (m, nu), [(R (m, 3, 3), r (m, 3) or None) per body])``:
+        states linear between the fixed boundary values, controls at their guess, attitudes along
+        the geodesic (positions linear) between the fixed boundary poses."""
         pr = self.problem
         xi, xf, xg = pr.x_initial, pr.x_final, pr.x_guess
         t0 = self.t0
@@ -802,19 +877,7 @@ class Transcribed:
                 bodies.append((R, r))
             return x.reshape(times.size, pr.nx), u, bodies
 
-        def fun(t):
-            s = (t - t0) / (tf - t0) if tf > t0 else 0.0
-            x = np.where(np.isnan(xi), np.where(np.isnan(xf), xg, xf),
-                         np.where(np.isnan(xf), xi, (1 - s) * np.nan_to_num(xi) + s * np.nan_to_num(xf)))
-            out = dict(x=x, u=ug)
-            for L, (R0, phi, r0, rf) in zip(self.layout, geo):
-                R = R0 @ np.asarray(exp_so3(s * phi), float).reshape(3, 3)
-                out[L.body.name] = (R, None if r0 is None else (1 - s) * r0 + s * rf)
-            if len(self.layout) == 1:
-                out["R"] = out[self.layout[0].body.name][0]
-            return out
-        fun.batch = batch
-        return fun
+        return batch
 
     # ------------------------------------------------------------------ solution maps
     def bounds(self):
@@ -851,34 +914,140 @@ def _segment_derivatives(fun):
     return DERIVATIVE_CACHE[key]
 
 
+def _scatter(sources, targets, n_source, rows, cols):
+    """Sparse ``(rows, cols)`` MX summing the nonzeros of ``sources`` at ``targets``.
+
+    Parameters
+    ----------
+    sources : list of (MX, int, ndarray)
+        Column of nonzeros, its offset in the stacked source vector, and the positions
+        (within the column) that are kept.
+    targets : list of ndarray of int
+        Column-major linear index ``col * rows + row`` of each kept nonzero.
+    n_source : int
+        Length of the stacked source vector.
+    """
+    t = np.concatenate(targets) if targets else np.zeros(0, np.int64)
+    s = np.concatenate([o + p for _v, o, p in sources]) if sources else np.zeros(0, np.int64)
+    uniq, inv = np.unique(t, return_inverse=True)          # sorted: the pattern's nonzero order
+    row, col = uniq % rows, uniq // rows
+    colind = np.searchsorted(col, np.arange(cols + 1))
+    sp = ca.Sparsity(int(rows), int(cols), colind.tolist(), row.tolist())
+    vals = ca.vertcat(*[v for v, _o, _p in sources]) if sources else ca.MX(0, 1)
+    if uniq.size == t.size:                                 # a permutation: one source per target
+        perm = np.empty(t.size, np.int64)
+        perm[inv] = s
+        nzs = vals[perm.tolist()]
+    else:
+        # (targets x sources) 0/1 matrix, one nonzero per kept source: column s_i, row inv_i
+        by_src = np.argsort(s, kind="stable")
+        M = ca.DM(ca.Sparsity(int(uniq.size), int(n_source),
+                              np.searchsorted(s[by_src], np.arange(n_source + 1)).tolist(),
+                              inv[by_src].tolist()), np.ones(t.size))
+        nzs = ca.mtimes(M, vals)
+    return ca.MX(sp, nzs)
+
+
+def _tiled_triplets(sp, k, out):
+    """``(row, block, col)`` of the nonzeros of ``k`` copies of pattern ``sp`` side by side (the
+    output ``out`` of a mapped call), in nonzero order."""
+    r, c = (np.asarray(v, np.int64) for v in sp.get_triplet())
+    if int(out.nnz()) != k * r.size:
+        raise RuntimeError("unexpected sparsity of a mapped derivative")
+    return np.tile(r, k), np.repeat(np.arange(k), r.size), np.tile(c, k)
+
+
 def _tag(name, s):
     """Constraint tag of block ``name`` (str or tuple) in segment ``s``."""
     return (name, s) if isinstance(name, str) else tuple(name) + (s,)
 
 
-def _body_guess(d, body, nbodies):
-    """``(R, r)`` of ``body`` in a guess dict (keys: the body name, or ``R``/``r`` for one body)."""
-    v = d.get(body.name)
-    if v is None and nbodies == 1 and d.get("R") is not None:
-        v = (d["R"], d.get("r"))
-    if isinstance(v, (tuple, list)):
-        R, r = v
-    else:
-        R, r = v, None
-    R = np.asarray(R, float).reshape(3, 3)
-    if body.is_pose and r is None:
-        r = d.get("r") if nbodies == 1 else None
-    return R, (None if r is None else np.asarray(r, float).reshape(3))
-
-
 def _body_guess_batch(d, body, nbodies, m):
-    """Batched :func:`_body_guess` on a dense-output dict (arrays over m times)."""
+    """``(R (m, 3, 3), r (m, 3) or None)`` of ``body`` in a guess dict of arrays over ``m`` times.
+
+    Keys: the body name (``R`` or a pair ``(R, r)``), or, for a problem with one body, ``R``
+    and ``r``; ``(None, None)`` when the dict has no attitude of the body.
+    """
     v = d.get(body.name)
     if v is None and nbodies == 1 and d.get("R") is not None:
         v = (d["R"], d.get("r"))
+    if v is None:
+        return None, None
     R, r = v if isinstance(v, (tuple, list)) else (v, None)
+    if body.is_pose and r is None and nbodies == 1:
+        r = d.get("r")
     R = np.asarray(R, float).reshape(m, 3, 3)
     return R, (None if (r is None or not body.is_pose) else np.asarray(r, float).reshape(m, 3))
+
+
+def _call_batched(fun, times, pair_keys=()):
+    """Evaluate a guess callable at all ``times`` (m,): a dict of arrays with leading dimension m.
+
+    One vectorised call ``fun(times)`` when the callable supports arrays (checked against
+    scalar calls at the first, middle and last time), else one call per time, stacked.
+    Values of ``pair_keys`` (body names) may be pairs ``(R, r)``.
+
+    Returns
+    -------
+    dict
+        Each value an array of leading dimension m (or a pair of them, or None).
+    """
+    times = np.asarray(times, float).reshape(-1)
+    m = times.size
+    if m == 0:
+        return {}
+
+    def rows(v, i=None):
+        """``v`` as (m, -1) rows (batched) or one flat row (scalar call ``i``)."""
+        if v is None:
+            return None
+        a = np.asarray(v, float)
+        if i is not None:
+            return a.reshape(-1)
+        if a.size == 0 or a.size % m:
+            raise ValueError("not batched")
+        return a.reshape(m, -1)
+
+    def same(bv, sv, key):
+        if isinstance(sv, (tuple, list)) and key in pair_keys:
+            return isinstance(bv, (tuple, list)) and len(bv) == len(sv) and all(
+                same(b_, s_, None) for b_, s_ in zip(bv, sv))
+        if sv is None or bv is None:
+            return sv is None and bv is None
+        return bv.shape == sv.shape and np.allclose(bv, sv, rtol=1e-10, atol=1e-12 * (1.0 + np.max(np.abs(sv))))
+
+    try:
+        with np.errstate(all="ignore"):
+            raw = dict(fun(times))
+        d = {k: (tuple(rows(c) for c in v) if (k in pair_keys and isinstance(v, (tuple, list))) else rows(v))
+             for k, v in raw.items()}
+        for i in sorted({0, m // 2, m - 1}):
+            one = dict(fun(times[i]))
+            if set(one) != set(d):
+                raise ValueError("keys differ")
+            for k, v in one.items():
+                sv = (tuple(rows(c, i) for c in v) if (k in pair_keys and isinstance(v, (tuple, list)))
+                      else rows(v, i))
+                bv = d[k]
+                bv = tuple(None if c is None else c[i] for c in bv) if isinstance(bv, tuple) else \
+                    (None if bv is None else bv[i])
+                if not same(bv, sv, k):
+                    raise ValueError("batched call differs from the scalar one")
+        return d
+    except Exception:  # noqa: BLE001 -- a scalar-only callable: evaluate it time by time
+        pass
+    ds = [dict(fun(tt)) for tt in times]
+    out = {}
+    for k, v0 in ds[0].items():
+        vals = [dd.get(k) for dd in ds]
+        if any(v is None for v in vals):
+            continue
+        if k in pair_keys and isinstance(v0, (tuple, list)):
+            out[k] = tuple(None if v0[j] is None else np.array([np.asarray(v[j], float) for v in vals])
+                           for j in range(len(v0)))
+        else:
+            out[k] = np.array([np.asarray(v, float).reshape(-1) for v in vals])
+    return out
 
 
 def _flat_bound(v, m):
@@ -891,6 +1060,9 @@ def _flat_bound(v, m):
 
 
 def _table_guess(d, names=()):
+    """Guess callable from a table ``d`` (``t`` (m,), ``x`` (m, nx), ``u`` (m, nu), ``R`` or body
+    names (m, 3, 3) or pairs with positions (m, 3)): linear interpolation of states, controls,
+    positions and (sign-continuous) quaternions; vectorised over arrays of times."""
     t = np.asarray(d["t"], float).reshape(-1)
     order = np.argsort(t, kind="stable")
     t = t[order]
@@ -913,13 +1085,16 @@ def _table_guess(d, names=()):
         quats["R"] = (quats["R"][0], np.asarray(d["r"], float).reshape(len(t), 3)[order])
 
     def interp(a, tt):
-        return np.array([np.interp(tt, t, a[:, i]) for i in range(a.shape[1])])
+        tt = np.asarray(tt, float)
+        return np.stack([np.interp(tt, t, a[:, i]) for i in range(a.shape[1])], axis=-1)   # tt.shape + (n,)
 
     def fun(tt):
+        """The table interpolated at ``tt`` (scalar, or an array: values of leading shape tt.shape)."""
         out = {k: interp(a, tt) for k, a in cols.items()}
         for key, (Q, r) in quats.items():
             q = interp(Q, tt)
-            R = np.asarray(quat_to_matrix(q / np.linalg.norm(q)), float).reshape(3, 3)
+            R = np.asarray(quat_to_matrix(q / np.linalg.norm(q, axis=-1, keepdims=True)), float).reshape(
+                np.shape(tt) + (3, 3))
             if key == "R":
                 out["R"] = R
                 if r is not None:

@@ -33,7 +33,7 @@ DEFAULT_IPOPT_OPTIONS = {
 
 
 #: assemble the NLP derivatives from cached per-segment-type derivatives
-#: (:meth:`~spectraltraj.ocp._nlp.Transcribed.derivative_functions`) when the NLP is expanded
+#: (:meth:`~spectraltraj.ocp._nlp.Transcribed.derivative_functions`), expanded or not
 SEGMENT_DERIVATIVES = True
 
 #: extra defaults when warm starting from a Solution (small barrier: stay near the guess)
@@ -138,18 +138,23 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         opts = scale.ipopt_options(opts)
     nlp = scale.nlp if scale else {"x": tp.wsym, "f": tp.J, "g": tp.gsym}
     nlp_opts = {"ipopt": opts, "print_time": bool(verbose), "expand": bool(expand), "error_on_fail": False}
-    if expand and scale is None and SEGMENT_DERIVATIVES and opts.get("hessian_approximation") == "exact":
+    if scale is None and SEGMENT_DERIVATIVES and opts.get("hessian_approximation") == "exact":
         # derivatives per segment type (cached across meshes and solves), not CasADi's of the whole
-        # expanded graph; the oracle (f, g) expanded here, so that nlpsol expands nothing else
+        # graph, expanded or not (the MX graph's Lagrangian Hessian alone costs sparsity detection
+        # quadratic-ish in S: measured BirkhoffPS lgl 400 x 24, nlpsol 13 s -> see docs/benchmarks.md)
         try:
-            derivatives = tp.derivative_functions()
+            derivatives = tp.derivative_functions(expand=bool(expand))
         except RuntimeError:        # a graph that does not expand (e.g. a CVODES integrator node)
             derivatives = None
         if derivatives is not None:
-            xs = ca.SX.sym("w", tp.wsym.sparsity())
-            f_sx, g_sx = tp.oracle(xs)
-            nlp = {"x": xs, "f": f_sx, "g": g_sx}
-            nlp_opts.update(derivatives, expand=False)
+            if expand:              # the oracle (f, g) expanded here, so that nlpsol expands nothing else
+                xs = ca.SX.sym("w", tp.wsym.sparsity())
+                f_sx, g_sx = tp.oracle(xs)
+                nlp = {"x": xs, "f": f_sx, "g": g_sx}
+            # no_nlp_grad: nlpsol's own Lagrangian gradient (only for lam_p, the multipliers of
+            # nlpsol's parameter, which is empty here) is an AD pass over the whole graph (measured
+            # BirkhoffPS lgl 40 x 24 expanded: nlpsol 4.0 s -> 0.34 s)
+            nlp_opts.update(derivatives, expand=False, no_nlp_grad=True, calc_lam_p=False)
     solver = ca.nlpsol("solver", "ipopt", nlp, nlp_opts)
     args = dict(x0=w0, lbx=lbx, ubx=ubx, lbg=tp.lbg_v, ubg=tp.ubg_v)
     if scale:
