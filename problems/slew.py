@@ -266,12 +266,45 @@ class _EigenaxisGuess:
         u = J @ wdot + np.cross(w, J @ w)
         return w, u, R
 
+    def _batch(self, t):
+        """``(w (m, 3), u (m, 3), R (m, 3, 3))`` at times ``t`` (m,): :meth:`__call__` vectorised."""
+        t = np.clip(t, 0.0, self.T)
+        J, e, a, ta, wp = self.J, self.e, self.a, self.ta, self.wpeak
+        m = t.size
+        w, wdot, R = np.zeros((m, 3)), np.zeros((m, 3)), np.zeros((m, 3, 3))
+        one = t < self.t1
+        if one.any():
+            t1 = t[one]
+            w[one] = self.w0 * (1.0 - t1 / self.t1)[:, None]
+            wdot[one] = -self.w0 / self.t1
+            R[one] = self.R0 @ np.asarray(exp_so3((t1 - 0.5 * t1 * t1 / self.t1)[:, None] * self.w0),
+                                          float).reshape(-1, 3, 3)
+        two = ~one
+        if two.any():
+            tau = t[two] - self.t1
+            rem = np.maximum(self.t2 - tau, 0.0)
+            acc, coast = tau <= ta, (tau > ta) & (tau <= ta + self.tc)
+            th = np.where(acc, 0.5 * a * tau ** 2, np.where(coast, 0.5 * wp * ta + wp * (tau - ta),
+                                                             self.theta - 0.5 * a * rem ** 2))
+            thd = np.where(acc, a * tau, np.where(coast, wp, a * rem))
+            thdd = np.where(acc, a, np.where(coast, 0.0, -a))
+            w[two], wdot[two] = thd[:, None] * e, thdd[:, None] * e
+            R[two] = self.R1 @ np.asarray(exp_so3(th[:, None] * e), float).reshape(-1, 3, 3)
+        u = wdot @ J.T + np.cross(w, w @ J.T)
+        if self.eps and self.T > 0:
+            c = np.sin(math.pi * t / self.T)
+            E = np.asarray(exp_so3(self.eps * c[:, None] * self.r), float).reshape(-1, 3, 3)
+            w = np.einsum("mji,mj->mi", E, w) + (self.eps * math.pi / self.T * np.cos(math.pi * t / self.T))[:, None] * self.r
+            R = R @ E
+            u = u + self.eps * c[:, None] * self.umax * np.roll(self.r, 1)
+        return w, np.clip(u, -self.umax, self.umax), R
+
     def __call__(self, t):
         t_arr = np.asarray(t, dtype=float)
         if t_arr.ndim > 0:
-            outs = [self(float(ti)) for ti in t_arr.reshape(-1)]
-            return {k: np.stack([o[k] for o in outs]).reshape(t_arr.shape + outs[0][k].shape)
-                    for k in ("x", "u", "R")}
+            w, u, R = self._batch(t_arr.reshape(-1))
+            return {"x": w.reshape(t_arr.shape + (3,)), "u": u.reshape(t_arr.shape + (3,)),
+                    "R": R.reshape(t_arr.shape + (3, 3))}
         t = float(np.clip(t_arr, 0.0, self.T))
         w, u, R = self._base(t)
         if self.eps and self.T > 0:

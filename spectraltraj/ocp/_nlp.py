@@ -383,19 +383,7 @@ class Transcribed:
         pp = ca.MX.sym("p", 0, 1)
         lf = ca.MX.sym("lam_f")
         lam = ca.MX.sym("lam_g", ng)
-        n_seg = sum(size * len(segs) for _f, _a, segs, _o, size in self.segment_calls)
-        # nonzeros of the mapped derivatives (MX columns) and their targets in the NLP patterns
-        src = {"J": [], "g": [], "H": []}
-        tgt = {"J": [], "g": [], "H": []}
-        n_src = {"J": 0, "g": 0, "H": 0}
-
-        def collect(key, values, index, keep):
-            """``values``: MX column of nonzeros; ``index``: their targets (int array), ``keep`` mask."""
-            pos = np.flatnonzero(keep)
-            src[key].append((values, n_src[key], pos))
-            tgt[key].append(index[keep])
-            n_src[key] += int(values.numel())
-
+        grad, H, jac_rows = ca.MX(nw, 1), ca.MX(nw, nw), []
         for fun, args, segs, off, size in self.segment_calls:
             k = len(segs)
             D1, D2, nz = _segment_derivatives(fun)
@@ -404,22 +392,18 @@ class Transcribed:
             ext = sel.copy()
             ext[sel < 0] = nw + np.arange(int((sel < 0).sum()))
             Zm = ca.reshape(wc[ext.reshape(-1).tolist()], nz, k)             # column j: segment j's inputs
+            # the selection matrix (k nz, nw): row j nz + c picks decision variable sel[j, c]
+            rows = np.flatnonzero(sel.reshape(-1) >= 0)
+            Asel = ca.DM(ca.Sparsity.triplet(k * nz, nw, rows.tolist(), sel.reshape(-1)[rows].tolist()),
+                         np.ones(rows.size))
             Lm = ca.reshape(lam[off:off + size * k], size, k)
             Jg, gJ = D1[0].map(k)(Zm), D1[1].map(k)(Zm)                        # (size, k nz), (nz, k)
             Hs = D2.map(k)(Zm, lf, Lm)                                         # (nz, k nz)
-            # the mapped outputs' patterns are k copies of the segment's, side by side
-            # Jacobian: nonzero (r, j nz + c) -> g row off + j size + r, w column sel[j, c]
-            r, j, zc = _tiled_triplets(D1[0].sparsity_out(0), k, Jg)
-            wcol = sel[j, zc]
-            collect("J", Jg.nz[:], wcol * ng + off + j * size + r, wcol >= 0)
-            # gradient: entry (c, j) -> w sel[j, c]
-            r, j, _ = _tiled_triplets(D1[1].sparsity_out(0), k, gJ)
-            wcol = sel[j, r]
-            collect("g", gJ.nz[:], wcol, wcol >= 0)
-            # Hessian: (r, j nz + c) -> (sel[j, r], sel[j, c]), upper triangle of the NLP's
-            r, j, zc = _tiled_triplets(D2.sparsity_out(0), k, Hs)
-            wr, wcol = sel[j, r], sel[j, zc]
-            collect("H", Hs.nz[:], wcol * nw + wr, (wr >= 0) & (wcol >= 0) & (wr <= wcol))
+            # one block-diagonal product per segment type: the pattern arithmetic is CasADi's (C++)
+            blk = (lambda M: ca.diagcat(*ca.horzsplit(M, nz))) if k > 1 else (lambda M: M)
+            grad = grad + ca.mtimes(Asel.T, ca.vec(gJ))
+            H = H + ca.mtimes(Asel.T, ca.mtimes(blk(Hs), Asel))
+            jac_rows.append(ca.mtimes(blk(Jg), Asel))
         rest = self.g[len(self.segment_calls):]
         g_rest = ca.vertcat(*rest) if rest else ca.MX(0, 1)
         n_rest = int(g_rest.numel())
@@ -428,16 +412,11 @@ class Transcribed:
         fr, gr = R(ws)
         R1 = (ca.Function("rest_jac", [ws], [ca.jacobian(gr, ws)]),
               ca.Function("rest_grad", [ws], [ca.gradient(fr, ws)]))
-        R2 = ca.Function("rest_d2", [ws, lfs, lrs], [ca.triu(ca.hessian(lfs * fr + ca.dot(lrs, gr), ws)[0])])
+        R2 = ca.Function("rest_d2", [ws, lfs, lrs], [ca.hessian(lfs * fr + ca.dot(lrs, gr), ws)[0]])
         Jr, gradr = R1[0](w), R1[1](w)
-        Hr = R2(w, lf, lam[ng - n_rest:])
-        for key, M, rows in (("J", Jr, n_seg), ("g", gradr, 0), ("H", Hr, 0)):
-            r, c = (np.asarray(v, int) for v in M.sparsity().get_triplet())
-            index = c * nw + r if key == "H" else (c * ng + rows + r if key == "J" else r)
-            collect(key, M.nz[:], index, np.ones(r.size, bool))
-        grad = _scatter(src["g"], tgt["g"], n_src["g"], nw, 1)
-        jac = _scatter(src["J"], tgt["J"], n_src["J"], ng, nw)
-        H = _scatter(src["H"], tgt["H"], n_src["H"], nw, nw)
+        grad = grad + gradr
+        H = ca.triu(H + R2(w, lf, lam[ng - n_rest:]))
+        jac = ca.vertcat(*jac_rows, Jr)
         #: (w) -> (J, g): the NLP's own f and g (expanded unless ``expand`` is False)
         self.oracle = ca.Function("oracle", [w], [self.J, self.gsym])
         if expand:
@@ -912,49 +891,6 @@ def _segment_derivatives(fun):
         DERIVATIVE_CACHE.pop(next(iter(DERIVATIVE_CACHE)))
     DERIVATIVE_CACHE[key] = (D1, D2, int(z.numel()))
     return DERIVATIVE_CACHE[key]
-
-
-def _scatter(sources, targets, n_source, rows, cols):
-    """Sparse ``(rows, cols)`` MX summing the nonzeros of ``sources`` at ``targets``.
-
-    Parameters
-    ----------
-    sources : list of (MX, int, ndarray)
-        Column of nonzeros, its offset in the stacked source vector, and the positions
-        (within the column) that are kept.
-    targets : list of ndarray of int
-        Column-major linear index ``col * rows + row`` of each kept nonzero.
-    n_source : int
-        Length of the stacked source vector.
-    """
-    t = np.concatenate(targets) if targets else np.zeros(0, np.int64)
-    s = np.concatenate([o + p for _v, o, p in sources]) if sources else np.zeros(0, np.int64)
-    uniq, inv = np.unique(t, return_inverse=True)          # sorted: the pattern's nonzero order
-    row, col = uniq % rows, uniq // rows
-    colind = np.searchsorted(col, np.arange(cols + 1))
-    sp = ca.Sparsity(int(rows), int(cols), colind.tolist(), row.tolist())
-    vals = ca.vertcat(*[v for v, _o, _p in sources]) if sources else ca.MX(0, 1)
-    if uniq.size == t.size:                                 # a permutation: one source per target
-        perm = np.empty(t.size, np.int64)
-        perm[inv] = s
-        nzs = vals[perm.tolist()]
-    else:
-        # (targets x sources) 0/1 matrix, one nonzero per kept source: column s_i, row inv_i
-        by_src = np.argsort(s, kind="stable")
-        M = ca.DM(ca.Sparsity(int(uniq.size), int(n_source),
-                              np.searchsorted(s[by_src], np.arange(n_source + 1)).tolist(),
-                              inv[by_src].tolist()), np.ones(t.size))
-        nzs = ca.mtimes(M, vals)
-    return ca.MX(sp, nzs)
-
-
-def _tiled_triplets(sp, k, out):
-    """``(row, block, col)`` of the nonzeros of ``k`` copies of pattern ``sp`` side by side (the
-    output ``out`` of a mapped call), in nonzero order."""
-    r, c = (np.asarray(v, np.int64) for v in sp.get_triplet())
-    if int(out.nnz()) != k * r.size:
-        raise RuntimeError("unexpected sparsity of a mapped derivative")
-    return np.tile(r, k), np.repeat(np.arange(k), r.size), np.tile(c, k)
 
 
 def _tag(name, s):
