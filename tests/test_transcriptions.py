@@ -92,6 +92,55 @@ def test_hermite_simpson_is_fourth_order():
     assert 14.0 < e10 / e20 < 18.0, (e10, e20)
 
 
+XF_LQ = 0.5
+B_LQ = (XF_LQ - np.cosh(1.0)) / np.sinh(1.0)
+
+
+def lq_fixed_end():
+    """min 1/2 int_0^1 (x^2 + u^2), x' = u, x(0) = 1, x(1) = 1/2: both end costates nonzero.
+
+    Analytic: x = cosh t + B sinh t, B = (1/2 - cosh 1) / sinh 1, lambda = -u = -(sinh t + B cosh t).
+    """
+    from spectraltraj.ocp import Problem
+    ocp = Problem("lq-fixed-end")
+    x = ocp.state("x")
+    u = ocp.control("u")
+    ocp.dynamics(x, u)
+    ocp.boundary(x, initial=1.0, final=XF_LQ)
+    ocp.set_time(tf=1.0)
+    ocp.minimize_lagrange(0.5 * (x ** 2 + u ** 2))
+    return ocp
+
+
+def _end_costate_errors(tr):
+    sol = solve(lq_fixed_end(), tr)
+    assert sol.success, (tr, sol.status)
+    e = np.abs(sol.costates[:, 0] + np.sinh(sol.t) + B_LQ * np.cosh(sol.t))
+    return e[0], e[-1]
+
+
+@pytest.mark.parametrize("Tr, K, lo, hi, bound", [
+    # measured e0 5.050e-4 -> 1.281e-4 (3.94), ef 7.988e-6 -> 2.118e-6 (3.77) at K = 20 -> 40 / 40 -> 80;
+    # before (nu / w at the end node, first order): 2.45e-2 -> 1.24e-2 and 6.24e-3 -> 3.12e-3
+    (Trapezoidal, (20, 40), 3.7, 4.3, 6e-4),      # ratio 2^2
+    # measured e0 1.482e-7 -> 9.270e-9 (15.99), ef 7.455e-9 -> 4.692e-10 (15.89) at K = 10 -> 20;
+    # before: second order, 7.19e-4 -> 1.82e-4 and 1.72e-4 -> 4.18e-5
+    (HermiteSimpson, (10, 20), 15.0, 17.0, 2e-7),  # ratio 2^4
+], ids=["trapezoidal", "hermite-simpson"])
+def test_local_method_end_costates_have_the_method_order(Tr, K, lo, hi, bound):
+    """End-node costates of the local methods from the discrete adjoint (the stationarity of the
+    NLP's Lagrangian in the end state, Solution._end_costates) against the analytic costate of
+    an LQ problem with both ends fixed: the order of the method at t0 and tf (2 trapezoidal,
+    4 Hermite-Simpson), measured from K and 2K."""
+    a0, af = _end_costate_errors(Tr(intervals=K[0]))
+    b0, bf = _end_costate_errors(Tr(intervals=K[1]))
+    assert a0 < bound and af < bound, (a0, af)
+    assert lo < a0 / b0 < hi, (a0, b0)
+    if Tr is Trapezoidal:          # tf: pre-asymptotic at K = 20 (ratio 3.52), measured 3.77 from 40 -> 80
+        af, bf = bf, _end_costate_errors(Tr(intervals=2 * K[1]))[1]
+    assert lo < af / bf < hi, (af, bf)
+
+
 def test_multiple_shooting_error_is_the_control_parametrisation():
     rk10, rk20 = (solve(lq(), MultipleShooting(intervals=K)) for K in (10, 20))
     cv10 = solve(lq(), MultipleShooting(intervals=10, integrator="cvodes"))

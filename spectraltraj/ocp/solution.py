@@ -170,6 +170,8 @@ class Solution:
             Om.append(np.asarray(out[3]).T.reshape(m, -1))
         self._F = F
         lam = self._junction_costates([self._segment_costates(s) for s in range(S)])
+        if tp.tr.kind in ("trapezoidal", "hermite-simpson"):
+            self._end_costates(lam)
         self._lam_full = lam
         self.costates = np.concatenate([l_[:, :nx] for l_ in lam])
         H = np.concatenate([Lv[s] + np.einsum("ni,ni->n", lam[s], F[s]) for s in range(S)])
@@ -281,6 +283,48 @@ class Solution:
         p, t, h = ca.MX.sym("p", tp.npar), ca.MX.sym("t"), ca.MX.sym("h")
         xe, q = fI(xs, us, p, t, h)
         return ca.Function("jx", [xs, us, p, t, h], [ca.jacobian(xe, xs), ca.jacobian(q, xs)])
+
+    def _end_costates(self, lam):
+        """Costates at ``t0`` and ``tf`` of the local methods from the discrete adjoint at the end
+        nodes (in place on ``lam``, the per-segment costates).
+
+        ``nu_j / w_j`` at an end node is a one-sided (interval-midpoint-biased) ratio: first order
+        there for Trapezoidal and Hermite-Simpson.  The KKT stationarity in the end state gives
+        ``lambda(t0) = d l_0 / d x_0`` and ``lambda(tf) = -d l_{S-1} / d x_end``, where ``l_s`` is
+        the contribution ``J_s + mu_s^T g_s`` of segment ``s`` to the NLP's Lagrangian (its cost,
+        dynamics, integration, path and kinematic rows with their multipliers).  It equals minus
+        the multipliers of everything else acting on the end state (its bounds when it is
+        fixed, the Mayer cost, events), i.e. the transversality conditions, and for the
+        trapezoid reads ``lambda_0 = lambda_{1/2} + (h/2) H_x(x_0, u_0, lambda_{1/2})``: the
+        second-order half step back from the midpoint costate (measured orders, LQ with an
+        analytic costate: tests/test_transcriptions.py).
+        """
+        tp = self._tp
+        first = self._segment_lagrangian_gradient(0)
+        last = self._segment_lagrangian_gradient(tp.S - 1)
+        lam[0][0] = first[:, 0]
+        lam[-1][-1] = -last[:, -1]
+
+    def _segment_lagrangian_gradient(self, s):
+        """``d (J_s + mu_s^T g_s) / d X_s`` of segment ``s`` at the solution, shape (nxs, m_s)."""
+        tp = self._tp
+        for fun, args, segs, off, size in tp.segment_calls:
+            if s in segs:
+                break
+        j, k = segs.index(s), len(segs)
+        vals = ca.Function("args", [tp.wsym], list(args))(self._w)
+        vals = [vals] if not isinstance(vals, (list, tuple)) else vals
+        ins = []
+        for i, v in enumerate(vals):
+            v = np.asarray(ca.DM(v).full(), float)
+            ci = int(fun.size2_in(i))
+            ins.append(v[:, j * ci:(j + 1) * ci] if (v.shape[1] == k * ci and k > 1) else v)
+        syms = [ca.MX.sym(f"i{i}", fun.sparsity_in(i)) for i in range(fun.n_in())]
+        G, Js = fun(*syms)
+        mu = ca.MX.sym("mu", G.numel())
+        dL = ca.Function("dL", syms + [mu], [ca.gradient(Js + ca.dot(mu, G), syms[0])])
+        return np.asarray(dL(*ins, self._lam_g[off + j * size:off + (j + 1) * size]), float).reshape(
+            tp.nxs, tp.m[s], order="F")
 
     def _junction_costates(self, lam):
         """One costate per shared junction: both segments' collocation multipliers combined
