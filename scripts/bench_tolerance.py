@@ -28,6 +28,11 @@ docs/figures/bench_tolerance.png.
     /work/venv/bin/python scripts/bench_tolerance.py --json /tmp/bench_tolerance.json  # full, ~15 min
     /work/venv/bin/python scripts/bench_tolerance.py --quick    # smoke run (~4 min), writes no doc
     /work/venv/bin/python scripts/bench_tolerance.py --report /tmp/bench_tolerance.json  # re-render only
+    /work/venv/bin/python scripts/bench_tolerance.py --scaling-only --baseline-root /work/main  # ~8 min
+
+``--scaling-only`` measures only the build/solve scaling table, each row in a fresh process, and with
+``--baseline-root`` the same rows of another checkout (e.g. the code before a change), alternating
+row by row on the same (loaded) machine; it rewrites only that table's subsection of the section.
 """
 from __future__ import annotations
 
@@ -368,7 +373,38 @@ def scaling_row(segments, cap):
     return dict(segments=segments, nodes=segments * 24 + 1, n_var=int(st["n_var"]), jac_nnz=int(st["jac_nnz"]),
                 build=float(sol.build_time), solve=float(sol.solve_time), wall=wall,
                 iterations=int(sol.iterations), status=sol.status, err=float(sol.tf) - BILIMORIA_WIE_TF_STAR,
-                **{k: tm.times.get(k, float("nan")) for k in ("transcription", "guess", "nlpsol")})
+                **{k: tm.times.get(k, float("nan")) for k in ("transcription", "guess", "derivatives", "nlpsol")})
+
+
+SCALING_SEGMENTS = (4, 40, 400)
+
+
+def _scaling_row_subprocess(root, segments, cap):
+    """:func:`scaling_row` of the checkout ``root`` in a fresh process (its own code and caches)."""
+    code = ("import json, sys; sys.path.insert(0, 'scripts'); import bench_tolerance as b; "
+            f"print('ROW' + json.dumps(b.scaling_row({int(segments)}, {float(cap)!r}), default=str))")
+    env = dict(os.environ, PYTHONPATH=root, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MPLBACKEND="Agg")
+    out = subprocess.run([sys.executable, "-c", code], cwd=root, env=env, capture_output=True, text=True)
+    for line in out.stdout.splitlines():
+        if line.startswith("ROW"):
+            row = json.loads(line[3:])
+            row.setdefault("derivatives", float("nan"))
+            return row
+    raise RuntimeError(f"scaling row in {root} failed:\n{out.stderr[-2000:]}")
+
+
+def measure_scaling(cap, baseline_root=None, log=print):
+    """The scaling rows of this checkout and, alternating, of ``baseline_root``."""
+    rows, base = [], []
+    for S in SCALING_SEGMENTS:
+        rows.append(_scaling_row_subprocess(ROOT, S, cap))
+        log(f"  {S} segments: build {rows[-1]['build']:.2f} s, solve {rows[-1]['solve']:.2f} s, "
+            f"{rows[-1]['iterations']} it, {rows[-1]['status']}")
+        if baseline_root:
+            base.append(_scaling_row_subprocess(baseline_root, S, cap))
+            log(f"  baseline {S} segments: build {base[-1]['build']:.2f} s, solve {base[-1]['solve']:.2f} s, "
+                f"{base[-1]['iterations']} it, {base[-1]['status']}")
+    return rows, base
 
 
 # ----------------------------------------------------------------------------- report
@@ -394,6 +430,16 @@ def _version(dist):
         return version(dist)
     except Exception:  # noqa: BLE001
         return "?"
+
+
+def _git_at(root):
+    """``<root> at <short head>`` of another checkout."""
+    try:
+        head = subprocess.run(["git", "-C", root, "rev-parse", "--short", "HEAD"], capture_output=True,
+                              text=True, timeout=20).stdout.strip()
+    except Exception:  # noqa: BLE001
+        head = "?"
+    return f"{root} at {head}"
 
 
 def _git(*args):
@@ -446,6 +492,10 @@ def _parser():
     ap.add_argument("--baseline-cap", type=float, default=None,
                     help="wall-time budget of one rockit series [s] (its per-solve cap: half of it)")
     ap.add_argument("--scaling-cap", type=float, default=None, help="IPOPT wall-time cap of the scaling solves [s]")
+    ap.add_argument("--scaling-only", action="store_true",
+                    help="measure only the build/solve scaling table (rewrites only its subsection)")
+    ap.add_argument("--baseline-root", default=None,
+                    help="with --scaling-only: also measure the scaling rows of this checkout (ratios)")
     ap.add_argument("--json", default=None, help="also write every record (and the run's metadata) to this JSON file")
     ap.add_argument("--report", default=None, metavar="JSON",
                     help="measure nothing: re-render the tables, the doc section and the figure from a --json file")
@@ -586,17 +636,24 @@ def _findings(results, scaling, problems):
                        "run: " + "; ".join(f"{n} {runs[-1]['size']}: {_e(runs[-1]['err'])}" for n, runs in sp if runs)
                        + cmp + ".")
     if len(scaling) >= 2:
-        a, b = scaling[-2], scaling[-1]
-        pa, pb = a["solve"] / max(a["iterations"], 1), b["solve"] / max(b["iterations"], 1)
-        unfinished = "" if b["status"] == "Solve_Succeeded" else (
-            f"; the {b['nodes']}-node solve did not finish within the cap ({b['status']} after "
-            f"{b['iterations']} iterations)")
-        out.append(f"* Scaling: NLP construction (`nlpsol`) {a['nlpsol']:.2f} s → {b['nlpsol']:.2f} s and the guess "
-                   f"{a['guess']:.2f} s → {b['guess']:.2f} s from {a['nodes']} to {b['nodes']} nodes; IPOPT "
-                   f"{pa:.2f} → {pb:.2f} s per iteration ({pb / pa:.0f}× for {b['nodes'] / a['nodes']:.0f}× the "
-                   f"nodes){unfinished}. Build total at {b['nodes']} nodes: {b['build']:.1f} s (issue 11's target: "
-                   f"under 10 s for 10^4 nodes — {'met' if b['build'] < 10 else 'missed'} in this run).")
+        out.append(_scaling_finding(scaling))
     return out
+
+
+def _scaling_finding(scaling):
+    """The findings line of the scaling table (its last two rows)."""
+    a, b = scaling[-2], scaling[-1]
+    pa, pb = a["solve"] / max(a["iterations"], 1), b["solve"] / max(b["iterations"], 1)
+    unfinished = "" if b["status"] == "Solve_Succeeded" else (
+        f"; the {b['nodes']}-node solve did not finish within the cap ({b['status']} after "
+        f"{b['iterations']} iterations)")
+    d = lambda r: r.get("derivatives", float("nan"))  # noqa: E731
+    derivs = "" if not np.isfinite(d(b)) else f", the derivatives {d(a):.2f} s → {d(b):.2f} s"
+    return (f"* Scaling: NLP construction (`nlpsol`) {a['nlpsol']:.2f} s → {b['nlpsol']:.2f} s{derivs} and the guess "
+            f"{a['guess']:.2f} s → {b['guess']:.2f} s from {a['nodes']} to {b['nodes']} nodes; IPOPT "
+            f"{pa:.2f} → {pb:.2f} s per iteration ({pb / pa:.0f}× for {b['nodes'] / a['nodes']:.0f}× the "
+            f"nodes){unfinished}. Build total at {b['nodes']} nodes: {b['build']:.1f} s (issue 11's target: "
+            f"under 10 s for 10^4 nodes — {'met' if b['build'] < 10 else 'missed'} in this run).")
 
 
 def report(data, with_figure):
@@ -768,19 +825,8 @@ def report(data, with_figure):
     for line in meta.get("notes", []):
         say(f"* {line}")
     say()
-    say("### Build/solve scaling (BirkhoffPS lgl, 24 nodes per segment, Bilimoria–Wie, eigenaxis guess)")
-    say()
-    say(f"Steps of one `solve()` call, timed by wrapping `Transcribed`, its `initial_guess` and `casadi.nlpsol` "
-        f"inside `spectraltraj.ocp.solve`; IPOPT capped at {scaling_cap:g} s (`max_wall_time`).")
-    say()
-    say("| segments | nodes | NLP variables | Jacobian nnz | transcription [s] | guess [s] | nlpsol [s] | "
-        "build total [s] | solve [s] | iterations | s / iteration | status | t_f − t_f* |")
-    say("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-    for r in scaling:
-        say(f"| {r['segments']} | {r['nodes']} | {r['n_var']} | {r['jac_nnz']} | {r['transcription']:.2f} | "
-            f"{r['guess']:.2f} | {r['nlpsol']:.2f} | {r['build']:.2f} | {r['solve']:.2f} | {r['iterations']} | "
-            f"{r['solve'] / max(r['iterations'], 1):.2f} | {r['status']} | {_e(r['err'])} |")
-    say()
+    for line in scaling_lines(scaling, scaling_cap, data.get("scaling_baseline"), data.get("scaling_meta")):
+        say(line)
     if with_figure:
         say("![time to tolerance](figures/bench_tolerance.png)")
         say()
@@ -789,8 +835,84 @@ def report(data, with_figure):
     return "\n".join(out)
 
 
+SCALING_HEADING = "### Build/solve scaling (BirkhoffPS lgl, 24 nodes per segment, Bilimoria–Wie, eigenaxis guess)"
+
+
+def scaling_lines(scaling, cap, baseline=None, meta=None):
+    """Markdown of the build/solve scaling subsection (heading, table, and the comparison with a
+    baseline checkout when measured)."""
+    out = [SCALING_HEADING, ""]
+    f = lambda v: "—" if v is None or not np.isfinite(float(v)) else f"{float(v):.2f}"  # noqa: E731
+    out.append("Steps of one `solve()` call, timed by wrapping `Transcribed`, its `initial_guess` and "
+               "`derivative_functions` (the per-segment-type derivatives) and `casadi.nlpsol` inside "
+               f"`spectraltraj.ocp.solve`; IPOPT capped at {cap:g} s (`max_wall_time`).")
+    if meta:
+        out.append("")
+        out.append(f"Measured by `{meta['command']}` at {meta['head']}{' (uncommitted edits)' if meta['dirty'] else ''}, "
+                   f"{meta['date']}, each row in a fresh process; 1-minute load average {meta['load0']:.1f} → "
+                   f"{meta['load1']:.1f} on {os.cpu_count()} cores (other jobs were running: the ratios, measured "
+                   f"alternately, are the comparison, not the absolute times).")
+    out.append("")
+    out.append("| segments | nodes | NLP variables | Jacobian nnz | transcription [s] | guess [s] | derivatives [s] | "
+               "nlpsol [s] | build total [s] | solve [s] | iterations | s / iteration | status | t_f − t_f* |")
+    out.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in scaling:
+        out.append(f"| {r['segments']} | {r['nodes']} | {r['n_var']} | {r['jac_nnz']} | {f(r['transcription'])} | "
+                   f"{f(r['guess'])} | {f(r.get('derivatives'))} | {f(r['nlpsol'])} | {f(r['build'])} | "
+                   f"{f(r['solve'])} | {r['iterations']} | {r['solve'] / max(r['iterations'], 1):.2f} | "
+                   f"{r['status']} | {_e(r['err'])} |")
+    if baseline:
+        out.append("")
+        out.append(f"Against the baseline checkout ({meta.get('baseline', '?') if meta else '?'}; its `derivative_functions` "
+                   "is not timed: its derivatives are built inside `nlpsol`), row by row; ratio = baseline / this:")
+        out.append("")
+        out.append("| segments | build baseline [s] | build [s] | ratio | s / iteration baseline | s / iteration | ratio | "
+                   "iterations (baseline / this) | |t_f − t_f,baseline| |")
+        out.append("|---|---|---|---|---|---|---|---|---|")
+        for r, b in zip(scaling, baseline):
+            pa, pb = b["solve"] / max(b["iterations"], 1), r["solve"] / max(r["iterations"], 1)
+            out.append(f"| {r['segments']} | {f(b['build'])} | {f(r['build'])} | {b['build'] / r['build']:.1f}× | "
+                       f"{pa:.2f} | {pb:.2f} | {pa / pb:.2f}× | {b['iterations']} / {r['iterations']} | "
+                       f"{abs(r['err'] - b['err']):.1e} |")
+    out.append("")
+    return out
+
+
+def _replace_scaling_subsection(lines, finding=None):
+    """Rewrite the scaling subsection inside the tolerance section of docs/benchmarks.md."""
+    from _benchdoc import DOC
+    doc = DOC.read_text()
+    a = doc.index(SCALING_HEADING)
+    ends = [i for i in (doc.find("![time to tolerance]", a), doc.find("<!-- /bench:tolerance -->", a)) if i >= 0]
+    doc = doc[:a] + "\n".join(lines) + "\n" + doc[min(ends):]
+    if finding:                 # the findings line of the same table, above it in the section
+        import re
+        doc = re.sub(r"^\* Scaling: NLP construction.*$", lambda _: finding, doc, count=1, flags=re.M)
+    DOC.write_text(doc)
+
+
 def main(argv=None):
     args = _parser().parse_args(argv)
+    if args.scaling_only:
+        cap = args.scaling_cap or 120.0
+        load0 = os.getloadavg()[0]
+        rows, base = measure_scaling(cap, args.baseline_root)
+        cmd = "/work/venv/bin/python scripts/bench_tolerance.py --scaling-only" + (
+            f" --scaling-cap {args.scaling_cap:g}" if args.scaling_cap else "") + (
+            f" --baseline-root {args.baseline_root}" if args.baseline_root else "")
+        meta = dict(command=cmd, head=_git("rev-parse", "--short", "HEAD"),
+                    dirty=bool(_git("status", "--porcelain", "--", "spectraltraj", "problems")),
+                    date=datetime.date.today().isoformat(), load0=load0, load1=os.getloadavg()[0],
+                    baseline=(_git_at(args.baseline_root) if args.baseline_root else None))
+        if args.json:
+            with open(args.json, "w") as fh:
+                json.dump(dict(scaling=rows, scaling_baseline=base, scaling_meta=meta), fh, default=str, indent=1)
+        lines = scaling_lines(rows, cap, base, meta)
+        print("\n".join(lines))
+        if not args.no_doc:
+            _replace_scaling_subsection(lines, _scaling_finding(rows) + " (Measured by the scaling-only run of the "
+                                        "table below, not by the run of the rest of this section.)")
+        return
     if args.report:
         with open(args.report) as fh:
             data = json.load(fh)

@@ -353,12 +353,15 @@ class Transcribed:
         variables) and cached (:data:`DERIVATIVE_CACHE`, keyed by the serialised segment
         function, so a later pass, mesh or solve with the same segment type reuses them).  The
         segment inputs are selections of decision variables (or constants); the selection is
-        read off numerically (:meth:`_segment_selection`), and the NLP's derivatives are the
-        mapped (``Function.map``) evaluations whose nonzeros are scattered, by one constant
-        sparse matrix per derivative, into the NLP's sparsity patterns, plus those of the few
-        remaining constraints (group, boundary, events, Mayer cost).  The graph has a fixed
-        number of nodes per segment type: the construction is linear in the number of
-        segments (numpy index arithmetic).  Same values as CasADi's (up to rounding).
+        read off numerically (:meth:`_segment_selection`) as a constant 0/1 matrix ``A``, and
+        the NLP's derivatives are the mapped (``Function.map``) segment derivatives, block
+        diagonal, times ``A`` (``A^T blkdiag(H_s) A`` for the Hessian: one sparse product per
+        segment type, its pattern computed by CasADi), plus those of the few remaining
+        constraints (group, boundary, events, Mayer cost).  The graph has a fixed number of
+        nodes per segment type, whatever the number of segments (tests/test_build_cost.py);
+        measured BirkhoffPS lgl 400 x 24 (9601 nodes): 2-5 s on a loaded 2-core machine, and
+        per IPOPT iteration jac_g + hess_lag 0.02 s instead of 0.2 s at 40 x 24 (MX graph).
+        Same values as CasADi's (up to rounding).
 
         Parameters
         ----------
@@ -459,7 +462,7 @@ class Transcribed:
             c0, c1, c2 = blocks
             d1, d2 = c1 - c0, c2 - c0
             idx = np.rint(d1).astype(int) - 1
-            ok = (np.abs(d1 - (idx + 1)) == 0) & (np.abs(d2 - 2 * (idx + 1)) == 0)
+            ok = (np.abs(d1 - (idx + 1)) == 0) & (np.abs(d2 - 2 * (idx + 1)) == 0) & ((idx < 0) | (c0 == 0))
             if not np.all(ok):
                 raise RuntimeError("segment inputs are not selections of the decision vector")
             sel_parts.append(idx)

@@ -140,8 +140,9 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
     nlp_opts = {"ipopt": opts, "print_time": bool(verbose), "expand": bool(expand), "error_on_fail": False}
     if scale is None and SEGMENT_DERIVATIVES and opts.get("hessian_approximation") == "exact":
         # derivatives per segment type (cached across meshes and solves), not CasADi's of the whole
-        # graph, expanded or not (the MX graph's Lagrangian Hessian alone costs sparsity detection
-        # quadratic-ish in S: measured BirkhoffPS lgl 400 x 24, nlpsol 13 s -> see docs/benchmarks.md)
+        # graph, expanded or not (measured BirkhoffPS lgl 400 x 24, MX: CasADi's Lagrangian Hessian
+        # costs 9.4 s of sparsity detection alone, nlpsol 13 s; per segment type 2-5 s in all; at
+        # 40 x 24 jac_g + hess_lag per IPOPT iteration 0.2 s -> 0.02 s, identical iterates)
         try:
             derivatives = tp.derivative_functions(expand=bool(expand))
         except RuntimeError:        # a graph that does not expand (e.g. a CVODES integrator node)
