@@ -867,7 +867,7 @@ def scaling_lines(scaling, cap, baseline=None, meta=None):
                    "is not timed: its derivatives are built inside `nlpsol`), row by row; ratio = baseline / this:")
         out.append("")
         out.append("| segments | build baseline [s] | build [s] | ratio | s / iteration baseline | s / iteration | ratio | "
-                   "iterations (baseline / this) | |t_f − t_f,baseline| |")
+                   "iterations (baseline / this) | t_f difference |")
         out.append("|---|---|---|---|---|---|---|---|---|")
         for r, b in zip(scaling, baseline):
             pa, pb = b["solve"] / max(b["iterations"], 1), r["solve"] / max(r["iterations"], 1)
@@ -893,7 +893,12 @@ def _replace_scaling_subsection(lines, finding=None):
 
 def main(argv=None):
     args = _parser().parse_args(argv)
-    if args.scaling_only:
+    if args.scaling_only and args.report:          # re-render the scaling subsection from its JSON
+        with open(args.report) as fh:
+            data = json.load(fh)
+        rows, base, meta = data["scaling"], data["scaling_baseline"], data["scaling_meta"]
+        cap = data.get("scaling_cap", args.scaling_cap or 120.0)
+    elif args.scaling_only:
         cap = args.scaling_cap or 120.0
         load0 = os.getloadavg()[0]
         rows, base = measure_scaling(cap, args.baseline_root)
@@ -906,7 +911,9 @@ def main(argv=None):
                     baseline=(_git_at(args.baseline_root) if args.baseline_root else None))
         if args.json:
             with open(args.json, "w") as fh:
-                json.dump(dict(scaling=rows, scaling_baseline=base, scaling_meta=meta), fh, default=str, indent=1)
+                json.dump(dict(scaling=rows, scaling_baseline=base, scaling_meta=meta, scaling_cap=cap), fh,
+                          default=str, indent=1)
+    if args.scaling_only:
         lines = scaling_lines(rows, cap, base, meta)
         print("\n".join(lines))
         if not args.no_doc:

@@ -693,7 +693,20 @@ class Transcribed:
 
     # ------------------------------------------------------------------ guesses
     def initial_guess(self, guess):
-        """Decision vector from a guess (None, callable, dict of arrays or Solution)."""
+        """Decision vector from a guess (None, callable, dict of arrays or Solution).
+
+        Evaluated in a fixed number of batched calls, whatever the mesh: a Solution's dense
+        output, the default guess and the table of a dict are vectorised; a callable is called
+        with the array of all node times when it accepts one (values of leading shape
+        ``t.shape``, checked against scalar calls at three of the times, see
+        :func:`_call_batched`), else node by node.  The attitudes are encoded by one batched
+        call of each body's :meth:`Representation.encode`.
+
+        Returns
+        -------
+        ndarray, shape (n_w,)
+            Within the bounds; fixed variables at their values.
+        """
         from .solution import Solution
         pr = self.problem
         b = self.blocks
