@@ -294,7 +294,8 @@ class _EigenaxisGuess:
         if self.eps and self.T > 0:
             c = np.sin(math.pi * t / self.T)
             E = np.asarray(exp_so3(self.eps * c[:, None] * self.r), float).reshape(-1, 3, 3)
-            w = np.einsum("mji,mj->mi", E, w) + (self.eps * math.pi / self.T * np.cos(math.pi * t / self.T))[:, None] * self.r
+            rate = self.eps * math.pi / self.T * np.cos(math.pi * t / self.T)
+            w = np.einsum("mji,mj->mi", E, w) + rate[:, None] * self.r
             R = R @ E
             u = u + self.eps * c[:, None] * self.umax * np.roll(self.r, 1)
         return w, np.clip(u, -self.umax, self.umax), R

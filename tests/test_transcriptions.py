@@ -112,32 +112,39 @@ def lq_fixed_end():
     return ocp
 
 
-def _end_costate_errors(tr):
+def _boundary_costate_errors(tr):
+    """|lambda - lambda*| at t0, tf and (largest) at the interior interval boundaries."""
     sol = solve(lq_fixed_end(), tr)
     assert sol.success, (tr, sol.status)
     e = np.abs(sol.costates[:, 0] + np.sinh(sol.t) + B_LQ * np.cosh(sol.t))
-    return e[0], e[-1]
+    m = np.asarray(sol._tp.m)
+    first = np.concatenate([[0], np.cumsum(m)[:-1]])            # first state point of each interval
+    return e[0], e[-1], np.max(e[first[1:]]) if first.size > 1 else 0.0
 
 
 @pytest.mark.parametrize("Tr, K, lo, hi, bound", [
-    # measured e0 5.050e-4 -> 1.281e-4 (3.94), ef 7.988e-6 -> 2.118e-6 (3.77) at K = 20 -> 40 / 40 -> 80;
-    # before (nu / w at the end node, first order): 2.45e-2 -> 1.24e-2 and 6.24e-3 -> 3.12e-3
+    # measured e0 5.050e-4 -> 1.281e-4 (3.94), ef 7.988e-6 -> 2.118e-6 (3.77) at K = 20 -> 40 / 40 -> 80,
+    # junctions 4.800e-4 -> 1.250e-4 (3.84); before (nu / w at the end node, first order): e0 2.45e-2 -> 1.24e-2,
+    # ef 6.24e-3 -> 3.12e-3 (the junctions were already second order, unchanged)
     (Trapezoidal, (20, 40), 3.7, 4.3, 6e-4),      # ratio 2^2
-    # measured e0 1.482e-7 -> 9.270e-9 (15.99), ef 7.455e-9 -> 4.692e-10 (15.89) at K = 10 -> 20;
-    # before: second order, 7.19e-4 -> 1.82e-4 and 1.72e-4 -> 4.18e-5
-    (HermiteSimpson, (10, 20), 15.0, 17.0, 2e-7),  # ratio 2^4
+    # measured e0 1.482e-7 -> 9.270e-9 (15.99), ef 7.455e-9 -> 4.692e-10 (15.89), junctions
+    # 1.284e-7 -> 8.635e-9 (14.87) at K = 10 -> 20; before: second order everywhere, e0 7.19e-4 ->
+    # 1.82e-4, ef 1.72e-4 -> 4.18e-5, junctions 6.60e-4 -> 1.75e-4
+    (HermiteSimpson, (10, 20), 14.5, 17.0, 2e-7),  # ratio 2^4
 ], ids=["trapezoidal", "hermite-simpson"])
-def test_local_method_end_costates_have_the_method_order(Tr, K, lo, hi, bound):
-    """End-node costates of the local methods from the discrete adjoint (the stationarity of the
-    NLP's Lagrangian in the end state, Solution._end_costates) against the analytic costate of
-    an LQ problem with both ends fixed: the order of the method at t0 and tf (2 trapezoidal,
-    4 Hermite-Simpson), measured from K and 2K."""
-    a0, af = _end_costate_errors(Tr(intervals=K[0]))
-    b0, bf = _end_costate_errors(Tr(intervals=K[1]))
-    assert a0 < bound and af < bound, (a0, af)
+def test_local_method_boundary_costates_have_the_method_order(Tr, K, lo, hi, bound):
+    """Costates of the local methods at the interval boundaries (t0, junctions, tf) from the
+    discrete adjoint (the stationarity of the NLP's Lagrangian in the boundary state,
+    Solution._adjoint_costates) against the analytic costate of an LQ problem with both ends
+    fixed: the order of the method (2 trapezoidal, 4 Hermite-Simpson), measured from K and 2K.
+    (Hermite-Simpson's interval-midpoint costates, nu / w, stay second order.)"""
+    a0, af, aj = _boundary_costate_errors(Tr(intervals=K[0]))
+    b0, bf, bj = _boundary_costate_errors(Tr(intervals=K[1]))
+    assert max(a0, af, aj) < bound, (a0, af, aj)
     assert lo < a0 / b0 < hi, (a0, b0)
+    assert lo < aj / bj < hi, (aj, bj)
     if Tr is Trapezoidal:          # tf: pre-asymptotic at K = 20 (ratio 3.52), measured 3.77 from 40 -> 80
-        af, bf = bf, _end_costate_errors(Tr(intervals=2 * K[1]))[1]
+        af, bf = bf, _boundary_costate_errors(Tr(intervals=2 * K[1]))[1]
     assert lo < af / bf < hi, (af, bf)
 
 

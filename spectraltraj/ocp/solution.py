@@ -171,7 +171,7 @@ class Solution:
         self._F = F
         lam = self._junction_costates([self._segment_costates(s) for s in range(S)])
         if tp.tr.kind in ("trapezoidal", "hermite-simpson"):
-            self._end_costates(lam)
+            self._adjoint_costates(lam)
         self._lam_full = lam
         self.costates = np.concatenate([l_[:, :nx] for l_ in lam])
         H = np.concatenate([Lv[s] + np.einsum("ni,ni->n", lam[s], F[s]) for s in range(S)])
@@ -284,72 +284,69 @@ class Solution:
         xe, q = fI(xs, us, p, t, h)
         return ca.Function("jx", [xs, us, p, t, h], [ca.jacobian(xe, xs), ca.jacobian(q, xs)])
 
-    def _end_costates(self, lam):
-        """Costates at ``t0`` and ``tf`` of the local methods from the discrete adjoint at the end
-        nodes (in place on ``lam``, the per-segment costates).
+    def _adjoint_costates(self, lam):
+        """Costates at the interval boundaries of the local methods (``t0``, the junctions, ``tf``)
+        from the discrete adjoint (in place on ``lam``, the per-segment costates).
 
-        ``nu_j / w_j`` at an end node is a one-sided (interval-midpoint-biased) ratio: first order
-        there for Trapezoidal and Hermite-Simpson.  The KKT stationarity in the end state gives
-        ``lambda(t0) = d l_0 / d x_0`` and ``lambda(tf) = -d l_{S-1} / d x_end``, where ``l_s`` is
-        the contribution ``J_s + mu_s^T g_s`` of segment ``s`` to the NLP's Lagrangian (its cost,
-        dynamics, integration, path and kinematic rows with their multipliers).  It equals minus
-        the multipliers of everything else acting on the end state (its bounds when it is
-        fixed, the Mayer cost, events), i.e. the transversality conditions, and for the
-        trapezoid reads ``lambda_0 = lambda_{1/2} + (h/2) H_x(x_0, u_0, lambda_{1/2})``: the
-        second-order half step back from the midpoint costate (measured orders, LQ with an
-        analytic costate: tests/test_transcriptions.py).
+        ``nu_j / w_j`` at a boundary is a one-sided, interval-midpoint-biased ratio: first order
+        at ``t0`` / ``tf`` for Trapezoidal (its junction average is second order), second order
+        at every boundary for Hermite-Simpson.  The KKT stationarity of the NLP's Lagrangian in
+        a boundary state gives the costate: ``lambda^+ = d l_s / d x_0`` from the segment
+        starting there and ``lambda^- = -d l_s / d x_end`` from the segment ending there, with
+        ``l_s = J_s + mu_s^T g_s`` the contribution of segment ``s`` (its cost, dynamics,
+        integration, path and kinematic rows with their multipliers).  At ``t0`` / ``tf`` this
+        equals minus the multipliers of whatever else acts on the end state (its bounds when
+        fixed, the Mayer cost, events): the transversality conditions; at a junction both sides
+        agree (to the solver's tolerance) unless a constraint on the node itself acts there
+        (a unit-norm row), and their mean is used.  For the trapezoid it reads ``lambda_0 =
+        lambda_{1/2} + (h/2) H_x(x_0, u_0, lambda_{1/2})``, the second-order half step from the
+        midpoint costate.  Measured on an LQ problem with an analytic costate
+        (tests/test_transcriptions.py): order 2 (trapezoidal) and 4 (Hermite-Simpson) at
+        ``t0``, the junctions and ``tf``; Hermite-Simpson's midpoint costates stay second order.
         """
         tp = self._tp
-        first = self._segment_lagrangian_gradient(0)
-        last = self._segment_lagrangian_gradient(tp.S - 1)
-        lam[0][0] = first[:, 0]
-        lam[-1][-1] = -last[:, -1]
+        G = self._segment_lagrangian_gradients()
+        lam[0][0] = G[0][:, 0]
+        lam[-1][-1] = -G[-1][:, -1]
+        for s in range(tp.S - 1):
+            v = 0.5 * (G[s + 1][:, 0] - G[s][:, -1])
+            lam[s][-1] = v
+            lam[s + 1][0] = v
 
-    def _segment_lagrangian_gradient(self, s):
-        """``d (J_s + mu_s^T g_s) / d X_s`` of segment ``s`` at the solution, shape (nxs, m_s)."""
+    def _segment_lagrangian_gradients(self):
+        """``d (J_s + mu_s^T g_s) / d X_s`` of every segment at the solution: a list of (nxs, m_s)
+        arrays (one mapped call per segment type)."""
         tp = self._tp
+        out = [None] * tp.S
         for fun, args, segs, off, size in tp.segment_calls:
-            if s in segs:
-                break
-        j, k = segs.index(s), len(segs)
-        vals = ca.Function("args", [tp.wsym], list(args))(self._w)
-        vals = [vals] if not isinstance(vals, (list, tuple)) else vals
-        ins = []
-        for i, v in enumerate(vals):
-            v = np.asarray(ca.DM(v).full(), float)
-            ci = int(fun.size2_in(i))
-            ins.append(v[:, j * ci:(j + 1) * ci] if (v.shape[1] == k * ci and k > 1) else v)
-        syms = [ca.MX.sym(f"i{i}", fun.sparsity_in(i)) for i in range(fun.n_in())]
-        G, Js = fun(*syms)
-        mu = ca.MX.sym("mu", G.numel())
-        dL = ca.Function("dL", syms + [mu], [ca.gradient(Js + ca.dot(mu, G), syms[0])])
-        return np.asarray(dL(*ins, self._lam_g[off + j * size:off + (j + 1) * size]), float).reshape(
-            tp.nxs, tp.m[s], order="F")
+            k, m = len(segs), int(fun.size2_in(0))
+            syms = [ca.MX.sym(f"i{i}", fun.sparsity_in(i)) for i in range(fun.n_in())]
+            G, Js = fun(*syms)
+            mu = ca.MX.sym("mu", G.numel())
+            dL = ca.Function("dL", syms + [mu], [ca.reshape(ca.gradient(Js + ca.dot(mu, G), syms[0]), tp.nxs, m)])
+            vals = ca.Function("args", [tp.wsym], list(args))(self._w)
+            vals = list(vals) if isinstance(vals, (list, tuple)) else [vals]
+            Mu = self._lam_g[off:off + size * k].reshape(size, k, order="F")
+            res = np.asarray(ca.DM(dL.map(k)(*vals, Mu)).full(), float)          # (nxs, k m)
+            for j, s in enumerate(segs):
+                out[s] = res[:, j * m:(j + 1) * m]
+        return out
 
     def _junction_costates(self, lam):
-        """One costate per shared junction: both segments' collocation multipliers combined
-        (``(nu_a + nu_b) / (w_a + w_b)``; the per-side ratios are midpoint-biased for low
-        degrees, e.g. trapezoidal gives the interval-midpoint costate at both ends), else the
-        collocated side, else the end of the earlier segment."""
+        """One costate per shared junction where a side is not collocated: the collocated side,
+        else the end of the earlier segment.  Where both sides are collocated each segment keeps
+        its own ratio ``nu_j / w_j``: with them the exact KKT identity sum_s h_s sum_j w_j H_j =
+        dJ/dtf holds for the pseudo-spectral grids (tests/test_slew_solve.py); the local
+        methods' boundaries are set by :meth:`_adjoint_costates`."""
         tp = self._tp
         if tp.shooting:
             return lam
-        # pseudo-spectral segments keep their own ratios at a junction: with them the exact KKT
-        # identity sum_s h_s sum_j w_j H_j = dJ/dtf holds (tests/test_slew_solve.py)
-        local = tp.tr.kind in ("trapezoidal", "hermite-simpson")
         for s in range(tp.S - 1):
             ga, gb = tp.grids[s], tp.grids[s + 1]
             ca_, cb_ = (ga.m - 1) in ga.coll, 0 in gb.coll
-            if ca_ and cb_ and not local:
-                continue
             if ca_ and cb_:
-                na = tp.constraint_block(self._lam_g, ("dyn", s))[:, -1]
-                nb = tp.constraint_block(self._lam_g, ("dyn", s + 1))[:, 0]
-                v = (na + nb) / (ga.weights[-1] + gb.weights[0])
-            elif cb_:
-                v = lam[s + 1][0]
-            else:
-                v = lam[s][-1]
+                continue
+            v = lam[s + 1][0] if cb_ else lam[s][-1]
             lam[s][-1] = v
             lam[s + 1][0] = v
         return lam
