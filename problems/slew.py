@@ -245,27 +245,6 @@ class _EigenaxisGuess:
         r = rng.standard_normal(3)
         self.r = r / np.linalg.norm(r)
 
-    def _base(self, t):
-        J, e, a = self.J, self.e, self.a
-        if t < self.t1:
-            s = t / self.t1
-            w = self.w0 * (1.0 - s)
-            wdot = -self.w0 / self.t1
-            R = self.R0 @ np.asarray(exp_so3(self.w0 * (t - 0.5 * t * t / self.t1)))
-        else:
-            tau, ta, wp = t - self.t1, self.ta, self.wpeak
-            if tau <= ta:
-                th, thd, thdd = 0.5 * a * tau ** 2, a * tau, a
-            elif tau <= ta + self.tc:
-                th, thd, thdd = 0.5 * wp * ta + wp * (tau - ta), wp, 0.0
-            else:
-                rem = max(self.t2 - tau, 0.0)
-                th, thd, thdd = self.theta - 0.5 * a * rem ** 2, a * rem, -a
-            w, wdot = thd * e, thdd * e
-            R = self.R1 @ np.asarray(exp_so3(th * e))
-        u = J @ wdot + np.cross(w, J @ w)
-        return w, u, R
-
     def _batch(self, t):
         """``(w (m, 3), u (m, 3), R (m, 3, 3))`` at times ``t`` (m,): :meth:`__call__` vectorised."""
         t = np.clip(t, 0.0, self.T)
@@ -300,22 +279,14 @@ class _EigenaxisGuess:
             u = u + self.eps * c[:, None] * self.umax * np.roll(self.r, 1)
         return w, np.clip(u, -self.umax, self.umax), R
 
+    #: ``__call__`` takes arrays of times (one batched evaluation per solve)
+    vectorized = True
+
     def __call__(self, t):
         t_arr = np.asarray(t, dtype=float)
-        if t_arr.ndim > 0:
-            w, u, R = self._batch(t_arr.reshape(-1))
-            return {"x": w.reshape(t_arr.shape + (3,)), "u": u.reshape(t_arr.shape + (3,)),
-                    "R": R.reshape(t_arr.shape + (3, 3))}
-        t = float(np.clip(t_arr, 0.0, self.T))
-        w, u, R = self._base(t)
-        if self.eps and self.T > 0:
-            c = math.sin(math.pi * t / self.T)
-            E = np.asarray(exp_so3(self.eps * c * self.r))
-            w = E.T @ w + self.eps * math.pi / self.T * math.cos(math.pi * t / self.T) * self.r
-            R = R @ E
-            u = u + self.eps * c * self.umax * np.roll(self.r, 1)
-        u = np.clip(u, -self.umax, self.umax)
-        return {"x": np.asarray(w, float), "u": np.asarray(u, float), "R": np.asarray(R, float)}
+        w, u, R = self._batch(t_arr.reshape(-1))
+        return {"x": w.reshape(t_arr.shape + (3,)), "u": u.reshape(t_arr.shape + (3,)),
+                "R": R.reshape(t_arr.shape + (3, 3))}
 
 
 def eigenaxis_guess(problem: Problem, perturbation: Optional[float] = None, seed: int = 0) -> Callable:

@@ -50,10 +50,12 @@ def test_graph_nodes_do_not_grow_with_the_segments(make):
 
 
 class _Counting:
-    """A vectorised guess callable that counts its calls and the times it is asked for."""
+    """A guess callable that counts its calls and the times it is asked for (vectorised when
+    ``fun`` declares it)."""
 
     def __init__(self, fun):
         self.fun, self.calls, self.times = fun, 0, 0
+        self.vectorized = getattr(fun, "vectorized", False)
 
     def __call__(self, t):
         self.calls += 1
@@ -62,7 +64,7 @@ class _Counting:
 
 
 def test_initial_guess_calls_a_vectorised_guess_a_fixed_number_of_times():
-    """No per-node loop: a guess callable that accepts arrays is called 3 times for states,
+    """No per-node loop: a guess callable that declares ``vectorized = True`` is called 3 times for states,
     first controls and other controls (each batched, checked against 3 scalar calls): 12 calls
     whatever the number of segments (measured 12 for 4 and 64 segments), and the decision
     vector equals the one from a scalar-only wrapper of the same guess (evaluated node by
@@ -76,8 +78,31 @@ def test_initial_guess_calls_a_vectorised_guess_a_fixed_number_of_times():
         c = _Counting(g)
         w_batch = tp.initial_guess(c)
         counts.append(c.calls)
-        scalar = _Counting(lambda t: g(float(t)))
+        scalar = _Counting(lambda t: g(float(t)))     # no `vectorized`: node by node
         w_scalar = tp.initial_guess(scalar)
         assert scalar.calls >= tp.total_points          # the fallback is node by node
         assert np.max(np.abs(w_batch - w_scalar)) <= 1e-14
     assert counts == [12, 12]
+
+
+def test_vectorised_guess_is_checked_and_extra_keys_are_ignored():
+    """A callable declaring ``vectorized = True`` whose array result differs from its scalar
+    calls is an error naming `guess`; keys other than x, u, R, r and the body names are ignored
+    (node by node and vectorised alike)."""
+    pr = bilimoria_wie()
+    g = eigenaxis_guess(pr)
+    tp = Transcribed(pr, BirkhoffPS(grid="lgl", nodes=8, segments=4))
+
+    class Wrong:
+        vectorized = True
+
+        def __call__(self, t):
+            d = dict(g(t))
+            if np.ndim(t):
+                d["x"] = d["x"] * 5.0                   # wrong only on array calls
+            return d
+    with pytest.raises(ValueError, match="`guess` declares vectorized=True, but fun\\(t\\)\\['x'\\] differs"):
+        tp.initial_guess(Wrong())
+    ref = tp.initial_guess(g)
+    with_note = tp.initial_guess(lambda t: dict(g(float(t)), note="eigenaxis"))
+    assert np.array_equal(ref, with_note)

@@ -378,8 +378,8 @@ class Transcribed:
         Raises
         ------
         RuntimeError
-            A segment function that does not expand (e.g. a CVODES integrator node), or
-            segment inputs that are not selections of the decision vector.
+            A segment function that CasADi cannot expand (with ``expand=True``), or segment
+            inputs that are not selections of the decision vector.
         """
         w = self.wsym
         nw, ng = int(w.numel()), int(self.gsym.numel())
@@ -445,7 +445,11 @@ class Transcribed:
         nw = int(w.numel())
         F = ca.Function("sel", [w], list(args))
         code = np.arange(1, nw + 1, dtype=float)
-        outs = [[np.asarray(ca.DM(v).full(), float) for v in F(x)] for x in (np.zeros(nw), code, 2.0 * code)]
+        # probes: zero (the constants), the codes 1..nw (the index) and a fixed permutation of
+        # them (an input that is not a plain copy of one entry -- a sum, a scaled or negated
+        # entry -- cannot reproduce both)
+        perm = np.random.default_rng(0).permutation(nw).astype(float) + 1.0
+        outs = [[np.asarray(ca.DM(v).full(), float) for v in F(x)] for x in (np.zeros(nw), code, perm)]
         sel_parts, const_parts = [], []
         for i in range(len(args)):
             ci = int(fun.size2_in(i))
@@ -462,7 +466,9 @@ class Transcribed:
             c0, c1, c2 = blocks
             d1, d2 = c1 - c0, c2 - c0
             idx = np.rint(d1).astype(int) - 1
-            ok = (np.abs(d1 - (idx + 1)) == 0) & (np.abs(d2 - 2 * (idx + 1)) == 0) & ((idx < 0) | (c0 == 0))
+            expect = np.where(idx >= 0, perm[np.clip(idx, 0, nw - 1)], 0.0)
+            ok = ((idx >= -1) & (idx < nw) & (d1 == idx + 1) & (d2 == expect)
+                  & ((idx < 0) | (c0 == 0)))
             if not np.all(ok):
                 raise RuntimeError("segment inputs are not selections of the decision vector")
             sel_parts.append(idx)
@@ -697,8 +703,8 @@ class Transcribed:
 
         Evaluated in a fixed number of batched calls, whatever the mesh: a Solution's dense
         output, the default guess and the table of a dict are vectorised; a callable is called
-        with the array of all node times when it accepts one (values of leading shape
-        ``t.shape``, checked against scalar calls at three of the times, see
+        once with the array of all node times when it declares ``vectorized = True`` (values
+        of leading shape ``t.shape``, checked against scalar calls at three of the times, see
         :func:`_call_batched`), else node by node.  The attitudes are encoded by one batched
         call of each body's :meth:`Representation.encode`.
 
@@ -935,70 +941,72 @@ def _body_guess_batch(d, body, nbodies, m):
 def _call_batched(fun, times, pair_keys=()):
     """Evaluate a guess callable at all ``times`` (m,): a dict of arrays with leading dimension m.
 
-    One vectorised call ``fun(times)`` when the callable supports arrays (checked against
-    scalar calls at the first, middle and last time), else one call per time, stacked.
-    Values of ``pair_keys`` (body names) may be pairs ``(R, r)``.
+    One call ``fun(times)`` when the callable declares ``fun.vectorized = True`` (as
+    ``scipy.integrate.solve_ivp``'s ``vectorized``: values of leading shape ``t.shape``; checked
+    against scalar calls at the first, middle and last time, a mismatch is a ValueError), else
+    one call per time, stacked.  Only the keys ``x``, ``u``, ``R``, ``r`` and ``pair_keys``
+    (body names, whose values may be pairs ``(R, r)``) are read; other keys are ignored.
 
     Returns
     -------
     dict
-        Each value an array of leading dimension m (or a pair of them, or None).
+        Each value an array of leading dimension m (or a pair of them).
+
+    Raises
+    ------
+    ValueError
+        A vectorised callable whose array result differs from its scalar calls.
     """
     times = np.asarray(times, float).reshape(-1)
     m = times.size
     if m == 0:
         return {}
+    keys = {"x", "u", "R", "r", *pair_keys}
 
-    def rows(v, i=None):
-        """``v`` as (m, -1) rows (batched) or one flat row (scalar call ``i``)."""
-        if v is None:
-            return None
-        a = np.asarray(v, float)
-        if i is not None:
-            return a.reshape(-1)
-        if a.size == 0 or a.size % m:
-            raise ValueError("not batched")
-        return a.reshape(m, -1)
-
-    def same(bv, sv, key):
-        if isinstance(sv, (tuple, list)) and key in pair_keys:
-            return isinstance(bv, (tuple, list)) and len(bv) == len(sv) and all(
-                same(b_, s_, None) for b_, s_ in zip(bv, sv))
-        if sv is None or bv is None:
-            return sv is None and bv is None
-        return bv.shape == sv.shape and np.allclose(bv, sv, rtol=1e-10, atol=1e-12 * (1.0 + np.max(np.abs(sv))))
-
-    try:
-        with np.errstate(all="ignore"):
-            raw = dict(fun(times))
-        d = {k: (tuple(rows(c) for c in v) if (k in pair_keys and isinstance(v, (tuple, list))) else rows(v))
-             for k, v in raw.items()}
-        for i in sorted({0, m // 2, m - 1}):
-            one = dict(fun(times[i]))
-            if set(one) != set(d):
-                raise ValueError("keys differ")
-            for k, v in one.items():
-                sv = (tuple(rows(c, i) for c in v) if (k in pair_keys and isinstance(v, (tuple, list)))
-                      else rows(v, i))
-                bv = d[k]
-                bv = tuple(None if c is None else c[i] for c in bv) if isinstance(bv, tuple) else \
-                    (None if bv is None else bv[i])
-                if not same(bv, sv, k):
-                    raise ValueError("batched call differs from the scalar one")
+    def read(out, batched):
+        """The known keys of one call as arrays: (m, ...) rows when ``batched``, else one point."""
+        d = {}
+        for k, v in dict(out).items():
+            if k not in keys or v is None:
+                continue
+            parts = v if (k in pair_keys and isinstance(v, (tuple, list))) else None
+            conv = (lambda a: None if a is None else np.asarray(a, float))
+            d[k] = tuple(conv(c) for c in parts) if parts is not None else conv(v)
+        if batched:
+            for k, v in d.items():
+                for a in (v if isinstance(v, tuple) else (v,)):
+                    if a is not None and (a.ndim == 0 or a.shape[0] != m):
+                        raise ValueError(f"`guess` declares vectorized=True, but its value {k!r} at {m} "
+                                         f"times has shape {a.shape} (expected leading dimension {m})")
         return d
-    except Exception:  # noqa: BLE001 -- a scalar-only callable: evaluate it time by time
-        pass
-    ds = [dict(fun(tt)) for tt in times]
+
+    if getattr(fun, "vectorized", False):
+        with np.errstate(all="ignore"):
+            d = read(fun(times), True)
+        for i in sorted({0, m // 2, m - 1}):
+            one = read(fun(times[i]), False)
+            for k in set(one) | set(d):
+                bv, sv = d.get(k), one.get(k)
+                bv, sv = (bv if isinstance(bv, tuple) else (bv,)), (sv if isinstance(sv, tuple) else (sv,))
+                good = len(bv) == len(sv) and all(
+                    (b is None and s_ is None) or (b is not None and s_ is not None and b[i].size == s_.size
+                                                   and np.allclose(b[i].reshape(-1), s_.reshape(-1), rtol=1e-10,
+                                                                   atol=1e-12 * (1.0 + np.max(np.abs(s_)))))
+                    for b, s_ in zip(bv, sv))
+                if not good:
+                    raise ValueError(f"`guess` declares vectorized=True, but fun(t)[{k!r}] differs from "
+                                     f"the scalar call at t = {times[i]:.6g}")
+        return d
+    ds = [read(fun(tt), False) for tt in times]
     out = {}
     for k, v0 in ds[0].items():
         vals = [dd.get(k) for dd in ds]
         if any(v is None for v in vals):
             continue
-        if k in pair_keys and isinstance(v0, (tuple, list)):
-            out[k] = tuple(None if v0[j] is None else np.array([np.asarray(v[j], float) for v in vals])
-                           for j in range(len(v0)))
+        if isinstance(v0, tuple):
+            out[k] = tuple(None if v0[j] is None else np.array([v[j] for v in vals]) for j in range(len(v0)))
         else:
-            out[k] = np.array([np.asarray(v, float).reshape(-1) for v in vals])
+            out[k] = np.array([v.reshape(-1) for v in vals])
     return out
 
 

@@ -145,7 +145,7 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         # 40 x 24 jac_g + hess_lag per IPOPT iteration 0.2 s -> 0.02 s, identical iterates)
         try:
             derivatives = tp.derivative_functions(expand=bool(expand))
-        except RuntimeError:        # a graph that does not expand (e.g. a CVODES integrator node)
+        except RuntimeError:        # a graph that does not expand, or inputs that are not selections
             derivatives = None
         if derivatives is not None:
             if expand:              # the oracle (f, g) expanded here, so that nlpsol expands nothing else
