@@ -182,7 +182,7 @@ def decoupled(distance: float = 4.0, effort: float = 0.0) -> MotionCase:
 
 
 # ----------------------------------------------------------------------------- body thrust
-def body_thrust(distance: float = 10.0) -> MotionCase:
+def body_thrust(distance: float = 10.0, effort: float = 0.0) -> MotionCase:
     """Body-axes thrust: rotation and translation coupled through ``v' = R f / m``.
 
     Not a pure bang-bang problem: on the computed optimum (LGL 8 x 12, quaternion+position,
@@ -196,6 +196,7 @@ def body_thrust(distance: float = 10.0) -> MotionCase:
     switch times found on LGL 8 x 12), symmetric about t_f / 2.
     """
     d = _positive(distance, "distance")
+    e = _effort(effort)
     if d > 1e4:
         raise ValueError(f"`distance` must be <= 1e4, got {distance!r}")
     ocp = Problem("body-thrust")
@@ -212,7 +213,9 @@ def body_thrust(distance: float = 10.0) -> MotionCase:
     t_axis = 2.0 * math.sqrt(d)                     # thrust along one body axis, no rotation
     ocp.set_time(tf=None, tf_bounds=(0.5, 10.0 * t_axis), tf_guess=t_axis)
     ocp.minimize_mayer(ocp.tf)
-    return MotionCase("body-thrust", ocp, params=dict(distance=d), length_scale=d,
+    if e:
+        ocp.minimize_lagrange(e * (ca.sumsqr(f) + ca.sumsqr(tau)))
+    return MotionCase("body-thrust", ocp, params=dict(distance=d, effort=e), length_scale=d,
                       guess=_rest_to_rest_guess(np.zeros(3), np.array([d, 0, 0]), np.eye(3), np.eye(3),
                                                 t_axis, perturbation=0.05))
 
@@ -400,7 +403,7 @@ PROBLEMS = {
 #: parameters each problem accepts (name -> default)
 PARAMETERS = {
     "decoupled": {"distance": 4.0, "effort": 0.0},
-    "body-thrust": {"distance": 10.0},
+    "body-thrust": {"distance": 10.0, "effort": 0.0},
     "docking": {"tf": 400.0},
     "docking-min-time": {},
     "helix-tracking": {"amax": 50.0},

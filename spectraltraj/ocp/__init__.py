@@ -6,8 +6,8 @@ from .problem import Problem, ProblemFunctions, Variable, Attitude
 from .transcription import LagrangePS, BirkhoffPS, GRIDS, ATTITUDES, MOTIONS
 from .solution import Solution
 from .solve import solve, DEFAULT_IPOPT_OPTIONS, WARM_START_OPTIONS
-from .refine import refine_switches
+from .refine import refine_switches, align_knots, solve_on_mesh
 
 __all__ = ["Problem", "ProblemFunctions", "Variable", "Attitude", "LagrangePS", "BirkhoffPS",
            "GRIDS", "ATTITUDES", "MOTIONS", "Solution", "solve", "DEFAULT_IPOPT_OPTIONS", "WARM_START_OPTIONS",
-           "refine_switches"]
+           "refine_switches", "align_knots", "solve_on_mesh"]

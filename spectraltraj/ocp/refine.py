@@ -1,5 +1,11 @@
 """Switch-time refinement for bang-bang problems (coarse solve -> knots at the switches).
 
+:func:`align_knots` moves fixed knots onto the switches and arc junctions of the
+solution until they stop moving (a fixed point; no free-knot solves, whose objective is flat
+in a knot placed on a junction of a singular or interior arc); :func:`solve_on_mesh` re-solves
+on the mesh of a solution with other transcription settings (e.g. another motion
+representation), warm started from it.
+
 :func:`refine_switches` is monotone: every solve it makes is a *candidate* that
 is kept only if it is better than the best solution so far (the input first),
 and an unconverged input is refused (``ValueError``), never turned into a
@@ -15,7 +21,8 @@ import numpy as np
 from .solve import solve
 from .transcription import BirkhoffPS, LagrangePS
 
-__all__ = ["refine_switches", "REFINE_IPOPT_OPTIONS", "FREE_KNOT_OPTIONS"]
+__all__ = ["refine_switches", "align_knots", "solve_on_mesh", "REFINE_IPOPT_OPTIONS", "FREE_KNOT_OPTIONS",
+           "TRANSFER_OPTIONS"]
 
 #: IPOPT options of every refinement solve (overridden by ``ipopt_options``), for a minimum-time
 #: objective accurate to 1e-10 rather than 1e-8 (Bilimoria-Wie, knots at the switches, 6 x 12):
@@ -326,4 +333,173 @@ def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lg
     out.refine_solutions = history
     out.history = log
     out.refine_stop = stop
+    return out
+
+
+#: IPOPT options of :func:`solve_on_mesh` (overridden by ``ipopt_options``): no bound relaxation (a
+#: relaxed bang-bang control undercuts a minimum time, see :data:`REFINE_IPOPT_OPTIONS`), the default
+#: barrier and tolerance.  Measured on ``body-thrust`` (effort 1e-3, LGL 8 x 10 on the aligned knots,
+#: every motion representation from the baseline): these converge for all 7; the free-knot warm start
+#: (:data:`FREE_KNOT_OPTIONS` with ``tol`` 1e-12) failed for 3 of 7 (iteration limit, restoration,
+#: "infeasible") and took 2-3 times longer for the others.
+TRANSFER_OPTIONS = {"bound_relax_factor": 0.0, "max_iter": 1000}
+
+
+def _mesh_transcription(tr, knots=None, free_knots=None, **overrides):
+    """A new pseudo-spectral transcription of the class of ``tr`` with its grid, per-segment degrees,
+    knots and settings, except ``overrides`` (constructor arguments, e.g. ``motion``)."""
+    if tr.kind not in ("lagrange", "birkhoff"):
+        raise ValueError(f"Expected a pseudo-spectral (LagrangePS or BirkhoffPS) source transcription, "
+                         f"got {tr.kind!r}")
+    k = np.asarray(tr.knots if knots is None else knots, float).reshape(-1)
+    S = k.size + 1
+    params = dict(grid=tr.grid, nodes=list(tr.degrees) if knots is None else tr.degrees[0], segments=S,
+                  attitude=tr._attitude_rep, velocity_steps=tr.velocity_steps,
+                  velocity_integrator=tr.velocity_integrator,
+                  free_knots=(tr.free_mask if free_knots is None else bool(free_knots)) if S > 1 else False)
+    if S > 1:
+        params["knots"] = k
+        params["min_segment"] = min(tr.min_segment, 0.25 * float(np.min(np.diff(np.r_[0.0, k, 1.0]))))
+    if "motion" not in overrides:
+        params["motion"] = tr._motion_rep
+    if tr.kind == "birkhoff":
+        params["pure"] = getattr(tr, "pure", False)
+    params.update(overrides)
+    return type(tr)(**params)
+
+
+def solve_on_mesh(problem, source, free_knots=None, ipopt_options=None, **transcription):
+    """Re-solve ``problem`` on the mesh of ``source`` with other transcription settings.
+
+    The new transcription has the class, grid, per-segment degrees, knots (as fractions) and
+    free-knot mask of ``source.transcription`` except what ``transcription`` overrides (keyword
+    arguments of :class:`LagrangePS` / :class:`BirkhoffPS`, e.g. ``motion="dualquat"``), and the
+    solve is warm started from ``source`` with :data:`TRANSFER_OPTIONS`.  The typical use is to
+    solve a bang-bang or singular problem with every motion representation on the mesh whose
+    knots sit on the switches found with the baseline (:func:`align_knots`,
+    :func:`refine_switches`): each representation then solves its own NLP (its own states,
+    controls and ``tf``) from the same start.
+
+    Parameters
+    ----------
+    problem : Problem
+    source : Solution
+        A converged solve on a pseudo-spectral transcription.
+    free_knots : bool, optional
+        Free (True) or fixed (False) interior knots; default: the source's mask.
+    ipopt_options : dict, optional
+        Override :data:`TRANSFER_OPTIONS`.
+    **transcription
+        Transcription arguments that replace the source's (``nodes`` as an int applies to every
+        segment).
+
+    Returns
+    -------
+    Solution
+        The new solve (``success`` is IPOPT's verdict; it is never replaced by the source).
+
+    Raises
+    ------
+    ValueError
+        ``source`` did not converge, is not pseudo-spectral, or a bad transcription argument.
+    """
+    if not getattr(source, "success", False):
+        raise ValueError(f"`source` did not converge (IPOPT status {getattr(source, 'status', None)!r}): "
+                         f"solve_on_mesh warm starts from a converged solution")
+    tr = _mesh_transcription(source.transcription, free_knots=free_knots, **transcription)
+    opts = dict(TRANSFER_OPTIONS)
+    opts.update(ipopt_options or {})
+    return solve(problem, tr, guess=source, ipopt_options=opts)
+
+
+def align_knots(problem, solution, nodes=None, rounds=6, atol=1e-6, margin=0.01, ipopt_options=None,
+                **transcription):
+    """Fixed knots on the switches and arc junctions of ``solution``, moved until they stop moving.
+
+    Every round detects the switch and arc-junction times of the bang-bang control components
+    of the latest solution (:func:`~spectraltraj.ocp.hp.bang_switches`; those within ``margin``
+    of the ends dropped, simultaneous ones merged, as the hp refinement places its switch knots),
+    solves with the knots fixed there (one segment of degree ``nodes`` between consecutive
+    switches; guess: the latest solution; IPOPT :data:`REFINE_IPOPT_OPTIONS`) and stops when the
+    new solution's own switches are within ``atol`` (fraction of the horizon) of its knots.  Knots
+    are never free: on a junction of a singular or interior arc the control is continuous and the
+    objective is flat in the knot position, and free-knot solves creep there (measured on
+    ``body-thrust``: every free-knot hp pass stopped at 500 iterations, the fixed-knot ones
+    converge in 70-270).
+
+    Parameters
+    ----------
+    problem : Problem
+    solution : Solution
+        A converged solve on a pseudo-spectral transcription (typically a coarse uniform mesh).
+    nodes : int, optional
+        Degree of every segment of the aligned meshes (default: the largest degree of ``solution``).
+    rounds : int
+        Maximum number of fixed-knot solves (>= 1).
+    atol : float
+        Largest distance (fraction of the horizon) between a detected switch and its knot at the
+        fixed point.
+    margin : float
+        Fraction of the horizon near the ends where switches are ignored.
+    ipopt_options : dict, optional
+        Override :data:`REFINE_IPOPT_OPTIONS`.
+    **transcription
+        Other transcription arguments that replace the source's (e.g. ``motion``).
+
+    Returns
+    -------
+    Solution
+        The last converged fixed-knot solve (the input itself when none converged), with
+        ``knots_aligned`` (the fixed point was reached), ``align_stop`` (why the rounds ended) and
+        ``align_history`` (per round: ``knots`` (fractions), ``tf``, ``objective``, ``success``,
+        ``status``, ``iterations``, ``solve_time_s``, ``knot_shift`` -- largest distance between
+        the detected switches and the knots, as a fraction of the horizon).
+
+    Raises
+    ------
+    ValueError
+        ``solution`` did not converge or a bad argument.
+    """
+    from .hp import _switch_fractions
+    if not getattr(solution, "success", False):
+        raise ValueError(f"`solution` did not converge (IPOPT status {getattr(solution, 'status', None)!r}): "
+                         f"align_knots needs a converged solution")
+    if isinstance(rounds, bool) or not isinstance(rounds, (int, np.integer)) or rounds < 1:
+        raise ValueError(f"Expected `rounds` to be an int >= 1, got {rounds!r}")
+    atol = float(atol)
+    if not (np.isfinite(atol) and 0.0 < atol < 0.5):
+        raise ValueError(f"Expected `atol` in (0, 0.5), got {atol}")
+    margin = float(margin)
+    if not 0.0 <= margin < 0.5:
+        raise ValueError(f"Expected `margin` in [0, 0.5), got {margin}")
+    N = max(solution.transcription.degrees) if nodes is None else nodes
+    opts = dict(REFINE_IPOPT_OPTIONS)
+    opts.update(ipopt_options or {})
+    history, sol, stop, aligned = [], solution, f"{rounds} rounds without a fixed point", False
+    frac = np.asarray(_switch_fractions(sol, margin), float)
+    for k in range(1, int(rounds) + 1):
+        if frac.size == 0:
+            stop = f"round {k}: no switches detected"
+            break
+        tr = _mesh_transcription(sol.transcription, knots=frac, free_knots=False, nodes=N, **transcription)
+        new = solve(problem, tr, guess=sol, ipopt_options=opts)
+        rec = dict(round=k, knots=np.r_[0.0, frac, 1.0].tolist(), tf=float(new.tf), objective=float(new.objective),
+                   success=bool(new.success), status=str(new.status), iterations=int(new.iterations),
+                   solve_time_s=float(new.solve_time), knot_shift=None)
+        history.append(rec)
+        if not new.success:
+            stop = f"round {k}: the fixed-knot solve did not converge ({new.status})"
+            break
+        sol = new
+        nxt = np.asarray(_switch_fractions(sol, margin), float)
+        if nxt.size == frac.size:
+            rec["knot_shift"] = float(np.max(np.abs(nxt - frac)))
+            if rec["knot_shift"] <= atol:
+                aligned, stop = True, f"round {k}: every switch within {atol:g} of its knot"
+                break
+        frac = nxt
+    out = sol if sol is not solution else copy.copy(solution)
+    out.knots_aligned = aligned
+    out.align_stop = stop
+    out.align_history = history
     return out

@@ -1,0 +1,129 @@
+"""``body-thrust`` (issue 10): every motion representation agrees on t_f, and re-integrates.
+
+m = 1, J = I, body-axis force box |f_i| <= 1, torque box |tau_i| <= 1, rest to rest from r = 0,
+R = I to r = (10, 0, 0), R = I.  The pure minimum-time problem has singular arcs (the roll torque
+is free: its switching function vanishes on the whole horizon, and the NLP optimum is not
+isolated), so the problem is solved with the small effort term of the builder,
+``effort = 1e-3``: J = t_f + 1e-3 int (f'f + tau'tau) dt, which makes the controls unique.
+That term is *not* negligible for t_f (measured with the same pipeline: t_f = 5.32742 at
+effort 2e-3, 5.3266290 at 1e-3, ~5.32626 at 5e-4 (that solve stopped at 500 iterations)), so
+what is compared here is the t_f of the regularised problem, on which all representations must
+agree; the pure minimum time lies below it (see docs/benchmarks.md).
+
+Pipeline (one baseline, then every representation on its own NLP):
+
+1. quaternion + position, LGL N = 10 on 2 -> 4 -> 8 uniform segments (each warm started);
+2. :func:`~spectraltraj.ocp.align_knots`: fixed knots on the 7 switches / arc junctions of the
+   bounded controls (:func:`~spectraltraj.ocp.hp.bang_switches`), moved until they stop moving
+   (2 rounds, measured);
+3. :func:`~spectraltraj.ocp.solve_on_mesh`: every representation of ``MOTIONS`` on that mesh,
+   warm started from the baseline.
+
+Independent checks: the time-reversal symmetry of the switch times (not imposed), the planar
+structure of the optimum (rotation about the body axis (0, 1, 1): tau_1 = 0, tau_2 = tau_3,
+f_3 = -f_2; not imposed), and the same regularised problem written in the plane of that
+rotation with a scalar rotation angle -- no attitude representation at all -- solved on the
+same knots.
+"""
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from problems.motion import build
+from spectraltraj.ocp import LagrangePS, MOTIONS, Problem, align_knots, solve, solve_on_mesh
+
+EFFORT = 1e-3
+#: segment degree per representation (default 10).  Measured t_f relative to the baseline at N = 10
+#: on the aligned mesh: dualquat -2.5e-6, matrix +3.8e-6, quaternion-metric +4.1e-6, vector
+#: +5.4e-6, geodesic +4.1e-6, velocity -1.14e-5 (also with 4 RK4 steps: the screw scheme's own
+#: interpolation error) -- N = 14 for it.
+NODES = {"velocity": 14}
+
+
+@pytest.fixture(scope="module")
+def baseline():
+    case = build("body-thrust", effort=EFFORT)
+    sol = None
+    for S in (2, 4, 8):
+        sol = solve(case.problem, LagrangePS(grid="lgl", nodes=10, segments=S, velocity_steps=2),
+                    guess=case.guess if sol is None else sol, ipopt_options={"max_iter": 500})
+        assert sol.success, (S, sol.status)
+    al = align_knots(case.problem, sol, nodes=10, atol=1e-5, ipopt_options={"max_iter": 500})
+    assert al.success and al.knots_aligned, al.align_stop
+    return case, al
+
+
+def test_aligned_switch_structure(baseline):
+    """7 interior switches / junctions, symmetric about t_f / 2 (time reversal of a rest-to-rest
+    manoeuvre; not imposed: measured |t_k + t_(S-k) - t_f| <= 1e-6), and the optimum is planar:
+    a rotation about the body axis (0, 1, 1) (measured max |tau_1| 1e-9, |tau_2 - tau_3| 1e-9,
+    |f_2 + f_3| 1e-9)."""
+    case, al = baseline
+    kt = np.asarray(al.knot_times)
+    assert kt.size == 9, kt
+    assert np.max(np.abs(kt + kt[::-1] - al.tf)) < 1e-5, kt + kt[::-1] - al.tf
+    U = np.concatenate([np.asarray(u) for u in al._Us])
+    assert np.max(np.abs(U[:, 3])) < 1e-6
+    assert np.max(np.abs(U[:, 4] - U[:, 5])) < 1e-6
+    assert np.max(np.abs(U[:, 1] + U[:, 2])) < 1e-6
+
+
+def _planar(effort):
+    """The regularised body-thrust problem restricted to rotations about the body axis
+    a = (0, 1, 1)/sqrt 2: tau = (0, u, u), f = (f_1, g, -g), R = rot(a, theta).  With b = a x e_x
+    the thrust R f = (f_1 cos theta - sqrt 2 g sin theta) e_x + (f_1 sin theta + sqrt 2 g cos theta) b,
+    theta'' = sqrt 2 u; effort e (f_1^2 + 2 g^2 + 2 u^2).  States (x, y, v_x, v_y, theta, s)."""
+    ocp = Problem("body-thrust-planar")
+    X = ocp.state("X", 6)
+    f1 = ocp.control("f1", 1, lower=-1.0, upper=1.0)
+    g = ocp.control("g", 1, lower=-1.0, upper=1.0)
+    u = ocp.control("u", 1, lower=-1.0, upper=1.0)
+    th, s2 = X[4], math.sqrt(2.0)
+    ocp.dynamics(X, ca.vertcat(X[2], X[3], f1 * ca.cos(th) - s2 * g * ca.sin(th),
+                               f1 * ca.sin(th) + s2 * g * ca.cos(th), s2 * X[5], u))
+    ocp.boundary(X, initial=np.zeros(6), final=np.array([10.0, 0, 0, 0, 0, 0]))
+    ocp.set_time(tf=None, tf_bounds=(0.5, 60.0), tf_guess=5.3)
+    ocp.minimize_mayer(ocp.tf)
+    ocp.minimize_lagrange(effort * (f1 ** 2 + 2 * g ** 2 + 2 * u ** 2))
+    return ocp
+
+
+def test_planar_reduction_agrees(baseline):
+    """The planar problem (scalar angle, no attitude representation) on the same knots reaches the
+    baseline's t_f (measured ...)."""
+    case, al = baseline
+    ocp = _planar(EFFORT)
+
+    # guess: the baseline in planar coordinates (position along e_x and b, angle and rate about a)
+    a = np.array([0.0, 1.0, 1.0]) / math.sqrt(2.0)
+    b = np.cross(a, [1.0, 0.0, 0.0])
+    t = np.linspace(0.0, al.tf, 401)
+    d = al(t)
+    R, r = d["body"]
+    v, w = d["x"][:, :3], d["x"][:, 3:]
+    th = np.arctan2(R[:, :, 0] @ b, R[:, 0, 0])
+    guess = dict(t=t, tf=al.tf, x=np.column_stack([r[:, 0], r @ b, v[:, 0], v @ b, th, w @ a / math.sqrt(2.0)]),
+                 u=np.column_stack([d["u"][:, 0], d["u"][:, 1], d["u"][:, 4]]))
+    sol = solve(ocp, LagrangePS(grid="lgl", nodes=10, segments=al.transcription.segments,
+                                knots=list(al.knots[1:-1])), guess=guess, ipopt_options={"bound_relax_factor": 0.0})
+    assert sol.success, sol.status
+    assert abs(sol.tf - al.tf) / al.tf < 1e-7, (sol.tf, al.tf)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("motion", list(MOTIONS))
+def test_body_thrust_every_motion_agrees(baseline, motion):
+    """Each representation solves its own NLP on the baseline's aligned mesh (from the baseline):
+    t_f within 1e-5 relative of the baseline's (measured ...), re-integrated final position error
+    < 1e-4 * 10 and attitude error < 1e-3 deg (measured ...)."""
+    case, al = baseline
+    kw = {"nodes": NODES[motion]} if motion in NODES else {}
+    sol = solve_on_mesh(case.problem, al, motion=motion, **kw)
+    assert sol.success, sol.status
+    assert sol.iterations > 0                   # its own solve, not a copy of the baseline
+    assert abs(sol.tf - al.tf) / al.tf < 1e-5, (sol.tf - al.tf) / al.tf
+    v = sol.verify()
+    assert v["final_position_error"] < 1e-4 * case.length_scale, v["final_position_error"]
+    assert v["final_attitude_error_deg"] < 1e-3, v["final_attitude_error_deg"]
