@@ -27,6 +27,16 @@ t_f, its relative deviation from the baseline's, whether the tolerance was met, 
 re-integrated final position (relative to the length scale) and attitude errors, the smallest
 cone / line-of-sight margins on a 2001-point grid of the dense output (plus the nodes), the
 number of passes and the wall time.  Printed only (no docs section).
+
+``--aligned body-thrust``: the cross-table of the regularised ``body-thrust`` (``--effort``,
+default 1e-3) on one mesh: the baseline on LGL N = 10, 2 -> 4 -> 8 uniform segments, then
+``align_knots`` (fixed knots on its switches / arc junctions until they stop moving), then every
+representation by ``solve_on_mesh`` from the baseline at ``--nodes`` (default 10; the velocity
+scheme at 14).  Per run t_f, its relative deviation from the baseline, IPOPT status and
+iterations, the re-integrated final errors, build / solve / wall time.  Writes section
+"body-thrust" of docs/benchmarks.md unless ``--no-doc``.
+
+    OPENBLAS_NUM_THREADS=1 python scripts/bench_motion.py --aligned body-thrust      # ~5 min
 """
 from __future__ import annotations
 
@@ -451,8 +461,64 @@ def min_time_table(problems, motions, tolerance, passes, max_iter):
     return recs
 
 
+#: segment degree of the aligned body-thrust table per representation (default: --nodes)
+ALIGNED_NODES = {"velocity": 14}
+
+
+def aligned_table(motions, effort, nodes, doc):
+    """The ``--aligned body-thrust`` cross-table (see the module docstring); returns the records."""
+    from spectraltraj.ocp import align_knots, solve_on_mesh
+    t_all, load0 = time.perf_counter(), os.getloadavg()[0]
+    case = build("body-thrust", effort=effort)
+    sol = None
+    for S in (2, 4, 8):
+        sol = solve(case.problem, LagrangePS(grid="lgl", nodes=10, segments=S, velocity_steps=2),
+                    guess=case.guess if sol is None else sol, ipopt_options={"max_iter": 500})
+        if not sol.success:
+            raise SystemExit(f"baseline 10 x {S} did not converge: {sol.status}")
+    al = align_knots(case.problem, sol, nodes=nodes, atol=1e-5, ipopt_options={"max_iter": 500})
+    if not (al.success and al.knots_aligned):
+        raise SystemExit(f"knot alignment failed: {al.align_stop}")
+    t_align = time.perf_counter() - t_all
+    print(f"aligned: t_f = {al.tf:.10f}, knots {np.round(al.knot_times, 6).tolist()} ({al.align_stop}; "
+          f"{t_align:.1f} s)", flush=True)
+    recs = []
+    for m in motions:
+        t0 = time.perf_counter()
+        N = ALIGNED_NODES.get(m, nodes)
+        s_ = al if (m == BASE and N == nodes) else solve_on_mesh(case.problem, al, motion=m, nodes=N)
+        v = s_.verify()
+        rec = dict(motion=m, N=N, tf=float(s_.tf), dev=(s_.tf - al.tf) / al.tf, status=s_.status,
+                   success=bool(s_.success), iterations=int(s_.iterations), build=float(s_.build_time),
+                   solve=float(s_.solve_time), wall=time.perf_counter() - t0,
+                   pos_rel=float(v["final_position_error"]) / case.length_scale,
+                   att_deg=float(v["final_attitude_error_deg"]))
+        recs.append(rec)
+        print(f"  {m:19s} N={N} tf={rec['tf']:.10f} dev={rec['dev']:+.2e} {rec['status']} it={rec['iterations']} "
+              f"pos/L={rec['pos_rel']:.1e} att={rec['att_deg']:.1e} deg wall={rec['wall']:.1f}s", flush=True)
+    lines = [f"Command: `OPENBLAS_NUM_THREADS=1 python scripts/bench_motion.py --aligned body-thrust --effort {effort:g} "
+             f"--nodes {nodes}` (code: {_code_state()}; {(time.perf_counter() - t_all) / 60:.1f} min in all; "
+             f"1-minute load average {load0:.1f} before). Baseline: quaternion+position, LGL N = 10 on 2, 4, 8 "
+             f"uniform segments (warm started), then `align_knots` (N = {nodes}): {len(al.align_history)} fixed-knot "
+             f"rounds, t_f = {al.tf:.10f}, knot times {np.round(al.knot_times, 6).tolist()} ({t_align:.0f} s). "
+             f"Every other representation: `solve_on_mesh(problem, baseline, motion=M, nodes=N)`.", "",
+             "| motion | N | t_f | (t_f − t_f,base) / t_f,base | IPOPT | iterations | final pos / L | final att [deg] "
+             "| build [s] | solve [s] |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in recs:
+        lines.append(f"| {r['motion']} | {r['N']} | {r['tf']:.10f} | {r['dev']:+.2e} | {r['status']} | "
+                     f"{r['iterations']} | {r['pos_rel']:.1e} | {r['att_deg']:.1e} | {r['build']:.1f} | {r['solve']:.1f} |")
+    print("\n".join(lines))
+    if doc:
+        write_section("body-thrust", "### body-thrust: every representation on the aligned mesh (table)\n\n"
+                      + "\n".join(lines))
+    return recs
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--aligned", metavar="PROBLEM", choices=["body-thrust"],
+                    help="only the aligned-mesh cross-table of body-thrust (see the module docstring)")
+    ap.add_argument("--effort", type=float, default=1e-3, help="with --aligned: effort weight (default 1e-3)")
     ap.add_argument("--min-time", metavar="PROBLEMS", help="only the minimum-time cross-table of these "
                     "comma-separated problems (body-thrust, docking-min-time) by hp refinement")
     ap.add_argument("--tolerance", type=float, default=1e-6, help="with --min-time: hp tolerance (default 1e-6)")
@@ -474,6 +540,11 @@ def main(argv=None):
     ap.add_argument("--figure", default=str(FIGURE), help=f"figure path (default {FIGURE.relative_to(ROOT)}; "
                     "'' for none)")
     args = ap.parse_args(argv)
+    if args.aligned:
+        motions = [m.strip() for m in args.motions.split(",")] if args.motions else list(MOTIONS)
+        motions = [BASE] + [m for m in motions if m != BASE]
+        aligned_table(motions, args.effort, int(args.nodes) if args.nodes else 10, not args.no_doc)
+        return 0
     if args.min_time:
         motions = [m.strip() for m in args.motions.split(",")] if args.motions else list(MOTIONS)
         motions = [BASE] + [m for m in motions if m != BASE]
