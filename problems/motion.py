@@ -185,15 +185,22 @@ def decoupled(distance: float = 4.0, effort: float = 0.0) -> MotionCase:
 def body_thrust(distance: float = 10.0, effort: float = 0.0) -> MotionCase:
     """Body-axes thrust: rotation and translation coupled through ``v' = R f / m``.
 
-    Not a pure bang-bang problem: on the computed optimum (LGL 8 x 12, quaternion+position,
-    t_f = 5.32922) the switching function ``dH/dtau_1 = lambda_omega_1`` of the roll torque
-    vanishes over the whole horizon (largest value below 5e-4, against 0.19 for tau_2 and tau_3
-    and 0.6 to 2.3 for the forces), and tau_1 is interior at 59 of the 104 nodes: tau_1 is a
-    singular control, the optimal controls are not unique in it, and the NLP optimum is not
-    isolated: the same 8 x 12 NLP ended at t_f = 5.33021 and 5.32922 from one guess with two
-    derivative codes (same values up to rounding), and IPOPT creeps on meshes with knots at the
-    other components' switches.  The forces and tau_2, tau_3 are bang-bang (12 to 17 distinct
-    switch times found on LGL 8 x 12), symmetric about t_f / 2.
+    Parameters
+    ----------
+    distance : float
+        Translation ``d`` along x (default 10, the length scale).
+    effort : float
+        Weight ``e`` of ``e int (f'f + tau'tau) dt`` added to ``tf`` (default 0: minimum time as
+        specified).  The pure minimum-time problem has singular arcs: the switching function
+        ``dH/dtau_1`` of the roll torque vanishes on the whole horizon (largest value below 5e-4
+        on LGL 8 x 12), the optimal controls are not unique and the NLP optimum is not isolated
+        (the same 8 x 12 NLP ended at t_f = 5.33021 and 5.32922 by rounding alone).  A small
+        weight makes the controls unique, but unlike ``decoupled`` it changes t_f (measured:
+        5.32742 at e = 2e-3, 5.3266290 at 1e-3, about 5.32626 at 5e-4): compare representations
+        on the regularised problem, not against the pure minimum time.  With e = 1e-3 the optimum
+        is a rotation about the body axis (0, 1, 1) (tau_1 = 0, tau_2 = tau_3, f_3 = -f_2), with 7
+        switch / interior-arc junction times symmetric about t_f / 2 (docs/benchmarks.md,
+        "body-thrust").
     """
     d = _positive(distance, "distance")
     e = _effort(effort)

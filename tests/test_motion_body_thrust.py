@@ -119,8 +119,14 @@ def test_planar_reduction_agrees(baseline):
 @pytest.mark.parametrize("motion", list(MOTIONS))
 def test_body_thrust_every_motion_agrees(baseline, motion):
     """Each representation solves its own NLP on the baseline's aligned mesh (from the baseline):
-    t_f within 1e-5 relative of the baseline's (measured ...), re-integrated final position error
-    < 1e-4 * 10 and attitude error < 1e-3 deg (measured ...)."""
+    t_f within 1e-5 relative of the baseline's 5.3266290 (measured: dualquat -2.5e-6, matrix
+    +3.8e-6, quaternion-metric +4.1e-6, vector +5.4e-6, geodesic +4.1e-6, velocity (N = 14)
+    -3.8e-6), re-integrated final position error < 1e-4 * 10 and attitude error < 1e-3 deg
+    (measured: position 1e-10 to 3e-7 (velocity), attitude below 3e-8 deg).
+
+    This is agreement on one mesh: t_f itself moves by -1.15e-5 from N = 10 to N = 14 on these
+    knots (baseline 5.3265677; the interior-arc junctions are not all on knots), so the common
+    value is known to about 1e-5 only."""
     case, al = baseline
     if motion == BASE:
         sol = al                                # the baseline itself: only its re-integration is checked
@@ -133,3 +139,22 @@ def test_body_thrust_every_motion_agrees(baseline, motion):
     v = sol.verify()
     assert v["final_position_error"] < 1e-4 * case.length_scale, v["final_position_error"]
     assert v["final_attitude_error_deg"] < 1e-3, v["final_attitude_error_deg"]
+
+
+def test_effort_and_mesh_helpers_refuse_bad_input():
+    """``effort`` is validated; the mesh helpers refuse an unconverged source (never turned into a
+    success) and a non-pseudo-spectral one."""
+    with pytest.raises(ValueError, match="`effort` must be in \\[0, 0.1\\]"):
+        build("body-thrust", effort=0.5)
+    case = build("body-thrust", effort=EFFORT)
+    bad = solve(case.problem, LagrangePS(grid="lgl", nodes=6, segments=2), guess=case.guess,
+                ipopt_options={"max_iter": 2})
+    assert not bad.success
+    with pytest.raises(ValueError, match="`source` did not converge"):
+        solve_on_mesh(case.problem, bad, motion="dualquat")
+    with pytest.raises(ValueError, match="`solution` did not converge"):
+        align_knots(case.problem, bad)
+    from spectraltraj.ocp.refine import _mesh_transcription
+    from spectraltraj.ocp.transcription import Trapezoidal
+    with pytest.raises(ValueError, match="Expected a pseudo-spectral"):
+        _mesh_transcription(Trapezoidal(intervals=10))
