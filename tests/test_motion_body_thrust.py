@@ -38,8 +38,8 @@ EFFORT = 1e-3
 BASE = "quaternion+position"
 #: segment degree per representation (default 10).  Measured t_f relative to the baseline at N = 10
 #: on the aligned mesh: dualquat -2.5e-6, matrix +3.8e-6, quaternion-metric +4.1e-6, vector
-#: +5.4e-6, geodesic +4.1e-6, velocity -1.14e-5 (also with 4 RK4 steps: the screw scheme's own
-#: interpolation error) -- N = 14 for it.
+#: +5.4e-6, geodesic +4.1e-6, velocity -1.14e-5 (also with 4 RK4 steps; not the RK4 error) -- N = 14
+#: for it (-3.8e-6).
 NODES = {"velocity": 14}
 
 
@@ -124,9 +124,9 @@ def test_body_thrust_every_motion_agrees(baseline, motion):
     -3.8e-6), re-integrated final position error < 1e-4 * 10 and attitude error < 1e-3 deg
     (measured: position 1e-10 to 3e-7 (velocity), attitude below 3e-8 deg).
 
-    This is agreement on one mesh: t_f itself moves by -1.15e-5 from N = 10 to N = 14 on these
-    knots (baseline 5.3265677; the interior-arc junctions are not all on knots), so the common
-    value is known to about 1e-5 only."""
+    This is agreement on one mesh: on these knots the baseline's t_f moves to 5.3265677 at N = 14
+    and 5.3266143 at N = 18 (steep regularised ramps not on knots; not monotone in N), so the
+    common value itself is known to about 2e-5 only."""
     case, al = baseline
     if motion == BASE:
         sol = al                                # the baseline itself: only its re-integration is checked
