@@ -8,7 +8,7 @@ isolated), so the problem is solved with the small effort term of the builder,
 That term is *not* negligible for t_f (measured with the same pipeline: t_f = 5.32742 at
 effort 2e-3, 5.3266290 at 1e-3, ~5.32626 at 5e-4 (that solve stopped at 500 iterations)), so
 what is compared here is the t_f of the regularised problem, on which all representations must
-agree; the pure minimum time lies below it (see docs/benchmarks.md).
+agree; the pure minimum time is at most that (see docs/benchmarks.md).
 
 Pipeline (one baseline, then every representation on its own NLP):
 
@@ -58,13 +58,13 @@ def baseline():
 
 def test_aligned_switch_structure(baseline):
     """7 interior switches / junctions, symmetric about t_f / 2 (time reversal of a rest-to-rest
-    manoeuvre; not imposed: measured |t_k + t_(S-k) - t_f| <= 1e-6), and the optimum is planar:
-    a rotation about the body axis (0, 1, 1) (measured max |tau_1| 1e-9, |tau_2 - tau_3| 1e-9,
-    |f_2 + f_3| 1e-9)."""
+    manoeuvre; not imposed: measured max |t_k + t_(S-k) - t_f| 2.8e-10), and the optimum is planar:
+    a rotation about the body axis (0, 1, 1) (measured max |tau_1| 2.8e-8, |tau_2 - tau_3| 6.4e-8,
+    |f_2 + f_3| 1.2e-8 over the control points)."""
     case, al = baseline
     kt = np.asarray(al.knot_times)
     assert kt.size == 9, kt
-    assert np.max(np.abs(kt + kt[::-1] - al.tf)) < 1e-5, kt + kt[::-1] - al.tf
+    assert np.max(np.abs(kt + kt[::-1] - al.tf)) < 1e-8, kt + kt[::-1] - al.tf
     U = np.concatenate([np.asarray(u) for u in al._Us])
     assert np.max(np.abs(U[:, 3])) < 1e-6
     assert np.max(np.abs(U[:, 4] - U[:, 5])) < 1e-6
