@@ -64,11 +64,11 @@ def test_aligned_switch_structure(baseline):
     case, al = baseline
     kt = np.asarray(al.knot_times)
     assert kt.size == 9, kt
-    assert np.max(np.abs(kt + kt[::-1] - al.tf)) < 1e-8, kt + kt[::-1] - al.tf
+    assert np.max(np.abs(kt + kt[::-1] - al.tf)) < 1e-9, kt + kt[::-1] - al.tf
     U = np.concatenate([np.asarray(u) for u in al._Us])
-    assert np.max(np.abs(U[:, 3])) < 1e-6
-    assert np.max(np.abs(U[:, 4] - U[:, 5])) < 1e-6
-    assert np.max(np.abs(U[:, 1] + U[:, 2])) < 1e-6
+    assert np.max(np.abs(U[:, 3])) < 3e-7
+    assert np.max(np.abs(U[:, 4] - U[:, 5])) < 3e-7
+    assert np.max(np.abs(U[:, 1] + U[:, 2])) < 3e-7
 
 
 def _planar(effort):
