@@ -47,7 +47,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from spectraltraj.kinematics import (Dual, axial, log_so3, matrix_to_quat, param_to_matrix, quat_conj,
+from spectraltraj.kinematics import (Dual, axial, exp_so3, log_so3, matrix_to_quat, param_to_matrix, quat_conj,
                                      quat_mul, quat_sign_continuous, quat_to_matrix, skew,
                                      tangent_tensor_inv, valid_angle)
 from spectraltraj.kinematics import dual as K
@@ -97,6 +97,37 @@ def _unstack(v, motion):
     if motion:
         return ca.vertcat(v.primal, v.dual)
     return v
+
+
+def _inv3(X):
+    """Inverse of a symbolic 3x3 matrix by cofactors (no pivoting: X near a rotation)."""
+    a, b, c = X[0, 0], X[0, 1], X[0, 2]
+    d, e, f = X[1, 0], X[1, 1], X[1, 2]
+    g, h, i = X[2, 0], X[2, 1], X[2, 2]
+    C = ca.vertcat(ca.horzcat(e * i - f * h, f * g - d * i, d * h - e * g),
+                   ca.horzcat(c * h - b * i, a * i - c * g, b * g - a * h),
+                   ca.horzcat(b * f - c * e, c * d - a * f, a * e - b * d))
+    det = a * C[0, 0] + b * C[0, 1] + c * C[0, 2]
+    return C.T / det
+
+
+def _polar_sx(X, Xd=None, iterations=6):
+    """Orthogonal polar factor of a (dual) 3x3 matrix near a rotation by the unscaled Newton
+    iteration ``X <- (X + X^-T) / 2``, unrolled (quadratic convergence; on dual numbers the dual
+    part carries the derivative of the polar factor, as :func:`polar_decomposition` does)."""
+    for _ in range(iterations):
+        Xi = _inv3(X)
+        if Xd is not None:
+            Xd = 0.5 * (Xd - ca.mtimes(ca.mtimes(Xi, Xd), Xi).T)
+        X = 0.5 * (X + Xi.T)
+    return X, Xd
+
+
+@lru_cache(maxsize=None)
+def _pose_function(rep):
+    """``a -> pose(a)`` of one node of ``rep`` (SX Function, cached per representation object)."""
+    a = ca.SX.sym("a", rep.rows)
+    return ca.Function("pose", [a], [rep.pose(a)])
 
 
 def _numeric_quats(R, q0=None):
@@ -301,6 +332,32 @@ class Representation:
         """
         raise NotImplementedError
 
+    def dense_pose(self, basis, A, twists, sigma, h):
+        """Symbolic :meth:`dense`: the stacked poses between the nodes of one segment.
+
+        The same interpolant as :meth:`dense` (checked against it to rounding in the tests),
+        written on CasADi expressions so that a transcription can impose path constraints
+        between the nodes (``path_points``).
+
+        Parameters
+        ----------
+        basis : segment basis on (0, 1)
+        A : casadi.MX or SX, shape (rows, n)
+            Node data of the segment's support points (one column per node).
+        twists : casadi.MX or SX, shape (twist_rows, n)
+            Node twists (physical units; used by the velocity-based scheme only).
+        sigma : ndarray, shape (m,)
+            Basis variable of the evaluation points.
+        h : casadi scalar
+            Segment length in time (``dt / dsigma``).
+
+        Returns
+        -------
+        casadi expression, shape (pose_rows, m)
+            ``vec(R)`` (9) [and ``r`` (3)] at every point (:meth:`pose` layout).
+        """
+        raise NotImplementedError(f"representation {self.describe()!r} has no symbolic dense output")
+
     def _field(self, A):
         R, r = self.decode(A)
         if self.motion:
@@ -405,6 +462,13 @@ class QuaternionKinematics(Representation):
             q = G / np.linalg.norm(G, axis=1, keepdims=True)
             return np.asarray(quat_to_matrix(q), float).reshape(-1, 3, 3), None
         return self.decode(G)
+
+    def dense_pose(self, basis, A, twists, sigma, h):
+        """Symbolic :meth:`dense`: :meth:`pose` of the polynomial node data (R(q)/|q|² is the
+        normalised quaternion's rotation, the dual-quaternion position is exact for any scale)."""
+        Im = ca.DM(np.asarray(basis.interpolation_matrix(np.asarray(sigma, float)), float))
+        G = ca.mtimes(A, Im.T)
+        return _pose_function(self).map(int(G.shape[1]))(G)
 
     def body_costate(self, A, lam=None, kin=None):
         """``π = ½ vect(q^c ⊗ λ_q)`` (+ dual terms): ``λᵀ q̂' = π_ω·ω + π_v·v``."""
@@ -599,6 +663,27 @@ class MatrixMetric(_EmbeddedGrid):
         F, _ = matrix_kernel(self._field(A), W0)
         return self._split_field(F)
 
+    #: Newton iterations of the symbolic polar factor (quadratic convergence from the
+    #: polynomial blend, which is within about 1e-2 of a rotation for the 20/60 deg node steps)
+    POLAR_ITERATIONS = 6
+
+    @lru_cache(maxsize=None)
+    def _polar_function(self):
+        """``G (9 or 18) -> pose``: polar factor (:func:`_polar_sx`) of the blended (dual) matrix."""
+        g = ca.SX.sym("g", 18 if self.motion else 9)
+        X, Xd = _polar_sx(ca.reshape(g[0:9], 3, 3), ca.reshape(g[9:18], 3, 3) if self.motion else None,
+                          self.POLAR_ITERATIONS)
+        if self.motion:
+            return ca.Function("polar", [g], [ca.vertcat(ca.vec(X), axial(ca.mtimes(Xd, X.T)))])
+        return ca.Function("polar", [g], [ca.vec(X)])
+
+    def dense_pose(self, basis, A, twists, sigma, h):
+        """Symbolic :meth:`dense`: polar factor of the polynomial blend of the (dual) node matrices."""
+        Im = ca.DM(np.asarray(basis.interpolation_matrix(np.asarray(sigma, float)), float))
+        emb = self._node_functions()[0]
+        G = ca.mtimes(emb.map(int(A.shape[1]))(A), Im.T)
+        return self._polar_function().map(int(G.shape[1]))(G)
+
 
 class QuaternionMetric(_EmbeddedGrid):
     """Quaternion metric (§5.2): unit (dual) quaternions, eq. 48, normalised polynomial dense output."""
@@ -627,6 +712,22 @@ class QuaternionMetric(_EmbeddedGrid):
             Q = Dual(Q, 0.5 * np.asarray(quat_mul(rq, Q), float))
         F, _ = quaternion_kernel(Q, W0)
         return self._split_field(F)
+
+    @lru_cache(maxsize=None)
+    def _normalised_function(self):
+        g = ca.SX.sym("g", 8 if self.motion else 4)
+        q = g[0:4]
+        R = ca.vec(quat_to_matrix(q) / ca.sumsqr(q))
+        if self.motion:
+            return ca.Function("qpose", [g], [ca.vertcat(R, _position_of_dualquat(q, g[4:8]))])
+        return ca.Function("qpose", [g], [R])
+
+    def dense_pose(self, basis, A, twists, sigma, h):
+        """Symbolic :meth:`dense`: the normalised polynomial (dual) quaternion (eq. 44)."""
+        Im = ca.DM(np.asarray(basis.interpolation_matrix(np.asarray(sigma, float)), float))
+        emb = self._node_functions()[0]
+        G = ca.mtimes(emb.map(int(A.shape[1]))(A), Im.T)
+        return self._normalised_function().map(int(G.shape[1]))(G)
 
 
 class VectorMetric(_GridScheme):
@@ -686,6 +787,52 @@ class VectorMetric(_GridScheme):
         fam = "geodesic" if self.family == "geodesic" else self.family
         F, _ = vector_kernel(self._field(A), W0, family=fam, m=self.m)
         return self._split_field(F)
+
+    #: Newton iterations of the symbolic dense output from the matrix-metric start (quadratic
+    #: convergence; the two interpolants differ by a third-order term on resolved nodes)
+    NEWTON_ITERATIONS = 3
+
+    @lru_cache(maxsize=None)
+    def _dense_point_function(self, n):
+        """``(A (rows, n), w (n,)) -> pose`` at one point with interpolation weights ``w``: the
+        Newton iteration of :func:`vector_kernel` on ``Σ w_k r(log Rᵀ R_k) = 0``, unrolled from
+        the polar factor of ``Σ w_k R_k``, then its dual (Definition 1) step."""
+        A, w = ca.SX.sym("A", self.rows, n), ca.SX.sym("w", n)
+        Rk = [self.rotation(A[:, k]) for k in range(n)]
+        R, _ = _polar_sx(sum((w[k] * Rk[k] for k in range(1, n)), w[0] * Rk[0]))
+        mv = self._mv
+
+        def newton_matrix(R):
+            F, Jt = ca.SX.zeros(3, 1), ca.SX.zeros(3, 3)
+            for k in range(n):
+                phi = log_so3(ca.mtimes(R.T, Rk[k]))
+                f, g = mv.fg(ca.dot(phi, phi))
+                P = f * ca.SX.eye(3) + g * ca.mtimes(phi, phi.T)
+                F += w[k] * phi * f
+                Jt += w[k] * ca.mtimes(P, tangent_tensor_inv(-phi, "geodesic"))
+            return F, Jt
+
+        for _ in range(self.NEWTON_ITERATIONS):
+            F, Jt = newton_matrix(R)
+            R = ca.mtimes(R, exp_so3(ca.solve(Jt, F)))
+        if not self.motion:
+            return ca.Function("vector_point", [A, w], [ca.vec(R)])
+        _, Jt = newton_matrix(R)
+        Fd = ca.SX.zeros(3, 1)
+        for k in range(n):
+            rk = self.position(A[:, k])
+            Sd = Dual(ca.mtimes(R.T, Rk[k]), ca.mtimes(R.T, ca.mtimes(skew(rk), Rk[k])))
+            phi = log_so3(Sd)
+            f, _ = mv.fg(K.dot(phi, phi))
+            Fd += w[k] * (phi * f).dual
+        z = ca.solve(Jt, Fd)
+        return ca.Function("vector_point", [A, w], [ca.vertcat(ca.vec(R), ca.mtimes(R, z))])
+
+    def dense_pose(self, basis, A, twists, sigma, h):
+        """Symbolic :meth:`dense`: the metric's Newton iteration, unrolled, at every point."""
+        W0 = ca.DM(np.asarray(basis.interpolation_matrix(np.asarray(sigma, float)), float))
+        n = int(A.shape[1])
+        return self._dense_point_function(n).map(int(W0.shape[0]))(A, W0.T)
 
 
 class Geodesic(VectorMetric):
@@ -840,6 +987,30 @@ class VelocityBased(Representation):
             else:
                 out_R[i] = Rn[k] @ np.asarray(param_to_matrix(p, self.family, self.m), float).reshape(3, 3)
         return out_R, out_r
+
+    @lru_cache(maxsize=None)
+    def _compose_function(self):
+        """``(a, p) -> pose`` of ``ℛ_k ℛ(p̂)`` (node data ``a``, relative parameters ``p``)."""
+        a, p = ca.SX.sym("a", self.rows), ca.SX.sym("p", self.twist_rows)
+        M = K.matmul(self._mat(a), self._relmat(p))
+        if self.motion:
+            R = M.primal
+            return ca.Function("compose", [a, p], [ca.vertcat(ca.vec(R), axial(ca.mtimes(M.dual, R.T)))])
+        return ca.Function("compose", [a, p], [ca.vec(M)])
+
+    def dense_pose(self, basis, A, twists, sigma, h):
+        """Symbolic :meth:`dense`: the scheme's integrator from the node at or before each point."""
+        nodes = np.asarray(basis.nodes, float)
+        sigma = np.asarray(sigma, float)
+        ks = np.clip(np.searchsorted(nodes, sigma, side="right") - 1, 0, len(nodes) - 2)
+        dts = sigma - nodes[ks]
+        off = self.offsets
+        pts = (nodes[ks][:, None] + dts[:, None] * off[None, :]).reshape(-1)
+        Wi = ca.DM(np.asarray(basis.interpolation_matrix(pts), float))
+        Wall = ca.mtimes(twists, Wi.T)                                  # (twist_rows, m ns)
+        m = int(sigma.size)
+        P = self.step_function().map(m)(Wall, h * ca.DM(dts).T)
+        return self._compose_function().map(m)(A[:, ks.tolist()], P)
 
     def body_costate(self, A, lam=None, kin=None):
         return None

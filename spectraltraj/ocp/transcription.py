@@ -54,6 +54,8 @@ ATTITUDES = ATTITUDE_SCHEMES
 MOTIONS = MOTION_SCHEMES
 #: smallest polynomial degree per segment
 MIN_NODES = 2
+#: largest ``path_points`` (extra path-constraint points per interval)
+MAX_PATH_POINTS = 64
 
 
 class _PseudoSpectral:
@@ -66,8 +68,15 @@ class _PseudoSpectral:
 
     def __init__(self, grid: str = "cgl", nodes: int = 16, segments: int = 1, free_knots: bool = False,
                  attitude="quaternion", min_segment: float | None = None, velocity_steps: int = 4,
-                 knots=None, motion="quaternion+position", velocity_integrator: str = "rk4"):
+                 knots=None, motion="quaternion+position", velocity_integrator: str = "rk4",
+                 path_points: int = 0):
         self.grid = self._check_grid(grid)
+        if isinstance(path_points, bool) or not isinstance(path_points, (int, np.integer)) \
+                or not 0 <= path_points <= MAX_PATH_POINTS:
+            raise ValueError(f"Expected `path_points` to be an integer in [0, {MAX_PATH_POINTS}] (extra path-"
+                             f"constraint points per interval between state points), got {path_points!r}")
+        #: path constraints also imposed at this many points inside every interval between state points
+        self.path_points = int(path_points)
         if isinstance(segments, bool) or not isinstance(segments, (int, np.integer)) or segments < 1:
             raise ValueError(f"Expected `segments` to be an integer >= 1, got {segments!r}")
         self.segments = int(segments)
@@ -200,7 +209,7 @@ class _PseudoSpectral:
         return dict(transcription=self.kind, grid=self.grid,
                     nodes=self.nodes if isinstance(self.nodes, int) else list(self.nodes),
                     segments=self.segments, free_knots=self.free_knots, attitude=self.attitude,
-                    motion=self.motion)
+                    motion=self.motion, path_points=self.path_points)
 
     def __repr__(self) -> str:
         extra = ", free_knots=True" if self.free_knots else ""
@@ -257,6 +266,17 @@ class LagrangePS(_PseudoSpectral):
     knots : array_like, shape (segments - 1,), optional
         Interior segment boundaries as fractions of the horizon (fixed knots,
         or the initial guess of free knots); default uniform.
+    path_points : int
+        Path constraints are imposed at the collocation points and, with
+        ``path_points = k > 0``, also at ``k`` equally spaced points inside
+        every interval between neighbouring state points (``k (N_s)`` extra
+        points per segment of ``N_s + 1`` state points), evaluated on the
+        solution's own dense output: states through the segment's state
+        interpolant, controls through the control interpolant, attitudes and
+        poses through the representation's dense output
+        (:meth:`~spectraltraj.interpolation.representation.Representation.dense_pose`),
+        so that a constraint riding its bound on an arc is not violated between
+        the nodes.  Default 0 (nodes only).  Integer in ``[0, 64]``.
     """
 
     kind = "lagrange"
