@@ -2,11 +2,13 @@
 representations against each other (1e-5 relative), pose costates and the Hamiltonian, the
 rotating-frame kinematics (split from test_motion.py so that the two long files run in parallel).
 """
+import casadi as ca
 import numpy as np
 import pytest
 
 from problems.motion import build, cone_margin_deg, los_margin_deg, rot_z
-from spectraltraj.ocp import solve
+from spectraltraj.ocp import BirkhoffPS, LagrangePS, solve
+from spectraltraj.ocp.transcription import ATTITUDES, MOTIONS, MultipleShooting
 from test_motion import ALL_MOTIONS, _tr
 
 
@@ -72,3 +74,49 @@ def test_docking_hill_frame_kinematics(docking_solutions):
     w_fd = np.stack([Wt[:, 2, 1], Wt[:, 0, 2], Wt[:, 1, 0]], 1)
     w = sol(t)["x"][:, 3:6]
     assert np.max(np.abs(w_fd - w)) < 1e-7 * max(1.0, np.max(np.abs(w)) / n) + 1e-8
+
+
+# ----------------------------------------------------------------------------- path constraints between nodes
+@pytest.mark.parametrize("motion, scheme", [(True, s) for s in MOTIONS] + [(False, s) for s in ATTITUDES])
+def test_dense_pose_equals_dense(motion, scheme):
+    """The symbolic dense output a transcription imposes path constraints on (``path_points``) is
+    each representation's own numeric dense output: the paper's helix on one LGL 8 segment, 35
+    points between the nodes (measured max difference 6e-15)."""
+    from problems.paper_cases import Helix
+    from spectraltraj.basis import make_basis
+    from spectraltraj.interpolation.representation import make_representation
+
+    hx = Helix()
+    b = make_basis("lgl", 8, interval=(0.0, 1.0))
+    t0, h = 0.3, 1.2
+    tn = t0 + h * np.asarray(b.nodes)
+    R, r = hx.rotation(tn), hx.position(tn)
+    tw = np.c_[hx.angular_velocity(tn), hx.velocity(tn)][:, :6 if motion else 3]
+    sig = np.linspace(0.0, 1.0, 37)[1:-1]
+    rep = make_representation(scheme, motion)
+    A = rep.encode(R, r if motion else None)
+    Rn, rn = rep.dense(b, A, tw, sig, h)
+    As, Ts = ca.MX.sym("A", rep.rows, A.shape[0]), ca.MX.sym("T", rep.twist_rows, A.shape[0])
+    P = np.asarray(ca.Function("f", [As, Ts], [rep.dense_pose(b, As, Ts, sig, ca.MX(h))])(A.T, tw.T))
+    assert P.shape == (rep.pose_rows, sig.size)
+    Rs = P[:9].T.reshape(-1, 3, 3).transpose(0, 2, 1)
+    assert np.max(np.abs(Rs - Rn)) < 1e-12
+    assert np.max(np.abs(Rs - R[:1])) > 0.1          # the points are really between the nodes
+    if motion:
+        assert np.max(np.abs(P[9:12].T - rn)) < 1e-12
+
+
+@pytest.mark.parametrize("value", [-1, 65, 1.5, True, "4"])
+def test_path_points_rejected(value):
+    with pytest.raises(ValueError, match="path_points"):
+        LagrangePS(path_points=value)
+
+
+def test_path_points_not_for_multiple_shooting_nor_velocity_off_lobatto():
+    with pytest.raises(ValueError, match="`path_points` = 2: multiple shooting"):
+        MultipleShooting(intervals=10, path_points=2)
+    assert BirkhoffPS(grid="lgl", nodes=4, path_points=3).describe()["path_points"] == 3
+    case = build("docking-min-time")
+    with pytest.raises(ValueError, match="needs a Lobatto grid"):
+        solve(case.problem, LagrangePS(grid="lgr", nodes=6, segments=2, motion="velocity", path_points=2),
+              guess=case.guess, ipopt_options=dict(max_iter=0))

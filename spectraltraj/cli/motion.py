@@ -25,9 +25,11 @@ integrate (it takes quaternion+position and dualquat).  Their JSON records have 
 (``history``, ``error_estimate``, ``reintegration_error``).  A refinement that does not confirm
 the tolerance is a failure (exit 1) whose JSON keeps the reached error and the history.
 
-Path constraints are imposed at the nodes only; after the solve the cone and line-of-sight
-margins are re-checked on a fine grid of the dense output, and a margin below
-``-MARGIN_TOL_DEG`` there makes the result a failure ("path constraint violated between nodes").
+Path constraints are imposed at the nodes (and, with ``--path-points K``, at K more points inside
+every interval between nodes, on each representation's own dense output); after the solve the
+cone and line-of-sight margins are re-checked on a fine grid of the dense output, and a margin
+below ``-MARGIN_TOL_DEG`` there makes the result a failure ("path constraint violated between
+nodes").
 
 Exit codes: 0 converged (and every margin holds between the nodes), 1 IPOPT failed or a path
 constraint is violated between the nodes (JSON still written with ``success: false``),
@@ -52,7 +54,7 @@ MAX_SEGMENTS = 1000
 MAX_ITER = 2 ** 31 - 1
 
 DEFAULTS = dict(motion="quaternion+position", transcription="lagrange", grid="lgl", nodes=16, segments=2,
-                intervals=50, integrator="rk4", max_passes=10)
+                intervals=50, integrator="rk4", max_passes=10, path_points=0)
 #: PSEUDO_SPECTRAL, LOCAL, MIN_TOLERANCE, MAX_PASSES: spectraltraj.cli._common (shared with slew)
 
 #: points of the uniform grid (plus the nodes) on which the path margins are re-checked
@@ -84,6 +86,10 @@ def register(subparsers) -> None:
                    help="pose representation: quaternion+position (default), dualquat, matrix, "
                         "quaternion-metric, vector[:FAMILY:M], geodesic, velocity")
     add_transcription_arguments(t, DEFAULTS, "lagrange", "lgl")
+    t.add_argument("--path-points", metavar="K",
+                   help=f"impose the path constraints also at K points inside every interval between "
+                        f"nodes, on the dense output (lagrange/birkhoff; default {DEFAULTS['path_points']}: "
+                        f"nodes only, re-checked afterwards)")
     r = p.add_argument_group("mesh refinement")
     r.add_argument("--tolerance", metavar="TOL",
                    help=f"solve to this accuracy by hp mesh refinement (relative error estimate, "
@@ -144,14 +150,21 @@ def _build_transcription(args, case=None):
     ``case`` (the built problem) lets the representation be checked against the method (multiple
     shooting integrates only state-kind representations) before anything is solved.
     """
-    from spectraltraj.ocp.transcription import MIN_NODES, MOTIONS
+    from spectraltraj.cli._common import LOCAL
+    from spectraltraj.ocp.transcription import MAX_PATH_POINTS, MIN_NODES, MOTIONS
 
     if not isinstance(args.motion, str) or args.motion.lower().split(":")[0] not in MOTIONS:
         raise UsageError(f"unknown --motion {args.motion!r}; valid: {', '.join(MOTIONS)}")
+    extra = None
+    text = getattr(args, "path_points", None)
+    if text is not None:
+        if args.transcription in LOCAL:
+            raise UsageError(f"--path-points applies to lagrange and birkhoff, not to {args.transcription}")
+        extra = dict(path_points=_int(text, "--path-points", 0, MAX_PATH_POINTS))
     return build_transcription(args, defaults=DEFAULTS, rep_option="--motion", rep_keyword="motion",
                                rep_value=args.motion, bodies=case.problem.bodies if case is not None else (),
                                min_nodes=MIN_NODES, max_nodes=MAX_NODES, max_segments=MAX_SEGMENTS,
-                               construct_prefix=f"--motion {args.motion}: ")
+                               construct_prefix=f"--motion {args.motion}: ", extra=extra)
 
 
 def _refinement(args) -> dict:

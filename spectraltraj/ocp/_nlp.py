@@ -472,6 +472,11 @@ class Transcribed:
                 add("top", ca.mtimes(Vs, ca.DM(g.top)), 0.0, 0.0)
         if G.numel():
             add("path", G, np.tile(pf.path_lower[:, None], (1, nc)), np.tile(pf.path_upper[:, None], (1, nc)))
+            kp = int(getattr(tr, "path_points", 0) or 0)
+            if kp:
+                Ge, me = self._path_between(g, kp, Xsupp, Us, As, Om, P, T, ta, tb, h)
+                add("path_between", Ge, np.tile(pf.path_lower[:, None], (1, me)),
+                    np.tile(pf.path_upper[:, None], (1, me)))
         dsig = ca.DM(np.diff(g.pts)).T
         for i, L in enumerate(self.layout):
             if L.rep.kind == "grid":
@@ -495,6 +500,40 @@ class Transcribed:
         fun = ca.Function("segment", [Xs, Us, Vs, As, *Ws.values(), P, T, ta, tb],
                           [ca.vertcat(*exprs) if exprs else ca.MX(0, 1), Jseg])
         return fun, parts
+
+    @staticmethod
+    def path_sigma(g, k):
+        """Basis variable of the ``k`` equally spaced points inside every interval between the
+        state points of grid ``g`` (``path_points``), shape ((m - 1) k,)."""
+        frac = np.arange(1, k + 1) / (k + 1.0)
+        return (g.pts[:-1, None] + np.diff(g.pts)[:, None] * frac[None, :]).reshape(-1)
+
+    def _path_between(self, g, k, Xsupp, Us, As, Om, P, T, ta, tb, h):
+        """Path constraints at the ``path_points`` of one segment, on the dense output: states
+        through the state interpolant (support points), controls through the control
+        interpolant (collocation points), poses through each representation's
+        :meth:`~spectraltraj.interpolation.representation.Representation.dense_pose`.
+
+        Returns the constraint values (ng, M) and the number M of points."""
+        sig = self.path_sigma(g, k)
+        me = int(sig.size)
+        Ix = ca.DM(np.asarray(g.basis.interpolation_matrix(sig), float))
+        Iu = ca.DM(np.asarray(g.control_basis.interpolation_matrix(sig), float))
+        Xe = ca.mtimes(Xsupp, Ix.T)
+        Ue = ca.mtimes(Us, Iu.T) if self.nu else ca.MX(0, me)
+        te = self.t0 + (T - self.t0) * (ta + (tb - ta) * ca.DM(sig).T)
+        supp = g.supp.tolist()
+        poses = []
+        for L in self.layout:
+            data = Xsupp[L.x_rows, :] if L.x_rows is not None else As[L.a_rows, supp]
+            tw = Om[L.twist, :]
+            if L.rep.kind == "link" and not g.lobatto:
+                raise ValueError(f"`path_points` with representation {L.rep.describe()!r} needs a Lobatto "
+                                 f"grid (its dense output integrates the node twists); use lgl or cgl")
+            poses.append(L.rep.dense_pose(g.basis, data, tw, sig, h))
+        Pv = ca.vertcat(*poses) if poses else ca.MX.zeros(9, me)
+        Ge = self.pf.path.map(me)(Xe[:self.nx, :], Ue[:self.nu, :], P, te, Pv)
+        return Ge, me
 
     def _domain(self, L):
         sa, sb = ca.SX.sym("a", L.rep.rows), ca.SX.sym("b", L.rep.rows)

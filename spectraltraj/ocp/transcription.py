@@ -420,6 +420,10 @@ class MultipleShooting(_PseudoSpectral):
         for bad in ("grid", "nodes", "segments"):
             if bad in kwargs:
                 raise ValueError(f"`{bad}` is fixed by MultipleShooting; set `intervals`")
+        if kwargs.get("path_points"):
+            raise ValueError(f"`path_points` = {kwargs['path_points']!r}: multiple shooting imposes path "
+                             f"constraints at the interval boundaries only (it has no dense output "
+                             f"between them in the NLP); use 0")
         super().__init__(grid="lgl", nodes=1, segments=int(intervals), **kwargs)
         self.intervals = int(intervals)
         self.integrator = integrator
