@@ -242,7 +242,7 @@ _N_ORBIT = 0.0011
 
 def _docking(name, tf, min_time, n=_N_ORBIT, mass=500.0, inertia=(50.0, 60.0, 70.0), fmax=2.0, taumax=0.2,
              cone_deg=30.0, los_deg=20.0, r0=(10.0, -100.0, 5.0), rf=(0.0, -2.0, 0.0),
-             vf=(0.0, 0.05, 0.0), effort=0.0) -> MotionCase:
+             vf=(0.0, 0.05, 0.0)) -> MotionCase:
     n = float(n)
     if not math.isfinite(n) or n < 0:
         raise ValueError(f"`n` must be finite and >= 0, got {n!r}")
@@ -285,8 +285,6 @@ def _docking(name, tf, min_time, n=_N_ORBIT, mass=500.0, inertia=(50.0, 60.0, 70
         t_guess = 2.0 * math.sqrt(L * m / fmax)
         ocp.set_time(tf=None, tf_bounds=(10.0, 20.0 * t_guess), tf_guess=t_guess)
         ocp.minimize_mayer(ocp.tf)
-        if effort:
-            ocp.minimize_lagrange(effort * ca.sumsqr(tau) / taumax ** 2)
         T = t_guess
     else:
         T = _positive(tf, "tf")
@@ -301,7 +299,7 @@ def _docking(name, tf, min_time, n=_N_ORBIT, mass=500.0, inertia=(50.0, 60.0, 70
         vv = dsm * (rf - r0) + s * vf
         return dict(x=np.concatenate([vv, w_rest]), chaser=(Rb, rr), R=Rb, r=rr)
     return MotionCase(name, ocp, body="chaser",
-                      params=dict(tf=None if min_time else T, n=n, mass=m, **({"effort": effort} if min_time else {})),
+                      params=dict(tf=None if min_time else T, n=n, mass=m),
                       length_scale=L, cone_half_angle_deg=cone_deg, los_half_angle_deg=los_deg, guess=guess)
 
 
@@ -313,22 +311,9 @@ def docking(tf: float = 400.0) -> MotionCase:
     return _docking("docking", tf, False)
 
 
-def docking_min_time(effort: float = 0.0) -> MotionCase:
-    """Minimum-time docking in the Hill frame.
-
-    Parameters
-    ----------
-    effort : float
-        Weight ``e`` of ``e int |tau / tau_max|^2 dt`` added to ``tf`` (default 0: minimum time as
-        specified).  The line of sight rides its bound on long arcs and the minimum-time torques
-        are not unique (the roll about body x that steers the body-diagonal thrust has slack):
-        without the weight the torques chatter between their bounds, every representation lands
-        on a different local optimum, and the attitude's angular acceleration makes the
-        line-of-sight margin dip between any practical set of constraint points (see
-        docs/benchmarks.md).  A small weight selects smooth torques at a measured cost in
-        ``tf``.
-    """
-    return _docking("docking-min-time", None, True, effort=_effort(effort))
+def docking_min_time() -> MotionCase:
+    """Minimum-time docking in the Hill frame."""
+    return _docking("docking-min-time", None, True)
 
 
 def cone_margin_deg(r, half_angle_deg: float = 30.0) -> np.ndarray:
@@ -417,7 +402,7 @@ PARAMETERS = {
     "decoupled": {"distance": 4.0, "effort": 0.0},
     "body-thrust": {"distance": 10.0},
     "docking": {"tf": 400.0},
-    "docking-min-time": {"effort": 0.0},
+    "docking-min-time": {},
     "helix-tracking": {"amax": 50.0},
 }
 
