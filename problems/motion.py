@@ -242,7 +242,7 @@ _N_ORBIT = 0.0011
 
 def _docking(name, tf, min_time, n=_N_ORBIT, mass=500.0, inertia=(50.0, 60.0, 70.0), fmax=2.0, taumax=0.2,
              cone_deg=30.0, los_deg=20.0, r0=(10.0, -100.0, 5.0), rf=(0.0, -2.0, 0.0),
-             vf=(0.0, 0.05, 0.0)) -> MotionCase:
+             vf=(0.0, 0.05, 0.0), los_backoff_deg=0.0) -> MotionCase:
     n = float(n)
     if not math.isfinite(n) or n < 0:
         raise ValueError(f"`n` must be finite and >= 0, got {n!r}")
@@ -251,7 +251,11 @@ def _docking(name, tf, min_time, n=_N_ORBIT, mass=500.0, inertia=(50.0, 60.0, 70
     fmax = _positive(fmax, "fmax")
     taumax = _positive(taumax, "taumax")
     r0, rf, vf = (np.asarray(a, float).reshape(3) for a in (r0, rf, vf))
-    ca_c, cl_c = math.cos(math.radians(cone_deg)), math.cos(math.radians(los_deg))
+    b = float(los_backoff_deg)
+    if not (math.isfinite(b) and 0.0 <= b <= 5.0):
+        raise ValueError(f"`los_backoff_deg` must be in [0, 5] deg, got {los_backoff_deg!r}")
+    # the NLP's line of sight is tightened by the back-off; the margins are measured against los_deg
+    ca_c, cl_c = math.cos(math.radians(cone_deg)), math.cos(math.radians(los_deg - b))
     for nm, rr in (("start", r0), ("end", rf)):
         if cone_margin_deg(rr[None], cone_deg)[0] < 0:
             raise ValueError(f"the {nm} position {rr.tolist()} is outside the {cone_deg:g} deg approach cone")
@@ -299,7 +303,7 @@ def _docking(name, tf, min_time, n=_N_ORBIT, mass=500.0, inertia=(50.0, 60.0, 70
         vv = dsm * (rf - r0) + s * vf
         return dict(x=np.concatenate([vv, w_rest]), chaser=(Rb, rr), R=Rb, r=rr)
     return MotionCase(name, ocp, body="chaser",
-                      params=dict(tf=None if min_time else T, n=n, mass=m),
+                      params=dict(tf=None if min_time else T, n=n, mass=m, **({"los_backoff_deg": b} if min_time else {})),
                       length_scale=L, cone_half_angle_deg=cone_deg, los_half_angle_deg=los_deg, guess=guess)
 
 
@@ -311,9 +315,21 @@ def docking(tf: float = 400.0) -> MotionCase:
     return _docking("docking", tf, False)
 
 
-def docking_min_time() -> MotionCase:
-    """Minimum-time docking in the Hill frame."""
-    return _docking("docking-min-time", None, True)
+def docking_min_time(los_backoff_deg: float = 0.0) -> MotionCase:
+    """Minimum-time docking in the Hill frame.
+
+    Parameters
+    ----------
+    los_backoff_deg : float
+        Design margin ``b`` in [0, 5] deg: the NLP imposes the line of sight with the half angle
+        ``20 - b`` deg, the margins (``los_half_angle_deg``, the CLI's re-check) are measured
+        against 20 deg (default 0: the problem as specified).  The minimum-time optimum rides
+        the line of sight, and a discrete solution touches the bound only at its constraint
+        points, dipping between them (measured in docs/benchmarks.md): a back-off larger than
+        those dips gives a trajectory that keeps the specified constraint at all times, at a
+        small cost in ``tf``.
+    """
+    return _docking("docking-min-time", None, True, los_backoff_deg=los_backoff_deg)
 
 
 def cone_margin_deg(r, half_angle_deg: float = 30.0) -> np.ndarray:
@@ -402,7 +418,7 @@ PARAMETERS = {
     "decoupled": {"distance": 4.0, "effort": 0.0},
     "body-thrust": {"distance": 10.0},
     "docking": {"tf": 400.0},
-    "docking-min-time": {},
+    "docking-min-time": {"los_backoff_deg": 0.0},
     "helix-tracking": {"amax": 50.0},
 }
 
