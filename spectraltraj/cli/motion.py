@@ -356,7 +356,7 @@ def _print_summary(rec) -> None:
         ipopt = rec.get("ipopt_status")
         if ipopt is not None and ipopt != rec["status"]:  # IPOPT converged, a check afterwards failed
             print(f"  FAILED    : {rec['status']}; no solution reported")
-            hint = ("; more --nodes/--segments tighten the path between the nodes"
+            hint = ("; more --nodes/--segments or --path-points tighten the path between the nodes"
                     if rec["status"].startswith("path constraint violated between") else "")
             which = "best pass" if rec.get("tolerance") is not None else "last iterate"
             print(f"  ipopt     : {ipopt}, {rec.get('iterations')} iterations "
