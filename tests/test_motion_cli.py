@@ -316,5 +316,6 @@ def test_help(capsys):
     out = capsys.readouterr().out
     assert out.startswith("usage: spectraltraj motion")
     for option in ("--problem", "--param", "--motion", "--no-plot", "docking-min-time", "--tolerance",
-                   "--max-passes", "--integrator", "hermite-simpson", "multiple-shooting", "lgr-flipped"):
+                   "--max-passes", "--integrator", "hermite-simpson", "multiple-shooting", "lgr-flipped",
+                   "--path-points"):
         assert option in out
