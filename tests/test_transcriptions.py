@@ -265,3 +265,50 @@ def test_segment_type_derivatives_equal_casadis(make):
     J0, g0 = ca.Function("o", [tp.wsym], [tp.J, tp.gsym])(w)
     assert abs(float(f) - float(J0)) <= 1e-12 * (1 + abs(float(J0)))
     assert np.allclose(np.asarray(gv).ravel(), np.asarray(g0).ravel(), rtol=1e-12, atol=1e-12)
+
+
+# ----------------------------------------------------------------------------- path constraints between nodes
+def _touch_point():
+    """min 1/2 int_0^1 u^2, x'' = u, x(0) = 0, x'(0) = 1, x(1) = 0, x'(1) = -1, x <= 0.2.
+
+    Unconstrained optimum x = t - t^2 (max 0.25, J = 2).  With the constraint the optimum touches
+    x = 0.2 at t = 1/2 (a second-order constraint): two cubics x = t - 1.6 t^2 + 0.8 t^3 mirrored,
+    u = -3.2 + 4.8 t on [0, 1/2], J = 2.24 exactly; u has a kink at the touch point.
+    """
+    from spectraltraj.ocp import Problem
+    ocp = Problem("touch")
+    x, v, u = ocp.state("x"), ocp.state("v"), ocp.control("u")
+    ocp.dynamics(x, v)
+    ocp.dynamics(v, u)
+    ocp.boundary(x, initial=0.0, final=0.0)
+    ocp.boundary(v, initial=1.0, final=-1.0)
+    ocp.path_constraint(x, upper=0.2)
+    ocp.set_time(tf=1.0)
+    ocp.minimize_lagrange(0.5 * u ** 2)
+    return ocp
+
+
+@pytest.mark.parametrize("cls", [LagrangePS, BirkhoffPS])
+def test_path_points_between_nodes(cls):
+    """``path_points``: the constraint between the nodes (LGL 9, one segment, no node at the
+    touch point t = 1/2).  Measured (Lagrange / Birkhoff): k = 0 violates it by 3.9e-3 between the
+    nodes and undercuts the optimum (J - 2.24 = -3.4e-2); k = 8 leaves 4.2e-5 between its points
+    (J - 2.24 = +1.1e-3 / +8.1e-4); k = 3 has t = 1/2 among its points: feasible to IPOPT's bound
+    relaxation (1e-8), J 1.5e-3 / 1.2e-3 above (the polynomial cannot kink); a knot on the touch
+    point (2 x 5) resolves it: J = 2.24 - 9.6e-8 whatever k."""
+    t = np.linspace(0.0, 1.0, 20001)
+
+    def run(k, N=9, S=1):
+        sol = solve(_touch_point(), cls(grid="lgl", nodes=N, segments=S, path_points=k))
+        assert sol.success, sol.status
+        return sol.objective - 2.24, float(np.max(sol(t)["x"][:, 0])) - 0.2
+
+    dJ, over = run(0)
+    assert over > 3e-3 and dJ < -3e-2
+    dJ, over = run(8)
+    assert 1e-5 < over < 5e-5 and 5e-4 < dJ < 1.2e-3
+    dJ, over = run(3)
+    assert over < 2e-8 and 1e-3 < dJ < 2e-3
+    for k in (0, 3):
+        dJ, over = run(k, N=5, S=2)
+        assert abs(dJ) < 2e-7 and over < 2e-8
