@@ -251,7 +251,10 @@ def _docking(name, tf, min_time, n=_N_ORBIT, mass=500.0, inertia=(50.0, 60.0, 70
     fmax = _positive(fmax, "fmax")
     taumax = _positive(taumax, "taumax")
     r0, rf, vf = (np.asarray(a, float).reshape(3) for a in (r0, rf, vf))
-    b = float(los_backoff_deg)
+    try:
+        b = float(los_backoff_deg)
+    except (TypeError, ValueError):
+        raise ValueError(f"Expected `los_backoff_deg` to be a number, got {los_backoff_deg!r}") from None
     if not (math.isfinite(b) and 0.0 <= b <= 5.0):
         raise ValueError(f"`los_backoff_deg` must be in [0, 5] deg, got {los_backoff_deg!r}")
     # the NLP's line of sight is tightened by the back-off; the margins are measured against los_deg
@@ -260,8 +263,8 @@ def _docking(name, tf, min_time, n=_N_ORBIT, mass=500.0, inertia=(50.0, 60.0, 70
         if cone_margin_deg(rr[None], cone_deg)[0] < 0:
             raise ValueError(f"the {nm} position {rr.tolist()} is outside the {cone_deg:g} deg approach cone")
     Rb = rot_z(math.pi / 2)                         # body x along Hill +y
-    if los_margin_deg(Rb[None], r0[None], los_deg)[0] < 0:
-        raise ValueError(f"the start attitude does not see the target within {los_deg:g} deg")
+    if los_margin_deg(Rb[None], r0[None], los_deg - b)[0] < 0:
+        raise ValueError(f"the start attitude does not see the target within {los_deg - b:g} deg")
     ocp = Problem(name)
     vH = ocp.state("v", 3)                          # Hill-frame velocity r'
     w = ocp.state("w", 3)                           # inertial body rate, body axes
@@ -302,8 +305,10 @@ def _docking(name, tf, min_time, n=_N_ORBIT, mass=500.0, inertia=(50.0, 60.0, 70
         rr = r0 + sm * (rf - r0)
         vv = dsm * (rf - r0) + s * vf
         return dict(x=np.concatenate([vv, w_rest]), chaser=(Rb, rr), R=Rb, r=rr)
-    return MotionCase(name, ocp, body="chaser",
-                      params=dict(tf=None if min_time else T, n=n, mass=m, **({"los_backoff_deg": b} if min_time else {})),
+    params = dict(tf=None if min_time else T, n=n, mass=m)
+    if min_time:
+        params["los_backoff_deg"] = b
+    return MotionCase(name, ocp, body="chaser", params=params,
                       length_scale=L, cone_half_angle_deg=cone_deg, los_half_angle_deg=los_deg, guess=guess)
 
 

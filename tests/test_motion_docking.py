@@ -120,3 +120,10 @@ def test_path_points_not_for_multiple_shooting_nor_velocity_off_lobatto():
     with pytest.raises(ValueError, match="needs a Lobatto grid"):
         solve(case.problem, LagrangePS(grid="lgr", nodes=6, segments=2, motion="velocity", path_points=2),
               guess=case.guess, ipopt_options=dict(max_iter=0))
+
+
+@pytest.mark.parametrize("value, needle", [("x", "to be a number"), (-1.0, "in [0, 5]"), (6.0, "in [0, 5]"),
+                                           (float("nan"), "in [0, 5]")])
+def test_los_backoff_rejected(value, needle):
+    with pytest.raises(ValueError, match=r"`los_backoff_deg`.*" + needle.replace("[", r"\[").replace("]", r"\]")):
+        build("docking-min-time", los_backoff_deg=value)
