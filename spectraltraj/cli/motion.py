@@ -11,6 +11,8 @@ Examples::
     spectraltraj motion --problem docking --param tf=400 --motion dualquat --json docking.json
     spectraltraj motion --problem decoupled --transcription hermite-simpson --segments 20
     spectraltraj motion --problem decoupled --transcription lagrange --grid lgr --tolerance 1e-6
+    spectraltraj motion --problem docking-min-time --param los_backoff_deg=1 --segments 4
+    spectraltraj motion --problem docking-min-time --param los_backoff_deg=0.1 --segments 4 --path-points 4
 
 Transcriptions: the pseudo-spectral ``lagrange`` and ``birkhoff`` on ``--grid`` cgl, lgl (default),
 lgr, lgr-flipped or lg with ``--nodes`` N per segment and ``--segments`` S; the local methods
