@@ -111,7 +111,7 @@ def _inv3(X):
     return C.T / det
 
 
-def _polar_sx(X, Xd=None, iterations=6):
+def _polar_sx(X, Xd=None, iterations=3):
     """Orthogonal polar factor of a (dual) 3x3 matrix near a rotation by the unscaled Newton
     iteration ``X <- (X + X^-T) / 2``, unrolled (quadratic convergence; on dual numbers the dual
     part carries the derivative of the polar factor, as :func:`polar_decomposition` does)."""
@@ -663,9 +663,10 @@ class MatrixMetric(_EmbeddedGrid):
         F, _ = matrix_kernel(self._field(A), W0)
         return self._split_field(F)
 
-    #: Newton iterations of the symbolic polar factor (quadratic convergence from the
-    #: polynomial blend, which is within about 1e-2 of a rotation for the 20/60 deg node steps)
-    POLAR_ITERATIONS = 6
+    #: Newton iterations of the symbolic polar factor (quadratic convergence from the polynomial
+    #: blend; measured on the helix, LGL 8: equal to dense() to rounding after 2 iterations with
+    #: 35 deg between nodes, after 3 with 63 deg -- the SO(3) domain bound is 60 deg)
+    POLAR_ITERATIONS = 3
 
     @lru_cache(maxsize=None)
     def _polar_function(self):
@@ -789,8 +790,9 @@ class VectorMetric(_GridScheme):
         return self._split_field(F)
 
     #: Newton iterations of the symbolic dense output from the matrix-metric start (quadratic
-    #: convergence; the two interpolants differ by a third-order term on resolved nodes)
-    NEWTON_ITERATIONS = 3
+    #: convergence; measured on the helix, LGL 8, 35 deg between nodes: 5e-12 after 1, rounding
+    #: after 2)
+    NEWTON_ITERATIONS = 2
 
     @lru_cache(maxsize=None)
     def _dense_point_function(self, n):
@@ -799,7 +801,7 @@ class VectorMetric(_GridScheme):
         the polar factor of ``Σ w_k R_k``, then its dual (Definition 1) step."""
         A, w = ca.SX.sym("A", self.rows, n), ca.SX.sym("w", n)
         Rk = [self.rotation(A[:, k]) for k in range(n)]
-        R, _ = _polar_sx(sum((w[k] * Rk[k] for k in range(1, n)), w[0] * Rk[0]))
+        R, _ = _polar_sx(sum((w[k] * Rk[k] for k in range(1, n)), w[0] * Rk[0]), iterations=3)
         mv = self._mv
 
         def newton_matrix(R):
