@@ -23,6 +23,10 @@ is node-major and the KKT matrix stays banded for node-local parts.
   4 x 12: build 1.2 s -> 0.52 s; identical t_f and iterations);
 * ``tf`` (free final time), ``knots`` (free interior knots), ``p``.
 
+Path constraints: at the collocation points (block ``path``) and, with the transcription's
+``path_points = k``, at ``k`` points inside every interval between state points (block
+``path_between``, on the dense output: :meth:`Transcribed._path_between`).
+
 Time: ``t = t0 + (tf - t0) tau``, segment s covers ``tau in [k_s, k_{s+1}]``
 and its basis variable ``sigma in [0, 1]``; ``h_s = dt/dsigma``.
 Dynamics constraints are written ``h F - D X`` (Lagrange) and ``h F - V``
