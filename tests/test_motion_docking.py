@@ -127,3 +127,26 @@ def test_path_points_not_for_multiple_shooting_nor_velocity_off_lobatto():
 def test_los_backoff_rejected(value, needle):
     with pytest.raises(ValueError, match=r"`los_backoff_deg`.*" + needle.replace("[", r"\[").replace("]", r"\]")):
         build("docking-min-time", los_backoff_deg=value)
+
+
+@pytest.mark.slow
+def test_docking_min_time_path_points_shrink_the_violation():
+    """LGL 16 x 2, quaternion + position: the line of sight, violated by 2.2 deg between the
+    nodes with path constraints at the nodes only (test_motion_cli), holds at the 4 extra points
+    per interval on the Solution's own dense output (to IPOPT's tolerance, measured -2e-7 deg) and
+    dips to -0.0428 deg between them (measured; t_f 258.409339, 192 iterations, about 30 s)."""
+    from spectraltraj.cli.motion import path_margins
+    from spectraltraj.ocp._nlp import Transcribed
+
+    case = build("docking-min-time")
+    tr = LagrangePS(grid="lgl", nodes=16, segments=2, path_points=4)
+    sol = solve(case.problem, tr, guess=case.guess)
+    assert sol.success, sol.status
+    assert sol.tf == pytest.approx(258.409339, rel=1e-6)
+    m = path_margins(case, sol)
+    assert -0.05 < m["los"].min() < -0.035 and m["cone"].min() > 0.0
+    kt = sol.knot_times
+    sig = Transcribed.path_sigma(sol._tp.grids[0], 4)
+    tp = np.concatenate([kt[s] + (kt[s + 1] - kt[s]) * sig for s in range(2)])
+    R, r = sol(tp)["chaser"]
+    assert los_margin_deg(R, r, case.los_half_angle_deg).min() > -1e-6
