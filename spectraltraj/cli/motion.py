@@ -82,7 +82,9 @@ def register(subparsers) -> None:
     p.add_argument("--problem", required=True, metavar="NAME", help="decoupled, body-thrust, docking, docking-min-time, helix-tracking")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="problem parameter (repeatable), e.g. distance=4 (decoupled, body-thrust), "
-                        "tf=400 (docking), amax=50 (helix-tracking); an unknown name lists the valid ones")
+                        "tf=400 (docking), los_backoff_deg=1 (docking-min-time: the NLP imposes the line of sight "
+                        "that much tighter, margins measured against 20 deg), amax=50 (helix-tracking); an "
+                        "unknown name lists the valid ones")
     t = p.add_argument_group("transcription")
     t.add_argument("--motion", metavar="M", default=DEFAULTS["motion"],
                    help="pose representation: quaternion+position (default), dualquat, matrix, "
