@@ -11,6 +11,8 @@ Examples::
     spectraltraj motion --problem docking --param tf=400 --motion dualquat --json docking.json
     spectraltraj motion --problem decoupled --transcription hermite-simpson --segments 20
     spectraltraj motion --problem decoupled --transcription lagrange --grid lgr --tolerance 1e-6
+    spectraltraj motion --problem docking-min-time --param los_backoff_deg=1 --segments 4
+    spectraltraj motion --problem docking-min-time --param los_backoff_deg=0.1 --segments 4 --path-points 4
 
 Transcriptions: the pseudo-spectral ``lagrange`` and ``birkhoff`` on ``--grid`` cgl, lgl (default),
 lgr, lgr-flipped or lg with ``--nodes`` N per segment and ``--segments`` S; the local methods
@@ -25,9 +27,11 @@ integrate (it takes quaternion+position and dualquat).  Their JSON records have 
 (``history``, ``error_estimate``, ``reintegration_error``).  A refinement that does not confirm
 the tolerance is a failure (exit 1) whose JSON keeps the reached error and the history.
 
-Path constraints are imposed at the nodes only; after the solve the cone and line-of-sight
-margins are re-checked on a fine grid of the dense output, and a margin below
-``-MARGIN_TOL_DEG`` there makes the result a failure ("path constraint violated between nodes").
+Path constraints are imposed at the nodes (and, with ``--path-points K``, at K more points inside
+every interval between nodes, on each representation's own dense output); after the solve the
+cone and line-of-sight margins are re-checked on a fine grid of the dense output, and a margin
+below ``-MARGIN_TOL_DEG`` there makes the result a failure ("path constraint violated between
+nodes").
 
 Exit codes: 0 converged (and every margin holds between the nodes), 1 IPOPT failed or a path
 constraint is violated between the nodes (JSON still written with ``success: false``),
@@ -52,7 +56,7 @@ MAX_SEGMENTS = 1000
 MAX_ITER = 2 ** 31 - 1
 
 DEFAULTS = dict(motion="quaternion+position", transcription="lagrange", grid="lgl", nodes=16, segments=2,
-                intervals=50, integrator="rk4", max_passes=10)
+                intervals=50, integrator="rk4", max_passes=10, path_points=0)
 #: PSEUDO_SPECTRAL, LOCAL, MIN_TOLERANCE, MAX_PASSES: spectraltraj.cli._common (shared with slew)
 
 #: points of the uniform grid (plus the nodes) on which the path margins are re-checked
@@ -78,12 +82,18 @@ def register(subparsers) -> None:
     p.add_argument("--problem", required=True, metavar="NAME", help="decoupled, body-thrust, docking, docking-min-time, helix-tracking")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="problem parameter (repeatable), e.g. distance=4 (decoupled, body-thrust), "
-                        "tf=400 (docking), amax=50 (helix-tracking); an unknown name lists the valid ones")
+                        "tf=400 (docking), los_backoff_deg=1 (docking-min-time: the NLP imposes the line of sight "
+                        "that much tighter, margins measured against 20 deg), amax=50 (helix-tracking); an "
+                        "unknown name lists the valid ones")
     t = p.add_argument_group("transcription")
     t.add_argument("--motion", metavar="M", default=DEFAULTS["motion"],
                    help="pose representation: quaternion+position (default), dualquat, matrix, "
                         "quaternion-metric, vector[:FAMILY:M], geodesic, velocity")
     add_transcription_arguments(t, DEFAULTS, "lagrange", "lgl")
+    t.add_argument("--path-points", metavar="K",
+                   help=f"impose the path constraints also at K points inside every interval between "
+                        f"nodes, on the dense output (lagrange/birkhoff; default {DEFAULTS['path_points']}: "
+                        f"nodes only, re-checked afterwards)")
     r = p.add_argument_group("mesh refinement")
     r.add_argument("--tolerance", metavar="TOL",
                    help=f"solve to this accuracy by hp mesh refinement (relative error estimate, "
@@ -144,14 +154,21 @@ def _build_transcription(args, case=None):
     ``case`` (the built problem) lets the representation be checked against the method (multiple
     shooting integrates only state-kind representations) before anything is solved.
     """
-    from spectraltraj.ocp.transcription import MIN_NODES, MOTIONS
+    from spectraltraj.cli._common import LOCAL
+    from spectraltraj.ocp.transcription import MAX_PATH_POINTS, MIN_NODES, MOTIONS
 
     if not isinstance(args.motion, str) or args.motion.lower().split(":")[0] not in MOTIONS:
         raise UsageError(f"unknown --motion {args.motion!r}; valid: {', '.join(MOTIONS)}")
+    extra = None
+    text = getattr(args, "path_points", None)
+    if text is not None:
+        if args.transcription in LOCAL:
+            raise UsageError(f"--path-points applies to lagrange and birkhoff, not to {args.transcription}")
+        extra = dict(path_points=_int(text, "--path-points", 0, MAX_PATH_POINTS))
     return build_transcription(args, defaults=DEFAULTS, rep_option="--motion", rep_keyword="motion",
                                rep_value=args.motion, bodies=case.problem.bodies if case is not None else (),
                                min_nodes=MIN_NODES, max_nodes=MAX_NODES, max_segments=MAX_SEGMENTS,
-                               construct_prefix=f"--motion {args.motion}: ")
+                               construct_prefix=f"--motion {args.motion}: ", extra=extra)
 
 
 def _refinement(args) -> dict:
@@ -343,7 +360,7 @@ def _print_summary(rec) -> None:
         ipopt = rec.get("ipopt_status")
         if ipopt is not None and ipopt != rec["status"]:  # IPOPT converged, a check afterwards failed
             print(f"  FAILED    : {rec['status']}; no solution reported")
-            hint = ("; more --nodes/--segments tighten the path between the nodes"
+            hint = ("; more --nodes/--segments or --path-points tighten the path between the nodes"
                     if rec["status"].startswith("path constraint violated between") else "")
             which = "best pass" if rec.get("tolerance") is not None else "last iterate"
             print(f"  ipopt     : {ipopt}, {rec.get('iterations')} iterations "
