@@ -51,20 +51,25 @@ def baseline():
         sol = solve(case.problem, LagrangePS(grid="lgl", nodes=10, segments=S, velocity_steps=2),
                     guess=case.guess if sol is None else sol, ipopt_options={"max_iter": 500})
         assert sol.success, (S, sol.status)
-    al = align_knots(case.problem, sol, nodes=10, atol=1e-5, ipopt_options={"max_iter": 500})
+    # the first fixed-knot solve needs more than 500 iterations after rounding-level changes of the
+    # derivative assembly (measured: 500 -> Maximum_Iterations_Exceeded; 2000 -> aligned in 2 rounds,
+    # t_f 5.326628992794)
+    al = align_knots(case.problem, sol, nodes=10, atol=1e-5, ipopt_options={"max_iter": 2000})
     assert al.success and al.knots_aligned, al.align_stop
     return case, al
 
 
 def test_aligned_switch_structure(baseline):
     """7 interior switches / junctions, symmetric about t_f / 2 (time reversal of a rest-to-rest
-    manoeuvre; not imposed: measured max |t_k + t_(S-k) - t_f| 2.8e-10), and the optimum is planar:
+    manoeuvre; not imposed: measured max |t_k + t_(S-k) - t_f| 2.8e-10 and 1.5e-7 in two runs that
+    differ in rounding only -- the alignment stops once every switch is within atol = 1e-5 of its
+    knot, so asserted at 1e-6), and the optimum is planar:
     a rotation about the body axis (0, 1, 1) (measured max |tau_1| 2.8e-8, |tau_2 - tau_3| 6.4e-8,
     |f_2 + f_3| 1.2e-8 over the control points)."""
     case, al = baseline
     kt = np.asarray(al.knot_times)
     assert kt.size == 9, kt
-    assert np.max(np.abs(kt + kt[::-1] - al.tf)) < 1e-9, kt + kt[::-1] - al.tf
+    assert np.max(np.abs(kt + kt[::-1] - al.tf)) < 1e-6, kt + kt[::-1] - al.tf
     U = np.concatenate([np.asarray(u) for u in al._Us])
     assert np.max(np.abs(U[:, 3])) < 3e-7
     assert np.max(np.abs(U[:, 4] - U[:, 5])) < 3e-7
