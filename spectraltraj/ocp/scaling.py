@@ -157,6 +157,48 @@ class NLPScaling:
         f, g = fun.call([ca.DM(self.d) * wh + ca.DM(self.c)], True, False)     # inlined
         self.nlp = {"x": wh, "p": pars, "f": pars[self.ng] * f, "g": pars[:self.ng] * g}
 
+    def with_derivatives(self, derivatives, oracle):
+        """The scaled NLP and its derivatives from the unscaled NLP's derivative functions.
+
+        Parameters
+        ----------
+        derivatives : dict
+            ``{"grad_f", "jac_g", "hess_lag"}`` of the unscaled NLP
+            (:meth:`~spectraltraj.ocp._nlp.Transcribed.derivative_functions`, inputs ``x``
+            (n_w,) and an empty ``p``).
+        oracle : casadi.Function
+            ``w -> (f, g)`` of the unscaled NLP, expandable to SX.
+
+        Returns
+        -------
+        nlp : dict
+            The scaled NLP in SX (``x`` (n_w,), ``p`` (n_g + 1,), ``f``, ``g``).
+        functions : dict
+            The scaled ``grad_f`` (``sf d * grad f``), ``jac_g`` (``diag(dg) J diag(d)``) and
+            ``hess_lag`` (``diag(d) H(w, sf lam_f, dg lam_g) diag(d)``, upper triangle) for
+            ``casadi.nlpsol``'s options, with the unscaled functions inside (their cached
+            per-segment-type derivatives are reused as they are).
+        """
+        n, ng = self.d.size, self.ng
+        D, C = ca.DM(self.d), ca.DM(self.c)
+        xs, ps = ca.SX.sym("w_hat", n), ca.SX.sym("scale", ng + 1)
+        f, g = oracle(D * xs + C)
+        nlp = {"x": xs, "p": ps, "f": ps[ng] * f, "g": ps[:ng] * g}
+        x, p = ca.MX.sym("x", n), ca.MX.sym("p", ng + 1)
+        lf, lam = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
+        w, dg, sf, p0 = D * x + C, p[:ng], p[ng], ca.MX(0, 1)
+        Dm = ca.DM(ca.Sparsity.diag(n), self.d)
+        f0, gr = derivatives["grad_f"](w, p0)
+        g0, J = derivatives["jac_g"](w, p0)
+        H = derivatives["hess_lag"](w, p0, sf * lf, dg * lam)
+        Dg = ca.diag(dg)
+        return nlp, {
+            "grad_f": ca.Function("nlp_grad_f", [x, p], [sf * f0, sf * (D * gr)], ["x", "p"], ["f", "grad_f_x"]),
+            "jac_g": ca.Function("nlp_jac_g", [x, p], [dg * g0, ca.mtimes(Dg, ca.mtimes(J, Dm))],
+                                 ["x", "p"], ["g", "jac_g_x"]),
+            "hess_lag": ca.Function("nlp_hess_l", [x, p, lf, lam], [ca.mtimes(Dm, ca.mtimes(H, Dm))],
+                                    ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])}
+
     # ------------------------------------------------------------------ factors
     def ipopt_options(self, opts) -> dict:
         """IPOPT options for the scaled NLP: the barrier floor ``mu_min`` times ``sf``.

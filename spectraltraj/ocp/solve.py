@@ -138,7 +138,7 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         opts = scale.ipopt_options(opts)
     nlp = scale.nlp if scale else {"x": tp.wsym, "f": tp.J, "g": tp.gsym}
     nlp_opts = {"ipopt": opts, "print_time": bool(verbose), "expand": bool(expand), "error_on_fail": False}
-    if expand and scale is None and SEGMENT_DERIVATIVES and opts.get("hessian_approximation") == "exact":
+    if expand and SEGMENT_DERIVATIVES and opts.get("hessian_approximation") == "exact":
         # derivatives per segment type (cached across meshes and solves), not CasADi's of the whole
         # expanded graph; the oracle (f, g) expanded here, so that nlpsol expands nothing else
         try:
@@ -146,9 +146,12 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         except RuntimeError:        # a graph that does not expand (e.g. a CVODES integrator node)
             derivatives = None
         if derivatives is not None:
-            xs = ca.SX.sym("w", tp.wsym.sparsity())
-            f_sx, g_sx = tp.oracle(xs)
-            nlp = {"x": xs, "f": f_sx, "g": g_sx}
+            if scale:
+                nlp, derivatives = scale.with_derivatives(derivatives, tp.oracle)
+            else:
+                xs = ca.SX.sym("w", tp.wsym.sparsity())
+                f_sx, g_sx = tp.oracle(xs)
+                nlp = {"x": xs, "f": f_sx, "g": g_sx}
             nlp_opts.update(derivatives, expand=False)
     solver = ca.nlpsol("solver", "ipopt", nlp, nlp_opts)
     args = dict(x0=w0, lbx=lbx, ubx=ubx, lbg=tp.lbg_v, ubg=tp.ubg_v)
