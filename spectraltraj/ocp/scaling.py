@@ -87,7 +87,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-__all__ = ["NLPScaling"]
+__all__ = ["NLPScaling", "automatic_scaling", "AUTO_RANGE", "OBJECTIVE_GRADIENT"]
 
 #: bounds wider than this times the group's largest value are treated as infinite
 _RANGE_FACTOR = 1e4
@@ -95,6 +95,11 @@ _RANGE_FACTOR = 1e4
 _REL_FLOOR = 1e-12
 #: IPOPT's default smallest barrier parameter (lowered to tol / 2 by IPOPT itself)
 _MU_MIN = 1e-11
+#: largest entry of the scaled objective's gradient at the initial point (``objective=True``)
+OBJECTIVE_GRADIENT = 0.1
+#: ``scaling="auto"`` solves the unscaled NLP when every variable scale and the objective factor
+#: are within this factor of 1 (the problem is already in sensible units)
+AUTO_RANGE = 10.0
 #: bounds of the objective factor
 _SF_LIMIT = 1e6
 #: constraint blocks that are collocation defects of the state rows (scaled like the states)
@@ -115,8 +120,9 @@ class NLPScaling:
         Centre the bounded groups on ``[-1/2, 1/2]``.
     constraints : bool
         Scale the constraint rows (else ``dg = 1``).
-    objective : bool
-        Scale the objective to a unit gradient at ``w0`` (else ``sf = 1``).
+    objective : bool or float
+        Scale the objective to a gradient of largest entry ``objective`` at ``w0``
+        in the scaled variables (``True``: :data:`OBJECTIVE_GRADIENT`; ``False``: ``sf = 1``).
 
     Attributes
     ----------
@@ -138,7 +144,17 @@ class NLPScaling:
 
     def __init__(self, tp, w0, shift=False, constraints=True, objective=True):
         self.tp = tp
-        self.shift, self.scale_constraints, self.scale_objective = bool(shift), bool(constraints), bool(objective)
+        self.shift, self.scale_constraints = bool(shift), bool(constraints)
+        if isinstance(objective, (bool, np.bool_)):
+            target = OBJECTIVE_GRADIENT if objective else None
+        else:
+            try:
+                target = float(objective)
+            except (TypeError, ValueError):
+                target = -1.0
+            if not (np.isfinite(target) and target > 0):
+                raise ValueError(f"Expected `objective` to be a bool or a positive number, got {objective!r}")
+        self.scale_objective = target is not None
         w0 = np.asarray(w0, float).reshape(-1)
         self.d, self.c = _variable_scales(tp, w0, self.shift)
         self.ng = int(tp.gsym.numel())
@@ -146,11 +162,13 @@ class NLPScaling:
         self._defect_dg = _defect_scales(tp, self.d, self.ng)
         self.dg = np.ones(self.ng)
         self.sf = 1.0
+        grad = ca.Function("grad_f", [tp.wsym], [ca.gradient(tp.J, tp.wsym)])
+        gm = float(np.max(np.abs(np.asarray(grad(w0), float).reshape(-1) * self.d), initial=0.0))
+        #: largest entry of the unscaled objective's gradient in the scaled variables at w0
+        self.objective_gradient = gm
         if self.scale_objective:
-            grad = ca.Function("grad_f", [tp.wsym], [ca.gradient(tp.J, tp.wsym)])
-            gm = float(np.max(np.abs(np.asarray(grad(w0), float).reshape(-1) * self.d), initial=0.0))
             if np.isfinite(gm) and gm > 0:
-                self.sf = float(np.clip(1.0 / gm, 1.0 / _SF_LIMIT, _SF_LIMIT))
+                self.sf = float(np.clip(target / gm, 1.0 / _SF_LIMIT, _SF_LIMIT))
         wh = ca.MX.sym("w_hat", self.d.size)
         pars = ca.MX.sym("scale", self.ng + 1)
         fun = ca.Function("nlp_unscaled", [tp.wsym], [tp.J, tp.gsym])
@@ -198,6 +216,15 @@ class NLPScaling:
                                  ["x", "p"], ["g", "jac_g_x"]),
             "hess_lag": ca.Function("nlp_hess_l", [x, p, lf, lam], [ca.mtimes(Dm, ca.mtimes(H, Dm))],
                                     ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])}
+
+    @property
+    def well_scaled(self) -> bool:
+        """Every variable scale ``d`` and the largest entry of the objective's gradient in the
+        scaled variables (:attr:`objective_gradient`; 0 counts as 1) within a factor
+        :data:`AUTO_RANGE` of 1, and no shift: the units of the problem are already sensible."""
+        gm = self.objective_gradient if np.isfinite(self.objective_gradient) and self.objective_gradient > 0 else 1.0
+        v = np.concatenate([self.d, [gm]])
+        return (not np.any(self.c)) and bool(np.all((v >= 1.0 / AUTO_RANGE) & (v <= AUTO_RANGE)))
 
     # ------------------------------------------------------------------ factors
     def ipopt_options(self, opts) -> dict:
@@ -268,6 +295,38 @@ class NLPScaling:
         out["lam_x"] = ca.DM(np.asarray(res["lam_x"], float).reshape(-1) / (self.d * self.sf))
         out["lam_p"] = ca.DM.zeros(0, 1)
         return out
+
+
+def automatic_scaling(tp, w0, scaling):
+    """The :class:`NLPScaling` that ``solve(..., scaling=scaling)`` uses, or None (unscaled NLP).
+
+    Parameters
+    ----------
+    tp : Transcribed
+    w0 : array_like, shape (n_w,)
+        Initial point.
+    scaling : bool, "auto" or dict
+        ``False``: None; ``True``: ``NLPScaling(tp, w0)``; a dict: ``NLPScaling(tp, w0,
+        **scaling)``; ``"auto"``: ``NLPScaling(tp, w0)`` unless it is
+        :attr:`~NLPScaling.well_scaled` (then None: exactly the unscaled NLP).
+
+    Returns
+    -------
+    NLPScaling or None
+    """
+    if isinstance(scaling, dict):
+        unknown = set(scaling) - {"shift", "constraints", "objective"}
+        if unknown:
+            raise ValueError(f"Unknown `scaling` option(s) {sorted(unknown)}; expected shift, constraints, objective")
+        return NLPScaling(tp, w0, **scaling)
+    if isinstance(scaling, str):
+        if scaling != "auto":
+            raise ValueError(f"Expected `scaling` to be True, False, 'auto' or a dict, got {scaling!r}")
+        sc = NLPScaling(tp, w0)
+        return None if sc.well_scaled else sc
+    if isinstance(scaling, (bool, np.bool_)):
+        return NLPScaling(tp, w0) if scaling else None
+    raise ValueError(f"Expected `scaling` to be True, False, 'auto' or a dict, got {scaling!r}")
 
 
 # ----------------------------------------------------------------------------- helpers

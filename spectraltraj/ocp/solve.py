@@ -7,7 +7,7 @@ import casadi as ca
 
 from ._nlp import Transcribed
 from .options import merge_ipopt_options
-from .scaling import NLPScaling
+from .scaling import automatic_scaling
 from .solution import Solution
 from .transcription import _PseudoSpectral
 
@@ -41,7 +41,7 @@ WARM_START_OPTIONS = {"mu_init": 1e-8, "mu_strategy": "monotone"}
 
 
 def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False, expand=None,
-          warm_start=False, scaling=False, tolerance=None, max_passes=10) -> Solution:
+          warm_start=False, scaling="auto", tolerance=None, max_passes=10) -> Solution:
     """Transcribe ``problem`` and solve the NLP with IPOPT.
 
     Parameters
@@ -104,6 +104,8 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
     if not isinstance(transcription, _PseudoSpectral):
         raise ValueError(f"Expected `transcription` to be a transcription object (LagrangePS, BirkhoffPS, "
                          f"Trapezoidal, HermiteSimpson, MultipleShooting), got {transcription!r}")
+    if not (isinstance(scaling, (bool, dict)) or scaling == "auto"):
+        raise ValueError(f"Expected `scaling` to be True, False, 'auto' or a dict, got {scaling!r}")
     if tolerance is not None:
         from .hp import solve_to_tolerance
         return solve_to_tolerance(problem, transcription, tolerance, max_passes=max_passes, guess=guess,
@@ -132,8 +134,7 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         else:
             small = pts <= 400 and sum(m * m for m in tp.m) * tp.nxs <= 4e4
             expand = small and (not tp.has_link or pts <= 64)
-    scale_opts = scaling if isinstance(scaling, dict) else ({} if scaling else None)
-    scale = NLPScaling(tp, w0, **scale_opts) if scale_opts is not None else None
+    scale = automatic_scaling(tp, w0, scaling)
     if scale:
         opts = scale.ipopt_options(opts)
     nlp = scale.nlp if scale else {"x": tp.wsym, "f": tp.J, "g": tp.gsym}
