@@ -2,7 +2,7 @@
 
 Usage::
 
-    MPLBACKEND=Agg python scripts/bench_scaling.py [--starts 36] [--variants unscaled,default]
+    MPLBACKEND=Agg python scripts/bench_scaling.py [--starts 36] [--variants unscaled,default,scaled]
                                                    [--problems betts,bw] [--forms lagrange,birkhoff]
 
 For each problem (the Betts slew J = diag(5621, 4547, 2364), 150 deg about x, |u_i| <= 50,
@@ -13,9 +13,11 @@ seed k) with every variant of the scaling, and from the library's default guess
 within 1e-6 relative of the smallest t_f any run of that row reached (the best local optimum
 of the grid) with ``Solve_Succeeded``; iterations are medians over all starts.
 
-Variants: ``unscaled`` (``scaling=False``), ``default`` (``scaling=True``, the library's
-default), and dicts of :class:`~spectraltraj.ocp.scaling.NLPScaling` options given as
-``name=key:value;key:value`` (e.g. ``sf1=objective:0``).
+Variants: ``unscaled`` (``scaling=False``), ``default`` (``scaling="auto"``, the library's
+default: unscaled on well-scaled problems), ``scaled`` (``scaling=True``), and dicts of
+:class:`~spectraltraj.ocp.scaling.NLPScaling` options given as ``name=key:value;key:value``
+(e.g. ``grad1=objective:1.0``: the objective scaled to a unit gradient, ``sf1=objective:0``:
+not scaled).
 """
 from __future__ import annotations
 
@@ -49,6 +51,8 @@ def parse_variant(text):
     if text == "unscaled":
         return text, False
     if text == "default":
+        return text, "auto"
+    if text == "scaled":
         return text, True
     name, _, spec = text.partition("=")
     opts = {}
@@ -75,7 +79,7 @@ def best_of(runs):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--starts", type=int, default=36)
-    ap.add_argument("--variants", default="unscaled,default")
+    ap.add_argument("--variants", default="unscaled,default,scaled,grad1=objective:1.0")
     ap.add_argument("--problems", default="betts,bw")
     ap.add_argument("--forms", default="lagrange,birkhoff")
     ap.add_argument("--no-default-guess", action="store_true")

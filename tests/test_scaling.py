@@ -6,7 +6,7 @@ import pytest
 from problems.slew import bilimoria_wie, eigenaxis_guess, rest_to_rest
 from spectraltraj.ocp import BirkhoffPS, LagrangePS, Problem, solve
 from spectraltraj.ocp._nlp import Transcribed
-from spectraltraj.ocp.scaling import NLPScaling
+from spectraltraj.ocp.scaling import AUTO_RANGE, NLPScaling, automatic_scaling
 
 #: no bound relaxation: IPOPT relaxes bounds by 1e-8 of the (scaled) variable, which differs
 #: between the scaled and the unscaled NLP and moves a bang-bang t_f by ~1e-8 relative
@@ -140,13 +140,57 @@ def test_scaled_slew_is_independent_of_units():
     np.testing.assert_allclose(b.costates * 100, a.costates, rtol=0, atol=1e-6 * np.max(np.abs(a.costates)))
 
 
+def test_auto_scales_the_betts_slew_and_leaves_bilimoria_wie_alone():
+    # the rule of scaling="auto": unscaled when every variable scale and the objective gradient in
+    # the scaled variables are within AUTO_RANGE = 10 of 1
+    tr = BirkhoffPS(grid="lgl", nodes=12, segments=4)
+    for p, scaled in ((betts(), True), (bilimoria_wie(), False)):
+        tp = Transcribed(p, tr)
+        w0 = tp.initial_guess(eigenaxis_guess(p))
+        sc = NLPScaling(tp, w0)
+        assert sc.well_scaled is (not scaled)
+        assert (automatic_scaling(tp, w0, "auto") is not None) is scaled
+        assert automatic_scaling(tp, w0, False) is None and automatic_scaling(tp, w0, True) is not None
+        d = tp.blocks.split(sc.d)
+        if scaled:      # torque range 100 N m, objective gradient = t_f range 68.6 s
+            assert d["U"][0, 0] == 100.0 > AUTO_RANGE
+            assert sc.objective_gradient == pytest.approx(np.diff(p.tf_bounds)[0]) and sc.objective_gradient > AUTO_RANGE
+        else:           # Bilimoria-Wie: scales in [1, 7.09]
+            assert 1.0 / AUTO_RANGE <= sc.d.min() and sc.d.max() <= AUTO_RANGE
+    with pytest.raises(ValueError, match="`scaling`"):
+        solve(betts(), tr, scaling="yes")
+    with pytest.raises(ValueError, match="`scaling`"):
+        solve(betts(), tr, scaling=dict(shfit=True))
+
+
+@pytest.mark.parametrize("Tr", [LagrangePS, BirkhoffPS])
+def test_betts_slew_from_the_default_guess_reaches_the_best_optimum(Tr):
+    # issue 11, item 3: the library's default guess (eigenaxis, perturbation 0.05, seed 0), the
+    # default scaling ("auto": scaled here) -> Solve_Succeeded on the grid's best optimum, the same
+    # point as the unscaled NLP in fewer iterations (unit-gradient objective scaling ended on
+    # Birkhoff at 29.43)
+    p = betts()
+    for grid, best, its in (("lgl", {LagrangePS: 28.660745, BirkhoffPS: 28.637025}, None),
+                            ("cgl", {LagrangePS: 28.658547, BirkhoffPS: 28.636669}, None)):
+        tr = Tr(grid=grid, nodes=12, segments=4)
+        sol = solve(p, tr, guess=eigenaxis_guess(p))
+        ref = solve(p, tr, guess=eigenaxis_guess(p), scaling=False)
+        assert sol.status == ref.status == "Solve_Succeeded"
+        assert sol.tf == pytest.approx(best[Tr], abs=1e-6)          # the best of 36 perturbed starts
+        assert abs(sol.tf - ref.tf) <= 2e-8 * ref.tf                 # measured TODO
+        assert sol.iterations < ref.iterations                       # measured TODO
+
+
 @pytest.mark.parametrize("Tr", [LagrangePS, BirkhoffPS])
 def test_bilimoria_wie_not_worse(Tr):
-    # the problem's own guess (perturbation 0.2, seed 0), the CLI's grid
+    # the problem's own guess (perturbation 0.2, seed 0), the CLI's grid: the default ("auto") is
+    # the unscaled NLP itself; forced scaling reaches the same optimum
     p = bilimoria_wie()
     tr = Tr(grid="cgl", nodes=12, segments=4)
+    auto = solve(p, tr, guess=eigenaxis_guess(p), ipopt_options=EXACT)
     sol = solve(p, tr, guess=eigenaxis_guess(p), scaling=True, ipopt_options=EXACT)
     ref = solve(p, tr, guess=eigenaxis_guess(p), scaling=False, ipopt_options=EXACT)
-    assert sol.status == ref.status == "Solve_Succeeded"
+    assert sol.status == ref.status == auto.status == "Solve_Succeeded"
+    assert auto.tf == ref.tf and auto.iterations == ref.iterations
     assert abs(sol.tf - ref.tf) <= 1e-9 * ref.tf
     assert abs(sol.tf - 3.2430832775) < 4e-3                    # the 4 x 12 grid's own error

@@ -72,20 +72,24 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         new NLP, e.g. freeing the knots of a converged fixed-knot solution;
         hurts continuation from a coarse grid (measured, Bilimoria-Wie,
         Birkhoff 40 x 25 from N = 30: 37 iterations with, 15 without).
-    scaling : bool or dict
+    scaling : "auto", bool or dict
         Solve the automatically scaled NLP (:class:`~spectraltraj.ocp.scaling.NLPScaling`,
         Betts' rules: variables from their bounds, guess and boundary values,
-        collocation defects like their states, other constraint rows and the
-        objective from their gradients at the initial point) and map the
-        result back; states, multipliers and costates are those of the
-        original NLP.  A dict
+        collocation defects like their states, other constraint rows from their
+        gradients and the objective to a gradient of 0.1 at the initial point) and map
+        the result back; states, multipliers and costates are those of the
+        original NLP.  ``"auto"`` (default): scaled unless the problem is already
+        well scaled (every variable scale and the objective's gradient in the
+        scaled variables within a factor 10 of 1,
+        :attr:`~spectraltraj.ocp.scaling.NLPScaling.well_scaled`), then exactly
+        the unscaled NLP; ``True``: always scaled; ``False``: never.  A dict
         passes options to :class:`~spectraltraj.ocp.scaling.NLPScaling`
-        (``shift``, ``constraints``, ``objective``).  Off by default: it cuts
-        IPOPT iterations (36 perturbed guesses, LGL 4 x 12: Betts slew median
-        74 -> 52 Lagrange, 59 -> 40 Birkhoff) but fewer starts reach the best
-        local optimum (34/32/35/33 -> 28/29/28/29 of 36, Betts / Bilimoria-Wie,
-        Lagrange / Birkhoff), and the default-guess Betts slew on Birkhoff 4 x 12
-        ends at 29.43 instead of 28.637.
+        (``shift``, ``constraints``, ``objective``) and always scales.  Measured
+        (scripts/bench_scaling.py, table in :mod:`spectraltraj.ocp.scaling`): the
+        Betts slew (J ~ 1e3-1e4 kg m^2, |u| <= 50 N m, t_f 28.6 s) from the
+        default guess reaches the grid's best optimum with ``Solve_Succeeded``
+        on Lagrange and Birkhoff, LGL and CGL 4 x 12, in about half the
+        iterations of the unscaled NLP.
 
     tolerance : float, optional
         Solve to this accuracy by hp mesh refinement (:mod:`spectraltraj.ocp.hp`),
