@@ -194,3 +194,24 @@ def test_bilimoria_wie_not_worse(Tr):
     assert auto.tf == ref.tf and auto.iterations == ref.iterations
     assert abs(sol.tf - ref.tf) <= 1e-9 * ref.tf
     assert abs(sol.tf - 3.2430832775) < 4e-3                    # the 4 x 12 grid's own error
+
+
+def test_cli_scaling_option(tmp_path, capsys):
+    # `slew --scaling auto|on|off` on the Betts slew (Birkhoff LGL 4 x 12, default guess): auto and on are
+    # the same scaled solve, off the unscaled one; both at the best optimum; a bad value is a usage error
+    import json
+
+    from spectraltraj.cli import main as cli_main
+    base = ["slew", "--inertia", "5621,4547,2364", "--axis", "1,0,0", "--angle", "150", "--umax", "50",
+            "--transcription", "birkhoff", "--grid", "lgl", "--nodes", "12", "--segments", "4", "--no-plot"]
+    recs = {}
+    for mode in ("auto", "off"):
+        js = tmp_path / f"{mode}.json"
+        assert cli_main(base + ["--scaling", mode, "--json", str(js)]) == 0
+        recs[mode] = json.loads(js.read_text())
+    assert recs["auto"]["tf"] == pytest.approx(28.637025, abs=1e-6)
+    assert abs(recs["auto"]["tf"] - recs["off"]["tf"]) <= 2e-8 * recs["off"]["tf"]
+    assert recs["auto"]["iterations"] < recs["off"]["iterations"]
+    with pytest.raises(SystemExit) as exc:
+        cli_main(base + ["--scaling", "maybe"])
+    assert exc.value.code == 2

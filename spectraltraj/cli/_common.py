@@ -3,7 +3,7 @@
 One copy of: the transcription catalogue on the command line (``--transcription``, ``--grid``,
 ``--nodes``, ``--segments``, ``--integrator``: :func:`build_transcription`), the mesh-refinement
 options (``--tolerance``, ``--max-passes``: :func:`parse_tolerance`, :func:`refinement_options`),
-the description of a solve's mesh in records and summaries (:func:`local_fields`,
+the NLP scaling option (``--scaling``: :func:`add_scaling_argument`), the description of a solve's mesh in records and summaries (:func:`local_fields`,
 :func:`mesh_text`) and the pass-history table (:func:`print_history`).
 
 A module starting with ``_``: not a sub-command (``tests/test_layering.py``).
@@ -42,6 +42,17 @@ def add_transcription_arguments(group, defaults, default_form: str, default_grid
                             f"(local methods, default {defaults['intervals']})")
     group.add_argument("--integrator", metavar="I",
                        help="multiple-shooting integrator: rk4 (default, 4 steps per interval) or cvodes")
+
+
+#: ``--scaling`` values and the ``solve(..., scaling=)`` argument of each
+SCALING = {"auto": "auto", "on": True, "off": False}
+
+
+def add_scaling_argument(group) -> None:
+    """``--scaling auto|on|off`` (``solve``'s ``scaling``: :mod:`spectraltraj.ocp.scaling`)."""
+    group.add_argument("--scaling", choices=tuple(SCALING), default="auto",
+                       help="NLP scaling (Betts' rules): auto (default: only problems whose variables or "
+                            "objective gradient are outside 0.1-10 in their own units), on, off")
 
 
 def first_line(exc: Exception) -> str:

@@ -40,9 +40,9 @@ import sys
 import numpy as np
 
 from spectraltraj.cli import UsageError, check_output, jsonable, parse_floats, parse_int as _int, write_json
-from spectraltraj.cli._common import (LOCAL, add_transcription_arguments, MIN_TOLERANCE, PSEUDO_SPECTRAL, build_transcription, first_line,
-                                      local_fields, mesh_text, print_history, refinement_fields,
-                                      refinement_options)
+from spectraltraj.cli._common import (LOCAL, add_transcription_arguments, MIN_TOLERANCE, PSEUDO_SPECTRAL, SCALING,
+                                      add_scaling_argument, build_transcription, first_line, local_fields, mesh_text,
+                                      print_history, refinement_fields, refinement_options)
 
 #: sizes beyond these are user mistakes on a workstation, not problems (a single dense Birkhoff
 #: segment of 2048 nodes already needs minutes per IPOPT iteration; see docs/design.md)
@@ -104,6 +104,7 @@ def register(subparsers) -> None:
                    help="size of the random perturbation of the eigenaxis guess (default: problem's)")
     s.add_argument("--seed", metavar="K", default="0", help="seed of the guess perturbation")
     s.add_argument("--max-iter", metavar="K", help="IPOPT max_iter")
+    add_scaling_argument(s)
     s.add_argument("--verbose", action="store_true", help="print IPOPT's log")
     s.add_argument("--json", metavar="PATH", help="write the result record as JSON")
     s.add_argument("--plot", metavar="PATH", default="slew.png", help="PNG output (default slew.png)")
@@ -201,7 +202,8 @@ def run(args) -> int:
     tolerance = refinement.get("tolerance")
     guess = eigenaxis_guess(problem, perturbation=perturbation, seed=seed)
     try:
-        sol = solve(problem, transcription, guess=guess, ipopt_options=opts, verbose=args.verbose, **refinement)
+        sol = solve(problem, transcription, guess=guess, ipopt_options=opts, verbose=args.verbose,
+                    scaling=SCALING[args.scaling], **refinement)
     except ValueError as exc:  # inconsistent data detected while transcribing (e.g. N too small)
         raise _usage(exc) from None
     except RuntimeError as exc:  # CasADi/IPOPT internal error: a failed solve, not a traceback

@@ -42,41 +42,65 @@ d_x`` (Betts' rule); every other group (one per row of each block of
 ``dg = 1 / max |J_ij|`` over the group, ``J`` the Jacobian in ``w_hat`` at the
 initial point.
 
-Objective: ``sf = 1 / max |df/dw_hat|`` at the initial point, and IPOPT's
-barrier floor ``mu_min`` multiplied by ``sf`` (:meth:`NLPScaling.ipopt_options`):
-the barrier parameter has the units of the objective, and with the default
-floor the complementarity gap left in the objective grows as ``1 / sf``.
+Objective: ``sf = 0.1 / max |df/dw_hat|`` at the initial point
+(:data:`OBJECTIVE_GRADIENT`), and IPOPT's barrier floor ``mu_min`` multiplied
+by ``sf`` (:meth:`NLPScaling.ipopt_options`): the barrier parameter has the
+units of the objective, and with the default floor the complementarity gap
+left in the objective grows as ``1 / sf``.
 
-Measured (IPOPT 3.14, MUMPS; "best" = runs reaching the best local optimum of
-the grid; 36 eigenaxis guesses, perturbations 0.05 / 0.1 / 0.2 rad, seeds 0-35;
-LGL 4 x 12; Betts slew = J diag(5621, 4547, 2364), 150 deg, |u| <= 50):
+When to scale (``solve(..., scaling="auto")``, the default,
+:func:`automatic_scaling`): a problem is *well scaled*
+(:attr:`NLPScaling.well_scaled`) when every variable scale ``d`` and the
+largest entry of the unscaled objective's gradient in the scaled variables
+are within :data:`AUTO_RANGE` = 10 of 1; it is then solved unscaled (exactly
+the NLP of ``scaling=False``), otherwise scaled.  The Betts slew is scaled
+(torque range 100 N m, ``t_f`` range 68.6 s = its objective gradient, rate
+scale 0.15 rad/s); Bilimoria-Wie (scales 1-7.1) and the slew catalogue are
+not; among the motion problems decoupled, body-thrust, docking and
+helix-tracking are scaled, the brachistochrone is not.
 
-====================  ===================  ===================
-problem, form          unscaled             scaled (default)
-                       best, median iter.   best, median iter.
-====================  ===================  ===================
-Betts, Lagrange        34 / 36, 74          28 / 36, 51.5
-Betts, Birkhoff        32 / 36, 59          29 / 36, 40
-Bilimoria-Wie, Lagr.   35 / 36, 40          28 / 36, 40.5
-Bilimoria-Wie, Birk.   33 / 36, 46          29 / 36, 42
-====================  ===================  ===================
+Measured (scripts/bench_scaling.py, IPOPT 3.14, MUMPS; "best" = runs reaching
+the best local optimum of the grid with ``Solve_Succeeded``; 36 eigenaxis
+guesses, start k: perturbation (0.05, 0.1, 0.2)[k % 3] rad, seed k; LGL 4 x 12;
+Betts slew = J diag(5621, 4547, 2364), 150 deg, |u| <= 50; "g" = largest
+entry of the scaled objective's gradient, the scaled columns all scale
+variables and constraints):
 
-Every run reached ``Solve_Succeeded`` both ways; which local optimum a guess
-next to the eigenaxis saddle reaches depends on the metric of IPOPT's
-regularised steps, and every scaled variant tried lost some: unit Jacobian row
-maxima for the defects too (they divide the Lagrange rows by ``max |D| ~ N^2 /
-4``: Betts Lagrange 4 / 24 of the best), one group per row (the rates about
-the other axes scaled by the guess perturbation), ``sf = 1`` (Betts Lagrange
-15 / 36; and the Bilimoria-Wie 24 x 1 CGL solve of tests/test_slew_solve.py
-ends in the 3.2847 optimum), the final time left unscaled (as good as
-unscaled on this table, but the CLI's CGL 4 x 12 Bilimoria-Wie solve ends at
-3.285).  From the library's default guess (perturbation 0.05 rad, seed 0) the
-Betts slew on Birkhoff LGL and CGL 4 x 12 ends at 29.43 scaled (unscaled
-28.637), on Lagrange at the best optimum both ways; the Bilimoria-Wie default
-guess gives the same t_f both ways.  Bilimoria-Wie, Birkhoff CGL 40 x 25: 62 -> 36 iterations, t_f
-3.2430833101 -> 3.2430832939 (without the ``mu_min`` factor 3.2430834835).
-The scaled NLP does not depend on the units: the Betts slew with the torque
-100 times larger (t_f / 10) takes the same iterations (unscaled 51 -> 71).
+====================  =============  =============  =============  =============
+problem, form          unscaled       g = 1          g = 0.1        ``sf = 1``
+                       best, med. it  best, med. it  best, med. it  best, med. it
+====================  =============  =============  =============  =============
+Betts, Lagrange        30 / 36, 71    28 / 36, 51.5  31 / 36, 45.5  15 / 36, 68
+Betts, Birkhoff        32 / 36, 59    29 / 36, 40    32 / 36, 33.5  31 / 36, 44
+Bilimoria-Wie, Lagr.   33 / 36, 40.5  28 / 36, 40.5  25 / 36, 38    34 / 36, 42
+Bilimoria-Wie, Birk.   33 / 36, 46    29 / 36, 42    24 / 36, 42    33 / 36, 47.5
+====================  =============  =============  =============  =============
+
+(``g = 0.01``: 32, 35, 18, 27 of 36.)  Every run reached ``Solve_Succeeded``;
+the other runs end in local optima 29.42-29.48 (Betts) and 3.285 (Bilimoria-Wie).
+With 36 starts a count has a sampling spread of about 2 (binomial), so only
+differences of 4 or more mean anything.  Which local optimum a guess next to
+the eigenaxis saddle reaches depends on the metric of IPOPT's regularised
+steps and on the weight of the objective against the barrier terms: a smaller
+objective factor helps the Betts slew and hurts Bilimoria-Wie, and no single
+factor tried is as good as the unscaled NLP on Bilimoria-Wie, whose units are
+already sensible -- hence ``"auto"``: the Betts slew is scaled with ``g =
+0.1`` (31 and 32 of 36, at least the unscaled counts, in 64 % and 57 % of the
+iterations), Bilimoria-Wie is left unscaled (the unscaled counts by
+construction).  From the library's default guess (perturbation 0.05 rad, seed
+0) the Betts slew on Lagrange and Birkhoff, LGL and CGL 4 x 12 reaches the
+best optimum with ``Solve_Succeeded`` at ``g = 0.1`` (48, 52, 33, 35
+iterations; unscaled 97, 80, 99, 110); at ``g = 1`` Birkhoff LGL and CGL ended
+at 29.43.  Variants tried earlier at ``g = 1`` and rejected: unit Jacobian
+row maxima for the defects too (they divide the Lagrange rows by ``max |D| ~
+N^2 / 4``: Betts Lagrange 4 / 24 of the best), one group per row (the rates
+about the other axes scaled by the guess perturbation), the final time left
+unscaled (the CLI's CGL 4 x 12 Bilimoria-Wie solve ended at 3.285).  IPOPT's
+``mu_init`` does not matter (``mu_strategy="adaptive"`` ignores it); a
+``bound_push`` of 1e-3 or 1e-1 and the final time scaled by its guess changed
+which default-guess solves ended at 29.4.  The scaled NLP does not depend on
+the units: the Betts slew with the torque 100 times larger (t_f / 10) takes
+the same iterations.
 
 The factors ``dg`` are parameters of the scaled NLP, measured with the
 solver's own Jacobian function after ``nlpsol`` is built (no second derivative
@@ -100,6 +124,9 @@ OBJECTIVE_GRADIENT = 0.1
 #: ``scaling="auto"`` solves the unscaled NLP when every variable scale and the objective factor
 #: are within this factor of 1 (the problem is already in sensible units)
 AUTO_RANGE = 10.0
+#: smallest variable scale: a scale d < 1 loosens IPOPT's dual-infeasibility test of the variable by
+#: 1 / d in its own units (module docstring: docking, dual quaternions)
+MIN_SCALE = 1.0
 #: bounds of the objective factor
 _SF_LIMIT = 1e6
 #: constraint blocks that are collocation defects of the state rows (scaled like the states)
@@ -359,6 +386,7 @@ def _variable_scales(tp, w0, shift):
         else:
             mag = vmag if rng is not None else max(vmag, bmag)
             d[j] = max(mag, floor) if mag > 0 else 1.0
+    d = np.maximum(d, MIN_SCALE)
     if "V" in b.names and "X" in b.names and b.syms["V"].shape[0] == b.syms["X"].shape[0]:
         rv, kv = b.syms["V"].shape          # V = h F: a state increment, scaled like its state
         o = b.offsets["V"]
