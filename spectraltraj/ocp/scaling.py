@@ -155,6 +155,9 @@ class NLPScaling:
     ----------
     d, c : ndarray, shape (n_w,)
         Variable scale and shift, ``w = d w_hat + c``.
+    magnitude : ndarray, shape (n_w,)
+        Largest guess or fixed value of each entry's group (its largest finite bound if
+        those are all zero; 1 for a group that is zero everywhere).
     dg : ndarray, shape (n_g,)
         Constraint factors (set by :meth:`calibrate`; ones before).
     sf : float
@@ -183,7 +186,7 @@ class NLPScaling:
                 raise ValueError(f"Expected `objective` to be a bool or a positive number, got {objective!r}")
         self.scale_objective = target is not None
         w0 = np.asarray(w0, float).reshape(-1)
-        self.d, self.c = _variable_scales(tp, w0, self.shift)
+        self.d, self.c, self.magnitude = _variable_scales(tp, w0, self.shift)
         self.ng = int(tp.gsym.numel())
         self.groups = _constraint_groups(tp, self.ng)
         self._defect_dg = _defect_scales(tp, self.d, self.ng)
@@ -193,6 +196,9 @@ class NLPScaling:
         gm = float(np.max(np.abs(np.asarray(grad(w0), float).reshape(-1) * self.d), initial=0.0))
         #: largest entry of the unscaled objective's gradient in the scaled variables at w0
         self.objective_gradient = gm
+        #: largest ``|df/dw_i| * magnitude_i`` at w0 (the objective's sensitivity in the values' own sizes)
+        self.objective_sensitivity = float(np.max(np.abs(np.asarray(grad(w0), float).reshape(-1) * self.magnitude),
+                                                  initial=0.0))
         if self.scale_objective:
             if np.isfinite(gm) and gm > 0:
                 self.sf = float(np.clip(target / gm, 1.0 / _SF_LIMIT, _SF_LIMIT))
@@ -246,12 +252,15 @@ class NLPScaling:
 
     @property
     def well_scaled(self) -> bool:
-        """Every variable scale ``d`` and the largest entry of the objective's gradient in the
-        scaled variables (:attr:`objective_gradient`; 0 counts as 1) within a factor
-        :data:`AUTO_RANGE` of 1, and no shift: the units of the problem are already sensible."""
-        gm = self.objective_gradient if np.isfinite(self.objective_gradient) and self.objective_gradient > 0 else 1.0
-        v = np.concatenate([self.d, [gm]])
-        return (not np.any(self.c)) and bool(np.all((v >= 1.0 / AUTO_RANGE) & (v <= AUTO_RANGE)))
+        """The problem's values are already of order one in their own units: every group's
+        :attr:`magnitude` (its largest guess or fixed value) and the largest ``|df/dw_i|
+        magnitude_i`` (:attr:`objective_sensitivity`; 0 counts as 1) within a factor
+        :data:`AUTO_RANGE` of 1.  Ranges of bounds do not count (a generous ``t_f`` bound
+        is not a unit)."""
+        gm = self.objective_sensitivity if np.isfinite(self.objective_sensitivity) and self.objective_sensitivity > 0 \
+            else 1.0
+        v = np.concatenate([self.magnitude, [gm]])
+        return bool(np.all((v >= 1.0 / AUTO_RANGE) & (v <= AUTO_RANGE)))
 
     # ------------------------------------------------------------------ factors
     def ipopt_options(self, opts) -> dict:
@@ -361,7 +370,7 @@ def _variable_scales(tp, w0, shift):
     """Per-entry ``(d, c)`` from the groups' bounds and values (module docstring)."""
     b = tp.blocks
     lb, ub = (np.asarray(v, float).reshape(-1) for v in tp.bounds())
-    d, c = np.ones(w0.size), np.zeros(w0.size)
+    d, c, mags = np.ones(w0.size), np.zeros(w0.size), np.ones(w0.size)
     groups = []          # (entries, finite range of the free entries or None, value magnitude, bound magnitude)
     for name in b.names:
         r, k = b.syms[name].shape
@@ -379,6 +388,7 @@ def _variable_scales(tp, w0, shift):
     top = max([max(v, m) for _, _, v, m in groups], default=0.0)
     floor = _REL_FLOOR * top if top > 0 else 1.0
     for j, rng, vmag, bmag in groups:
+        mags[j] = vmag if vmag > 0 else (bmag if bmag > 0 else 1.0)
         if rng is not None and (vmag == 0 or rng[1] - rng[0] <= _RANGE_FACTOR * vmag):
             d[j] = rng[1] - rng[0]
             if shift:
@@ -392,7 +402,8 @@ def _variable_scales(tp, w0, shift):
         o = b.offsets["V"]
         d[o:o + rv * kv] = np.tile(d[b.offsets["X"] + np.arange(rv)], kv)
         c[o:o + rv * kv] = 0.0
-    return d, c
+        mags[o:o + rv * kv] = np.tile(mags[b.offsets["X"] + np.arange(rv)], kv)
+    return d, c, mags
 
 
 def _row_groups(tp, name, nrows):
