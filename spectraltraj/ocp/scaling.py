@@ -124,8 +124,9 @@ OBJECTIVE_GRADIENT = 0.1
 #: ``scaling="auto"`` solves the unscaled NLP when every variable scale and the objective factor
 #: are within this factor of 1 (the problem is already in sensible units)
 AUTO_RANGE = 10.0
-#: smallest variable scale: a scale d < 1 loosens IPOPT's dual-infeasibility test of the variable by
-#: 1 / d in its own units (module docstring: docking, dual quaternions)
+#: smallest variable scale and smallest constraint factor: a scale d < 1 loosens IPOPT's
+#: dual-infeasibility test of the variable by 1 / d in its own units, a factor dg < 1 its feasibility
+#: test of the row by 1 / dg (module docstring: docking)
 MIN_SCALE = 1.0
 #: bounds of the objective factor
 _SF_LIMIT = 1e6
@@ -297,7 +298,7 @@ class NLPScaling:
             gmax = np.zeros(int(self.groups.max()) + 1)
             np.maximum.at(gmax, self.groups[rows], a)
             s = np.where(gmax > 0, 1.0 / np.where(gmax > 0, gmax, 1.0), 1.0)
-            self.dg = np.where(np.isnan(self._defect_dg), s[self.groups], self._defect_dg)
+            self.dg = np.maximum(np.where(np.isnan(self._defect_dg), s[self.groups], self._defect_dg), MIN_SCALE)
         return self
 
     @property
