@@ -31,6 +31,19 @@ get one group each.
 * the Birkhoff derivative values ``V = h F`` are state increments and take the
   scale of their state.
 
+Floors (:data:`MIN_SCALE` = 1): no variable scale below 1 and no constraint
+factor below 1.  IPOPT's termination tests act on the scaled NLP: a scale ``d
+< 1`` loosens the dual-infeasibility test of its variable by ``1 / d``, a
+factor ``dg < 1`` the feasibility test of its row by ``1 / dg``.  Measured on
+docking (tf = 400, Lagrange LGL 2 x 16, dual quaternions; the orbit rate sets
+a rate scale 0.0011): the final attitude of the re-integration 5.3e-6 deg
+without the floor (unscaled 5.4e-8), 1.4e-9 with it; docking-min-time: the
+line-of-sight row, ``dg = 1 / max |J|`` far below 1 at the guess, was
+violated by 1.56 deg at the nodes with ``Solve_Succeeded`` without the
+constraint floor.  The price: the scaled NLP is no longer exactly unit
+invariant (the Betts slew with the torque 100 times larger, t_f / 10, takes
+29 instead of 33 iterations to the same point; unscaled 71 vs 51).
+
 No shift (``c = 0``) by default: centring the bounded groups on ``[-1/2, 1/2]``
 (``shift=True``) changed no iteration count on Birkhoff and gave mixed results
 on Lagrange (IPOPT's steps are shift invariant up to its bound push).
@@ -50,57 +63,64 @@ left in the objective grows as ``1 / sf``.
 
 When to scale (``solve(..., scaling="auto")``, the default,
 :func:`automatic_scaling`): a problem is *well scaled*
-(:attr:`NLPScaling.well_scaled`) when every variable scale ``d`` and the
-largest entry of the unscaled objective's gradient in the scaled variables
-are within :data:`AUTO_RANGE` = 10 of 1; it is then solved unscaled (exactly
-the NLP of ``scaling=False``), otherwise scaled.  The Betts slew is scaled
-(torque range 100 N m, ``t_f`` range 68.6 s = its objective gradient, rate
-scale 0.15 rad/s); Bilimoria-Wie (scales 1-7.1) and the slew catalogue are
-not; among the motion problems decoupled, body-thrust, docking and
-helix-tracking are scaled, the brachistochrone is not.
+(:attr:`NLPScaling.well_scaled`) when every group's value magnitude (largest
+guess or fixed value; its largest bound if those are zero) and the largest
+``|df/dw_i| * magnitude_i`` are within :data:`AUTO_RANGE` = 10 of 1; it is
+then solved unscaled (exactly the NLP of ``scaling=False``), otherwise scaled.
+Bound *ranges* do not count: the double integrator's ``t_f`` bounds (0.1, 40)
+are a generous box, not a unit (scaled, its hp refinement of
+tests/test_compare.py failed on objective noise of 6e-8).  Scaled: the Betts
+slew (torques 50 N m, ``t_f`` guess 34.3 s), body-thrust, docking,
+docking-min-time, helix-tracking, the cart-pole (|u| <= 20 N); unscaled:
+Bilimoria-Wie and the rest of the slew catalogue, decoupled, the
+brachistochrone, the double integrator.
 
-Measured (scripts/bench_scaling.py, IPOPT 3.14, MUMPS; "best" = runs reaching
-the best local optimum of the grid with ``Solve_Succeeded``; 36 eigenaxis
-guesses, start k: perturbation (0.05, 0.1, 0.2)[k % 3] rad, seed k; LGL 4 x 12;
-Betts slew = J diag(5621, 4547, 2364), 150 deg, |u| <= 50; "g" = largest
-entry of the scaled objective's gradient, the scaled columns all scale
-variables and constraints):
+Measured (scripts/bench_scaling.py, IPOPT 3.14, MUMPS, same process;
+"best" = runs reaching the best local optimum of the grid with
+``Solve_Succeeded``; 36 eigenaxis guesses, start k: perturbation (0.05, 0.1,
+0.2)[k % 3] rad, seed k; LGL 4 x 12; Betts slew = J diag(5621, 4547, 2364),
+150 deg, |u| <= 50; "g" = largest entry of the scaled objective's gradient;
+the columns g = 1, g = 0.1 and ``sf = 1`` scale variables and constraints
+*without* the floors, "default" is ``scaling="auto"`` with them):
 
-====================  =============  =============  =============  =============
-problem, form          unscaled       g = 1          g = 0.1        ``sf = 1``
-                       best, med. it  best, med. it  best, med. it  best, med. it
-====================  =============  =============  =============  =============
-Betts, Lagrange        30 / 36, 71    28 / 36, 51.5  31 / 36, 45.5  15 / 36, 68
-Betts, Birkhoff        32 / 36, 59    29 / 36, 40    32 / 36, 33.5  31 / 36, 44
-Bilimoria-Wie, Lagr.   33 / 36, 40.5  28 / 36, 40.5  25 / 36, 38    34 / 36, 42
-Bilimoria-Wie, Birk.   33 / 36, 46    29 / 36, 42    24 / 36, 42    33 / 36, 47.5
-====================  =============  =============  =============  =============
+====================  =============  =============  =============  =============  =============
+problem, form          unscaled       default        g = 1          g = 0.1        ``sf = 1``
+                       best, med. it  best, med. it  best, med. it  best, med. it  best, med. it
+====================  =============  =============  =============  =============  =============
+Betts, Lagrange        30 / 36, 71    34 / 36, 45.5  28 / 36, 51.5  31 / 36, 45.5  15 / 36, 68
+Betts, Birkhoff        32 / 36, 59    33 / 36, 33    29 / 36, 40    32 / 36, 33.5  31 / 36, 44
+Bilimoria-Wie, Lagr.   33 / 36, 40.5  = unscaled     28 / 36, 40.5  25 / 36, 38    34 / 36, 42
+Bilimoria-Wie, Birk.   33 / 36, 46    = unscaled     29 / 36, 42    24 / 36, 42    33 / 36, 47.5
+====================  =============  =============  =============  =============  =============
 
-(``g = 0.01``: 32, 35, 18, 27 of 36.)  Every run reached ``Solve_Succeeded``;
-the other runs end in local optima 29.42-29.48 (Betts) and 3.285 (Bilimoria-Wie).
-With 36 starts a count has a sampling spread of about 2 (binomial), so only
-differences of 4 or more mean anything.  Which local optimum a guess next to
-the eigenaxis saddle reaches depends on the metric of IPOPT's regularised
-steps and on the weight of the objective against the barrier terms: a smaller
-objective factor helps the Betts slew and hurts Bilimoria-Wie, and no single
-factor tried is as good as the unscaled NLP on Bilimoria-Wie, whose units are
-already sensible -- hence ``"auto"``: the Betts slew is scaled with ``g =
-0.1`` (31 and 32 of 36, at least the unscaled counts, in 64 % and 57 % of the
-iterations), Bilimoria-Wie is left unscaled (the unscaled counts by
-construction).  From the library's default guess (perturbation 0.05 rad, seed
-0) the Betts slew on Lagrange and Birkhoff, LGL and CGL 4 x 12 reaches the
-best optimum with ``Solve_Succeeded`` at ``g = 0.1`` (48, 52, 33, 35
-iterations; unscaled 97, 80, 99, 110); at ``g = 1`` Birkhoff LGL and CGL ended
-at 29.43.  Variants tried earlier at ``g = 1`` and rejected: unit Jacobian
-row maxima for the defects too (they divide the Lagrange rows by ``max |D| ~
-N^2 / 4``: Betts Lagrange 4 / 24 of the best), one group per row (the rates
-about the other axes scaled by the guess perturbation), the final time left
-unscaled (the CLI's CGL 4 x 12 Bilimoria-Wie solve ended at 3.285).  IPOPT's
-``mu_init`` does not matter (``mu_strategy="adaptive"`` ignores it); a
-``bound_push`` of 1e-3 or 1e-1 and the final time scaled by its guess changed
-which default-guess solves ended at 29.4.  The scaled NLP does not depend on
-the units: the Betts slew with the torque 100 times larger (t_f / 10) takes
-the same iterations.
+(``g = 0.01``, no floors: 32, 35, 18, 27 of 36.)  Every run reached
+``Solve_Succeeded``; the others end in local optima 29.42-29.48 (Betts) and
+3.285 (Bilimoria-Wie).  With 36 starts a count has a sampling spread of about
+2 (binomial), so only differences of 4 or more mean anything.  The default
+column was measured with the variable floor; the constraint floor, added
+after, changes none of the Betts default-guess solves (same t_f, same
+iterations).  Which local optimum a guess next to the eigenaxis saddle
+reaches depends on the metric of IPOPT's regularised steps and on the weight
+of the objective against the barrier terms: a smaller objective factor helps
+the Betts slew and hurts Bilimoria-Wie, and no scaled variant tried is as
+good as the unscaled NLP on Bilimoria-Wie, whose units are already sensible
+-- hence ``"auto"``.  From the library's default guess (perturbation 0.05 rad,
+seed 0) the Betts slew reaches the best optimum with ``Solve_Succeeded`` on
+Lagrange and Birkhoff, LGL and CGL 4 x 12 (43, 48, 31, 32 iterations;
+unscaled 97, 80, 99, 110; t_f 5e-9 relative below the unscaled one: IPOPT's
+bound relaxation acts on the scaled torque); at g = 1 without floors
+Birkhoff LGL and CGL ended at 29.43, at g = 1 with the variable floor
+Birkhoff CGL at 29.418.  The objective factor has a cost: IPOPT's ``tol``
+acts on ``sf f``, so the bounded-LQ states of tests/test_scaling.py agree
+with the unscaled solve to 3e-8 relative (1e-8 at g = 1).  Rejected earlier
+(at g = 1): unit Jacobian row maxima for the defects too (they divide the
+Lagrange rows by ``max |D| ~ N^2 / 4``: Betts Lagrange 4 / 24 of the best),
+one group per row (the rates about the other axes scaled by the guess
+perturbation), the final time left unscaled (the CLI's CGL 4 x 12
+Bilimoria-Wie solve ended at 3.285).  IPOPT's ``mu_init`` does not matter
+(``mu_strategy="adaptive"`` ignores it); a ``bound_push`` of 1e-3 or 1e-1 and
+the final time scaled by its guess changed which default-guess solves ended
+at 29.4 without curing it.
 
 The factors ``dg`` are parameters of the scaled NLP, measured with the
 solver's own Jacobian function after ``nlpsol`` is built (no second derivative

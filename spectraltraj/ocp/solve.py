@@ -78,9 +78,10 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         collocation defects like their states, other constraint rows from their
         gradients and the objective to a gradient of 0.1 at the initial point) and map
         the result back; states, multipliers and costates are those of the
-        original NLP.  ``"auto"`` (default): scaled unless the problem is already
-        well scaled (every variable scale and the objective's gradient in the
-        scaled variables within a factor 10 of 1,
+        original NLP; no variable scale or constraint factor below 1 (IPOPT's
+        tests act on the scaled NLP).  ``"auto"`` (default): scaled unless the
+        problem is already well scaled (every variable group's guess / fixed
+        magnitude and the objective's sensitivity to it within a factor 10 of 1,
         :attr:`~spectraltraj.ocp.scaling.NLPScaling.well_scaled`), then exactly
         the unscaled NLP; ``True``: always scaled; ``False``: never.  A dict
         passes options to :class:`~spectraltraj.ocp.scaling.NLPScaling`
