@@ -97,9 +97,8 @@ Bilimoria-Wie, Birk.   33 / 36, 46    = unscaled     29 / 36, 42    24 / 36, 42 
 ``Solve_Succeeded``; the others end in local optima 29.42-29.48 (Betts) and
 3.285 (Bilimoria-Wie).  With 36 starts a count has a sampling spread of about
 2 (binomial), so only differences of 4 or more mean anything.  The default
-column was measured with the variable floor; the constraint floor, added
-after, changes none of the Betts default-guess solves (same t_f, same
-iterations).  Which local optimum a guess next to the eigenaxis saddle
+column was measured with both floors (the same counts and medians as with the
+variable floor alone).  Which local optimum a guess next to the eigenaxis saddle
 reaches depends on the metric of IPOPT's regularised steps and on the weight
 of the objective against the barrier terms: a smaller objective factor helps
 the Betts slew and hurts Bilimoria-Wie, and no scaled variant tried is as
