@@ -121,6 +121,13 @@ Bilimoria-Wie solve ended at 3.285).  IPOPT's ``mu_init`` does not matter
 the final time scaled by its guess changed which default-guess solves ended
 at 29.4 without curing it.
 
+Known failure (open): docking (tf = 400) with ``motion="vector"``, Lagrange
+LGL 2 x 12, does not converge scaled (``Maximum_Iterations_Exceeded`` after
+1000 iterations, constraint violation 7e-5; unscaled ``Solve_Succeeded`` in
+54), so the two ``[vector]`` cases of tests/test_motion_docking.py fail with
+the default ``"auto"``; quaternion+position and dual quaternions converge
+scaled (15 and 19 iterations vs 39 and 41 unscaled).
+
 The factors ``dg`` are parameters of the scaled NLP, measured with the
 solver's own Jacobian function after ``nlpsol`` is built (no second derivative
 graph) and passed with the call.
