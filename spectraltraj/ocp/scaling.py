@@ -125,8 +125,8 @@ Known failure (open): docking (tf = 400) with ``motion="vector"``, Lagrange
 LGL 2 x 12, does not converge scaled (``Maximum_Iterations_Exceeded`` after
 1000 iterations, constraint violation 7e-5; unscaled ``Solve_Succeeded`` in
 54), so the two ``[vector]`` cases of tests/test_motion_docking.py fail with
-the default ``"auto"``; quaternion+position and dual quaternions converge
-scaled (15 and 19 iterations vs 39 and 41 unscaled).
+the default ``"auto"``; on 2 x 16 dual quaternions converge scaled (37
+iterations with the floors, 41 unscaled) and the docking CLI tests pass.
 
 The factors ``dg`` are parameters of the scaled NLP, measured with the
 solver's own Jacobian function after ``nlpsol`` is built (no second derivative
