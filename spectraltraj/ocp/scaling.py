@@ -31,6 +31,19 @@ get one group each.
 * the Birkhoff derivative values ``V = h F`` are state increments and take the
   scale of their state.
 
+Floors (:data:`MIN_SCALE` = 1): no variable scale below 1 and no constraint
+factor below 1.  IPOPT's termination tests act on the scaled NLP: a scale ``d
+< 1`` loosens the dual-infeasibility test of its variable by ``1 / d``, a
+factor ``dg < 1`` the feasibility test of its row by ``1 / dg``.  Measured on
+docking (tf = 400, Lagrange LGL 2 x 16, dual quaternions; the orbit rate sets
+a rate scale 0.0011): the final attitude of the re-integration 5.3e-6 deg
+without the floor (unscaled 5.4e-8), 1.4e-9 with it; docking-min-time: the
+line-of-sight row, ``dg = 1 / max |J|`` far below 1 at the guess, was
+violated by 1.56 deg at the nodes with ``Solve_Succeeded`` without the
+constraint floor.  The price: the scaled NLP is no longer exactly unit
+invariant (the Betts slew with the torque 100 times larger, t_f / 10, takes
+29 instead of 33 iterations to the same point; unscaled 71 vs 51).
+
 No shift (``c = 0``) by default: centring the bounded groups on ``[-1/2, 1/2]``
 (``shift=True``) changed no iteration count on Birkhoff and gave mixed results
 on Lagrange (IPOPT's steps are shift invariant up to its bound push).
@@ -42,41 +55,78 @@ d_x`` (Betts' rule); every other group (one per row of each block of
 ``dg = 1 / max |J_ij|`` over the group, ``J`` the Jacobian in ``w_hat`` at the
 initial point.
 
-Objective: ``sf = 1 / max |df/dw_hat|`` at the initial point, and IPOPT's
-barrier floor ``mu_min`` multiplied by ``sf`` (:meth:`NLPScaling.ipopt_options`):
-the barrier parameter has the units of the objective, and with the default
-floor the complementarity gap left in the objective grows as ``1 / sf``.
+Objective: ``sf = 0.1 / max |df/dw_hat|`` at the initial point
+(:data:`OBJECTIVE_GRADIENT`), and IPOPT's barrier floor ``mu_min`` multiplied
+by ``sf`` (:meth:`NLPScaling.ipopt_options`): the barrier parameter has the
+units of the objective, and with the default floor the complementarity gap
+left in the objective grows as ``1 / sf``.
 
-Measured (IPOPT 3.14, MUMPS; "best" = runs reaching the best local optimum of
-the grid; 36 eigenaxis guesses, perturbations 0.05 / 0.1 / 0.2 rad, seeds 0-35;
-LGL 4 x 12; Betts slew = J diag(5621, 4547, 2364), 150 deg, |u| <= 50):
+When to scale (``solve(..., scaling="auto")``, the default,
+:func:`automatic_scaling`): a problem is *well scaled*
+(:attr:`NLPScaling.well_scaled`) when every group's value magnitude (largest
+guess or fixed value; its largest bound if those are zero) and the largest
+``|df/dw_i| * magnitude_i`` are within :data:`AUTO_RANGE` = 10 of 1; it is
+then solved unscaled (exactly the NLP of ``scaling=False``), otherwise scaled.
+Bound *ranges* do not count: the double integrator's ``t_f`` bounds (0.1, 40)
+are a generous box, not a unit (scaled, its hp refinement of
+tests/test_compare.py failed on objective noise of 6e-8).  Scaled: the Betts
+slew (torques 50 N m, ``t_f`` guess 34.3 s), body-thrust, docking,
+docking-min-time, helix-tracking, the cart-pole (|u| <= 20 N); unscaled:
+Bilimoria-Wie and the rest of the slew catalogue, decoupled, the
+brachistochrone, the double integrator.
 
-====================  ===================  ===================
-problem, form          unscaled             scaled (default)
-                       best, median iter.   best, median iter.
-====================  ===================  ===================
-Betts, Lagrange        34 / 36, 74          28 / 36, 51.5
-Betts, Birkhoff        32 / 36, 59          29 / 36, 40
-Bilimoria-Wie, Lagr.   35 / 36, 40          28 / 36, 40.5
-Bilimoria-Wie, Birk.   33 / 36, 46          29 / 36, 42
-====================  ===================  ===================
+Measured (scripts/bench_scaling.py, IPOPT 3.14, MUMPS, same process;
+"best" = runs reaching the best local optimum of the grid with
+``Solve_Succeeded``; 36 eigenaxis guesses, start k: perturbation (0.05, 0.1,
+0.2)[k % 3] rad, seed k; LGL 4 x 12; Betts slew = J diag(5621, 4547, 2364),
+150 deg, |u| <= 50; "g" = largest entry of the scaled objective's gradient;
+the columns g = 1, g = 0.1 and ``sf = 1`` scale variables and constraints
+*without* the floors, "default" is ``scaling="auto"`` with them):
 
-Every run reached ``Solve_Succeeded`` both ways; which local optimum a guess
-next to the eigenaxis saddle reaches depends on the metric of IPOPT's
-regularised steps, and every scaled variant tried lost some: unit Jacobian row
-maxima for the defects too (they divide the Lagrange rows by ``max |D| ~ N^2 /
-4``: Betts Lagrange 4 / 24 of the best), one group per row (the rates about
-the other axes scaled by the guess perturbation), ``sf = 1`` (Betts Lagrange
-15 / 36; and the Bilimoria-Wie 24 x 1 CGL solve of tests/test_slew_solve.py
-ends in the 3.2847 optimum), the final time left unscaled (as good as
-unscaled on this table, but the CLI's CGL 4 x 12 Bilimoria-Wie solve ends at
-3.285).  From the library's default guess (perturbation 0.05 rad, seed 0) the
-Betts slew on Birkhoff LGL and CGL 4 x 12 ends at 29.43 scaled (unscaled
-28.637), on Lagrange at the best optimum both ways; the Bilimoria-Wie default
-guess gives the same t_f both ways.  Bilimoria-Wie, Birkhoff CGL 40 x 25: 62 -> 36 iterations, t_f
-3.2430833101 -> 3.2430832939 (without the ``mu_min`` factor 3.2430834835).
-The scaled NLP does not depend on the units: the Betts slew with the torque
-100 times larger (t_f / 10) takes the same iterations (unscaled 51 -> 71).
+====================  =============  =============  =============  =============  =============
+problem, form          unscaled       default        g = 1          g = 0.1        ``sf = 1``
+                       best, med. it  best, med. it  best, med. it  best, med. it  best, med. it
+====================  =============  =============  =============  =============  =============
+Betts, Lagrange        30 / 36, 71    34 / 36, 45.5  28 / 36, 51.5  31 / 36, 45.5  15 / 36, 68
+Betts, Birkhoff        32 / 36, 59    33 / 36, 33    29 / 36, 40    32 / 36, 33.5  31 / 36, 44
+Bilimoria-Wie, Lagr.   33 / 36, 40.5  = unscaled     28 / 36, 40.5  25 / 36, 38    34 / 36, 42
+Bilimoria-Wie, Birk.   33 / 36, 46    = unscaled     29 / 36, 42    24 / 36, 42    33 / 36, 47.5
+====================  =============  =============  =============  =============  =============
+
+(``g = 0.01``, no floors: 32, 35, 18, 27 of 36.)  Every run reached
+``Solve_Succeeded``; the others end in local optima 29.42-29.48 (Betts) and
+3.285 (Bilimoria-Wie).  With 36 starts a count has a sampling spread of about
+2 (binomial), so only differences of 4 or more mean anything.  The default
+column was measured with both floors (the same counts and medians as with the
+variable floor alone).  Which local optimum a guess next to the eigenaxis saddle
+reaches depends on the metric of IPOPT's regularised steps and on the weight
+of the objective against the barrier terms: a smaller objective factor helps
+the Betts slew and hurts Bilimoria-Wie, and no scaled variant tried is as
+good as the unscaled NLP on Bilimoria-Wie, whose units are already sensible
+-- hence ``"auto"``.  From the library's default guess (perturbation 0.05 rad,
+seed 0) the Betts slew reaches the best optimum with ``Solve_Succeeded`` on
+Lagrange and Birkhoff, LGL and CGL 4 x 12 (43, 48, 31, 32 iterations;
+unscaled 97, 80, 99, 110; t_f 5e-9 relative below the unscaled one: IPOPT's
+bound relaxation acts on the scaled torque); at g = 1 without floors
+Birkhoff LGL and CGL ended at 29.43, at g = 1 with the variable floor
+Birkhoff CGL at 29.418.  The objective factor has a cost: IPOPT's ``tol``
+acts on ``sf f``, so the bounded-LQ states of tests/test_scaling.py agree
+with the unscaled solve to 3e-8 relative (1e-8 at g = 1).  Rejected earlier
+(at g = 1): unit Jacobian row maxima for the defects too (they divide the
+Lagrange rows by ``max |D| ~ N^2 / 4``: Betts Lagrange 4 / 24 of the best),
+one group per row (the rates about the other axes scaled by the guess
+perturbation), the final time left unscaled (the CLI's CGL 4 x 12
+Bilimoria-Wie solve ended at 3.285).  IPOPT's ``mu_init`` does not matter
+(``mu_strategy="adaptive"`` ignores it); a ``bound_push`` of 1e-3 or 1e-1 and
+the final time scaled by its guess changed which default-guess solves ended
+at 29.4 without curing it.
+
+Known failure (open): docking (tf = 400) with ``motion="vector"``, Lagrange
+LGL 2 x 12, does not converge scaled (``Maximum_Iterations_Exceeded`` after
+1000 iterations, constraint violation 7e-5; unscaled ``Solve_Succeeded`` in
+54), so the two ``[vector]`` cases of tests/test_motion_docking.py fail with
+the default ``"auto"``; on 2 x 16 dual quaternions converge scaled (37
+iterations with the floors, 41 unscaled) and the docking CLI tests pass.
 
 The factors ``dg`` are parameters of the scaled NLP, measured with the
 solver's own Jacobian function after ``nlpsol`` is built (no second derivative
@@ -87,7 +137,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-__all__ = ["NLPScaling"]
+__all__ = ["NLPScaling", "automatic_scaling", "AUTO_RANGE", "OBJECTIVE_GRADIENT"]
 
 #: bounds wider than this times the group's largest value are treated as infinite
 _RANGE_FACTOR = 1e4
@@ -95,6 +145,15 @@ _RANGE_FACTOR = 1e4
 _REL_FLOOR = 1e-12
 #: IPOPT's default smallest barrier parameter (lowered to tol / 2 by IPOPT itself)
 _MU_MIN = 1e-11
+#: largest entry of the scaled objective's gradient at the initial point (``objective=True``)
+OBJECTIVE_GRADIENT = 0.1
+#: ``scaling="auto"`` solves the unscaled NLP when every variable scale and the objective factor
+#: are within this factor of 1 (the problem is already in sensible units)
+AUTO_RANGE = 10.0
+#: smallest variable scale and smallest constraint factor: a scale d < 1 loosens IPOPT's
+#: dual-infeasibility test of the variable by 1 / d in its own units, a factor dg < 1 its feasibility
+#: test of the row by 1 / dg (module docstring: docking)
+MIN_SCALE = 1.0
 #: bounds of the objective factor
 _SF_LIMIT = 1e6
 #: constraint blocks that are collocation defects of the state rows (scaled like the states)
@@ -115,13 +174,17 @@ class NLPScaling:
         Centre the bounded groups on ``[-1/2, 1/2]``.
     constraints : bool
         Scale the constraint rows (else ``dg = 1``).
-    objective : bool
-        Scale the objective to a unit gradient at ``w0`` (else ``sf = 1``).
+    objective : bool or float
+        Scale the objective to a gradient of largest entry ``objective`` at ``w0``
+        in the scaled variables (``True``: :data:`OBJECTIVE_GRADIENT`; ``False``: ``sf = 1``).
 
     Attributes
     ----------
     d, c : ndarray, shape (n_w,)
         Variable scale and shift, ``w = d w_hat + c``.
+    magnitude : ndarray, shape (n_w,)
+        Largest guess or fixed value of each entry's group (its largest finite bound if
+        those are all zero; 1 for a group that is zero everywhere).
     dg : ndarray, shape (n_g,)
         Constraint factors (set by :meth:`calibrate`; ones before).
     sf : float
@@ -138,24 +201,93 @@ class NLPScaling:
 
     def __init__(self, tp, w0, shift=False, constraints=True, objective=True):
         self.tp = tp
-        self.shift, self.scale_constraints, self.scale_objective = bool(shift), bool(constraints), bool(objective)
+        self.shift, self.scale_constraints = bool(shift), bool(constraints)
+        if isinstance(objective, (bool, np.bool_)):
+            target = OBJECTIVE_GRADIENT if objective else None
+        else:
+            try:
+                target = float(objective)
+            except (TypeError, ValueError):
+                target = -1.0
+            if not (np.isfinite(target) and target > 0):
+                raise ValueError(f"Expected `objective` to be a bool or a positive number, got {objective!r}")
+        self.scale_objective = target is not None
         w0 = np.asarray(w0, float).reshape(-1)
-        self.d, self.c = _variable_scales(tp, w0, self.shift)
+        self.d, self.c, self.magnitude = _variable_scales(tp, w0, self.shift)
         self.ng = int(tp.gsym.numel())
         self.groups = _constraint_groups(tp, self.ng)
         self._defect_dg = _defect_scales(tp, self.d, self.ng)
         self.dg = np.ones(self.ng)
         self.sf = 1.0
+        grad = ca.Function("grad_f", [tp.wsym], [ca.gradient(tp.J, tp.wsym)])
+        gm = float(np.max(np.abs(np.asarray(grad(w0), float).reshape(-1) * self.d), initial=0.0))
+        #: largest entry of the unscaled objective's gradient in the scaled variables at w0
+        self.objective_gradient = gm
+        #: largest ``|df/dw_i| * magnitude_i`` at w0 (the objective's sensitivity in the values' own sizes)
+        self.objective_sensitivity = float(np.max(np.abs(np.asarray(grad(w0), float).reshape(-1) * self.magnitude),
+                                                  initial=0.0))
         if self.scale_objective:
-            grad = ca.Function("grad_f", [tp.wsym], [ca.gradient(tp.J, tp.wsym)])
-            gm = float(np.max(np.abs(np.asarray(grad(w0), float).reshape(-1) * self.d), initial=0.0))
             if np.isfinite(gm) and gm > 0:
-                self.sf = float(np.clip(1.0 / gm, 1.0 / _SF_LIMIT, _SF_LIMIT))
+                self.sf = float(np.clip(target / gm, 1.0 / _SF_LIMIT, _SF_LIMIT))
         wh = ca.MX.sym("w_hat", self.d.size)
         pars = ca.MX.sym("scale", self.ng + 1)
         fun = ca.Function("nlp_unscaled", [tp.wsym], [tp.J, tp.gsym])
         f, g = fun.call([ca.DM(self.d) * wh + ca.DM(self.c)], True, False)     # inlined
         self.nlp = {"x": wh, "p": pars, "f": pars[self.ng] * f, "g": pars[:self.ng] * g}
+
+    def with_derivatives(self, derivatives, oracle):
+        """The scaled NLP and its derivatives from the unscaled NLP's derivative functions.
+
+        Parameters
+        ----------
+        derivatives : dict
+            ``{"grad_f", "jac_g", "hess_lag"}`` of the unscaled NLP
+            (:meth:`~spectraltraj.ocp._nlp.Transcribed.derivative_functions`, inputs ``x``
+            (n_w,) and an empty ``p``).
+        oracle : casadi.Function
+            ``w -> (f, g)`` of the unscaled NLP, expandable to SX.
+
+        Returns
+        -------
+        nlp : dict
+            The scaled NLP in SX (``x`` (n_w,), ``p`` (n_g + 1,), ``f``, ``g``).
+        functions : dict
+            The scaled ``grad_f`` (``sf d * grad f``), ``jac_g`` (``diag(dg) J diag(d)``) and
+            ``hess_lag`` (``diag(d) H(w, sf lam_f, dg lam_g) diag(d)``, upper triangle) for
+            ``casadi.nlpsol``'s options, with the unscaled functions inside (their cached
+            per-segment-type derivatives are reused as they are).
+        """
+        n, ng = self.d.size, self.ng
+        D, C = ca.DM(self.d), ca.DM(self.c)
+        xs, ps = ca.SX.sym("w_hat", n), ca.SX.sym("scale", ng + 1)
+        f, g = oracle(D * xs + C)
+        nlp = {"x": xs, "p": ps, "f": ps[ng] * f, "g": ps[:ng] * g}
+        x, p = ca.MX.sym("x", n), ca.MX.sym("p", ng + 1)
+        lf, lam = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
+        w, dg, sf, p0 = D * x + C, p[:ng], p[ng], ca.MX(0, 1)
+        Dm = ca.DM(ca.Sparsity.diag(n), self.d)
+        f0, gr = derivatives["grad_f"](w, p0)
+        g0, J = derivatives["jac_g"](w, p0)
+        H = derivatives["hess_lag"](w, p0, sf * lf, dg * lam)
+        Dg = ca.diag(dg)
+        return nlp, {
+            "grad_f": ca.Function("nlp_grad_f", [x, p], [sf * f0, sf * (D * gr)], ["x", "p"], ["f", "grad_f_x"]),
+            "jac_g": ca.Function("nlp_jac_g", [x, p], [dg * g0, ca.mtimes(Dg, ca.mtimes(J, Dm))],
+                                 ["x", "p"], ["g", "jac_g_x"]),
+            "hess_lag": ca.Function("nlp_hess_l", [x, p, lf, lam], [ca.mtimes(Dm, ca.mtimes(H, Dm))],
+                                    ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])}
+
+    @property
+    def well_scaled(self) -> bool:
+        """The problem's values are already of order one in their own units: every group's
+        :attr:`magnitude` (its largest guess or fixed value) and the largest ``|df/dw_i|
+        magnitude_i`` (:attr:`objective_sensitivity`; 0 counts as 1) within a factor
+        :data:`AUTO_RANGE` of 1.  Ranges of bounds do not count (a generous ``t_f`` bound
+        is not a unit)."""
+        gm = self.objective_sensitivity if np.isfinite(self.objective_sensitivity) and self.objective_sensitivity > 0 \
+            else 1.0
+        v = np.concatenate([self.magnitude, [gm]])
+        return bool(np.all((v >= 1.0 / AUTO_RANGE) & (v <= AUTO_RANGE)))
 
     # ------------------------------------------------------------------ factors
     def ipopt_options(self, opts) -> dict:
@@ -192,7 +324,7 @@ class NLPScaling:
             gmax = np.zeros(int(self.groups.max()) + 1)
             np.maximum.at(gmax, self.groups[rows], a)
             s = np.where(gmax > 0, 1.0 / np.where(gmax > 0, gmax, 1.0), 1.0)
-            self.dg = np.where(np.isnan(self._defect_dg), s[self.groups], self._defect_dg)
+            self.dg = np.maximum(np.where(np.isnan(self._defect_dg), s[self.groups], self._defect_dg), MIN_SCALE)
         return self
 
     @property
@@ -228,12 +360,44 @@ class NLPScaling:
         return out
 
 
+def automatic_scaling(tp, w0, scaling):
+    """The :class:`NLPScaling` that ``solve(..., scaling=scaling)`` uses, or None (unscaled NLP).
+
+    Parameters
+    ----------
+    tp : Transcribed
+    w0 : array_like, shape (n_w,)
+        Initial point.
+    scaling : bool, "auto" or dict
+        ``False``: None; ``True``: ``NLPScaling(tp, w0)``; a dict: ``NLPScaling(tp, w0,
+        **scaling)``; ``"auto"``: ``NLPScaling(tp, w0)`` unless it is
+        :attr:`~NLPScaling.well_scaled` (then None: exactly the unscaled NLP).
+
+    Returns
+    -------
+    NLPScaling or None
+    """
+    if isinstance(scaling, dict):
+        unknown = set(scaling) - {"shift", "constraints", "objective"}
+        if unknown:
+            raise ValueError(f"Unknown `scaling` option(s) {sorted(unknown)}; expected shift, constraints, objective")
+        return NLPScaling(tp, w0, **scaling)
+    if isinstance(scaling, str):
+        if scaling != "auto":
+            raise ValueError(f"Expected `scaling` to be True, False, 'auto' or a dict, got {scaling!r}")
+        sc = NLPScaling(tp, w0)
+        return None if sc.well_scaled else sc
+    if isinstance(scaling, (bool, np.bool_)):
+        return NLPScaling(tp, w0) if scaling else None
+    raise ValueError(f"Expected `scaling` to be True, False, 'auto' or a dict, got {scaling!r}")
+
+
 # ----------------------------------------------------------------------------- helpers
 def _variable_scales(tp, w0, shift):
     """Per-entry ``(d, c)`` from the groups' bounds and values (module docstring)."""
     b = tp.blocks
     lb, ub = (np.asarray(v, float).reshape(-1) for v in tp.bounds())
-    d, c = np.ones(w0.size), np.zeros(w0.size)
+    d, c, mags = np.ones(w0.size), np.zeros(w0.size), np.ones(w0.size)
     groups = []          # (entries, finite range of the free entries or None, value magnitude, bound magnitude)
     for name in b.names:
         r, k = b.syms[name].shape
@@ -251,6 +415,7 @@ def _variable_scales(tp, w0, shift):
     top = max([max(v, m) for _, _, v, m in groups], default=0.0)
     floor = _REL_FLOOR * top if top > 0 else 1.0
     for j, rng, vmag, bmag in groups:
+        mags[j] = vmag if vmag > 0 else (bmag if bmag > 0 else 1.0)
         if rng is not None and (vmag == 0 or rng[1] - rng[0] <= _RANGE_FACTOR * vmag):
             d[j] = rng[1] - rng[0]
             if shift:
@@ -258,12 +423,14 @@ def _variable_scales(tp, w0, shift):
         else:
             mag = vmag if rng is not None else max(vmag, bmag)
             d[j] = max(mag, floor) if mag > 0 else 1.0
+    d = np.maximum(d, MIN_SCALE)
     if "V" in b.names and "X" in b.names and b.syms["V"].shape[0] == b.syms["X"].shape[0]:
         rv, kv = b.syms["V"].shape          # V = h F: a state increment, scaled like its state
         o = b.offsets["V"]
         d[o:o + rv * kv] = np.tile(d[b.offsets["X"] + np.arange(rv)], kv)
         c[o:o + rv * kv] = 0.0
-    return d, c
+        mags[o:o + rv * kv] = np.tile(mags[b.offsets["X"] + np.arange(rv)], kv)
+    return d, c, mags
 
 
 def _row_groups(tp, name, nrows):

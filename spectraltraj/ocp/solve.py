@@ -7,7 +7,7 @@ import casadi as ca
 
 from ._nlp import Transcribed
 from .options import merge_ipopt_options
-from .scaling import NLPScaling
+from .scaling import automatic_scaling
 from .solution import Solution
 from .transcription import _PseudoSpectral
 
@@ -41,7 +41,7 @@ WARM_START_OPTIONS = {"mu_init": 1e-8, "mu_strategy": "monotone"}
 
 
 def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False, expand=None,
-          warm_start=False, scaling=False, tolerance=None, max_passes=10) -> Solution:
+          warm_start=False, scaling="auto", tolerance=None, max_passes=10) -> Solution:
     """Transcribe ``problem`` and solve the NLP with IPOPT.
 
     Parameters
@@ -72,20 +72,25 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         new NLP, e.g. freeing the knots of a converged fixed-knot solution;
         hurts continuation from a coarse grid (measured, Bilimoria-Wie,
         Birkhoff 40 x 25 from N = 30: 37 iterations with, 15 without).
-    scaling : bool or dict
+    scaling : "auto", bool or dict
         Solve the automatically scaled NLP (:class:`~spectraltraj.ocp.scaling.NLPScaling`,
         Betts' rules: variables from their bounds, guess and boundary values,
-        collocation defects like their states, other constraint rows and the
-        objective from their gradients at the initial point) and map the
-        result back; states, multipliers and costates are those of the
-        original NLP.  A dict
+        collocation defects like their states, other constraint rows from their
+        gradients and the objective to a gradient of 0.1 at the initial point) and map
+        the result back; states, multipliers and costates are those of the
+        original NLP; no variable scale or constraint factor below 1 (IPOPT's
+        tests act on the scaled NLP).  ``"auto"`` (default): scaled unless the
+        problem is already well scaled (every variable group's guess / fixed
+        magnitude and the objective's sensitivity to it within a factor 10 of 1,
+        :attr:`~spectraltraj.ocp.scaling.NLPScaling.well_scaled`), then exactly
+        the unscaled NLP; ``True``: always scaled; ``False``: never.  A dict
         passes options to :class:`~spectraltraj.ocp.scaling.NLPScaling`
-        (``shift``, ``constraints``, ``objective``).  Off by default: it cuts
-        IPOPT iterations (36 perturbed guesses, LGL 4 x 12: Betts slew median
-        74 -> 52 Lagrange, 59 -> 40 Birkhoff) but fewer starts reach the best
-        local optimum (34/32/35/33 -> 28/29/28/29 of 36, Betts / Bilimoria-Wie,
-        Lagrange / Birkhoff), and the default-guess Betts slew on Birkhoff 4 x 12
-        ends at 29.43 instead of 28.637.
+        (``shift``, ``constraints``, ``objective``) and always scales.  Measured
+        (scripts/bench_scaling.py, table in :mod:`spectraltraj.ocp.scaling`): the
+        Betts slew (J ~ 1e3-1e4 kg m^2, |u| <= 50 N m, t_f 28.6 s) from the
+        default guess reaches the grid's best optimum with ``Solve_Succeeded``
+        on Lagrange and Birkhoff, LGL and CGL 4 x 12, in about half the
+        iterations of the unscaled NLP.
 
     tolerance : float, optional
         Solve to this accuracy by hp mesh refinement (:mod:`spectraltraj.ocp.hp`),
@@ -104,6 +109,8 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
     if not isinstance(transcription, _PseudoSpectral):
         raise ValueError(f"Expected `transcription` to be a transcription object (LagrangePS, BirkhoffPS, "
                          f"Trapezoidal, HermiteSimpson, MultipleShooting), got {transcription!r}")
+    if not (isinstance(scaling, (bool, dict)) or scaling == "auto"):
+        raise ValueError(f"Expected `scaling` to be True, False, 'auto' or a dict, got {scaling!r}")
     if tolerance is not None:
         from .hp import solve_to_tolerance
         return solve_to_tolerance(problem, transcription, tolerance, max_passes=max_passes, guess=guess,
@@ -132,28 +139,30 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         else:
             small = pts <= 400 and sum(m * m for m in tp.m) * tp.nxs <= 4e4
             expand = small and (not tp.has_link or pts <= 64)
-    scale_opts = scaling if isinstance(scaling, dict) else ({} if scaling else None)
-    scale = NLPScaling(tp, w0, **scale_opts) if scale_opts is not None else None
+    scale = automatic_scaling(tp, w0, scaling)
     if scale:
         opts = scale.ipopt_options(opts)
     nlp = scale.nlp if scale else {"x": tp.wsym, "f": tp.J, "g": tp.gsym}
     nlp_opts = {"ipopt": opts, "print_time": bool(verbose), "expand": bool(expand), "error_on_fail": False}
-    if scale is None and SEGMENT_DERIVATIVES and opts.get("hessian_approximation") == "exact":
+    if (expand or scale is None) and SEGMENT_DERIVATIVES and opts.get("hessian_approximation") == "exact":
         # derivatives per segment type (cached across meshes and solves), not CasADi's of the whole
         # graph, expanded or not (measured BirkhoffPS lgl 400 x 24, MX: CasADi's Lagrangian Hessian
         # costs 9.4 s of sparsity detection alone, nlpsol 13 s; per segment type 2-5 s in all; at
-        # 40 x 24 jac_g + hess_lag per IPOPT iteration 0.2 s -> 0.02 s, identical iterates)
+        # 40 x 24 jac_g + hess_lag per IPOPT iteration 0.2 s -> 0.02 s, identical iterates); the
+        # scaled NLP reuses them on expanded graphs (NLPScaling.with_derivatives builds SX)
         try:
             derivatives = tp.derivative_functions(expand=bool(expand))
         except RuntimeError:        # a graph that does not expand, or inputs that are not selections
             derivatives = None
         if derivatives is not None:
-            if expand:              # the oracle (f, g) expanded here, so that nlpsol expands nothing else
+            if scale:
+                nlp, derivatives = scale.with_derivatives(derivatives, tp.oracle)
+            elif expand:            # the oracle (f, g) expanded here, so that nlpsol expands nothing else
                 xs = ca.SX.sym("w", tp.wsym.sparsity())
                 f_sx, g_sx = tp.oracle(xs)
                 nlp = {"x": xs, "f": f_sx, "g": g_sx}
             # no_nlp_grad: nlpsol's own Lagrangian gradient (only for lam_p, the multipliers of
-            # nlpsol's parameter, which is empty here) is an AD pass over the whole graph (measured
+            # nlpsol's parameter, not used here) is an AD pass over the whole graph (measured
             # BirkhoffPS lgl 40 x 24 expanded: nlpsol 4.0 s -> 0.34 s)
             nlp_opts.update(derivatives, expand=False, no_nlp_grad=True, calc_lam_p=False)
     solver = ca.nlpsol("solver", "ipopt", nlp, nlp_opts)
