@@ -167,16 +167,16 @@ def test_auto_scales_the_betts_slew_and_leaves_bilimoria_wie_alone():
 
 @pytest.mark.parametrize("Tr", [LagrangePS, BirkhoffPS])
 def test_betts_slew_from_the_default_guess_reaches_the_best_optimum(Tr):
-    # issue 11, item 3: the library's default guess (eigenaxis, perturbation 0.05, seed 0), the
-    # default scaling ("auto": scaled here) -> Solve_Succeeded on the grid's best optimum, the same
+    # issue 11, item 3: the library's default guess (eigenaxis, perturbation 0.05, seed 0),
+    # scaling="auto" (scaled here) -> Solve_Succeeded on the grid's best optimum, the same
     # point as the unscaled NLP in fewer iterations (unit-gradient objective scaling ended on
     # Birkhoff at 29.43)
     p = betts()
     for grid, best in (("lgl", {LagrangePS: 28.660745, BirkhoffPS: 28.637025}),
                        ("cgl", {LagrangePS: 28.658547, BirkhoffPS: 28.636669})):
         tr = Tr(grid=grid, nodes=12, segments=4)
-        sol = solve(p, tr, guess=eigenaxis_guess(p))
-        ref = solve(p, tr, guess=eigenaxis_guess(p), scaling=False)
+        sol = solve(p, tr, guess=eigenaxis_guess(p), scaling="auto")
+        ref = solve(p, tr, guess=eigenaxis_guess(p))                  # the default: unscaled
         assert sol.status == ref.status == "Solve_Succeeded"
         assert sol.tf == pytest.approx(best[Tr], abs=1e-6)          # the best of 36 perturbed starts
         # measured 5.0e-9 on all four: IPOPT's bound relaxation (1e-8) acts on the scaled torque
@@ -187,12 +187,12 @@ def test_betts_slew_from_the_default_guess_reaches_the_best_optimum(Tr):
 
 @pytest.mark.parametrize("Tr", [LagrangePS, BirkhoffPS])
 def test_bilimoria_wie_not_worse(Tr):
-    # the problem's own guess (perturbation 0.2, seed 0), the CLI's grid: the default ("auto") is
+    # the problem's own guess (perturbation 0.2, seed 0), the CLI's grid: scaling="auto" is
     # the unscaled NLP itself (forced scaling, scaling=True, ends on Lagrange CGL 4 x 12 in the 3.2855
     # local optimum -- measured; the reason "auto" leaves well-scaled problems alone)
     p = bilimoria_wie()
     tr = Tr(grid="cgl", nodes=12, segments=4)
-    auto = solve(p, tr, guess=eigenaxis_guess(p), ipopt_options=EXACT)
+    auto = solve(p, tr, guess=eigenaxis_guess(p), scaling="auto", ipopt_options=EXACT)
     ref = solve(p, tr, guess=eigenaxis_guess(p), scaling=False, ipopt_options=EXACT)
     assert ref.status == auto.status == "Solve_Succeeded"
     assert auto.tf == ref.tf and auto.iterations == ref.iterations
@@ -200,8 +200,8 @@ def test_bilimoria_wie_not_worse(Tr):
 
 
 def test_cli_scaling_option(tmp_path, capsys):
-    # `slew --scaling auto|on|off` on the Betts slew (Birkhoff LGL 4 x 12, default guess): auto and on are
-    # the same scaled solve, off the unscaled one; both at the best optimum; a bad value is a usage error
+    # `slew --scaling auto|on|off` on the Betts slew (Birkhoff LGL 4 x 12, default guess): auto the
+    # scaled solve, off (the default) the unscaled one; both at the best optimum; a bad value is a usage error
     import json
 
     from spectraltraj.cli import main as cli_main

@@ -61,7 +61,8 @@ by ``sf`` (:meth:`NLPScaling.ipopt_options`): the barrier parameter has the
 units of the objective, and with the default floor the complementarity gap
 left in the objective grows as ``1 / sf``.
 
-When to scale (``solve(..., scaling="auto")``, the default,
+When to scale (``solve(..., scaling="auto")``; the default of ``solve`` is still
+``scaling=False``, see the known failures below,
 :func:`automatic_scaling`): a problem is *well scaled*
 (:attr:`NLPScaling.well_scaled`) when every group's value magnitude (largest
 guess or fixed value; its largest bound if those are zero) and the largest
@@ -124,8 +125,13 @@ at 29.4 without curing it.
 Known failure (open): docking (tf = 400) with ``motion="vector"``, Lagrange
 LGL 2 x 12, does not converge scaled (``Maximum_Iterations_Exceeded`` after
 1000 iterations, constraint violation 7e-5; unscaled ``Solve_Succeeded`` in
-54), so the two ``[vector]`` cases of tests/test_motion_docking.py fail with
-the default ``"auto"``; on 2 x 16 dual quaternions converge scaled (37
+54), so the two ``[vector]`` cases of tests/test_motion_docking.py would fail
+under ``"auto"``; docking-min-time reaches other local optima scaled (LGL 16 x 2,
+``path_points=4``: t_f 255.392518 in 141 iterations against 258.409339 in 192
+unscaled; the back-off run of tests/test_motion_cli.py 259.912 instead of
+259.126); the auto rule judges magnitudes below 0.1 as badly scaled although
+the floors leave them at scale 1 (body-thrust is scaled because of its guess
+perturbation 0.015).  Hence ``"auto"`` is not yet the default.  On 2 x 16 dual quaternions converge scaled (37
 iterations with the floors, 41 unscaled) and the docking CLI tests pass.
 
 The factors ``dg`` are parameters of the scaled NLP, measured with the
