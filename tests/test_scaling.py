@@ -157,8 +157,10 @@ def test_auto_scales_the_betts_slew_and_leaves_bilimoria_wie_alone():
         if scaled:      # torque range 100 N m, objective gradient = t_f range 68.6 s
             assert d["U"][0, 0] == 100.0 > AUTO_RANGE
             assert sc.objective_gradient == pytest.approx(np.diff(p.tf_bounds)[0]) and sc.objective_gradient > AUTO_RANGE
-        else:           # Bilimoria-Wie: scales in [1, 7.09]
-            assert 1.0 / AUTO_RANGE <= sc.d.min() and sc.d.max() <= AUTO_RANGE
+        else:           # Bilimoria-Wie: what the rule reads -- value magnitudes and the objective's
+            # sensitivity -- within [1 / AUTO_RANGE, AUTO_RANGE]
+            assert 1.0 / AUTO_RANGE <= sc.magnitude.min() and sc.magnitude.max() <= AUTO_RANGE
+            assert 1.0 / AUTO_RANGE <= sc.objective_sensitivity <= AUTO_RANGE
     with pytest.raises(ValueError, match="`scaling`"):
         solve(betts(), tr, scaling="yes")
     with pytest.raises(ValueError, match="`scaling`"):

@@ -45,7 +45,8 @@ import sys
 import numpy as np
 
 from spectraltraj.cli import UsageError, check_output, jsonable, parse_int as _int, write_json
-from spectraltraj.cli._common import (add_transcription_arguments, MIN_TOLERANCE, build_transcription,
+from spectraltraj.cli._common import (SCALING, add_scaling_argument, add_transcription_arguments, MIN_TOLERANCE,
+                                     build_transcription,
                                      first_line as _first_line, fmt_e as _e, local_fields as _local_fields,
                                      mesh_text as _mesh_text, print_history as _print_history, refinement_fields,
                                      refinement_options)
@@ -101,6 +102,7 @@ def register(subparsers) -> None:
     r.add_argument("--max-passes", metavar="K",
                    help=f"refinement passes at most (with --tolerance; default {DEFAULTS['max_passes']})")
     s = p.add_argument_group("solver and output")
+    add_scaling_argument(s)
     s.add_argument("--max-iter", metavar="K", help="IPOPT max_iter")
     s.add_argument("--verbose", action="store_true", help="print IPOPT's log")
     s.add_argument("--json", metavar="PATH", help="write the result record as JSON")
@@ -191,7 +193,7 @@ def run(args) -> int:
 
     try:
         sol = solve(case.problem, transcription, guess=case.guess, ipopt_options=opts, verbose=args.verbose,
-                    **refine)
+                    scaling=SCALING[args.scaling], **refine)
     except ValueError as exc:  # inconsistent data detected while transcribing
         raise UsageError(_first_line(exc)) from None
     except RuntimeError as exc:  # CasADi/IPOPT internal error: a failed solve, not a traceback

@@ -342,7 +342,9 @@ class Trapezoidal(BirkhoffPS):
         Number of intervals K >= 1.
     **kwargs
         ``attitude``, ``motion``, ``free_knots``, ``knots``, ``min_segment``,
-        ``velocity_steps``, ``velocity_integrator`` as for :class:`LagrangePS`.
+        ``velocity_steps``, ``velocity_integrator``, ``path_points`` as for
+        :class:`LagrangePS` (the command line offers ``--path-points`` for the
+        pseudo-spectral transcriptions only).
     """
 
     kind = "trapezoidal"
