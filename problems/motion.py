@@ -129,14 +129,19 @@ def _positive(value, name):
 
 
 # ----------------------------------------------------------------------------- decoupled
-def _effort(value):
+def _number_in(value, name, lo, hi, unit=""):
+    """``value`` as a float in ``[lo, hi]``, else a ValueError naming ``name``."""
     try:
         e = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"Expected `effort` to be a number, got {value!r}") from None
-    if not (math.isfinite(e) and 0.0 <= e <= 0.1):
-        raise ValueError(f"`effort` must be in [0, 0.1], got {value!r}")
+        raise ValueError(f"Expected `{name}` to be a number, got {value!r}") from None
+    if not (math.isfinite(e) and lo <= e <= hi):
+        raise ValueError(f"`{name}` must be in [{lo:g}, {hi:g}]{unit}, got {value!r}")
     return e
+
+
+def _effort(value):
+    return _number_in(value, "effort", 0.0, 0.1)
 
 
 def decoupled(distance: float = 4.0, effort: float = 0.0) -> MotionCase:
@@ -261,12 +266,7 @@ def _docking(name, tf, min_time, n=_N_ORBIT, mass=500.0, inertia=(50.0, 60.0, 70
     fmax = _positive(fmax, "fmax")
     taumax = _positive(taumax, "taumax")
     r0, rf, vf = (np.asarray(a, float).reshape(3) for a in (r0, rf, vf))
-    try:
-        b = float(los_backoff_deg)
-    except (TypeError, ValueError):
-        raise ValueError(f"Expected `los_backoff_deg` to be a number, got {los_backoff_deg!r}") from None
-    if not (math.isfinite(b) and 0.0 <= b <= 5.0):
-        raise ValueError(f"`los_backoff_deg` must be in [0, 5] deg, got {los_backoff_deg!r}")
+    b = _number_in(los_backoff_deg, "los_backoff_deg", 0.0, 5.0, " deg")
     # the NLP's line of sight is tightened by the back-off; the margins are measured against los_deg
     ca_c, cl_c = math.cos(math.radians(cone_deg)), math.cos(math.radians(los_deg - b))
     for nm, rr in (("start", r0), ("end", rf)):
