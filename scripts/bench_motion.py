@@ -476,7 +476,7 @@ def aligned_table(motions, effort, nodes, doc):
                     guess=case.guess if sol is None else sol, ipopt_options={"max_iter": 500})
         if not sol.success:
             raise SystemExit(f"baseline 10 x {S} did not converge: {sol.status}")
-    al = align_knots(case.problem, sol, nodes=nodes, atol=1e-5, ipopt_options={"max_iter": 500})
+    al = align_knots(case.problem, sol, nodes=nodes, atol=1e-5, ipopt_options={"max_iter": 2000})  # 500 not enough since 2515112 (rounding)
     if not (al.success and al.knots_aligned):
         raise SystemExit(f"knot alignment failed: {al.align_stop}")
     t_align = time.perf_counter() - t_all
