@@ -163,3 +163,17 @@ def test_effort_and_mesh_helpers_refuse_bad_input():
     from spectraltraj.ocp.transcription import Trapezoidal
     with pytest.raises(ValueError, match="Expected a pseudo-spectral"):
         _mesh_transcription(Trapezoidal(intervals=10))
+
+
+def test_align_knots_argument_errors():
+    """Every argument error names the argument (a converged source, so the checks are reached)."""
+    case = build("decoupled", distance=4.0, effort=1e-3)
+    sol = solve(case.problem, LagrangePS(grid="lgl", nodes=6, segments=2), guess=case.guess)
+    assert sol.success
+    for kw, match in ((dict(atol="x"), "Expected `atol` to be a number, got 'x'"),
+                      (dict(atol=0.0), "Expected `atol` in \\(0, 0.5\\), got 0.0"),
+                      (dict(margin=-0.1), "Expected `margin` in \\[0, 0.5\\), got -0.1"),
+                      (dict(knots=[0.5]), "`knots` is set by align_knots"),
+                      (dict(free_knots=True), "`free_knots` is set by align_knots")):
+        with pytest.raises(ValueError, match=match):
+            align_knots(case.problem, sol, **kw)

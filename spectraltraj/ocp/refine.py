@@ -466,12 +466,18 @@ def align_knots(problem, solution, nodes=None, rounds=6, atol=1e-6, margin=0.01,
                          f"align_knots needs a converged solution")
     if isinstance(rounds, bool) or not isinstance(rounds, (int, np.integer)) or rounds < 1:
         raise ValueError(f"Expected `rounds` to be an int >= 1, got {rounds!r}")
-    atol = float(atol)
-    if not (np.isfinite(atol) and 0.0 < atol < 0.5):
-        raise ValueError(f"Expected `atol` in (0, 0.5), got {atol}")
-    margin = float(margin)
-    if not 0.0 <= margin < 0.5:
-        raise ValueError(f"Expected `margin` in [0, 0.5), got {margin}")
+    for name, value, lo_open in (("atol", atol, True), ("margin", margin, False)):
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"Expected `{name}` to be a number, got {value!r}") from None
+        if not (np.isfinite(v) and (v > 0.0 if lo_open else v >= 0.0) and v < 0.5):
+            raise ValueError(f"Expected `{name}` in {'(' if lo_open else '['}0, 0.5), got {value!r}")
+    atol, margin = float(atol), float(margin)
+    fixed = sorted({"knots", "free_knots"} & set(transcription))
+    if fixed:
+        raise ValueError(f"`{fixed[0]}` is set by align_knots (fixed knots on the detected switches); "
+                         f"do not pass it")
     N = max(solution.transcription.degrees) if nodes is None else nodes
     opts = dict(REFINE_IPOPT_OPTIONS)
     opts.update(ipopt_options or {})
