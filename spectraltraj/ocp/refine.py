@@ -210,10 +210,8 @@ def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lg
     if max_segments is not None and (isinstance(max_segments, bool) or not isinstance(max_segments, (int, np.integer))
                                      or max_segments < 1):
         raise ValueError(f"Expected `max_segments` to be an int >= 1 (or None), got {max_segments!r}")
-    if not getattr(coarse, "success", False):
-        raise ValueError(f"`coarse` did not converge (IPOPT status {getattr(coarse, 'status', None)!r}): "
-                         f"refine_switches needs a converged solution -- re-solve it (other guess, more "
-                         f"iterations) first")
+    _require_converged(coarse, "coarse", "refine_switches needs a converged solution -- re-solve it "
+                                         "(other guess, more iterations) first")
 
     comps = None
     if controls is not None:
@@ -336,6 +334,12 @@ def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lg
     return out
 
 
+def _require_converged(sol, name, why):
+    """A ValueError naming argument ``name`` unless ``sol`` is a converged Solution."""
+    if not getattr(sol, "success", False):
+        raise ValueError(f"`{name}` did not converge (IPOPT status {getattr(sol, 'status', None)!r}): {why}")
+
+
 #: IPOPT options of :func:`solve_on_mesh` (overridden by ``ipopt_options``): no bound relaxation (a
 #: relaxed bang-bang control undercuts a minimum time, see :data:`REFINE_IPOPT_OPTIONS`), the default
 #: barrier and tolerance.  Measured on ``body-thrust`` (effort 1e-3, LGL 8 x 10 on the aligned knots,
@@ -403,9 +407,7 @@ def solve_on_mesh(problem, source, free_knots=None, ipopt_options=None, **transc
     ValueError
         ``source`` did not converge, is not pseudo-spectral, or a bad transcription argument.
     """
-    if not getattr(source, "success", False):
-        raise ValueError(f"`source` did not converge (IPOPT status {getattr(source, 'status', None)!r}): "
-                         f"solve_on_mesh warm starts from a converged solution")
+    _require_converged(source, "source", "solve_on_mesh warm starts from a converged solution")
     tr = _mesh_transcription(source.transcription, free_knots=free_knots, **transcription)
     opts = dict(TRANSFER_OPTIONS)
     opts.update(ipopt_options or {})
@@ -461,9 +463,7 @@ def align_knots(problem, solution, nodes=None, rounds=6, atol=1e-6, margin=0.01,
         ``solution`` did not converge or a bad argument.
     """
     from .hp import _switch_fractions
-    if not getattr(solution, "success", False):
-        raise ValueError(f"`solution` did not converge (IPOPT status {getattr(solution, 'status', None)!r}): "
-                         f"align_knots needs a converged solution")
+    _require_converged(solution, "solution", "align_knots needs a converged solution")
     if isinstance(rounds, bool) or not isinstance(rounds, (int, np.integer)) or rounds < 1:
         raise ValueError(f"Expected `rounds` to be an int >= 1, got {rounds!r}")
     for name, value, lo_open in (("atol", atol, True), ("margin", margin, False)):

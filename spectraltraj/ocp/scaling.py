@@ -383,18 +383,27 @@ def automatic_scaling(tp, w0, scaling):
     -------
     NLPScaling or None
     """
+    scaling = check_scaling(scaling)
+    if isinstance(scaling, dict):
+        return NLPScaling(tp, w0, **scaling)
+    if scaling == "auto":
+        sc = NLPScaling(tp, w0)
+        return None if sc.well_scaled else sc
+    return NLPScaling(tp, w0) if scaling else None
+
+
+def check_scaling(scaling):
+    """``scaling`` of :func:`~spectraltraj.ocp.solve` validated: a bool, ``"auto"`` or a dict of
+    :class:`NLPScaling` options; a ValueError naming `scaling` otherwise."""
     if isinstance(scaling, dict):
         unknown = set(scaling) - {"shift", "constraints", "objective"}
         if unknown:
             raise ValueError(f"Unknown `scaling` option(s) {sorted(unknown)}; expected shift, constraints, objective")
-        return NLPScaling(tp, w0, **scaling)
-    if isinstance(scaling, str):
-        if scaling != "auto":
-            raise ValueError(f"Expected `scaling` to be True, False, 'auto' or a dict, got {scaling!r}")
-        sc = NLPScaling(tp, w0)
-        return None if sc.well_scaled else sc
+        return scaling
     if isinstance(scaling, (bool, np.bool_)):
-        return NLPScaling(tp, w0) if scaling else None
+        return bool(scaling)
+    if isinstance(scaling, str) and scaling == "auto":
+        return scaling
     raise ValueError(f"Expected `scaling` to be True, False, 'auto' or a dict, got {scaling!r}")
 
 

@@ -7,7 +7,7 @@ import casadi as ca
 
 from ._nlp import Transcribed
 from .options import merge_ipopt_options
-from .scaling import automatic_scaling
+from .scaling import automatic_scaling, check_scaling
 from .solution import Solution
 from .transcription import _PseudoSpectral
 
@@ -112,8 +112,7 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
     if not isinstance(transcription, _PseudoSpectral):
         raise ValueError(f"Expected `transcription` to be a transcription object (LagrangePS, BirkhoffPS, "
                          f"Trapezoidal, HermiteSimpson, MultipleShooting), got {transcription!r}")
-    if not (isinstance(scaling, (bool, dict)) or scaling == "auto"):
-        raise ValueError(f"Expected `scaling` to be True, False, 'auto' or a dict, got {scaling!r}")
+    scaling = check_scaling(scaling)
     if tolerance is not None:
         from .hp import solve_to_tolerance
         return solve_to_tolerance(problem, transcription, tolerance, max_passes=max_passes, guess=guess,
