@@ -79,7 +79,7 @@ def test_docking_margins_and_representations_agree(tmp_path, monkeypatch, capsys
 def test_margin_violated_between_nodes_is_not_a_solution(tmp_path, monkeypatch, capsys):
     # minimum-time docking rides the line-of-sight bound: with the defaults (path constraints at
     # the nodes only, --path-points 0, no back-off) satisfied at the 16 x 2 nodes, violated by
-    # 2.2 deg between them (measured) -> a failure, not an answer
+    # 3.81 deg between them (measured, scaled by the default "auto"; 2.2 deg unscaled) -> a failure, not an answer
     monkeypatch.chdir(tmp_path)
     rc, out, err = _main(["--problem", "docking-min-time", "--json", "m.json"], capsys)
     assert rc == 1, out + err
@@ -96,20 +96,22 @@ def test_margin_violated_between_nodes_is_not_a_solution(tmp_path, monkeypatch, 
 @pytest.mark.slow
 def test_docking_min_time_with_backoff_is_a_solution(tmp_path, monkeypatch, capsys):
     """With a 1 deg line-of-sight design margin (the NLP imposes 19 deg) on LGL 16 x 4 the
-    between-node dips (below 0.3 deg measured without it) stay inside the specified 20 deg: a
-    solution (measured t_f 259.126112, LOS margin >= 0.74 deg, cone >= 6.49 deg on the 2001-point
-    re-check, final position error 3.9e-3 m, attitude 1.1e-2 deg; 228 iterations, about 30 s)."""
+    between-node dips (below 0.6 deg measured without it) stay inside the specified 20 deg: a
+    solution (measured with the default scaling="auto", which scales docking: t_f 255.761142, LOS
+    margin >= 0.46 deg, cone >= 5.87 deg on the 2001-point re-check, final position error 2.1e-3 m,
+    attitude 8.1e-3 deg; 108 iterations, about 25 s; unscaled another local optimum, 259.126112 in
+    228 iterations)."""
     monkeypatch.chdir(tmp_path)
     rc, out, err = _main(["--problem", "docking-min-time", "--param", "los_backoff_deg=1", "--segments", "4",
                           "--json", "b.json", "--no-plot"], capsys)
     assert rc == 0, out + err
     rec = json.loads((tmp_path / "b.json").read_text())
     assert rec["success"] is True and rec["params"]["los_backoff_deg"] == 1.0
-    assert rec["tf"] == pytest.approx(259.126112, rel=1e-6)
-    assert 0.0 < rec["min_los_margin_deg"] < 1.0          # measured 0.74: the dips eat 0.26 deg of the 1
-    assert rec["min_cone_margin_deg"] == pytest.approx(6.49, abs=0.01)
-    assert rec["final_position_error"] < 1e-4 * rec["length_scale"]   # measured 3.9e-3 m of 98.6 m
-    assert rec["final_attitude_error_deg"] < 0.02                       # measured 1.1e-2 deg
+    assert rec["tf"] == pytest.approx(255.761142, rel=1e-6)
+    assert 0.0 < rec["min_los_margin_deg"] < 1.0          # measured 0.46: the dips eat 0.54 deg of the 1
+    assert rec["min_cone_margin_deg"] == pytest.approx(5.87, abs=0.01)
+    assert rec["final_position_error"] < 1e-4 * rec["length_scale"]   # measured 2.1e-3 m of 98.6 m
+    assert rec["final_attitude_error_deg"] < 0.01                       # measured 8.1e-3 deg
 
 
 BW_TF = 3.2430832775   # Bilimoria-Wie optimum: the decoupled answer for 2 sqrt(d) below it

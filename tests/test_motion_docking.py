@@ -134,7 +134,9 @@ def test_docking_min_time_path_points_shrink_the_violation():
     """LGL 16 x 2, quaternion + position: the line of sight, violated by 2.2 deg between the
     nodes with path constraints at the nodes only (test_motion_cli), holds at the 4 extra points
     per interval on the Solution's own dense output (to IPOPT's tolerance, measured -2e-7 deg) and
-    dips to -0.0428 deg between them (measured; t_f 258.409339, 192 iterations, about 30 s)."""
+    dips to -0.0415 deg between them (measured with the default scaling="auto", which scales docking:
+    t_f 255.590267, 96 iterations, about 20 s; unscaled another local optimum, 258.409339, dips
+    -0.0427 deg, 192 iterations)."""
     from spectraltraj.cli.motion import path_margins
     from spectraltraj.ocp._nlp import Transcribed
 
@@ -142,7 +144,7 @@ def test_docking_min_time_path_points_shrink_the_violation():
     tr = LagrangePS(grid="lgl", nodes=16, segments=2, path_points=4)
     sol = solve(case.problem, tr, guess=case.guess)
     assert sol.success, sol.status
-    assert sol.tf == pytest.approx(258.409339, rel=1e-6)
+    assert sol.tf == pytest.approx(255.590267, rel=1e-6)
     m = path_margins(case, sol)
     assert -0.05 < m["los"].min() < -0.035 and m["cone"].min() > 0.0
     kt = sol.knot_times

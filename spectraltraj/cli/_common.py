@@ -50,9 +50,9 @@ SCALING = {"auto": "auto", "on": True, "off": False}
 
 def add_scaling_argument(group) -> None:
     """``--scaling auto|on|off`` (``solve``'s ``scaling``: :mod:`spectraltraj.ocp.scaling`)."""
-    group.add_argument("--scaling", choices=tuple(SCALING), default="off",
-                       help="NLP scaling (Betts' rules): off (default), auto (only problems whose variables "
-                            "or objective gradient are outside 0.1-10 in their own units), on")
+    group.add_argument("--scaling", choices=tuple(SCALING), default="auto",
+                       help="NLP scaling (Betts' rules): auto (default: only problems whose variables exceed 10 "
+                            "or whose objective sensitivity is outside 0.1-10 in their own units), on, off")
 
 
 def first_line(exc: Exception) -> str:

@@ -21,10 +21,17 @@ rotation rows or the position rows of a body's node data, the angular or the
 linear rows of twist samples, the free knots; rows of blocks it does not know
 get one group each.
 
-* every free entry of the group has finite, distinct bounds: ``d = ub - lb``
-  (Betts, *Practical Methods for Optimal Control*, 2nd ed., sec. 4.8), unless
-  that range exceeds 1e4 times the largest guess / boundary value of the group
-  (bounds used as "infinity"); then as below;
+* every free entry of the group has finite, distinct bounds and some guess or
+  fixed value of the group is nonzero: ``d = ub - lb`` (Betts, *Practical
+  Methods for Optimal Control*, 2nd ed., sec. 4.8), unless that range exceeds
+  1e4 times the largest guess / boundary value of the group (bounds used as
+  "infinity"); then as below;
+* a bounded group whose guess and fixed values are all zero keeps ``d = 1``:
+  a box is not a unit, and nothing else sets one (docking's force box
+  |f_i| <= 2 N with a zero-force guess: with ``d = 4``, ``motion="vector"`` on
+  LGL 2 x 12 stopped at ``Maximum_Iterations_Exceeded`` (500 iterations, the
+  objective 5e-6 relative above the optimum), with ``d = 2`` it took 202
+  iterations, with ``d = 1`` 33 (unscaled 54));
 * otherwise ``d`` is the group's magnitude: its largest finite bound, guess or
   fixed (boundary) value; a group that is zero everywhere keeps ``d = 1``;
 * fixed entries (``lb == ub``: boundary values) share their group's scale;
@@ -49,8 +56,11 @@ No shift (``c = 0``) by default: centring the bounded groups on ``[-1/2, 1/2]``
 on Lagrange (IPOPT's steps are shift invariant up to its bound push).
 
 Constraints: the collocation defects (``dyn``, ``int``, ``top``, ``end``
-blocks) are differences of states and are scaled like their state, ``dg = 1 /
-d_x`` (Betts' rule); every other group (one per row of each block of
+blocks) keep ``dg = 1``, their states' own units.  Betts' rule scales a defect
+like its state, ``dg = 1 / d_x``; with ``d_x >= 1`` that factor is at most 1
+and would loosen IPOPT's feasibility test of the dynamics by ``d_x`` in the
+states' units -- what the constraint floor forbids, so the rule would never
+act (it was, in effect, ``dg = 1`` already); every other group (one per row of each block of
 ``tp.tags``: path, boundary, event, attitude, continuity constraints) gets
 ``dg = 1 / max |J_ij|`` over the group, ``J`` the Jacobian in ``w_hat`` at the
 initial point.
@@ -143,7 +153,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-__all__ = ["NLPScaling", "automatic_scaling", "AUTO_RANGE", "OBJECTIVE_GRADIENT"]
+__all__ = ["NLPScaling", "automatic_scaling", "AUTO_RANGE", "OBJECTIVE_GRADIENT", "MIN_SCALE", "MIN_ROW_FACTOR"]
 
 #: bounds wider than this times the group's largest value are treated as infinite
 _RANGE_FACTOR = 1e4
@@ -160,9 +170,15 @@ AUTO_RANGE = 10.0
 #: dual-infeasibility test of the variable by 1 / d in its own units, a factor dg < 1 its feasibility
 #: test of the row by 1 / dg (module docstring: docking)
 MIN_SCALE = 1.0
+#: smallest constraint factor of the rows other than the collocation defects: a factor dg < 1 loosens
+#: IPOPT's feasibility test of its row by 1 / dg in the row's units, so at most by 100 (module docstring)
+MIN_ROW_FACTOR = 1e-2
 #: bounds of the objective factor
 _SF_LIMIT = 1e6
-#: constraint blocks that are collocation defects of the state rows (scaled like the states)
+#: an objective gradient below this at the initial point sets no unit (the guess is stationary for
+#: the objective: helix-tracking starts on the exact helix, J = 0, gradient 1e-15): ``sf = 1``
+_FLAT = 1e-8
+#: constraint blocks that are collocation defects of the state rows (factor 1: the states' own units)
 _DEFECTS = ("dyn", "int", "top", "end")
 
 
@@ -189,8 +205,8 @@ class NLPScaling:
     d, c : ndarray, shape (n_w,)
         Variable scale and shift, ``w = d w_hat + c``.
     magnitude : ndarray, shape (n_w,)
-        Largest guess or fixed value of each entry's group (its largest finite bound if
-        those are all zero; 1 for a group that is zero everywhere).
+        Largest guess or fixed value of each entry's group (if those are all zero: its
+        largest finite bound when it has a one-sided bound, else 1 -- a box is not a unit).
     dg : ndarray, shape (n_g,)
         Constraint factors (set by :meth:`calibrate`; ones before).
     sf : float
@@ -222,18 +238,22 @@ class NLPScaling:
         self.d, self.c, self.magnitude = _variable_scales(tp, w0, self.shift)
         self.ng = int(tp.gsym.numel())
         self.groups = _constraint_groups(tp, self.ng)
-        self._defect_dg = _defect_scales(tp, self.d, self.ng)
+        self._defects = _defect_rows(tp, self.ng)
+        lbg, ubg = (np.asarray(v, float).reshape(-1) for v in (tp.lbg_v, tp.ubg_v))
+        #: smallest factor of each row: equality rows MIN_ROW_FACTOR, inequality rows MIN_SCALE
+        self._row_floor = np.full(self.ng, MIN_ROW_FACTOR)
         self.dg = np.ones(self.ng)
         self.sf = 1.0
         grad = ca.Function("grad_f", [tp.wsym], [ca.gradient(tp.J, tp.wsym)])
         gm = float(np.max(np.abs(np.asarray(grad(w0), float).reshape(-1) * self.d), initial=0.0))
         #: largest entry of the unscaled objective's gradient in the scaled variables at w0
         self.objective_gradient = gm
-        #: largest ``|df/dw_i| * magnitude_i`` at w0 (the objective's sensitivity in the values' own sizes)
-        self.objective_sensitivity = float(np.max(np.abs(np.asarray(grad(w0), float).reshape(-1) * self.magnitude),
-                                                  initial=0.0))
+        #: largest ``|df/dw_i| * max(magnitude_i, MIN_SCALE)`` at w0 (the objective's sensitivity in the
+        #: values' own sizes, as far as the floors let scaling act)
+        self.objective_sensitivity = float(np.max(np.abs(np.asarray(grad(w0), float).reshape(-1)
+                                                         * np.maximum(self.magnitude, MIN_SCALE)), initial=0.0))
         if self.scale_objective:
-            if np.isfinite(gm) and gm > 0:
+            if np.isfinite(gm) and gm > _FLAT:
                 self.sf = float(np.clip(target / gm, 1.0 / _SF_LIMIT, _SF_LIMIT))
         wh = ca.MX.sym("w_hat", self.d.size)
         pars = ca.MX.sym("scale", self.ng + 1)
@@ -285,15 +305,19 @@ class NLPScaling:
 
     @property
     def well_scaled(self) -> bool:
-        """The problem's values are already of order one in their own units: every group's
-        :attr:`magnitude` (its largest guess or fixed value) and the largest ``|df/dw_i|
-        magnitude_i`` (:attr:`objective_sensitivity`; 0 counts as 1) within a factor
-        :data:`AUTO_RANGE` of 1.  Ranges of bounds do not count (a generous ``t_f`` bound
-        is not a unit)."""
-        gm = self.objective_sensitivity if np.isfinite(self.objective_sensitivity) and self.objective_sensitivity > 0 \
-            else 1.0
-        v = np.concatenate([self.magnitude, [gm]])
-        return bool(np.all((v >= 1.0 / AUTO_RANGE) & (v <= AUTO_RANGE)))
+        """The problem's values are already of order one in their own units, as far as the
+        floors let scaling act: every group's :attr:`magnitude` (its largest guess or fixed
+        value), raised to :data:`MIN_SCALE` as its scale would be, at most :data:`AUTO_RANGE`,
+        and the objective's sensitivity in those sizes (:attr:`objective_sensitivity`; 0 counts
+        as 1, and so does one below ``_FLAT``: a guess stationary for the objective sets no
+        unit) within a factor :data:`AUTO_RANGE` of 1.  Ranges of bounds do not count (a generous
+        ``t_f`` bound is not a unit); magnitudes below 1 do not either (the floor leaves such a
+        group at scale 1: body-thrust's rates, perturbed by 0.015 rad/s in the guess, are not
+        a reason to scale it)."""
+        gm = self.objective_sensitivity if np.isfinite(self.objective_sensitivity) and \
+            self.objective_sensitivity > _FLAT else 1.0
+        return bool(np.all(np.maximum(self.magnitude, MIN_SCALE) <= AUTO_RANGE)
+                    and 1.0 / AUTO_RANGE <= gm <= AUTO_RANGE)
 
     # ------------------------------------------------------------------ factors
     def ipopt_options(self, opts) -> dict:
@@ -311,6 +335,9 @@ class NLPScaling:
         if mu_min is None:
             mu_min = min(_MU_MIN, 0.5 * float(opts.get("tol", 1e-8)), 0.5 * float(opts.get("compl_inf_tol", 1e-4)))
         out["mu_min"] = float(mu_min) * self.sf
+        if self.scale_constraints:
+            out["constr_viol_tol"] = min(float(opts.get("constr_viol_tol", 1e-4)),
+                                         float(opts.get("tol", 1e-8)))
         return out
 
     def calibrate(self, solver, w0):
@@ -330,7 +357,7 @@ class NLPScaling:
             gmax = np.zeros(int(self.groups.max()) + 1)
             np.maximum.at(gmax, self.groups[rows], a)
             s = np.where(gmax > 0, 1.0 / np.where(gmax > 0, gmax, 1.0), 1.0)
-            self.dg = np.maximum(np.where(np.isnan(self._defect_dg), s[self.groups], self._defect_dg), MIN_SCALE)
+            self.dg = np.where(self._defects, 1.0, np.maximum(s[self.groups], self._row_floor))
         return self
 
     @property
@@ -430,8 +457,9 @@ def _variable_scales(tp, w0, shift):
     top = max([max(v, m) for _, _, v, m in groups], default=0.0)
     floor = _REL_FLOOR * top if top > 0 else 1.0
     for j, rng, vmag, bmag in groups:
-        mags[j] = vmag if vmag > 0 else (bmag if bmag > 0 else 1.0)
-        if rng is not None and (vmag == 0 or rng[1] - rng[0] <= _RANGE_FACTOR * vmag):
+        # a bounded group with an all-zero guess keeps scale 1 and counts as magnitude 1 (its box is not a unit)
+        mags[j] = vmag if vmag > 0 else (bmag if bmag > 0 and rng is None else 1.0)
+        if rng is not None and 0 < vmag and rng[1] - rng[0] <= _RANGE_FACTOR * vmag:
             d[j] = rng[1] - rng[0]
             if shift:
                 c[j] = 0.5 * (rng[0] + rng[1])
@@ -487,18 +515,17 @@ def _constraint_groups(tp, ng):
     return grp
 
 
-def _defect_scales(tp, d, ng):
-    """``1 / d_x`` on the rows of the collocation defects of state row x (NaN elsewhere)."""
-    out = np.full(ng, np.nan)
+def _defect_rows(tp, ng):
+    """Mask of the rows of the collocation defects of the state rows (``_DEFECTS`` blocks)."""
+    out = np.zeros(ng, dtype=bool)
     b = tp.blocks
     if "X" not in b.names:
         return out
     nxs = b.syms["X"].shape[0]
-    dx = d[b.offsets["X"] + np.arange(nxs)]            # every column carries its group's scale
     for tag, (off, shape) in tp.tags.items():
         kind = tag[0] if isinstance(tag, tuple) else tag
         if kind in _DEFECTS and int(shape[0]) == nxs:
-            out[off:off + nxs * int(shape[1])] = np.tile(1.0 / dx, int(shape[1]))
+            out[off:off + nxs * int(shape[1])] = True
     return out
 
 

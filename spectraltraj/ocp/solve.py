@@ -41,7 +41,7 @@ WARM_START_OPTIONS = {"mu_init": 1e-8, "mu_strategy": "monotone"}
 
 
 def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False, expand=None,
-          warm_start=False, scaling=False, tolerance=None, max_passes=10) -> Solution:
+          warm_start=False, scaling="auto", tolerance=None, max_passes=10) -> Solution:
     """Transcribe ``problem`` and solve the NLP with IPOPT.
 
     Parameters
@@ -73,27 +73,25 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         hurts continuation from a coarse grid (measured, Bilimoria-Wie,
         Birkhoff 40 x 25 from N = 30: 37 iterations with, 15 without).
     scaling : bool, "auto" or dict
-        Solve the automatically scaled NLP (:class:`~spectraltraj.ocp.scaling.NLPScaling`,
-        Betts' rules: variables from their bounds, guess and boundary values,
-        collocation defects like their states, other constraint rows from their
-        gradients and the objective to a gradient of 0.1 at the initial point) and map
-        the result back; states, multipliers and costates are those of the
-        original NLP; no variable scale or constraint factor below 1 (IPOPT's
-        tests act on the scaled NLP).  ``False`` (default): never; ``"auto"``: scaled unless the
-        problem is already well scaled (every variable group's guess / fixed
-        magnitude and the objective's sensitivity to it within a factor 10 of 1,
-        :attr:`~spectraltraj.ocp.scaling.NLPScaling.well_scaled`), then exactly
-        the unscaled NLP; ``True``: always scaled.  A dict
-        passes options to :class:`~spectraltraj.ocp.scaling.NLPScaling`
-        (``shift``, ``constraints``, ``objective``) and always scales.  Measured
-        (scripts/bench_scaling.py, table in :mod:`spectraltraj.ocp.scaling`): the
-        Betts slew (J ~ 1e3-1e4 kg m^2, |u| <= 50 N m, t_f 28.6 s) from the
-        default guess reaches the grid's best optimum with ``Solve_Succeeded``
-        on Lagrange and Birkhoff, LGL and CGL 4 x 12, in about half the
-        iterations of the unscaled NLP.  Not the default: under ``"auto"`` the
-        6-DOF docking problems are scaled and land elsewhere (docking with
-        ``motion="vector"`` on LGL 2 x 12 stops at Maximum_Iterations_Exceeded,
-        54 iterations unscaled; docking-min-time reaches other local optima).
+        ``"auto"`` (default): solve the automatically scaled NLP
+        (:class:`~spectraltraj.ocp.scaling.NLPScaling`, Betts' rules: variables from
+        their bounds, guess and boundary values, constraint rows other than the
+        collocation defects from their gradients, the objective to a gradient of 0.1
+        at the initial point; no variable scale or constraint factor below 1, as
+        IPOPT's tests act on the scaled NLP) unless the problem is already well
+        scaled (every variable group's guess / fixed magnitude at most 10 and the
+        objective's sensitivity to it within a factor 10 of 1,
+        :attr:`~spectraltraj.ocp.scaling.NLPScaling.well_scaled`), then exactly the
+        unscaled NLP; ``True``: always scaled; ``False``: never.  A dict passes
+        options to :class:`~spectraltraj.ocp.scaling.NLPScaling` (``shift``,
+        ``constraints``, ``objective``) and always scales.  The result is mapped
+        back: states, multipliers and costates are those of the original NLP.
+        Measured (scripts/bench_scaling.py, table in :mod:`spectraltraj.ocp.scaling`):
+        the Betts slew (J ~ 1e3-1e4 kg m^2, |u| <= 50 N m, t_f 28.6 s) from the
+        default guess reaches the grid's best optimum with ``Solve_Succeeded`` on
+        Lagrange and Birkhoff, LGL and CGL 4 x 12, in about half the iterations of
+        the unscaled NLP; the unit slews, decoupled and body-thrust are well scaled
+        (solved unscaled); docking, docking-min-time and helix-tracking are scaled.
 
     tolerance : float, optional
         Solve to this accuracy by hp mesh refinement (:mod:`spectraltraj.ocp.hp`),
