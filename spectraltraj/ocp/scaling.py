@@ -38,32 +38,45 @@ get one group each.
 * the Birkhoff derivative values ``V = h F`` are state increments and take the
   scale of their state.
 
-Floors (:data:`MIN_SCALE` = 1): no variable scale below 1 and no constraint
-factor below 1.  IPOPT's termination tests act on the scaled NLP: a scale ``d
-< 1`` loosens the dual-infeasibility test of its variable by ``1 / d``, a
-factor ``dg < 1`` the feasibility test of its row by ``1 / dg``.  Measured on
-docking (tf = 400, Lagrange LGL 2 x 16, dual quaternions; the orbit rate sets
-a rate scale 0.0011): the final attitude of the re-integration 5.3e-6 deg
-without the floor (unscaled 5.4e-8), 1.4e-9 with it; docking-min-time: the
-line-of-sight row, ``dg = 1 / max |J|`` far below 1 at the guess, was
-violated by 1.56 deg at the nodes with ``Solve_Succeeded`` without the
-constraint floor.  The price: the scaled NLP is no longer exactly unit
-invariant (the Betts slew with the torque 100 times larger, t_f / 10, takes
-29 instead of 33 iterations to the same point; unscaled 71 vs 51).
+Floors: no variable scale below :data:`MIN_SCALE` = 1 and no constraint factor
+below :data:`MIN_ROW_FACTOR` = 1e-2.  IPOPT's termination tests act on the
+scaled NLP: a scale ``d < 1`` loosens the dual-infeasibility test of its
+variable by ``1 / d``, a factor ``dg < 1`` the feasibility test of its row by
+``1 / dg``.  Measured on docking (tf = 400, Lagrange LGL 2 x 16, dual
+quaternions; the orbit rate sets a rate scale 0.0011): the final attitude of
+the re-integration 5.3e-6 deg without the variable floor (unscaled 5.4e-8),
+1.4e-9 with it.  Rows are scaled *down* (``dg = 1 / max |J|`` of a row with
+large entries): scaling the position node data of docking by 100 without
+scaling their kinematic rows made those rows' Jacobian 100 times larger, and
+with row factors floored at 1 (the earlier rule) ``motion="geodesic"`` and
+``"vector"`` on LGL 2 x 12 stopped at ``Maximum_Iterations_Exceeded`` (500
+iterations, objective 6e-6 above the optimum); with the factors down to 1e-2
+they take 15 and 27 iterations (unscaled 104 and 54).  What a factor below 1
+loosens is given back by IPOPT's ``constr_viol_tol``, set to ``min(constr_viol_tol,
+tol)`` on the scaled NLP (:meth:`NLPScaling.ipopt_options`), so that every row is
+feasible to ``tol / MIN_ROW_FACTOR`` in its own units: docking-min-time LGL 16 x 2,
+line of sight at the nodes -3.9e-6 deg with IPOPT's default ``constr_viol_tol``,
+-3.9e-8 deg with it (unscaled -4.3e-7; ``tol * MIN_ROW_FACTOR`` gave -3e-10 but
+made the bounded LQ of tests/test_scaling.py, states ~1e3, stop at
+``Solved_To_Acceptable_Level``: rounding of its defects).  Without any floor (``dg``
+far below 1e-2 at the guess) the line of sight was violated by 1.56 deg at the
+nodes with ``Solve_Succeeded``.  The price of the floors: the scaled NLP is no
+longer exactly unit invariant (the Betts slew with the torque 100 times
+larger, t_f / 10, takes 29 instead of 33 iterations to the same point;
+unscaled 71 vs 51; measured with the earlier row rule).
 
 No shift (``c = 0``) by default: centring the bounded groups on ``[-1/2, 1/2]``
 (``shift=True``) changed no iteration count on Birkhoff and gave mixed results
 on Lagrange (IPOPT's steps are shift invariant up to its bound push).
 
 Constraints: the collocation defects (``dyn``, ``int``, ``top``, ``end``
-blocks) keep ``dg = 1``, their states' own units.  Betts' rule scales a defect
-like its state, ``dg = 1 / d_x``; with ``d_x >= 1`` that factor is at most 1
-and would loosen IPOPT's feasibility test of the dynamics by ``d_x`` in the
-states' units -- what the constraint floor forbids, so the rule would never
-act (it was, in effect, ``dg = 1`` already); every other group (one per row of each block of
-``tp.tags``: path, boundary, event, attitude, continuity constraints) gets
-``dg = 1 / max |J_ij|`` over the group, ``J`` the Jacobian in ``w_hat`` at the
-initial point.
+blocks) keep ``dg = 1``, their states' own units (Betts scales a defect like
+its state, ``dg = 1 / d_x``; unit Jacobian row maxima for the defects divide the
+Lagrange rows by ``max |D| ~ N^2 / 4`` and were measured worse, see below);
+every other group (one per row of each block of ``tp.tags``: path, boundary,
+event, attitude / pose kinematics, continuity constraints) gets ``dg = 1 / max
+|J_ij|`` over the group, at least :data:`MIN_ROW_FACTOR`, ``J`` the Jacobian in
+``w_hat`` at the initial point.
 
 Objective: ``sf = 0.1 / max |df/dw_hat|`` at the initial point
 (:data:`OBJECTIVE_GRADIENT`), and IPOPT's barrier floor ``mu_min`` multiplied
@@ -71,20 +84,23 @@ by ``sf`` (:meth:`NLPScaling.ipopt_options`): the barrier parameter has the
 units of the objective, and with the default floor the complementarity gap
 left in the objective grows as ``1 / sf``.
 
-When to scale (``solve(..., scaling="auto")``; the default of ``solve`` is still
-``scaling=False``, see the known failures below,
+When to scale (``solve(..., scaling="auto")``, the default;
 :func:`automatic_scaling`): a problem is *well scaled*
 (:attr:`NLPScaling.well_scaled`) when every group's value magnitude (largest
-guess or fixed value; its largest bound if those are zero) and the largest
-``|df/dw_i| * magnitude_i`` are within :data:`AUTO_RANGE` = 10 of 1; it is
-then solved unscaled (exactly the NLP of ``scaling=False``), otherwise scaled.
-Bound *ranges* do not count: the double integrator's ``t_f`` bounds (0.1, 40)
-are a generous box, not a unit (scaled, its hp refinement of
-tests/test_compare.py failed on objective noise of 6e-8).  Scaled: the Betts
-slew (torques 50 N m, ``t_f`` guess 34.3 s), body-thrust, docking,
-docking-min-time, helix-tracking, the cart-pole (|u| <= 20 N); unscaled:
-Bilimoria-Wie and the rest of the slew catalogue, decoupled, the
-brachistochrone, the double integrator.
+guess or fixed value; its one-sided bound if those are zero), raised to the
+floor :data:`MIN_SCALE` as its scale would be, is at most :data:`AUTO_RANGE` =
+10, and the largest ``|df/dw_i| * max(magnitude_i, 1)`` is within a factor 10
+of 1 (below 1e-8 it counts as 1: a guess stationary for the objective sets no
+unit); it is then solved unscaled (exactly the NLP of ``scaling=False``),
+otherwise scaled.  Bound *ranges* do not count: the double integrator's ``t_f``
+bounds (0.1, 40) are a generous box, not a unit (scaled, its hp refinement of
+tests/test_compare.py failed on objective noise of 6e-8); nor do magnitudes
+below 1 (the floor keeps them at scale 1: body-thrust's guess perturbs the
+rates by 0.015 rad/s).  Scaled: the Betts slew (torques 50 N m, ``t_f`` guess
+34.3 s), docking, docking-min-time (positions 100 m, ``t_f`` 314 s),
+helix-tracking (accelerations 21); unscaled: Bilimoria-Wie and the rest of the
+slew catalogue, decoupled, body-thrust, the cart-pole (its force box |u| <= 20
+with a zero guess is not a unit), the brachistochrone, the double integrator.
 
 Measured (scripts/bench_scaling.py, IPOPT 3.14, MUMPS, same process;
 "best" = runs reaching the best local optimum of the grid with
@@ -92,14 +108,16 @@ Measured (scripts/bench_scaling.py, IPOPT 3.14, MUMPS, same process;
 0.2)[k % 3] rad, seed k; LGL 4 x 12; Betts slew = J diag(5621, 4547, 2364),
 150 deg, |u| <= 50; "g" = largest entry of the scaled objective's gradient;
 the columns g = 1, g = 0.1 and ``sf = 1`` scale variables and constraints
-*without* the floors, "default" is ``scaling="auto"`` with them):
+*without* the floors and were measured with the earlier row rule (factors floored
+at 1, bounded zero-guess groups scaled by their range); "default" is
+``scaling="auto"`` with the present rules):
 
 ====================  =============  =============  =============  =============  =============
 problem, form          unscaled       default        g = 1          g = 0.1        ``sf = 1``
                        best, med. it  best, med. it  best, med. it  best, med. it  best, med. it
 ====================  =============  =============  =============  =============  =============
-Betts, Lagrange        30 / 36, 71    34 / 36, 45.5  28 / 36, 51.5  31 / 36, 45.5  15 / 36, 68
-Betts, Birkhoff        32 / 36, 59    33 / 36, 33    29 / 36, 40    32 / 36, 33.5  31 / 36, 44
+Betts, Lagrange        30 / 36, 71    35 / 36, 47    28 / 36, 51.5  31 / 36, 45.5  15 / 36, 68
+Betts, Birkhoff        32 / 36, 59    32 / 36, 32.5  29 / 36, 40    32 / 36, 33.5  31 / 36, 44
 Bilimoria-Wie, Lagr.   33 / 36, 40.5  = unscaled     28 / 36, 40.5  25 / 36, 38    34 / 36, 42
 Bilimoria-Wie, Birk.   33 / 36, 46    = unscaled     29 / 36, 42    24 / 36, 42    33 / 36, 47.5
 ====================  =============  =============  =============  =============  =============
@@ -108,15 +126,14 @@ Bilimoria-Wie, Birk.   33 / 36, 46    = unscaled     29 / 36, 42    24 / 36, 42 
 ``Solve_Succeeded``; the others end in local optima 29.42-29.48 (Betts) and
 3.285 (Bilimoria-Wie).  With 36 starts a count has a sampling spread of about
 2 (binomial), so only differences of 4 or more mean anything.  The default
-column was measured with both floors (the same counts and medians as with the
-variable floor alone).  Which local optimum a guess next to the eigenaxis saddle
+column with the earlier row rule: 34 / 36, 45.5 and 33 / 36, 33.  Which local optimum a guess next to the eigenaxis saddle
 reaches depends on the metric of IPOPT's regularised steps and on the weight
 of the objective against the barrier terms: a smaller objective factor helps
 the Betts slew and hurts Bilimoria-Wie, and no scaled variant tried is as
 good as the unscaled NLP on Bilimoria-Wie, whose units are already sensible
 -- hence ``"auto"``.  From the library's default guess (perturbation 0.05 rad,
 seed 0) the Betts slew reaches the best optimum with ``Solve_Succeeded`` on
-Lagrange and Birkhoff, LGL and CGL 4 x 12 (43, 48, 31, 32 iterations;
+Lagrange and Birkhoff, LGL and CGL 4 x 12 (48, 49, 31, 32 iterations;
 unscaled 97, 80, 99, 110; t_f 5e-9 relative below the unscaled one: IPOPT's
 bound relaxation acts on the scaled torque); at g = 1 without floors
 Birkhoff LGL and CGL ended at 29.43, at g = 1 with the variable floor
@@ -132,17 +149,13 @@ Bilimoria-Wie solve ended at 3.285).  IPOPT's ``mu_init`` does not matter
 the final time scaled by its guess changed which default-guess solves ended
 at 29.4 without curing it.
 
-Known failure (open): docking (tf = 400) with ``motion="vector"``, Lagrange
-LGL 2 x 12, does not converge scaled (``Maximum_Iterations_Exceeded`` after
-1000 iterations, constraint violation 7e-5; unscaled ``Solve_Succeeded`` in
-54), so the two ``[vector]`` cases of tests/test_motion_docking.py would fail
-under ``"auto"``; docking-min-time reaches other local optima scaled (LGL 16 x 2,
-``path_points=4``: t_f 255.392518 in 141 iterations against 258.409339 in 192
-unscaled; the back-off run of tests/test_motion_cli.py 259.912 instead of
-259.126); the auto rule judges magnitudes below 0.1 as badly scaled although
-the floors leave them at scale 1 (body-thrust is scaled because of its guess
-perturbation 0.015).  Hence ``"auto"`` is not yet the default.  On 2 x 16 dual quaternions converge scaled (37
-iterations with the floors, 41 unscaled) and the docking CLI tests pass.
+Under the default the 6-DOF docking problems are scaled: docking (tf = 400)
+converges with every representation on the grids of tests/test_motion_docking.py
+and agrees with the unscaled optimum; docking-min-time, whose NLP has many
+local optima, lands in other ones than unscaled (LGL 16 x 2, ``path_points=4``:
+t_f 255.590267 in 96 iterations against 258.409339 in 192; the 1 deg back-off
+run of tests/test_motion_cli.py, 16 x 4: 255.761142 in 108 against 259.126112
+in 228).
 
 The factors ``dg`` are parameters of the scaled NLP, measured with the
 solver's own Jacobian function after ``nlpsol`` is built (no second derivative
