@@ -86,6 +86,9 @@ def test_cart_pole_every_transcription_same_cost():
         sol = solve(cart_pole(), tr, tolerance=1e-8)
         assert sol.success and sol.tolerance_met, (tr, sol.message)
         _check_history(sol)
+        # scaling="auto" is decided once, on the first pass (the cart-pole is well scaled at its zero
+        # guess; from its own optimum, |u| 15, later passes would otherwise be scaled)
+        assert not sol.scaled and not any(h["scaled"] for h in sol.history)
         J[repr(tr)] = sol.objective
     # measured 58.8076675839 (lgl), 58.8076674580 (lgr, both forms), 58.8076674581 (lg);
     # the LGR 8 x 20 reference 58.8076674561: spreads 2.1e-9 and 2.2e-9 relative

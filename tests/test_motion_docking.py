@@ -131,8 +131,8 @@ def test_los_backoff_rejected(value, needle):
 
 @pytest.mark.slow
 def test_docking_min_time_path_points_shrink_the_violation():
-    """LGL 16 x 2, quaternion + position: the line of sight, violated by 2.2 deg between the
-    nodes with path constraints at the nodes only (test_motion_cli), holds at the 4 extra points
+    """LGL 16 x 2, quaternion + position: the line of sight, violated by 3.81 deg between the
+    nodes with path constraints at the nodes only (test_motion_cli; 2.2 deg unscaled), holds at the 4 extra points
     per interval on the Solution's own dense output (to IPOPT's tolerance, measured -2e-7 deg) and
     dips to -0.0415 deg between them (measured with the default scaling="auto", which scales docking:
     t_f 255.590267, 96 iterations, about 20 s; unscaled another local optimum, 258.409339, dips

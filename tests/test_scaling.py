@@ -70,10 +70,10 @@ def test_scaled_nlp_is_the_original_one_in_scaled_variables():
     np.testing.assert_array_equal(d["U"], 100.0)                             # |u_i| <= 50
     np.testing.assert_array_equal(d["V"], np.broadcast_to(d["X"][:, :1], d["V"].shape))
     assert d["tf"][0, 0] == pytest.approx(np.diff(p.tf_bounds)[0])
-    # collocation defects scaled like their state, the final-attitude residual to a unit row maximum
+    # collocation defects in their states' own units (factor exactly 1), the final-attitude residual
+    # to a unit row maximum
     for tag in (("dyn", 0), ("int", 1)):
-        blk = tp.constraint_block(sc.dg, tag)
-        np.testing.assert_allclose(blk, np.broadcast_to(1.0 / d["X"][:, :1], blk.shape), rtol=1e-15)
+        np.testing.assert_array_equal(tp.constraint_block(sc.dg, tag), 1.0)
     Jh = ca.DM(solver.get_function("nlp_jac_g")(args["x0"], sc.parameters)[1]).full()
     off, shape = tp.tags[("pose_final", 0)]
     np.testing.assert_allclose(np.abs(Jh[off:off + shape[0] * shape[1]]).max(axis=1), 1.0, rtol=1e-12)
@@ -129,8 +129,8 @@ def test_betts_slew_converges_fully_to_the_unscaled_optimum():
 
 def test_scaled_slew_is_independent_of_units():
     # time in units 10x smaller (torque 100x larger): the same point in the new units.  The scaled NLP
-    # is no longer exactly the same (MIN_SCALE: no variable scale or constraint factor below 1, so the
-    # rates, 10x larger, are scaled differently): measured 33 vs 29 iterations (unscaled 51 vs 71)
+    # is no longer exactly the same (MIN_SCALE: no variable scale below 1, so the rates, 10x larger,
+    # are scaled differently): measured 33 vs 29 iterations (unscaled 51 vs 71)
     tr = BirkhoffPS(grid="lgl", nodes=12, segments=4)
     sols = []
     for umax in (50.0, 5000.0):
@@ -183,12 +183,61 @@ def test_auto_rule_reads_the_floored_magnitudes_and_a_flat_objective():
         sc = NLPScaling(tp, w0)
         assert sc.well_scaled is well, name
         if name == "body-thrust":
-            assert 0 < sc.magnitude.min() < 1.0 / AUTO_RANGE and sc.magnitude.max() == 10.0
+            assert 0 < sc.magnitude.min() < 1.0 / AUTO_RANGE and 1.0 < sc.magnitude.max() <= AUTO_RANGE
             assert automatic_scaling(tp, w0, "auto") is None
         if name == "docking":
             assert sc.magnitude.max() == 100.0
         if name == "helix-tracking":
             assert 0 < sc.objective_gradient < 1e-12 and sc.sf == 1.0
+
+
+def test_docking_scales_rows_down_and_tightens_constr_viol_tol():
+    # docking (positions 100 m, zero-force guess inside the 2 N box): the force keeps scale 1 (a box is
+    # not a unit), the position states get 100; defect rows keep factor 1, the other rows 1 / max |J|
+    # down to MIN_ROW_FACTOR (rows with large entries in the scaled positions reach it), and IPOPT's
+    # constr_viol_tol becomes tol unless the user gives one
+    from problems.motion import build
+    from spectraltraj.ocp.options import merge_ipopt_options
+    from spectraltraj.ocp.scaling import MIN_ROW_FACTOR
+    from spectraltraj.ocp.solve import DEFAULT_IPOPT_OPTIONS
+    case = build("docking")
+    tp = Transcribed(case.problem, LagrangePS(grid="lgl", nodes=8, segments=2))
+    w0 = tp.initial_guess(case.guess)
+    sc = NLPScaling(tp, w0)
+    d = tp.blocks.split(sc.d)
+    assert not sc.well_scaled and sc.sf == 1.0                 # zero controls: the objective is flat
+    np.testing.assert_array_equal(d["U"], 1.0)                  # force and torque boxes, zero guess
+    assert np.max(d["X"]) == 100.0                              # |r0| ~ 100 m (position states)
+    solver = ca.nlpsol("s", "ipopt", sc.nlp, {"ipopt": {"print_level": 0, "sb": "yes"}, "print_time": False})
+    sc.calibrate(solver, w0)
+    np.testing.assert_array_equal(sc.dg[sc._defects], 1.0)
+    other = sc.dg[~sc._defects]
+    assert other.min() == MIN_ROW_FACTOR and np.any(other < 1.0)
+    for user, expect in (({}, 1e-10), ({"ipopt.constr_viol_tol": 1e-3}, 1e-3), ({"tol": 1e-6}, 1e-6)):
+        opts = merge_ipopt_options(DEFAULT_IPOPT_OPTIONS, user)
+        assert sc.ipopt_options(opts)["constr_viol_tol"] == expect
+    assert "constr_viol_tol" not in NLPScaling(tp, w0, constraints=False).ipopt_options(
+        merge_ipopt_options(DEFAULT_IPOPT_OPTIONS))
+
+
+def test_multipliers_map_back_with_non_unit_row_factors():
+    # Betts slew, Birkhoff LGL 8 x 2: non-defect row factors != 1 (measured 1.035); the mapped
+    # multipliers make the *unscaled* Lagrangian stationary at the unscaled point (measured 7e-15
+    # of the gradient; with lam_g / dg instead of dg lam_g / sf it is 0.28)
+    p = betts()
+    tp = Transcribed(p, BirkhoffPS(grid="lgl", nodes=8, segments=2))
+    w0 = tp.initial_guess(eigenaxis_guess(p, 0.1, 1))
+    lbx, ubx = tp.bounds()
+    sc = NLPScaling(tp, w0)
+    solver = _solver(sc.nlp)
+    res = sc.unscale(solver(**sc.arguments(solver, w0, lbx, ubx, tp.lbg_v, tp.ubg_v)))
+    assert solver.stats()["return_status"] == "Solve_Succeeded"
+    assert np.any(np.abs(sc.dg[~sc._defects] - 1.0) > 1e-3) and sc.sf != 1.0
+    G = ca.Function("G", [tp.wsym], [ca.gradient(tp.J, tp.wsym), ca.jacobian(tp.gsym, tp.wsym)])
+    gf, J = G(res["x"])
+    gf = np.asarray(gf).ravel()
+    st = gf + ca.DM(J).full().T @ np.asarray(res["lam_g"]).ravel() + np.asarray(res["lam_x"]).ravel()
+    assert np.abs(st).max() < 1e-10 * np.abs(gf).max()
 
 
 @pytest.mark.parametrize("Tr", [LagrangePS, BirkhoffPS])

@@ -179,6 +179,7 @@ def _record(k, sol, est, rei, action, accepted, note, t_start):
                 objective=float(sol.objective), tf=float(sol.tf), success=bool(sol.success),
                 status=sol.status, iterations=int(sol.iterations), solve_time=float(sol.solve_time),
                 build_time=float(sol.build_time), wall_time=float(time.perf_counter() - t_start),
+                scaled=bool(sol.scaled),
                 error_estimate=None if est is None else float(np.max(est)),
                 reintegration_error=None if rei is None else float(np.max(rei)),
                 accepted=bool(accepted), action=action, note=note)}
@@ -319,6 +320,12 @@ def solve_to_tolerance(problem, transcription, tolerance, max_passes=10, guess=N
     next_kwargs = solve_kwargs
     for k in range(1, max_passes + 1):
         sol = solve(problem, current, guess=cur_guess, **next_kwargs)
+        if k == 1 and solve_kwargs.get("scaling", "auto") == "auto":
+            # "auto" is decided once, on the first pass: later passes start from solutions whose
+            # values differ from the guess (the cart-pole's |u| 15 and objective sensitivity 45 at its
+            # optimum would scale passes 2.. of a problem the first pass solved unscaled)
+            solve_kwargs["scaling"] = sol.scaled
+            next_kwargs = dict(next_kwargs, scaling=sol.scaled)
         est = rei = None
         if sol.success:
             est = quadrature_errors(sol)

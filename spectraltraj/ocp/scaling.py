@@ -45,15 +45,15 @@ variable by ``1 / d``, a factor ``dg < 1`` the feasibility test of its row by
 ``1 / dg``.  Measured on docking (tf = 400, Lagrange LGL 2 x 16, dual
 quaternions; the orbit rate sets a rate scale 0.0011): the final attitude of
 the re-integration 5.3e-6 deg without the variable floor (unscaled 5.4e-8),
-1.4e-9 with it.  Rows are scaled *down* (``dg = 1 / max |J|`` of a row with
-large entries): scaling the position node data of docking by 100 without
+1.4e-9 with it.  Rows with large Jacobian entries are scaled down (``dg = 1 /
+max |J|``, at least 1e-2), rows with small ones up (no upper limit): scaling the position node data of docking by 100 without
 scaling their kinematic rows made those rows' Jacobian 100 times larger, and
 with row factors floored at 1 (the earlier rule) ``motion="geodesic"`` and
 ``"vector"`` on LGL 2 x 12 stopped at ``Maximum_Iterations_Exceeded`` (500
 iterations, objective 6e-6 above the optimum); with the factors down to 1e-2
 they take 15 and 27 iterations (unscaled 104 and 54).  What a factor below 1
-loosens is given back by IPOPT's ``constr_viol_tol``, set to ``min(constr_viol_tol,
-tol)`` on the scaled NLP (:meth:`NLPScaling.ipopt_options`), so that every row is
+loosens is given back by IPOPT's ``constr_viol_tol``, set to ``tol`` on the scaled
+NLP unless the user gives one (:meth:`NLPScaling.ipopt_options`), so that every row is
 feasible to ``tol / MIN_ROW_FACTOR`` in its own units: docking-min-time LGL 16 x 2,
 line of sight at the nodes -3.9e-6 deg with IPOPT's default ``constr_viol_tol``,
 -3.9e-8 deg with it (unscaled -4.3e-7; ``tol * MIN_ROW_FACTOR`` gave -3e-10 but
@@ -179,9 +179,8 @@ OBJECTIVE_GRADIENT = 0.1
 #: ``scaling="auto"`` solves the unscaled NLP when every variable scale and the objective factor
 #: are within this factor of 1 (the problem is already in sensible units)
 AUTO_RANGE = 10.0
-#: smallest variable scale and smallest constraint factor: a scale d < 1 loosens IPOPT's
-#: dual-infeasibility test of the variable by 1 / d in its own units, a factor dg < 1 its feasibility
-#: test of the row by 1 / dg (module docstring: docking)
+#: smallest variable scale: a scale d < 1 loosens IPOPT's dual-infeasibility test of the variable by
+#: 1 / d in its own units (module docstring: docking)
 MIN_SCALE = 1.0
 #: smallest constraint factor of the rows other than the collocation defects: a factor dg < 1 loosens
 #: IPOPT's feasibility test of its row by 1 / dg in the row's units, so at most by 100 (module docstring)
@@ -252,9 +251,6 @@ class NLPScaling:
         self.ng = int(tp.gsym.numel())
         self.groups = _constraint_groups(tp, self.ng)
         self._defects = _defect_rows(tp, self.ng)
-        lbg, ubg = (np.asarray(v, float).reshape(-1) for v in (tp.lbg_v, tp.ubg_v))
-        #: smallest factor of each row: equality rows MIN_ROW_FACTOR, inequality rows MIN_SCALE
-        self._row_floor = np.full(self.ng, MIN_ROW_FACTOR)
         self.dg = np.ones(self.ng)
         self.sf = 1.0
         grad = ca.Function("grad_f", [tp.wsym], [ca.gradient(tp.J, tp.wsym)])
@@ -334,7 +330,8 @@ class NLPScaling:
 
     # ------------------------------------------------------------------ factors
     def ipopt_options(self, opts) -> dict:
-        """IPOPT options for the scaled NLP: the barrier floor ``mu_min`` times ``sf``.
+        """IPOPT options for the scaled NLP: the barrier floor ``mu_min`` times ``sf``
+        and, with scaled constraints, ``constr_viol_tol = tol`` unless given.
 
         The barrier parameter has the units of the objective; with the
         objective scaled by ``sf``, IPOPT's floor would leave a complementarity
@@ -342,15 +339,22 @@ class NLPScaling:
         the given ``mu_min`` or IPOPT's own default, ``min(1e-11, tol / 2,
         compl_inf_tol / 2)`` (a floor above ``tol`` would stall the last
         iterations: ``Search_Direction_Becomes_Too_Small``).
+
+        A row factor ``dg < 1`` (down to :data:`MIN_ROW_FACTOR`) loosens the
+        feasibility test of its row by ``1 / dg`` in the row's units; IPOPT's
+        ``constr_viol_tol`` (default 1e-4) is therefore lowered to ``tol`` when
+        ``opts`` has no ``constr_viol_tol`` of its own (a user's value is kept:
+        ``opts`` are the merged options, and the library's defaults set none).
+        ``acceptable_constr_viol_tol`` is left alone: an "acceptable" stop is
+        reported as such (``Solved_To_Acceptable_Level``), never as converged.
         """
         out = dict(opts)
         mu_min = opts.get("mu_min")
         if mu_min is None:
             mu_min = min(_MU_MIN, 0.5 * float(opts.get("tol", 1e-8)), 0.5 * float(opts.get("compl_inf_tol", 1e-4)))
         out["mu_min"] = float(mu_min) * self.sf
-        if self.scale_constraints:
-            out["constr_viol_tol"] = min(float(opts.get("constr_viol_tol", 1e-4)),
-                                         float(opts.get("tol", 1e-8)))
+        if self.scale_constraints and "constr_viol_tol" not in opts:
+            out["constr_viol_tol"] = min(1e-4, float(opts.get("tol", 1e-8)))
         return out
 
     def calibrate(self, solver, w0):
@@ -370,7 +374,7 @@ class NLPScaling:
             gmax = np.zeros(int(self.groups.max()) + 1)
             np.maximum.at(gmax, self.groups[rows], a)
             s = np.where(gmax > 0, 1.0 / np.where(gmax > 0, gmax, 1.0), 1.0)
-            self.dg = np.where(self._defects, 1.0, np.maximum(s[self.groups], self._row_floor))
+            self.dg = np.where(self._defects, 1.0, np.maximum(s[self.groups], MIN_ROW_FACTOR))
         return self
 
     @property

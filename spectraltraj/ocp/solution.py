@@ -67,6 +67,8 @@ class Solution:
     iterations : int
     solve_time : float
         Wall time of the IPOPT call [s] (``build_time``: NLP construction).
+    scaled : bool
+        Whether the NLP was solved scaled (``solve(..., scaling=)``; ``"auto"`` decides per problem).
     constraint_violation : float
         Largest violation of constraints and bounds at the returned point.
     objective : float
@@ -86,7 +88,7 @@ class Solution:
         ``n_var, n_con, jac_nnz, hess_nnz``.
     """
 
-    def __init__(self, tp, solver, res, stats, solve_time, build_time):
+    def __init__(self, tp, solver, res, stats, solve_time, build_time, scaled=False):
         self._tp = tp
         self._solver = solver
         self.problem = tp.problem
@@ -101,6 +103,8 @@ class Solution:
         self.iterations = int(stats.get("iter_count", -1))
         self.solve_time = float(solve_time)
         self.build_time = float(build_time)
+        #: the NLP was solved scaled (:mod:`spectraltraj.ocp.scaling`; ``scaling="auto"`` decides per problem)
+        self.scaled = bool(scaled)
         lbx, ubx = tp.bounds()
         viol = [np.zeros(1), lbx - w, w - ubx]
         if g.size:
@@ -719,7 +723,8 @@ class Solution:
         d = dict(problem=self.problem.name)
         d.update(self.transcription.describe())
         d.update(tf=self.tf, success=self.success, status=self.status, iterations=self.iterations,
-                 solve_time_s=self.solve_time, build_time_s=self.build_time, objective=self.objective,
+                 solve_time_s=self.solve_time, build_time_s=self.build_time, scaled=self.scaled,
+                 objective=self.objective,
                  constraint_violation=self.constraint_violation, knots=self.knot_times.tolist(),
                  p=self.p.tolist())
         if verify:

@@ -77,7 +77,7 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         (:class:`~spectraltraj.ocp.scaling.NLPScaling`, Betts' rules: variables from
         their bounds, guess and boundary values, constraint rows other than the
         collocation defects from their gradients, the objective to a gradient of 0.1
-        at the initial point; no variable scale or constraint factor below 1, as
+        at the initial point; no variable scale below 1 and no row factor below 1e-2, as
         IPOPT's tests act on the scaled NLP) unless the problem is already well
         scaled (every variable group's guess / fixed magnitude at most 10 and the
         objective's sensitivity to it within a factor 10 of 1,
@@ -176,4 +176,4 @@ def solve(problem, transcription, guess=None, ipopt_options=None, verbose=False,
         res = scale.unscale(res)
     solve_time = time.perf_counter() - t
     stats = solver.stats()
-    return Solution(tp, solver, res, stats, solve_time, build_time)
+    return Solution(tp, solver, res, stats, solve_time, build_time, scaled=scale is not None)
