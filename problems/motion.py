@@ -61,7 +61,7 @@ from problems.slew import _inertia
 from spectraltraj.ocp import Problem
 
 __all__ = ["MotionCase", "PROBLEMS", "PARAMETERS", "build", "decoupled", "body_thrust", "docking",
-           "docking_min_time", "helix_tracking", "BILIMORIA_WIE_TF_STAR", "cone_margin_deg",
+           "docking_min_time", "helix_tracking", "body_thrust_planar_optimum", "BILIMORIA_WIE_TF_STAR", "cone_margin_deg",
            "los_margin_deg", "rot_z"]
 
 #: Bilimoria-Wie time-optimal 180 deg rest-to-rest slew, J = I, |u_i| <= 1 (switch-time shooting on
@@ -230,6 +230,127 @@ def body_thrust(distance: float = 10.0, effort: float = 0.0) -> MotionCase:
     return MotionCase("body-thrust", ocp, params=dict(distance=d, effort=e), length_scale=d,
                       guess=_rest_to_rest_guess(np.zeros(3), np.array([d, 0, 0]), np.eye(3), np.eye(3),
                                                 t_axis, perturbation=0.05))
+
+
+def body_thrust_planar_optimum(distance: float = 10.0, pieces: int = 16, samples: int = 4001) -> dict:
+    """Pure minimum time of ``body-thrust`` restricted to rotations about the body axis (0, 1, 1).
+
+    The reduction (R = rot(a, theta), a = (0, 1, 1)/sqrt 2, tau = (0, u, u), f = (f_1, g, -g);
+    with b = a x e_x the thrust is R f = (f_1 cos theta - sqrt 2 g sin theta) e_x +
+    (f_1 sin theta + sqrt 2 g cos theta) b and theta'' = sqrt 2 u) is solved by control-vector
+    parametrisation on its structure, symmetric about T = t_f / 2 (f odd, u even in t - T; then
+    v(t_f) = 0, theta(t_f) = theta(0), r(t_f) = 2 r(T), so only x(T) = d / 2, y(T) = 0 and
+    theta'(T) = 0 are imposed): f_1 = +1 on [0, T); g = +1 then -1 (switch t_1); u = +1, -1, +1
+    (switches t_2, t_3), then ``pieces`` equal pieces of free constant u in [-1, 1] on [t_4, T]
+    (the singular arc theta = const and the chattering junction into it: theta is a double
+    integrator in u, an order-2 singular arc).  The states are integrated exactly (theta is a
+    quadratic in t on every piece; x(T), y(T) = int (T - t) R f dt by 24-point Gauss-Legendre per
+    piece, an entire integrand) and the 5 + ``pieces`` parameters optimised by IPOPT (tol 1e-14).
+    No collocation is involved: an independent reference for the transcriptions.  Measured at
+    d = 10: t_f = 5.326053041822 / 5.326052978791 / 5.326052964813 / 5.326052964641 /
+    5.326052964635 / 5.326052964633 with 1 / 2 / 4 / 8 / 16 / 32 pieces (u = 0 on the whole of
+    [t_4, T], i.e. no chattering: 5.326053490406), switch times t_1 = 0.343443, t_2 = 0.889946,
+    t_3 = 2.02822, t_4 = 2.3428, T = 2.663026; DOP853 (rtol 1e-13) of the piecewise-constant
+    controls ends within 3e-14 of the target.  The structure was read off effort-regularised
+    collocation solutions at d = 10; for other distances it is an assumption (IPOPT's verdict
+    is checked, the structure is not).
+
+    Parameters
+    ----------
+    distance : float
+        Translation d along x (default 10).
+    pieces : int
+        Number of free-u pieces on [t_4, T] (>= 1).
+    samples : int
+        Number of uniform sample times of the returned tables (>= 2; the piece ends are added).
+
+    Returns
+    -------
+    dict
+        ``tf``; ``switches`` (t_1, t_2, t_3, t_4, T); ``knots``: the 9 interior arc junctions
+        t_1 .. t_4, T and their mirror images t_f - t_i as fractions of t_f, shape (9,);
+        ``planar``: dict ``t`` (m,), ``x`` (m, 6) = (x, y, v_x, v_y, theta, theta' / sqrt 2),
+        ``u`` (m, 3) = (f_1, g, u); ``guess``: the same trajectory as a guess of the 3-D
+        problem (``t``, ``tf``, ``x`` (m, 6) = (v, omega), ``u`` (m, 6) = (f, tau),
+        ``body`` = (R (m, 3, 3), r (m, 3))); ``final_error``: the largest deviation of the
+        re-integrated final planar state from (d, 0, 0, 0, 0, 0).
+
+    Raises
+    ------
+    ValueError
+        Bad ``distance`` / ``pieces`` / ``samples``.
+    RuntimeError
+        IPOPT did not solve the parametrised problem.
+    """
+    from scipy.integrate import solve_ivp
+    d = _positive(distance, "distance")
+    for name, v, lo in (("pieces", pieces, 1), ("samples", samples, 2)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+            raise ValueError(f"Expected `{name}` to be an int >= {lo}, got {v!r}")
+    K, s2 = int(pieces), math.sqrt(2.0)
+    xg, wg = np.polynomial.legendre.leggauss(24)
+
+    def arcs(t1, t2, t3, t4, T, uk):
+        """Half-horizon pieces (start, end, f_1, g, u)."""
+        h = (T - t4) / K
+        return ([(0.0, t1, 1.0, 1.0, 1.0), (t1, t2, 1.0, -1.0, 1.0), (t2, t3, 1.0, -1.0, -1.0),
+                 (t3, t4, 1.0, -1.0, 1.0)] + [(t4 + k * h, t4 + (k + 1) * h, 1.0, -1.0, uk[k]) for k in range(K)])
+
+    p = ca.SX.sym("p", 5 + K)
+    T = p[4]
+    th, s, X, Y = 0.0, 0.0, 0.0, 0.0
+    for a, b, f1, g, u in arcs(*[p[i] for i in range(5)], [p[5 + k] for k in range(K)]):
+        h = b - a
+        dt = 0.5 * h * (xg + 1.0)
+        for k in range(xg.size):
+            tk = th + s2 * (s * dt[k] + 0.5 * u * dt[k] ** 2)
+            w = 0.5 * h * wg[k] * (T - a - dt[k])
+            X += w * (f1 * ca.cos(tk) - s2 * g * ca.sin(tk))
+            Y += w * (f1 * ca.sin(tk) + s2 * g * ca.cos(tk))
+        th, s = th + s2 * (s * h + 0.5 * u * h ** 2), s + u * h
+    g_ = ca.vertcat(X - d / 2, Y, s, p[1] - p[0], p[2] - p[1], p[3] - p[2], T - p[3])
+    nlp = ca.nlpsol("body_thrust_planar", "ipopt", dict(x=p, f=2 * T, g=g_),
+                    {"ipopt.tol": 1e-14, "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": 0,
+                     "ipopt.max_iter": 3000})
+    sc = math.sqrt(d / 10.0)                        # the d = 10 switch times, scaled as sqrt(d)
+    r = nlp(x0=np.r_[sc * np.array([0.3434, 0.88995, 2.02822, 2.3428, 2.66303]), np.zeros(K)],
+            lbx=np.r_[np.zeros(5), -np.ones(K)], ubx=np.r_[np.full(5, np.inf), np.ones(K)],
+            lbg=np.zeros(7), ubg=np.r_[np.zeros(3), np.full(4, np.inf)])
+    status = nlp.stats()["return_status"]
+    if status != "Solve_Succeeded":
+        raise RuntimeError(f"the planar body-thrust parametrisation did not converge ({status})")
+    x = np.asarray(r["x"], float).ravel()
+    t1, t2, t3, t4, T = (float(v) for v in x[:5])
+    tf = 2.0 * T
+    half = arcs(t1, t2, t3, t4, T, x[5:])
+    full = half + [(tf - b, tf - a, -f1, -g, u) for a, b, f1, g, u in reversed(half)]
+
+    def rhs(t, z, f1, g, u):
+        return [z[2], z[3], f1 * math.cos(z[4]) - s2 * g * math.sin(z[4]),
+                f1 * math.sin(z[4]) + s2 * g * math.cos(z[4]), s2 * z[5], u]
+
+    grid = np.linspace(0.0, tf, int(samples))
+    z, ts, Zs, Us = np.zeros(6), [], [], []
+    for a, b, f1, g, u in full:
+        tt = np.r_[a, grid[(grid > a) & (grid < b)], b]
+        o = solve_ivp(rhs, (a, b), z, args=(f1, g, u), method="DOP853", rtol=1e-13, atol=1e-13, t_eval=tt)
+        ts.append(tt)
+        Zs.append(o.y.T)
+        Us.append(np.tile([f1, g, u], (tt.size, 1)))
+        z = o.y[:, -1]
+    t, Z, U = np.concatenate(ts), np.concatenate(Zs), np.concatenate(Us)
+    ax = np.array([0.0, 1.0, 1.0]) / s2
+    bx = np.cross(ax, [1.0, 0.0, 0.0])
+    A = np.array([[0.0, -ax[2], ax[1]], [ax[2], 0.0, -ax[0]], [-ax[1], ax[0], 0.0]])
+    R = (np.eye(3) + np.sin(Z[:, 4])[:, None, None] * A + (1.0 - np.cos(Z[:, 4]))[:, None, None] * (A @ A))
+    ex = np.array([1.0, 0.0, 0.0])
+    guess = dict(t=t, tf=tf, x=np.column_stack([Z[:, 2:3] * ex + Z[:, 3:4] * bx, (s2 * Z[:, 5])[:, None] * ax]),
+                 u=np.column_stack([U[:, 0], U[:, 1], -U[:, 1], np.zeros(t.size), U[:, 2], U[:, 2]]),
+                 body=(R, Z[:, 0:1] * ex + Z[:, 1:2] * bx))
+    return dict(tf=tf, switches=(t1, t2, t3, t4, T),
+                knots=np.array([t1, t2, t3, t4, T, tf - t4, tf - t3, tf - t2, tf - t1]) / tf,
+                planar=dict(t=t, x=Z, u=U), guess=guess,
+                final_error=float(np.max(np.abs(z - np.array([d, 0.0, 0.0, 0.0, 0.0, 0.0])))))
 
 
 def _rest_to_rest_guess(r0, rf, R0, Rf, tf, perturbation=0.0):
