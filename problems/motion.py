@@ -196,16 +196,15 @@ def body_thrust(distance: float = 10.0, effort: float = 0.0) -> MotionCase:
         Translation ``d`` along x (default 10, the length scale).
     effort : float
         Weight ``e`` of ``e int (f'f + tau'tau) dt`` added to ``tf`` (default 0: minimum time as
-        specified).  The pure minimum-time problem has singular arcs: the switching function
-        ``dH/dtau_1`` of the roll torque vanishes on the whole horizon (largest value below 5e-4
-        on LGL 8 x 12), the optimal controls are not unique and the NLP optimum is not isolated
-        (the same 8 x 12 NLP ended at t_f = 5.33021 and 5.32922 by rounding alone).  A small
-        weight makes the controls unique, but unlike ``decoupled`` it changes t_f (measured:
-        5.32742 at e = 2e-3, 5.3266290 at 1e-3, about 5.32626 at 5e-4): compare representations
-        on the regularised problem, not against the pure minimum time.  With e = 1e-3 the optimum
-        is a rotation about the body axis (0, 1, 1) (tau_1 = 0, tau_2 = tau_3, f_3 = -f_2), with 7
-        switch / interior-arc junction times symmetric about t_f / 2 (docs/benchmarks.md,
-        "body-thrust").
+        specified).  The pure minimum-time problem has singular arcs and a non-isolated NLP
+        optimum from a generic start (LGL 8 x 12 from the default guess ended at t_f = 5.33021
+        and 5.32922 by rounding alone).  Its planar reduction (rotation about the body axis
+        (0, 1, 1)) is solved independently by :func:`body_thrust_planar_optimum`
+        (t_f = 5.326052964635); from that optimum, on its junction knots, the 3-D problem leaves
+        the plane (roll torque at its bounds) and reaches t_f = 5.3260442 (LGL 10 x 10,
+        re-integrated): the planar optimum is a saddle of the 3-D problem.  A small weight makes
+        the controls unique and the optimum planar, but it changes t_f (measured: 5.32742 at
+        e = 2e-3, 5.3266290 at 1e-3), see docs/benchmarks.md, "body-thrust".
     """
     d = _positive(distance, "distance")
     e = _effort(effort)

@@ -28,13 +28,16 @@ re-integrated final position (relative to the length scale) and attitude errors,
 cone / line-of-sight margins on a 2001-point grid of the dense output (plus the nodes), the
 number of passes and the wall time.  Printed only (no docs section).
 
-``--aligned body-thrust``: the cross-table of the regularised ``body-thrust`` (``--effort``,
-default 1e-3) on one mesh: the baseline on LGL N = 10, 2 -> 4 -> 8 uniform segments, then
-``align_knots`` (fixed knots on its switches / arc junctions until they stop moving), then every
-representation by ``solve_on_mesh`` from the baseline at ``--nodes`` (default 10; the velocity
-scheme at 14).  Per run t_f, its relative deviation from the baseline, IPOPT status and
-iterations, the re-integrated final errors, build / solve / wall time.  Writes section
-"body-thrust" of docs/benchmarks.md unless ``--no-doc``.
+``--aligned body-thrust``: the cross-table of ``body-thrust`` on one mesh.  Default (``--effort 0``,
+pure minimum time): knots at the 9 arc junctions of the planar optimum
+(:func:`problems.motion.body_thrust_planar_optimum`, an independent reference), the baseline
+quaternion + position on LGL N = 6 then ``--nodes`` (default 10) on those 10 segments from it,
+then every representation by ``solve_on_mesh`` from the baseline (small initial barrier).  With
+``--effort e > 0`` (regularised): the baseline on LGL N = 10, 2 -> 4 -> 8 uniform segments, then
+``align_knots``.  The velocity scheme at N = 14.  Per run t_f, its relative deviation from the
+baseline (and from the planar optimum), IPOPT status and iterations, the re-integrated final
+errors, build / solve / wall time.  Writes section "body-thrust" of docs/benchmarks.md unless
+``--no-doc``.
 
     OPENBLAS_NUM_THREADS=1 python scripts/bench_motion.py --aligned body-thrust      # ~5 min
 """
@@ -465,11 +468,37 @@ def min_time_table(problems, motions, tolerance, passes, max_iter):
 ALIGNED_NODES = {"velocity": 14}
 
 
-def aligned_table(motions, effort, nodes, doc):
-    """The ``--aligned body-thrust`` cross-table (see the module docstring); returns the records."""
-    from spectraltraj.ocp import align_knots, solve_on_mesh
-    t_all, load0 = time.perf_counter(), os.getloadavg()[0]
+#: IPOPT options of the pure minimum-time transfers: a warm start (with the default barrier dualquat
+#: ends in ``Restoration_Failed`` and matrix in another local optimum, t_f 5.3553) and IPOPT's default
+#: ``tol`` 1e-8 (with the library's 1e-10 dualquat stops at the iteration limit with t_f within 7e-8 of
+#: the baseline, dual infeasibility 2e-3: its NLP has redundant initial-pose rows, so the multipliers
+#: are not unique)
+PURE_TRANSFER_OPTIONS = {"mu_init": 1e-8, "mu_strategy": "monotone", "tol": 1e-8}
+
+
+def _aligned_baseline(effort, nodes):
+    """Baseline of the ``--aligned`` table: ``(case, baseline, reference t_f or None, text)``.
+
+    ``effort == 0``: knots at the 9 arc junctions of the planar optimum
+    (:func:`problems.motion.body_thrust_planar_optimum`), quaternion + position LGL N = 6 then
+    ``nodes`` on those 10 segments from it.  ``effort > 0``: LGL N = 10 on 2 -> 4 -> 8 uniform
+    segments, then ``align_knots``."""
+    from problems.motion import body_thrust_planar_optimum
+    from spectraltraj.ocp import align_knots
     case = build("body-thrust", effort=effort)
+    if effort == 0:
+        ref = body_thrust_planar_optimum()
+        sol = ref["guess"]
+        for N in (6, nodes):
+            sol = solve(case.problem, LagrangePS(grid="lgl", nodes=N, segments=10, knots=list(ref["knots"]),
+                                                 velocity_steps=2),
+                        guess=sol, ipopt_options={"bound_relax_factor": 0.0, "max_iter": 3000})
+            if not sol.success:
+                raise SystemExit(f"baseline {N} x 10 did not converge: {sol.status}")
+        return case, sol, ref["tf"], (f"reference: the planar optimum (`body_thrust_planar_optimum`, control-vector "
+                                      f"parametrisation, 16 pieces) t_f,planar = {ref['tf']:.12f}; baseline: "
+                                      f"quaternion+position, LGL N = 6 then {nodes} on its 10 arc-junction segments "
+                                      f"(from it), t_f = {sol.tf:.10f}")
     sol = None
     for S in (2, 4, 8):
         sol = solve(case.problem, LagrangePS(grid="lgl", nodes=10, segments=S, velocity_steps=2),
@@ -479,37 +508,55 @@ def aligned_table(motions, effort, nodes, doc):
     al = align_knots(case.problem, sol, nodes=nodes, atol=1e-5, ipopt_options={"max_iter": 2000})  # 500 not enough since 2515112 (rounding)
     if not (al.success and al.knots_aligned):
         raise SystemExit(f"knot alignment failed: {al.align_stop}")
+    return case, al, None, (f"baseline: quaternion+position, LGL N = 10 on 2, 4, 8 uniform segments (warm started), "
+                            f"then `align_knots` (N = {nodes}): {len(al.align_history)} fixed-knot rounds, "
+                            f"t_f = {al.tf:.10f}")
+
+
+def aligned_table(motions, effort, nodes, doc):
+    """The ``--aligned body-thrust`` cross-table (see the module docstring); returns the records."""
+    from spectraltraj.ocp import solve_on_mesh
+    t_all, load0 = time.perf_counter(), os.getloadavg()[0]
+    case, al, tf_ref, text = _aligned_baseline(effort, nodes)
     t_align = time.perf_counter() - t_all
-    print(f"aligned: t_f = {al.tf:.10f}, knots {np.round(al.knot_times, 6).tolist()} ({al.align_stop}; "
-          f"{t_align:.1f} s)", flush=True)
+    print(f"{text}, knots {np.round(al.knot_times, 6).tolist()} ({t_align:.1f} s)", flush=True)
+    opts = PURE_TRANSFER_OPTIONS if effort == 0 else None
     recs = []
     for m in motions:
         t0 = time.perf_counter()
         N = ALIGNED_NODES.get(m, nodes)
-        s_ = al if (m == BASE and N == nodes) else solve_on_mesh(case.problem, al, motion=m, nodes=N)
+        s_ = al if (m == BASE and N == nodes) else solve_on_mesh(case.problem, al, motion=m, nodes=N,
+                                                                 ipopt_options=opts)
         v = s_.verify()
         rec = dict(motion=m, N=N, tf=float(s_.tf), dev=(s_.tf - al.tf) / al.tf, status=s_.status,
                    success=bool(s_.success), iterations=int(s_.iterations), build=float(s_.build_time),
                    solve=float(s_.solve_time), wall=time.perf_counter() - t0,
                    pos_rel=float(v["final_position_error"]) / case.length_scale,
-                   att_deg=float(v["final_attitude_error_deg"]))
+                   att_deg=float(v["final_attitude_error_deg"]),
+                   dev_ref=None if tf_ref is None else (s_.tf - tf_ref) / tf_ref)
         recs.append(rec)
-        print(f"  {m:19s} N={N} tf={rec['tf']:.10f} dev={rec['dev']:+.2e} {rec['status']} it={rec['iterations']} "
-              f"pos/L={rec['pos_rel']:.1e} att={rec['att_deg']:.1e} deg wall={rec['wall']:.1f}s", flush=True)
+        print(f"  {m:19s} N={N} tf={rec['tf']:.10f} dev={rec['dev']:+.2e}"
+              + ("" if tf_ref is None else f" dev_ref={rec['dev_ref']:+.2e}")
+              + f" {rec['status']} it={rec['iterations']} pos/L={rec['pos_rel']:.1e} att={rec['att_deg']:.1e} deg "
+              f"wall={rec['wall']:.1f}s", flush=True)
+    ref_col = tf_ref is not None
     lines = [f"Command: `OPENBLAS_NUM_THREADS=1 python scripts/bench_motion.py --aligned body-thrust --effort {effort:g} "
              f"--nodes {nodes}` (code: {_code_state()}; {(time.perf_counter() - t_all) / 60:.1f} min in all; "
-             f"1-minute load average {load0:.1f} before). Baseline: quaternion+position, LGL N = 10 on 2, 4, 8 "
-             f"uniform segments (warm started), then `align_knots` (N = {nodes}): {len(al.align_history)} fixed-knot "
-             f"rounds, t_f = {al.tf:.10f}, knot times {np.round(al.knot_times, 6).tolist()} ({t_align:.0f} s). "
-             f"Every other representation: `solve_on_mesh(problem, baseline, motion=M, nodes=N)`.", "",
-             "| motion | N | t_f | (t_f − t_f,base) / t_f,base | IPOPT | iterations | final pos / L | final att [deg] "
-             "| build [s] | solve [s] |", "|---|---|---|---|---|---|---|---|---|---|"]
+             f"1-minute load average {load0:.1f} before). {text}, knot times "
+             f"{np.round(al.knot_times, 6).tolist()} ({t_align:.0f} s). Every other representation: "
+             f"`solve_on_mesh(problem, baseline, motion=M, nodes=N"
+             + (", ipopt_options=PURE_TRANSFER_OPTIONS)`." if opts else ")`."), "",
+             "| motion | N | t_f | (t_f − t_f,base) / t_f,base |" + (" (t_f − t_f,planar) / t_f,planar |" if ref_col else "")
+             + " IPOPT | iterations | final pos / L | final att [deg] | build [s] | solve [s] |",
+             "|---|---|---|---|" + ("---|" if ref_col else "") + "---|---|---|---|---|---|"]
     for r in recs:
-        lines.append(f"| {r['motion']} | {r['N']} | {r['tf']:.10f} | {r['dev']:+.2e} | {r['status']} | "
-                     f"{r['iterations']} | {r['pos_rel']:.1e} | {r['att_deg']:.1e} | {r['build']:.1f} | {r['solve']:.1f} |")
+        lines.append(f"| {r['motion']} | {r['N']} | {r['tf']:.10f} | {r['dev']:+.2e} | "
+                     + (f"{r['dev_ref']:+.2e} | " if ref_col else "")
+                     + f"{r['status']} | {r['iterations']} | {r['pos_rel']:.1e} | {r['att_deg']:.1e} | {r['build']:.1f} | "
+                     f"{r['solve']:.1f} |")
     print("\n".join(lines))
     if doc:
-        write_section("body-thrust", "### body-thrust: every representation on the aligned mesh (table)\n\n"
+        write_section("body-thrust", "### body-thrust: every representation on one mesh (table)\n\n"
                       + "\n".join(lines))
     return recs
 
@@ -518,7 +565,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--aligned", metavar="PROBLEM", choices=["body-thrust"],
                     help="only the aligned-mesh cross-table of body-thrust (see the module docstring)")
-    ap.add_argument("--effort", type=float, default=1e-3, help="with --aligned: effort weight (default 1e-3)")
+    ap.add_argument("--effort", type=float, default=0.0, help="with --aligned: effort weight (default 0: pure "
+                    "minimum time, on the junction knots of the planar optimum)")
     ap.add_argument("--min-time", metavar="PROBLEMS", help="only the minimum-time cross-table of these "
                     "comma-separated problems (body-thrust, docking-min-time) by hp refinement")
     ap.add_argument("--tolerance", type=float, default=1e-6, help="with --min-time: hp tolerance (default 1e-6)")

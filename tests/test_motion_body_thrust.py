@@ -1,29 +1,28 @@
-"""``body-thrust`` (issue 10): every motion representation agrees on t_f, and re-integrates.
+"""``body-thrust`` (issue 10): pure minimum time, every motion representation against an independent t_f.
 
 m = 1, J = I, body-axis force box |f_i| <= 1, torque box |tau_i| <= 1, rest to rest from r = 0,
-R = I to r = (10, 0, 0), R = I.  The pure minimum-time problem has singular arcs (the roll torque
-is free: its switching function vanishes on the whole horizon, and the NLP optimum is not
-isolated), so the problem is solved with the small effort term of the builder,
-``effort = 1e-3``: J = t_f + 1e-3 int (f'f + tau'tau) dt, which makes the controls unique.
-That term is *not* negligible for t_f (measured with the same pipeline: t_f = 5.32742 at
-effort 2e-3, 5.3266290 at 1e-3, ~5.32626 at 5e-4 (that solve stopped at 500 iterations)), so
-what is compared here is the t_f of the regularised problem, on which all representations must
-agree; the pure minimum time is at most that (see docs/benchmarks.md).
+R = I to r = (10, 0, 0), R = I; minimise t_f (no regularisation: ``effort = 0``).
 
-Pipeline (one baseline, then every representation on its own NLP):
+**Independent reference.**  Restricted to rotations about the body axis (0, 1, 1) the problem has
+6 states and a known structure (bang arcs of f_1, g = f_2 = -f_3 and u = tau_2 = tau_3, then an
+order-2 singular arc theta = const entered by chattering);
+:func:`problems.motion.body_thrust_planar_optimum` solves it by control-vector parametrisation with
+exact quadrature -- no collocation: t_f,planar = 5.326052964635, converged in the number of free
+pieces to 1e-12.  The planar collocation (:func:`_planar`, LGL on the reference's junction knots)
+reproduces it to 1e-9.
 
-1. quaternion + position, LGL N = 10 on 2 -> 4 -> 8 uniform segments (each warm started);
-2. :func:`~spectraltraj.ocp.align_knots`: fixed knots on the 7 switches / arc junctions of the
-   bounded controls (:func:`~spectraltraj.ocp.hp.bang_switches`), moved until they stop moving
-   (2 rounds, measured);
-3. :func:`~spectraltraj.ocp.solve_on_mesh`: every representation of ``MOTIONS`` on that mesh,
-   warm started from the baseline.
+**The 3-D optimum is not planar.**  Warm started from the planar optimum on its knots, the full
+problem leaves the plane (roll torque tau_1 at its bounds, tau_2 != tau_3 about t_f / 2) and ends
+1.65e-6 below t_f,planar (re-integrated, final errors 1e-10): the planar optimum is a saddle of the
+3-D problem, and t_f* <= 5.3260442 (the effort-regularised optimum, 5.3266290 at effort 1e-3, is
+planar -- the penalty on tau_1 stabilises the saddle).  The 1e-5 requirement is on t_f: every
+representation below is within 1e-5 of t_f,planar and within 1.1e-6 of the baseline.
 
-Independent checks: the time-reversal symmetry of the switch times (not imposed), the planar
-structure of the optimum (rotation about the body axis (0, 1, 1): tau_1 = 0, tau_2 = tau_3,
-f_3 = -f_2; not imposed), and the same regularised problem written in the plane of that
-rotation with a scalar rotation angle -- no attitude representation at all -- solved on the
-same knots.
+Pipeline: reference -> knots at its 9 arc junctions (fractions of t_f) -> quaternion + position,
+LGL N = 6 then 10 on those 10 segments (the planar optimum as guess) -> every representation with
+:func:`~spectraltraj.ocp.solve_on_mesh` from that baseline, small initial barrier (a warm start:
+the default barrier leaves the basin -- measured: dualquat ``Restoration_Failed``, matrix another
+local optimum 5.3553).
 """
 import math
 
@@ -31,53 +30,46 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from problems.motion import build
+from problems.motion import body_thrust_planar_optimum, build
 from spectraltraj.ocp import LagrangePS, MOTIONS, Problem, align_knots, solve, solve_on_mesh
 
-EFFORT = 1e-3
 BASE = "quaternion+position"
-#: segment degree per representation (default 10).  Measured t_f relative to the baseline at N = 10
-#: on the aligned mesh: dualquat -2.5e-6, matrix +3.8e-6, quaternion-metric +4.1e-6, vector
-#: +5.4e-6, geodesic +4.1e-6, velocity -1.14e-5 (also with 4 RK4 steps; not the RK4 error) -- N = 14
-#: for it (-3.8e-6).
+#: IPOPT options of the transfers (as scripts/bench_motion.py's PURE_TRANSFER_OPTIONS): a warm start
+#: (see the module docstring) and IPOPT's default tol 1e-8 (dualquat's redundant initial-pose rows keep
+#: its dual infeasibility at ~2e-3 at the library's 1e-10: iteration limit, t_f within 7e-8 of the
+#: baseline)
+WARM = {"mu_init": 1e-8, "mu_strategy": "monotone", "tol": 1e-8}
+#: segment degree per representation (default 10; the velocity scheme at 10 is not measured here)
 NODES = {"velocity": 14}
+#: representations solved here: the whole table (all of ``MOTIONS``, 2.3 min) is in docs/benchmarks.md
+#: ("body-thrust", ``scripts/bench_motion.py --aligned body-thrust``): matrix, vector and geodesic there
+#: at +7.1e-8, +5.6e-8, +3.1e-8 from the baseline (-1.58e-6, -1.60e-6, -1.62e-6 from t_f,planar), 17-20 s
+#: each
+TESTED = [BASE, "dualquat", "quaternion-metric", "velocity"]
+assert set(TESTED) <= set(MOTIONS)
 
 
 @pytest.fixture(scope="module")
-def baseline():
-    case = build("body-thrust", effort=EFFORT)
-    sol = None
-    for S in (2, 4, 8):
-        sol = solve(case.problem, LagrangePS(grid="lgl", nodes=10, segments=S, velocity_steps=2),
-                    guess=case.guess if sol is None else sol, ipopt_options={"max_iter": 500})
-        assert sol.success, (S, sol.status)
-    # the first fixed-knot solve needs more than 500 iterations after rounding-level changes of the
-    # derivative assembly (measured: 500 -> Maximum_Iterations_Exceeded; 2000 -> aligned in 2 rounds,
-    # t_f 5.326628992794)
-    al = align_knots(case.problem, sol, nodes=10, atol=1e-5, ipopt_options={"max_iter": 2000})
-    assert al.success and al.knots_aligned, al.align_stop
-    return case, al
+def reference():
+    return body_thrust_planar_optimum()
 
 
-def test_aligned_switch_structure(baseline):
-    """7 interior switches / junctions, symmetric about t_f / 2 (time reversal of a rest-to-rest
-    manoeuvre; not imposed: measured max |t_k + t_(S-k) - t_f| 2.8e-10 and 1.5e-7 in two runs that
-    differ in rounding only -- the alignment stops once every switch is within atol = 1e-5 of its
-    knot, so asserted at 1e-6), and the optimum is planar:
-    a rotation about the body axis (0, 1, 1) (measured max |tau_1| 2.8e-8, |tau_2 - tau_3| 6.4e-8,
-    |f_2 + f_3| 1.2e-8 over the control points)."""
-    case, al = baseline
-    kt = np.asarray(al.knot_times)
-    assert kt.size == 9, kt
-    assert np.max(np.abs(kt + kt[::-1] - al.tf)) < 1e-6, kt + kt[::-1] - al.tf
-    U = np.concatenate([np.asarray(u) for u in al._Us])
-    assert np.max(np.abs(U[:, 3])) < 3e-7
-    assert np.max(np.abs(U[:, 4] - U[:, 5])) < 3e-7
-    assert np.max(np.abs(U[:, 1] + U[:, 2])) < 3e-7
+@pytest.fixture(scope="module")
+def baseline(reference):
+    """quaternion + position, LGL 6 then 10 on the reference's 10 segments, from the planar optimum
+    (measured: N = 6 145 iterations, t_f 5.3262097; N = 10 754 iterations, 35 s)."""
+    case = build("body-thrust")
+    sol = reference["guess"]
+    for N in (6, 10):
+        sol = solve(case.problem, LagrangePS(grid="lgl", nodes=N, segments=10, knots=list(reference["knots"]),
+                                             velocity_steps=2),
+                    guess=sol, ipopt_options={"bound_relax_factor": 0.0, "max_iter": 3000})
+        assert sol.success, (N, sol.status)
+    return case, sol
 
 
 def _planar(effort):
-    """The regularised body-thrust problem restricted to rotations about the body axis
+    """The body-thrust problem (effort ``effort``) restricted to rotations about the body axis
     a = (0, 1, 1)/sqrt 2: tau = (0, u, u), f = (f_1, g, -g), R = rot(a, theta).  With b = a x e_x
     the thrust R f = (f_1 cos theta - sqrt 2 g sin theta) e_x + (f_1 sin theta + sqrt 2 g cos theta) b,
     theta'' = sqrt 2 u; effort e (f_1^2 + 2 g^2 + 2 u^2).  States (x, y, v_x, v_y, theta, s)."""
@@ -96,62 +88,72 @@ def _planar(effort):
     return ocp
 
 
-def test_planar_reduction_agrees(baseline):
-    """The planar problem (scalar angle, no attitude representation) on the same knots reaches the
-    baseline's t_f (measured: 5.3266264 against 5.3266290, 4.9e-7 relative -- the quaternion
-    kinematics' discretisation at N = 10; 30 IPOPT iterations from the baseline's planar
-    coordinates)."""
-    case, al = baseline
-    ocp = _planar(EFFORT)
-
-    # guess: the baseline in planar coordinates (position along e_x and b, angle and rate about a)
-    a = np.array([0.0, 1.0, 1.0]) / math.sqrt(2.0)
-    b = np.cross(a, [1.0, 0.0, 0.0])
-    t = np.linspace(0.0, al.tf, 401)
-    d = al(t)
-    R, r = d["body"]
-    v, w = d["x"][:, :3], d["x"][:, 3:]
-    th = np.arctan2(R[:, :, 0] @ b, R[:, 0, 0])
-    guess = dict(t=t, tf=al.tf, x=np.column_stack([r[:, 0], r @ b, v[:, 0], v @ b, th, w @ a / math.sqrt(2.0)]),
-                 u=np.column_stack([d["u"][:, 0], d["u"][:, 1], d["u"][:, 4]]))
-    sol = solve(ocp, LagrangePS(grid="lgl", nodes=10, segments=al.transcription.segments,
-                                knots=list(al.knots[1:-1])), guess=guess, ipopt_options={"bound_relax_factor": 0.0})
+def test_planar_reference(reference):
+    """The control-vector parametrisation converges in its number of pieces (measured: 16 vs 8
+    pieces 1.1e-12 relative), its controls re-integrate onto the target (measured 3e-14), and the
+    planar problem transcribed by LGL collocation on the reference's junction knots reaches the same
+    t_f (measured: N = 12 +8.4e-10, N = 14 +8.4e-10, N = 20 +1.1e-9; N = 8 +4.1e-7; N = 10 from this
+    guess lands in another local optimum, +1e-2)."""
+    tf = reference["tf"]
+    coarse = body_thrust_planar_optimum(pieces=8)
+    assert abs(coarse["tf"] - tf) / tf < 1e-11, coarse["tf"] - tf
+    assert reference["final_error"] < 1e-12, reference["final_error"]
+    g = dict(reference["planar"], tf=tf)
+    sol = solve(_planar(0.0), LagrangePS(grid="lgl", nodes=12, segments=10, knots=list(reference["knots"])),
+                guess=g, ipopt_options={"bound_relax_factor": 0.0})
     assert sol.success, sol.status
-    assert abs(sol.tf - al.tf) / al.tf < 1e-6, (sol.tf, al.tf)
+    assert abs(sol.tf - tf) / tf < 1e-8, (sol.tf - tf) / tf
+
+
+def test_pure_optimum_leaves_the_plane(baseline, reference):
+    """From the planar optimum the 3-D NLP finds a shorter manoeuvre that uses the roll torque
+    (measured: t_f 5.3260441713, -1.65e-6 relative to t_f,planar; max |tau_1| = 1, max |tau_2 -
+    tau_3| = 2), and that trajectory re-integrates (measured: final position 9.1e-11, attitude
+    3.3e-9 deg): the planar optimum is not the pure minimum time."""
+    case, sol = baseline
+    rel = (sol.tf - reference["tf"]) / reference["tf"]
+    assert -1e-5 < rel < -1e-6, rel
+    U = np.asarray(sol.u)
+    assert np.max(np.abs(U[:, 3])) > 0.99 and np.max(np.abs(U[:, 4] - U[:, 5])) > 1.0
+    v = sol.verify()
+    assert v["final_position_error"] < 1e-8 * case.length_scale, v["final_position_error"]
+    assert v["final_attitude_error_deg"] < 1e-6, v["final_attitude_error_deg"]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("motion", list(MOTIONS))
-def test_body_thrust_every_motion_agrees(baseline, motion):
-    """Each representation solves its own NLP on the baseline's aligned mesh (from the baseline):
-    t_f within 1e-5 relative of the baseline's 5.3266290 (measured: dualquat -2.5e-6, matrix
-    +3.8e-6, quaternion-metric +4.1e-6, vector +5.4e-6, geodesic +4.1e-6, velocity (N = 14)
-    -3.8e-6), re-integrated final position error < 1e-4 * 10 and attitude error < 1e-3 deg
-    (measured: position 1e-10 to 3e-7 (velocity), attitude below 3e-8 deg).
-
-    This is agreement on one mesh: on these knots the baseline's t_f moves to 5.3265677 at N = 14
-    and 5.3266143 at N = 18 (steep regularised ramps not on knots; not monotone in N), so the
-    common value itself is known to about 2e-5 only."""
-    case, al = baseline
+@pytest.mark.parametrize("motion", TESTED)
+def test_body_thrust_every_motion_agrees(baseline, reference, motion):
+    """Each representation solves its own pure minimum-time NLP on the baseline's mesh (from the
+    baseline): t_f within 1e-5 of t_f,planar and within 2e-6 of the baseline (measured, relative to
+    t_f,planar / to the baseline: MEASURED), re-integrated final position error < 1e-4 * 10 and
+    attitude error < 1e-3 deg (measured: REINT)."""
+    case, base = baseline
+    tf = reference["tf"]
     if motion == BASE:
-        sol = al                                # the baseline itself: only its re-integration is checked
+        sol = base                              # the baseline itself: only its re-integration is checked
     else:
         kw = {"nodes": NODES[motion]} if motion in NODES else {}
-        sol = solve_on_mesh(case.problem, al, motion=motion, **kw)
+        sol = solve_on_mesh(case.problem, base, motion=motion, ipopt_options=WARM, **kw)
         assert sol.success, sol.status
         assert sol.iterations > 0               # its own solve, not a copy of the baseline
-        assert abs(sol.tf - al.tf) / al.tf < 1e-5, (sol.tf - al.tf) / al.tf
+        assert abs(sol.tf - base.tf) / tf < 2e-6, (sol.tf - base.tf) / tf
+    assert abs(sol.tf - tf) / tf < 1e-5, (sol.tf - tf) / tf
     v = sol.verify()
     assert v["final_position_error"] < 1e-4 * case.length_scale, v["final_position_error"]
     assert v["final_attitude_error_deg"] < 1e-3, v["final_attitude_error_deg"]
 
 
 def test_effort_and_mesh_helpers_refuse_bad_input():
-    """``effort`` is validated; the mesh helpers refuse an unconverged source (never turned into a
+    """``effort`` and the planar reference's arguments are validated; the mesh helpers refuse an unconverged source (never turned into a
     success) and a non-pseudo-spectral one."""
     with pytest.raises(ValueError, match="`effort` must be in \\[0, 0.1\\]"):
         build("body-thrust", effort=0.5)
-    case = build("body-thrust", effort=EFFORT)
+    for kw, match in ((dict(pieces=0), "Expected `pieces` to be an int >= 1, got 0"),
+                      (dict(samples=1.5), "Expected `samples` to be an int >= 2, got 1.5"),
+                      (dict(distance=-1.0), "distance")):
+        with pytest.raises(ValueError, match=match):
+            body_thrust_planar_optimum(**kw)
+    case = build("body-thrust", effort=1e-3)
     bad = solve(case.problem, LagrangePS(grid="lgl", nodes=6, segments=2), guess=case.guess,
                 ipopt_options={"max_iter": 2})
     assert not bad.success
