@@ -16,7 +16,8 @@ problem leaves the plane (roll torque tau_1 at its bounds, tau_2 != tau_3 about 
 1.65e-6 below t_f,planar (re-integrated, final errors 1e-10): the planar optimum is a saddle of the
 3-D problem, and t_f* <= 5.3260442 (the effort-regularised optimum, 5.3266290 at effort 1e-3, is
 planar -- the penalty on tau_1 stabilises the saddle).  The 1e-5 requirement is on t_f: every
-representation below is within 1e-5 of t_f,planar and within 1.1e-6 of the baseline.
+representation below is within 1e-5 of t_f,planar (measured 1.50e-6 to 2.62e-6 below) and within
+1e-6 of the baseline (velocity -9.7e-7, the others <= 1.5e-7).
 
 Pipeline: reference -> knots at its 9 arc junctions (fractions of t_f) -> quaternion + position,
 LGL N = 6 then 10 on those 10 segments (the planar optimum as guess) -> every representation with
@@ -112,21 +113,24 @@ def test_pure_optimum_leaves_the_plane(baseline, reference):
     3.3e-9 deg): the planar optimum is not the pure minimum time."""
     case, sol = baseline
     rel = (sol.tf - reference["tf"]) / reference["tf"]
-    assert -1e-5 < rel < -1e-6, rel
+    assert -1.8e-6 < rel < -1.5e-6, rel
     U = np.asarray(sol.u)
     assert np.max(np.abs(U[:, 3])) > 0.99 and np.max(np.abs(U[:, 4] - U[:, 5])) > 1.0
     v = sol.verify()
-    assert v["final_position_error"] < 1e-8 * case.length_scale, v["final_position_error"]
-    assert v["final_attitude_error_deg"] < 1e-6, v["final_attitude_error_deg"]
+    assert v["final_position_error"] < 1e-9 * case.length_scale, v["final_position_error"]
+    assert v["final_attitude_error_deg"] < 1e-7, v["final_attitude_error_deg"]
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("motion", TESTED)
 def test_body_thrust_every_motion_agrees(baseline, reference, motion):
     """Each representation solves its own pure minimum-time NLP on the baseline's mesh (from the
-    baseline): t_f within 1e-5 of t_f,planar and within 2e-6 of the baseline (measured, relative to
-    t_f,planar / to the baseline: MEASURED), re-integrated final position error < 1e-4 * 10 and
-    attitude error < 1e-3 deg (measured: REINT)."""
+    baseline): t_f within 1e-5 of t_f,planar and within 3e-7 of the baseline (the velocity scheme,
+    at another degree: 2e-6) (measured, relative to t_f,planar / to the baseline:
+    quaternion+position -1.65e-6 / 0, dualquat -1.50e-6 / +1.5e-7 (167 iterations),
+    quaternion-metric -1.58e-6 / +6.8e-8 (33), velocity at N = 14 -2.62e-6 / -9.7e-7 (31)),
+    re-integrated final position error < 1e-4 * 10 and attitude error < 1e-3 deg (measured:
+    position 9e-11 to 2.5e-7 (velocity), attitude 3e-9 to 1.7e-6 deg (velocity))."""
     case, base = baseline
     tf = reference["tf"]
     if motion == BASE:
@@ -136,7 +140,7 @@ def test_body_thrust_every_motion_agrees(baseline, reference, motion):
         sol = solve_on_mesh(case.problem, base, motion=motion, ipopt_options=WARM, **kw)
         assert sol.success, sol.status
         assert sol.iterations > 0               # its own solve, not a copy of the baseline
-        assert abs(sol.tf - base.tf) / tf < 2e-6, (sol.tf - base.tf) / tf
+        assert abs(sol.tf - base.tf) / tf < (2e-6 if motion == "velocity" else 3e-7), (sol.tf - base.tf) / tf
     assert abs(sol.tf - tf) / tf < 1e-5, (sol.tf - tf) / tf
     v = sol.verify()
     assert v["final_position_error"] < 1e-4 * case.length_scale, v["final_position_error"]
