@@ -345,7 +345,11 @@ def _require_converged(sol, name, why):
 #: barrier and tolerance.  Measured on ``body-thrust`` (effort 1e-3, LGL 8 x 10 on the aligned knots,
 #: every motion representation from the baseline): these converge for all 7; the free-knot warm start
 #: (:data:`FREE_KNOT_OPTIONS` with ``tol`` 1e-12) failed for 3 of 7 (iteration limit, restoration,
-#: "infeasible") and took 2-3 times longer for the others.
+#: "infeasible") and took 2-3 times longer for the others.  On the *pure* minimum-time ``body-thrust``
+#: (effort 0, LGL 10 x 10 on the junctions of its planar optimum) the default barrier leaves the basin
+#: (dualquat ``Restoration_Failed``, matrix another local optimum 0.5 % longer); a warm start
+#: (``mu_init`` 1e-8, ``mu_strategy`` monotone, with ``tol`` 1e-8 for dualquat, whose redundant
+#: initial-pose rows keep its dual infeasibility near 2e-3) converges for all 7.
 TRANSFER_OPTIONS = {"bound_relax_factor": 0.0, "max_iter": 1000}
 
 
