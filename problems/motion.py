@@ -200,9 +200,10 @@ def body_thrust(distance: float = 10.0, effort: float = 0.0) -> MotionCase:
         optimum from a generic start (LGL 8 x 12 from the default guess ended at t_f = 5.33021
         and 5.32922 by rounding alone).  Its planar reduction (rotation about the body axis
         (0, 1, 1)) is solved independently by :func:`body_thrust_planar_optimum`
-        (t_f = 5.326052964635); from that optimum, on its junction knots, the 3-D problem leaves
-        the plane (roll torque at its bounds) and reaches t_f = 5.3260442 (LGL 10 x 10,
-        re-integrated): the planar optimum is a saddle of the 3-D problem.  A small weight makes
+        (t_f = 5.326052964635), an admissible 3-D trajectory; from it, on its junction knots, the
+        3-D NLP leaves the plane at the nodes (the roll torque is singular) and reaches
+        t_f = 5.3260442 (LGL 10 x 10), but with interpolated torques outside the box between the
+        nodes (up to 1.14; clipped, the re-integration misses by 4.8e-3).  A small weight makes
         the controls unique and the optimum planar, but it changes t_f (measured: 5.32742 at
         e = 2e-3, 5.3266290 at 1e-3), see docs/benchmarks.md, "body-thrust".
     """

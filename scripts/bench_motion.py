@@ -36,7 +36,8 @@ then every representation by ``solve_on_mesh`` from the baseline (small initial 
 ``--effort e > 0`` (regularised): the baseline on LGL N = 10, 2 -> 4 -> 8 uniform segments, then
 ``align_knots``.  The velocity scheme at N = 14.  Per run t_f, its relative deviation from the
 baseline (and from the planar optimum), IPOPT status and iterations, the re-integrated final
-errors, build / solve / wall time.  Writes section "body-thrust" of docs/benchmarks.md unless
+errors, the largest excess of the interpolated controls over their bounds and the final position
+error re-integrated with clipped controls, build / solve / wall time.  Writes section "body-thrust" of docs/benchmarks.md unless
 ``--no-doc``.
 
     OPENBLAS_NUM_THREADS=1 python scripts/bench_motion.py --aligned body-thrust      # ~5 min
@@ -528,7 +529,12 @@ def aligned_table(motions, effort, nodes, doc):
         s_ = al if (m == BASE and N == nodes) else solve_on_mesh(case.problem, al, motion=m, nodes=N,
                                                                  ipopt_options=opts)
         v = s_.verify()
+        vc = s_.verify(clip_controls=True)
+        lo, hi = np.asarray(case.problem.u_lower, float), np.asarray(case.problem.u_upper, float)
+        ud = np.asarray(s_(np.linspace(0.0, s_.tf, 20001))["u"], float)[:, :lo.size]
         rec = dict(motion=m, N=N, tf=float(s_.tf), dev=(s_.tf - al.tf) / al.tf, status=s_.status,
+                   u_over=float(max(np.max(ud - hi), np.max(lo - ud), 0.0)),
+                   clip_pos_rel=float(vc["final_position_error"]) / case.length_scale,
                    success=bool(s_.success), iterations=int(s_.iterations), build=float(s_.build_time),
                    solve=float(s_.solve_time), wall=time.perf_counter() - t0,
                    pos_rel=float(v["final_position_error"]) / case.length_scale,
@@ -545,15 +551,18 @@ def aligned_table(motions, effort, nodes, doc):
              f"1-minute load average {load0:.1f} before). {text}, knot times "
              f"{np.round(al.knot_times, 6).tolist()} ({t_align:.0f} s). Every other representation: "
              f"`solve_on_mesh(problem, baseline, motion=M, nodes=N"
-             + (", ipopt_options=PURE_TRANSFER_OPTIONS)`." if opts else ")`."), "",
+             + (", ipopt_options=PURE_TRANSFER_OPTIONS)`." if opts else ")`.")
+             + " Control overshoot: the largest excess of the interpolated controls over their bounds on 20001 "
+             "points; clipped: `verify(clip_controls=True)`.", "",
              "| motion | N | t_f | (t_f − t_f,base) / t_f,base |" + (" (t_f − t_f,planar) / t_f,planar |" if ref_col else "")
-             + " IPOPT | iterations | final pos / L | final att [deg] | build [s] | solve [s] |",
-             "|---|---|---|---|" + ("---|" if ref_col else "") + "---|---|---|---|---|---|"]
+             + " IPOPT | iterations | final pos / L | final att [deg] | control overshoot | final pos / L, clipped "
+             "| build [s] | solve [s] |",
+             "|---|---|---|---|" + ("---|" if ref_col else "") + "---|---|---|---|---|---|---|---|"]
     for r in recs:
         lines.append(f"| {r['motion']} | {r['N']} | {r['tf']:.10f} | {r['dev']:+.2e} | "
                      + (f"{r['dev_ref']:+.2e} | " if ref_col else "")
-                     + f"{r['status']} | {r['iterations']} | {r['pos_rel']:.1e} | {r['att_deg']:.1e} | {r['build']:.1f} | "
-                     f"{r['solve']:.1f} |")
+                     + f"{r['status']} | {r['iterations']} | {r['pos_rel']:.1e} | {r['att_deg']:.1e} | {r['u_over']:.1e} | "
+                     f"{r['clip_pos_rel']:.1e} | {r['build']:.1f} | {r['solve']:.1f} |")
     print("\n".join(lines))
     if doc:
         write_section("body-thrust", "### body-thrust: every representation on one mesh (table)\n\n"

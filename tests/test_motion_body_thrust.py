@@ -11,13 +11,14 @@ exact quadrature -- no collocation: t_f,planar = 5.326052964635, converged in th
 pieces to 1e-12.  The planar collocation (:func:`_planar`, LGL on the reference's junction knots)
 reproduces it to 1e-9.
 
-**The 3-D optimum is not planar.**  Warm started from the planar optimum on its knots, the full
-problem leaves the plane (roll torque tau_1 at its bounds, tau_2 != tau_3 about t_f / 2) and ends
-1.65e-6 below t_f,planar (re-integrated, final errors 1e-10): the planar optimum is a saddle of the
-3-D problem, and t_f* <= 5.3260442 (the effort-regularised optimum, 5.3266290 at effort 1e-3, is
-planar -- the penalty on tau_1 stabilises the saddle).  The 1e-5 requirement is on t_f: every
-representation below is within 1e-5 of t_f,planar (measured 1.50e-6 to 2.62e-6 below) and within
-1e-6 of the baseline (velocity -9.7e-7, the others <= 1.5e-7).
+**The 3-D NLPs undercut it.**  Warm started from the planar optimum on its knots, the full
+problem leaves the plane at the nodes (roll torque tau_1 free: singular) and ends 1.65e-6 below
+t_f,planar, but its interpolated torques leave the box between the nodes (up to 1.14): re-integrated
+with clipped controls it misses the target by 4.8e-3.  So the planar optimum (an admissible 3-D
+trajectory, t_f* <= t_f,planar) is the reference, and the NLPs' undercut is their discretisation
+error.  The 1e-5 requirement is on t_f: every representation below is within 1e-5 of t_f,planar
+(measured 1.50e-6 to 2.62e-6 below) and within 1e-6 of the baseline (velocity -9.7e-7, the others
+<= 1.5e-7).
 
 Pipeline: reference -> knots at its 9 arc junctions (fractions of t_f) -> quaternion + position,
 LGL N = 6 then 10 on those 10 segments (the planar optimum as guess) -> every representation with
@@ -106,19 +107,22 @@ def test_planar_reference(reference):
     assert abs(sol.tf - tf) / tf < 1e-8, (sol.tf - tf) / tf
 
 
-def test_pure_optimum_leaves_the_plane(baseline, reference):
-    """From the planar optimum the 3-D NLP finds a shorter manoeuvre that uses the roll torque
-    (measured: t_f 5.3260441713, -1.65e-6 relative to t_f,planar; max |tau_1| = 1, max |tau_2 -
-    tau_3| = 2), and that trajectory re-integrates (measured: final position 9.1e-11, attitude
-    3.3e-9 deg): the planar optimum is not the pure minimum time."""
+def test_baseline_undercut_is_control_overshoot(baseline, reference):
+    """The 3-D baseline is below t_f,planar by its roll freedom between the nodes, not by a shorter
+    admissible manoeuvre (measured: t_f 5.3260441713, -1.65e-6 relative; max |tau_1| = 1 and max
+    |tau_2 - tau_3| = 2 at the nodes; interpolated controls up to 1.1417 on 20001 points; final
+    position error re-integrated with the interpolated controls 9.1e-11, with clipped controls
+    4.8e-3, attitude 3.3e-9 / 0.16 deg)."""
     case, sol = baseline
     rel = (sol.tf - reference["tf"]) / reference["tf"]
     assert -1.8e-6 < rel < -1.5e-6, rel
     U = np.asarray(sol.u)
     assert np.max(np.abs(U[:, 3])) > 0.99 and np.max(np.abs(U[:, 4] - U[:, 5])) > 1.0
-    v = sol.verify()
+    dense = np.asarray(sol(np.linspace(0.0, sol.tf, 20001))["u"])
+    assert np.max(np.abs(dense)) > 1.1, np.max(np.abs(dense))
+    v, vc = sol.verify(), sol.verify(clip_controls=True)
     assert v["final_position_error"] < 1e-9 * case.length_scale, v["final_position_error"]
-    assert v["final_attitude_error_deg"] < 1e-7, v["final_attitude_error_deg"]
+    assert vc["final_position_error"] > 1e-3, vc["final_position_error"]
 
 
 @pytest.mark.slow
