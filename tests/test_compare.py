@@ -103,6 +103,18 @@ def test_finest_converged_run_is_the_default_reference():
     assert recs[1]["error"] == 0.0 and recs[0]["error"] == abs(recs[0]["tf"] - recs[1]["tf"])
 
 
+def test_scaling_reaches_the_solves():
+    # compare(..., scaling=) is solve's: the double integrator is well scaled ("auto" solves it as
+    # given), True scales it -- same optimum t_f = 2 sqrt(d) = 4 either way (bang-bang, the switch on
+    # the CGL 16 node t = 2)
+    kw = dict(transcriptions="lagrange:cgl", nodes=[16], params={"distance": 4.0}, keep_trajectories=False)
+    auto, on = compare("double-integrator", **kw), compare("double-integrator", scaling=True, **kw)
+    assert auto.runs[0]["scaled"] is False and on.runs[0]["scaled"] is True
+    assert abs(auto.runs[0]["tf"] - on.runs[0]["tf"]) < 1e-7 * 4.0
+    with pytest.raises(ValueError, match="`scaling`"):
+        compare("double-integrator", scaling="yes", **kw)
+
+
 @pytest.mark.parametrize("argv, needle", [
     (["--problem", "no-such-problem"], "valid: "),
     (["--problem", "double-integrator", "--transcriptions", "hermite"],
@@ -125,6 +137,7 @@ def test_finest_converged_run_is_the_default_reference():
     (["--problem", "double-integrator", "--attitude", "quaternion"], "has no attitude"),
     (["--problem", "double-integrator", "--motions", "dualquat"], "has no pose; drop `--motions`"),
     (["--problems", "double-integrator,double-integrator"], "listed twice in `--problems`"),
+    (["--problem", "double-integrator", "--scaling", "maybe"], "--scaling"),
 ])
 def test_cli_bad_input_exit_2(argv, needle, capsys, tmp_path):
     js = tmp_path / "out.json"

@@ -208,3 +208,20 @@ def test_refine_switches_bad_arguments():
                       (dict(verify_tol=0.0), "`verify_tol`"), (dict(max_segments=0), "`max_segments`")]:
         with pytest.raises(ValueError, match=match):
             refine_switches(pr, coarse, **kw)
+
+
+def test_refine_helpers_keep_the_input_solves_scaling_decision():
+    # scaling="auto" in the mesh helpers is the decision of the solve they start from (Bilimoria-Wie:
+    # well scaled, unscaled); an explicit value is passed through; a bad one is an error naming it
+    from spectraltraj.ocp import align_knots, solve_on_mesh
+    pr, coarse = _bw_coarse(4)
+    assert coarse.scaled is False
+    same = solve_on_mesh(pr, coarse)
+    assert same.success and same.scaled is False
+    forced = solve_on_mesh(pr, coarse, scaling=True)
+    assert forced.success and forced.scaled is True
+    assert abs(forced.tf - same.tf) < 1e-7 * same.tf             # one NLP, scaled or not
+    for call in (lambda: solve_on_mesh(pr, coarse, scaling="yes"), lambda: align_knots(pr, coarse, scaling="yes"),
+                 lambda: refine_switches(pr, coarse, scaling="yes")):
+        with pytest.raises(ValueError, match="`scaling`"):
+            call()

@@ -14,6 +14,7 @@ import sys
 import warnings
 
 from spectraltraj.cli import UsageError, check_output
+from spectraltraj.cli._common import SCALING, add_scaling_argument
 
 EXAMPLES = """examples:
   spectraltraj compare --problem double-integrator --transcriptions lagrange:cgl,birkhoff:cgl --nodes 8,16,32
@@ -71,6 +72,7 @@ def register(subparsers) -> None:
                    help="solve each optimal-control run to this accuracy by hp mesh refinement "
                         "(1e-13 <= TOL < 1)")
     p.add_argument("--max-passes", metavar="K", type=int, help="refinement passes at most (with --tolerance; default 10)")
+    add_scaling_argument(p)
     p.add_argument("--reference", type=float, help="reference objective, one problem only (default: the "
                                                    "problem's known optimum, else the finest converged run)")
     ex = p.add_mutually_exclusive_group()
@@ -185,6 +187,7 @@ def main(args) -> int:
                           dask_connect_timeout=args.dask_timeout, timeout=args.timeout, quiet=args.quiet,
                           condition_limit=args.condition_limit,
                           keep_trajectories=args.plot_dir is not None, tolerance=args.tolerance,
+                          scaling=SCALING[args.scaling],
                           max_passes=max_passes)
     except ValueError as exc:
         raise UsageError(f"compare: {exc}") from None

@@ -301,7 +301,7 @@ def compare(problem, transcriptions=None, nodes=None, attitudes=None, segments=(
             condition_limit: int = 2500, ipopt_options: Optional[dict] = None, kind: Optional[str] = None,
             guess: Optional[Callable] = None, keep_trajectories: bool = True,
             dask_workers: int = 2, dask_connect_timeout: float = 5.0, tolerance: Optional[float] = None,
-            max_passes: int = 10) -> SweepResult:
+            max_passes: int = 10, scaling: Any = "auto") -> SweepResult:
     """Run a comparison sweep and collect one record per run.
 
     Parameters
@@ -359,6 +359,8 @@ def compare(problem, transcriptions=None, nodes=None, attitudes=None, segments=(
         ``history``; ``success`` only when the tolerance is confirmed).  In ``[1e-13, 1)``.
     max_passes : int
         Refinement passes at most (>= 1; with ``tolerance``).
+    scaling : bool, "auto" or dict
+        ``"ocp"`` runs: NLP scaling, as ``spectraltraj.ocp.solve(..., scaling=)`` (default ``"auto"``).
 
     Returns
     -------
@@ -372,6 +374,8 @@ def compare(problem, transcriptions=None, nodes=None, attitudes=None, segments=(
         Unreachable scheduler (before anything runs).
     """
     check_refinement(tolerance, max_passes)
+    from spectraltraj.ocp.scaling import check_scaling
+    scaling = check_scaling(scaling)
     resolved = resolve_targets(problem, params, kind, guess)
     if tolerance is not None and any(t.kind != "ocp" for t, _ in resolved):
         bad = ", ".join(t.name for t, _ in resolved if t.kind != "ocp")
@@ -382,7 +386,8 @@ def compare(problem, transcriptions=None, nodes=None, attitudes=None, segments=(
     settings = RunSettings(timeout=None if timeout is None else float(timeout),
                            condition_limit=int(condition_limit), ipopt_options=ipopt_options,
                            keep_trajectory=keep_trajectories,
-                           tolerance=None if tolerance is None else float(tolerance), max_passes=int(max_passes))
+                           tolerance=None if tolerance is None else float(tolerance), max_passes=int(max_passes),
+                           scaling=scaling)
     if timeout is not None and not float(timeout) > 0:
         raise ValueError(f"Expected `timeout` > 0 seconds, got {timeout}")
     if dask is not None and any(isinstance(t.builder, _Fixed) for t, _ in resolved):

@@ -94,6 +94,8 @@ class RunSettings:
         (``spectraltraj.ocp.solve(..., tolerance=)``); None: on the spec's mesh only.
     max_passes : int
         Refinement passes at most (with ``tolerance``).
+    scaling : bool or "auto"
+        ``"ocp"`` runs: ``spectraltraj.ocp.solve(..., scaling=)`` (default ``"auto"``).
     """
 
     timeout: Optional[float] = None
@@ -102,6 +104,7 @@ class RunSettings:
     keep_trajectory: bool = True
     tolerance: Optional[float] = None
     max_passes: int = 10
+    scaling: Any = "auto"
 
     @property
     def hard_timeout(self) -> Optional[float]:

@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from .scaling import check_scaling
 from .solve import solve
 from .transcription import BirkhoffPS, LagrangePS
 
@@ -83,7 +84,7 @@ def _defects(sol):
 
 def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lgl", attitude="quaternion",
                     free_knots=True, margin=0.02, rounds=4, ipopt_options=None, controls=None,
-                    objective_rtol=1e-9, verify_tol=1e-6, max_segments=None, **kwargs):
+                    objective_rtol=1e-9, verify_tol=1e-6, max_segments=None, scaling="auto", **kwargs):
     """Place segment knots at the switches of a coarse solution and re-solve, never making it worse.
 
     Every pass ``k = 1 .. rounds``:
@@ -156,6 +157,9 @@ def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lg
     verify_tol : float or None
         Re-integration tolerance that makes a solution *verified*; None
         compares objectives only (and skips the re-integrations).
+    scaling : bool, "auto" or dict
+        ``solve``'s ``scaling`` for every solve; ``"auto"``: the decision of the input solve
+        (``Solution.scaled``), so that warm starts from its optimum are not re-judged.
     **kwargs
         Extra transcription arguments; for Birkhoff ``pure`` defaults to False
         here (see :class:`BirkhoffPS`); ``min_segment`` (fraction of the
@@ -287,6 +291,7 @@ def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lg
     best["kept"], best["reason"] = True, "input"
     best_sol = coarse
     source = coarse
+    scaling = _scaling_of(coarse, scaling)
     tried = set()
     stop = "rounds exhausted"
     for k in range(1, int(rounds) + 1):
@@ -306,11 +311,12 @@ def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lg
         if S > 1:
             base["knots"] = kept_frac
             base["min_segment"] = min(min_seg, 0.5 / S)
-        fixed = solve(problem, Tr(**base), guess=source, ipopt_options=fixed_opts)
+        fixed = solve(problem, Tr(**base), guess=source, ipopt_options=fixed_opts, scaling=scaling)
         candidates = [(fixed, record(fixed, k, "fixed knots"))]
         if free_knots and S > 1 and fixed.success:
             base["knots"] = fixed.knots[1:-1]
-            free = solve(problem, Tr(free_knots=True, **base), guess=fixed, ipopt_options=free_opts)
+            free = solve(problem, Tr(free_knots=True, **base), guess=fixed, ipopt_options=free_opts,
+                         scaling=scaling)
             candidates.append((free, record(free, k, "free knots")))
         for sol, entry in candidates:
             entry["kept"], entry["reason"] = judge(entry, best)
@@ -332,6 +338,12 @@ def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lg
     out.history = log
     out.refine_stop = stop
     return out
+
+
+def _scaling_of(source, scaling):
+    """``scaling`` validated; ``"auto"`` becomes the decision of ``source`` (``Solution.scaled``)."""
+    scaling = check_scaling(scaling)
+    return bool(getattr(source, "scaled", False)) if scaling == "auto" else scaling
 
 
 def _require_converged(sol, name, why):
@@ -376,7 +388,7 @@ def _mesh_transcription(tr, knots=None, free_knots=None, **overrides):
     return type(tr)(**params)
 
 
-def solve_on_mesh(problem, source, free_knots=None, ipopt_options=None, **transcription):
+def solve_on_mesh(problem, source, free_knots=None, ipopt_options=None, scaling="auto", **transcription):
     """Re-solve ``problem`` on the mesh of ``source`` with other transcription settings.
 
     The new transcription has the class, grid, per-segment degrees, knots (as fractions) and
@@ -397,6 +409,9 @@ def solve_on_mesh(problem, source, free_knots=None, ipopt_options=None, **transc
         Free (True) or fixed (False) interior knots; default: the source's mask.
     ipopt_options : dict, optional
         Override :data:`TRANSFER_OPTIONS`.
+    scaling : bool, "auto" or dict
+        ``solve``'s ``scaling`` for every solve; ``"auto"``: the decision of the input solve
+        (``Solution.scaled``), so that warm starts from its optimum are not re-judged.
     **transcription
         Transcription arguments that replace the source's (``nodes`` as an int applies to every
         segment).
@@ -415,11 +430,11 @@ def solve_on_mesh(problem, source, free_knots=None, ipopt_options=None, **transc
     tr = _mesh_transcription(source.transcription, free_knots=free_knots, **transcription)
     opts = dict(TRANSFER_OPTIONS)
     opts.update(ipopt_options or {})
-    return solve(problem, tr, guess=source, ipopt_options=opts)
+    return solve(problem, tr, guess=source, ipopt_options=opts, scaling=_scaling_of(source, scaling))
 
 
 def align_knots(problem, solution, nodes=None, rounds=6, atol=1e-6, margin=0.01, ipopt_options=None,
-                **transcription):
+                scaling="auto", **transcription):
     """Fixed knots on the switches and arc junctions of ``solution``, moved until they stop moving.
 
     Every round detects the switch and arc-junction times of the bang-bang control components
@@ -449,6 +464,9 @@ def align_knots(problem, solution, nodes=None, rounds=6, atol=1e-6, margin=0.01,
         Fraction of the horizon near the ends where switches are ignored.
     ipopt_options : dict, optional
         Override :data:`REFINE_IPOPT_OPTIONS`.
+    scaling : bool, "auto" or dict
+        ``solve``'s ``scaling`` for every solve; ``"auto"``: the decision of the input solve
+        (``Solution.scaled``), so that warm starts from its optimum are not re-judged.
     **transcription
         Other transcription arguments that replace the source's (e.g. ``motion``).
 
@@ -468,6 +486,7 @@ def align_knots(problem, solution, nodes=None, rounds=6, atol=1e-6, margin=0.01,
     """
     from .hp import _switch_fractions
     _require_converged(solution, "solution", "align_knots needs a converged solution")
+    scaling = _scaling_of(solution, scaling)
     if isinstance(rounds, bool) or not isinstance(rounds, (int, np.integer)) or rounds < 1:
         raise ValueError(f"Expected `rounds` to be an int >= 1, got {rounds!r}")
     for name, value, lo_open in (("atol", atol, True), ("margin", margin, False)):
@@ -492,7 +511,7 @@ def align_knots(problem, solution, nodes=None, rounds=6, atol=1e-6, margin=0.01,
             stop = f"round {k}: no switches detected"
             break
         tr = _mesh_transcription(sol.transcription, knots=frac, free_knots=False, nodes=N, **transcription)
-        new = solve(problem, tr, guess=sol, ipopt_options=opts)
+        new = solve(problem, tr, guess=sol, ipopt_options=opts, scaling=scaling)
         rec = dict(round=k, knots=np.r_[0.0, frac, 1.0].tolist(), tf=float(new.tf), objective=float(new.objective),
                    success=bool(new.success), status=str(new.status), iterations=int(new.iterations),
                    solve_time_s=float(new.solve_time), knot_shift=None)
