@@ -31,11 +31,12 @@ ROWS = [(16, 2, 0, 0.0), (16, 2, 4, 0.0), (16, 4, 0, 0.0), (16, 4, 4, 0.0), (12,
 QUICK = [(16, 2, 0, 0.0), (16, 4, 0, 1.0)]
 
 
-def run(N, S, k, b, motion="quaternion+position", guess=None):
+def run(N, S, k, b, motion="quaternion+position", guess=None, scaling="auto"):
     case = build("docking-min-time", los_backoff_deg=b)
     tr = LagrangePS(grid="lgl", nodes=N, segments=S, motion=motion, velocity_steps=2, path_points=k)
     t0 = time.perf_counter()
-    sol = solve(case.problem, tr, guess=case.guess if guess is None else guess, warm_start=guess is not None)
+    sol = solve(case.problem, tr, guess=case.guess if guess is None else guess, warm_start=guess is not None,
+                scaling=scaling)
     wall = time.perf_counter() - t0
     m = path_margins(case, sol)
     v = sol.verify()
@@ -49,18 +50,21 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="two rows only")
     ap.add_argument("--motions", default="", help="comma list warm-started from the 16 x 4, b = 1 baseline")
+    ap.add_argument("--scaling", choices=("auto", "on", "off"), default="auto",
+                    help="solve's scaling (default auto, the library's; the first table was measured with off)")
     args = ap.parse_args(argv)
+    scaling = {"auto": "auto", "on": True, "off": False}[args.scaling]
     print("| motion | N x S | path_points | back-off [deg] | status | t_f | min LOS margin [deg] | at nodes "
           "| min cone [deg] | final pos err [m] | final att err [deg] | iter | wall [s] |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     base = None
     for N, S, k, b in (QUICK if args.quick else ROWS):
-        sol, row = run(N, S, k, b)
+        sol, row = run(N, S, k, b, scaling=scaling)
         print(row, flush=True)
         if (N, S, k, b) == (16, 4, 0, 1.0):
             base = sol
     for motion in [m for m in args.motions.split(",") if m]:
-        print(run(16, 4, 0, 1.0, motion, guess=base)[1], flush=True)
+        print(run(16, 4, 0, 1.0, motion, guess=base, scaling=scaling)[1], flush=True)
 
 
 if __name__ == "__main__":
