@@ -345,8 +345,12 @@ class NLPScaling:
         ``constr_viol_tol`` (default 1e-4) is therefore lowered to ``tol`` when
         ``opts`` has no ``constr_viol_tol`` of its own (a user's value is kept:
         ``opts`` are the merged options, and the library's defaults set none).
-        ``acceptable_constr_viol_tol`` is left alone: an "acceptable" stop is
-        reported as such (``Solved_To_Acceptable_Level``), never as converged.
+        ``acceptable_constr_viol_tol`` is left alone: an "acceptable" stop (which
+        ``Solution.success`` counts, as IPOPT does, with ``status`` saying
+        ``Solved_To_Acceptable_Level``) still needs the overall error, constraint
+        violation included, below ``acceptable_tol`` (1e-8 in the library's
+        defaults) in the scaled NLP, i.e. rows feasible to ``acceptable_tol /
+        MIN_ROW_FACTOR`` in their own units.
         """
         out = dict(opts)
         mu_min = opts.get("mu_min")
