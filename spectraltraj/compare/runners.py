@@ -150,7 +150,7 @@ def run_ocp(problem, spec, settings, target):
     if settings.tolerance is not None:
         refine = dict(tolerance=float(settings.tolerance), max_passes=int(settings.max_passes))
     sol = solve(problem, transcription, guess=guess, ipopt_options=_ipopt_options(settings),
-                scaling=getattr(settings, "scaling", "auto"), **refine)
+                scaling=settings.scaling, **refine)
 
     rec = {k: v for k, v in sol.to_dict().items() if np.isscalar(v) or v is None}
     rec["problem"] = spec.problem  # the registry name, not the Problem's own label

@@ -41,6 +41,7 @@ import time
 import numpy as np
 
 from .errors import quadrature_errors, reintegration_errors
+from .scaling import settled as settled_scaling
 
 __all__ = ["solve_to_tolerance"]
 
@@ -320,12 +321,8 @@ def solve_to_tolerance(problem, transcription, tolerance, max_passes=10, guess=N
     next_kwargs = solve_kwargs
     for k in range(1, max_passes + 1):
         sol = solve(problem, current, guess=cur_guess, **next_kwargs)
-        if k == 1 and solve_kwargs.get("scaling", "auto") == "auto":
-            # "auto" is decided once, on the first pass: later passes start from solutions whose
-            # values differ from the guess (the cart-pole's |u| 15 and objective sensitivity 45 at its
-            # optimum would scale passes 2.. of a problem the first pass solved unscaled)
-            solve_kwargs["scaling"] = sol.scaled
-            next_kwargs = dict(next_kwargs, scaling=sol.scaled)
+        if k == 1:      # "auto" is decided once, on the first pass (next_kwargs is solve_kwargs here)
+            solve_kwargs["scaling"] = settled_scaling(solve_kwargs.get("scaling", "auto"), sol.scaled)
         est = rei = None
         if sol.success:
             est = quadrature_errors(sol)

@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from .scaling import check_scaling
+from .scaling import settled
 from .solve import solve
 from .transcription import BirkhoffPS, LagrangePS
 
@@ -291,7 +291,7 @@ def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lg
     best["kept"], best["reason"] = True, "input"
     best_sol = coarse
     source = coarse
-    scaling = _scaling_of(coarse, scaling)
+    scaling = settled(scaling, coarse.scaled)
     tried = set()
     stop = "rounds exhausted"
     for k in range(1, int(rounds) + 1):
@@ -338,12 +338,6 @@ def refine_switches(problem, coarse, transcription="lagrange", nodes=8, grid="lg
     out.history = log
     out.refine_stop = stop
     return out
-
-
-def _scaling_of(source, scaling):
-    """``scaling`` validated; ``"auto"`` becomes the decision of ``source`` (``Solution.scaled``)."""
-    scaling = check_scaling(scaling)
-    return bool(getattr(source, "scaled", False)) if scaling == "auto" else scaling
 
 
 def _require_converged(sol, name, why):
@@ -430,7 +424,7 @@ def solve_on_mesh(problem, source, free_knots=None, ipopt_options=None, scaling=
     tr = _mesh_transcription(source.transcription, free_knots=free_knots, **transcription)
     opts = dict(TRANSFER_OPTIONS)
     opts.update(ipopt_options or {})
-    return solve(problem, tr, guess=source, ipopt_options=opts, scaling=_scaling_of(source, scaling))
+    return solve(problem, tr, guess=source, ipopt_options=opts, scaling=settled(scaling, source.scaled))
 
 
 def align_knots(problem, solution, nodes=None, rounds=6, atol=1e-6, margin=0.01, ipopt_options=None,
@@ -486,7 +480,7 @@ def align_knots(problem, solution, nodes=None, rounds=6, atol=1e-6, margin=0.01,
     """
     from .hp import _switch_fractions
     _require_converged(solution, "solution", "align_knots needs a converged solution")
-    scaling = _scaling_of(solution, scaling)
+    scaling = settled(scaling, solution.scaled)
     if isinstance(rounds, bool) or not isinstance(rounds, (int, np.integer)) or rounds < 1:
         raise ValueError(f"Expected `rounds` to be an int >= 1, got {rounds!r}")
     for name, value, lo_open in (("atol", atol, True), ("margin", margin, False)):

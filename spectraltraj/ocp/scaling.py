@@ -46,15 +46,16 @@ variable by ``1 / d``, a factor ``dg < 1`` the feasibility test of its row by
 quaternions; the orbit rate sets a rate scale 0.0011): the final attitude of
 the re-integration 5.3e-6 deg without the variable floor (unscaled 5.4e-8),
 1.4e-9 with it.  Rows with large Jacobian entries are scaled down (``dg = 1 /
-max |J|``, at least 1e-2), rows with small ones up (no upper limit): scaling the position node data of docking by 100 without
-scaling their kinematic rows made those rows' Jacobian 100 times larger, and
+max |J|``, at least 1e-2), rows with small ones up (no upper limit): scaling
+the position node data of docking by 100 without scaling their kinematic rows
+made those rows' Jacobian 100 times larger, and
 with row factors floored at 1 (the earlier rule) ``motion="geodesic"`` and
 ``"vector"`` on LGL 2 x 12 stopped at ``Maximum_Iterations_Exceeded`` (500
 iterations, objective 6e-6 above the optimum); with the factors down to 1e-2
 they take 15 and 27 iterations (unscaled 104 and 54).  What a factor below 1
-loosens is given back by IPOPT's ``constr_viol_tol``, set to ``tol`` on the scaled
-NLP unless the user gives one (:meth:`NLPScaling.ipopt_options`), so that every row is
-feasible to ``tol / MIN_ROW_FACTOR`` in its own units: docking-min-time LGL 16 x 2,
+loosens is given back by IPOPT's ``constr_viol_tol``, set to ``tol`` on the
+scaled NLP unless the user gives one (:meth:`NLPScaling.ipopt_options`), so
+that every row is feasible to ``tol / MIN_ROW_FACTOR`` in its own units: docking-min-time LGL 16 x 2,
 line of sight at the nodes -3.9e-6 deg with IPOPT's default ``constr_viol_tol``,
 -3.9e-8 deg with it (unscaled -4.3e-7; ``tol * MIN_ROW_FACTOR`` gave -3e-10 but
 made the bounded LQ of tests/test_scaling.py, states ~1e3, stop at
@@ -126,8 +127,8 @@ Bilimoria-Wie, Birk.   33 / 36, 46    = unscaled     29 / 36, 42    24 / 36, 42 
 ``Solve_Succeeded``; the others end in local optima 29.42-29.48 (Betts) and
 3.285 (Bilimoria-Wie).  With 36 starts a count has a sampling spread of about
 2 (binomial), so only differences of 4 or more mean anything.  The default
-column with the earlier row rule: 34 / 36, 45.5 and 33 / 36, 33.  Which local optimum a guess next to the eigenaxis saddle
-reaches depends on the metric of IPOPT's regularised steps and on the weight
+column with the earlier row rule: 34 / 36, 45.5 and 33 / 36, 33.  Which local
+optimum a guess next to the eigenaxis saddle reaches depends on the metric of IPOPT's regularised steps and on the weight
 of the objective against the barrier terms: a smaller objective factor helps
 the Betts slew and hurts Bilimoria-Wie, and no scaled variant tried is as
 good as the unscaled NLP on Bilimoria-Wie, whose units are already sensible
@@ -166,7 +167,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-__all__ = ["NLPScaling", "automatic_scaling", "AUTO_RANGE", "OBJECTIVE_GRADIENT", "MIN_SCALE", "MIN_ROW_FACTOR"]
+__all__ = ["NLPScaling", "automatic_scaling", "check_scaling", "settled", "AUTO_RANGE", "OBJECTIVE_GRADIENT", "MIN_SCALE", "MIN_ROW_FACTOR"]
 
 #: bounds wider than this times the group's largest value are treated as infinite
 _RANGE_FACTOR = 1e4
@@ -253,14 +254,13 @@ class NLPScaling:
         self._defects = _defect_rows(tp, self.ng)
         self.dg = np.ones(self.ng)
         self.sf = 1.0
-        grad = ca.Function("grad_f", [tp.wsym], [ca.gradient(tp.J, tp.wsym)])
-        gm = float(np.max(np.abs(np.asarray(grad(w0), float).reshape(-1) * self.d), initial=0.0))
+        grad = np.asarray(ca.Function("grad_f", [tp.wsym], [ca.gradient(tp.J, tp.wsym)])(w0), float).reshape(-1)
+        gm = float(np.max(np.abs(grad * self.d), initial=0.0))
         #: largest entry of the unscaled objective's gradient in the scaled variables at w0
         self.objective_gradient = gm
         #: largest ``|df/dw_i| * max(magnitude_i, MIN_SCALE)`` at w0 (the objective's sensitivity in the
         #: values' own sizes, as far as the floors let scaling act)
-        self.objective_sensitivity = float(np.max(np.abs(np.asarray(grad(w0), float).reshape(-1)
-                                                         * np.maximum(self.magnitude, MIN_SCALE)), initial=0.0))
+        self.objective_sensitivity = float(np.max(np.abs(grad * np.maximum(self.magnitude, MIN_SCALE)), initial=0.0))
         if self.scale_objective:
             if np.isfinite(gm) and gm > _FLAT:
                 self.sf = float(np.clip(target / gm, 1.0 / _SF_LIMIT, _SF_LIMIT))
@@ -438,6 +438,14 @@ def automatic_scaling(tp, w0, scaling):
         sc = NLPScaling(tp, w0)
         return None if sc.well_scaled else sc
     return NLPScaling(tp, w0) if scaling else None
+
+
+def settled(scaling, scaled):
+    """``scaling`` validated, with ``"auto"`` replaced by an earlier solve's decision ``scaled``
+    (``Solution.scaled``): the passes and warm starts that follow a solve are not re-judged from
+    its optimum (the cart-pole, well scaled at its zero guess, has |u| 15 there)."""
+    scaling = check_scaling(scaling)
+    return bool(scaled) if scaling == "auto" else scaling
 
 
 def check_scaling(scaling):
