@@ -73,3 +73,32 @@ def test_both_verify_return_the_same_record():
     assert set(vo) == set(vp) and dict(vo)["rtol"] == 1e-10
     with pytest.raises(TypeError):
         vo["max_defect"] = 0.0  # a record, not a scratch dict
+
+
+def test_warm_start_from_the_same_nlp_is_exact():
+    """A Solution used as the guess of its own NLP (same Problem, transcription and mesh) starts
+    IPOPT at its decision vector, not at its dense output re-encoded: quaternion states have their
+    norm imposed at one node only, so re-encoding renormalises them (measured here: up to
+    ``quaternion_norm_error`` off; docking-min-time LGL 16 x 4: 4.3e-4, and the re-solve from the
+    renormalised start left for another optimum)."""
+    from problems.motion import build
+    from spectraltraj.ocp._nlp import Transcribed
+
+    case = build("decoupled")
+    tr = LagrangePS(grid="lgl", nodes=8, segments=2)
+    sol = solve(case.problem, tr, guess=case.guess)
+    assert sol.success, sol.status
+    tp = Transcribed(case.problem, tr)
+    assert tp.same_nlp(sol._tp)
+    lb, ub = tp.blocks.flat(tp.blocks.lb), tp.blocks.flat(tp.blocks.ub)
+    np.testing.assert_array_equal(tp.initial_guess(sol), np.clip(sol._w, lb, ub))
+    # the dense output re-encoded (what any other guess gets) is off by the norm drift
+    dense = tp.initial_guess(lambda t: sol(t))
+    drift = sol.quaternion_norm_error
+    assert drift > 1e-6
+    assert np.max(np.abs(dense - sol._w)) > 0.1 * drift
+    # another mesh of the same problem is not the same NLP
+    assert not Transcribed(case.problem, LagrangePS(grid="lgl", nodes=8, segments=3)).same_nlp(sol._tp)
+    assert not Transcribed(build("decoupled").problem, tr).same_nlp(sol._tp)
+    again = solve(case.problem, tr, guess=sol, warm_start=True)
+    assert again.success and abs(again.objective - sol.objective) < 1e-9 * abs(sol.objective)

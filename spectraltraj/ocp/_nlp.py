@@ -741,6 +741,25 @@ class Transcribed:
         return ts, tc, taus
 
     # ------------------------------------------------------------------ guesses
+    def same_nlp(self, other) -> bool:
+        """Whether ``other`` (a Transcribed) is this NLP: the same Problem object, transcription
+        class, settings, mesh (knot fractions, degrees) and decision-vector layout."""
+        a, o = self.tr, getattr(other, "tr", None)
+        if other is self:
+            return True
+        if o is None or other.problem is not self.problem or type(o) is not type(a):
+            return False
+        keys = ("velocity_steps", "velocity_integrator", "min_segment", "pure", "control_continuity")
+        if a.describe() != o.describe() or any(getattr(a, k, None) != getattr(o, k, None) for k in keys):
+            return False
+        for k in ("degrees", "knots"):
+            va, vo = getattr(a, k, None), getattr(o, k, None)
+            if (va is None) != (vo is None) or (va is not None and not np.array_equal(np.asarray(va, float),
+                                                                                  np.asarray(vo, float))):
+                return False
+        bs, bo = self.blocks, other.blocks
+        return list(bs.names) == list(bo.names) and all(bs.syms[n].shape == bo.syms[n].shape for n in bs.names)
+
     def initial_guess(self, guess):
         """Decision vector from a guess (None, callable, dict of arrays or Solution).
 
@@ -759,6 +778,16 @@ class Transcribed:
         from .solution import Solution
         pr = self.problem
         b = self.blocks
+        if isinstance(guess, Solution) and self.same_nlp(guess._tp):
+            # the guess's own decision vector: the dense output re-encoded would renormalise
+            # quaternion states, whose norm is imposed at one node only (measured: docking-min-time
+            # LGL 16 x 4, nodes up to 1.2e-4 off, constraint violation 1e-2 at the start of the
+            # re-solve, which then left for another optimum 3e-4 longer)
+            w0 = np.asarray(guess._w, float).reshape(-1).copy()
+            lb, ub = b.flat(b.lb), b.flat(b.ub)
+            fixed = lb == ub
+            w0[fixed] = lb[fixed]
+            return np.clip(w0, lb, ub)
         tf = pr.tf_guess if pr.free_final_time else pr.tf_value
         p = pr.p_guess
         knots = self.tr.knots
