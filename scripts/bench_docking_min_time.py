@@ -13,6 +13,15 @@ Usage::
 
 Prints one markdown row per run (several minutes: the k > 0 and 16 x 8 solves take 30 s to a few
 minutes each on a shared 2-core machine).
+
+``--spread``: why the representations do not agree to 1e-5 on this problem -- the spread of the
+*baseline's own* local optima.  The baseline (quaternion + position, no back-off, IPOPT defaults,
+``scaling="auto"``) cold from the case's guess on LGL 16 x 16, 16 x 4, 16 x 8, 24 x 8, 12 x 16;
+then warm started from the 16 x 16 optimum on 16 x 4, 16 x 8, 24 x 8, 24 x 16; then every
+representation of ``--motions`` on the 16 x 16 mesh from that optimum (``solve_on_mesh``).  One row
+per solve: t_f, its deviation from the 16 x 16 baseline, status, iterations, the smallest
+line-of-sight margin on the 2001-point re-check, the re-integrated final errors, wall time.  Writes
+section "dmt-spread" of docs/benchmarks.md unless ``--no-doc``.
 """
 from __future__ import annotations
 
@@ -20,6 +29,9 @@ import argparse
 import time
 
 import numpy as np
+
+import os
+import sys
 
 from problems.motion import build
 from spectraltraj.cli.motion import path_margins
@@ -46,13 +58,72 @@ def run(N, S, k, b, motion="quaternion+position", guess=None, scaling="auto"):
     return sol, row
 
 
+SPREAD_COLD = [(16, 16), (16, 4), (16, 8), (24, 8), (12, 16)]
+SPREAD_WARM = [(16, 4), (16, 8), (24, 8), (24, 16)]
+
+
+def spread(motions, doc=True):
+    """The ``--spread`` table (see the module docstring)."""
+    from spectraltraj.ocp import solve_on_mesh
+    case = build("docking-min-time")
+    t_all, load0 = time.perf_counter(), os.getloadavg()[0]
+    rows, base = [], None
+
+    def row(kind, motion, N, S, sol, wall):
+        m = path_margins(case, sol)
+        v = sol.verify()
+        dev = "" if base is None else f"{sol.tf / base.tf - 1:+.2e}"
+        rows.append(f"| {kind} | {motion} | {N} x {S} | {sol.tf:.6f} | {dev} | {sol.status} | {sol.iterations} | "
+                    f"{np.min(m['los']):+.3f} | {v['final_position_error']:.1e} | "
+                    f"{v['final_attitude_error_deg']:.1e} | {wall:.0f} |")
+        print(rows[-1], flush=True)
+
+    def lgl(N, S, motion="quaternion+position"):
+        return LagrangePS(grid="lgl", nodes=N, segments=S, motion=motion, velocity_steps=2)
+    cold = {}
+    for N, S in SPREAD_COLD:
+        t0 = time.perf_counter()
+        cold[(N, S)] = solve(case.problem, lgl(N, S), guess=case.guess)
+        if (N, S) == (16, 16):
+            base = cold[(N, S)]
+        row("cold", "quaternion+position", N, S, cold[(N, S)], time.perf_counter() - t0)
+    if not base.success:
+        raise SystemExit(f"the 16 x 16 baseline did not converge: {base.status}")
+    for N, S in SPREAD_WARM:
+        t0 = time.perf_counter()
+        sol = solve(case.problem, lgl(N, S), guess=base, warm_start=True)
+        row("warm from 16 x 16", "quaternion+position", N, S, sol, time.perf_counter() - t0)
+    for motion in motions:
+        t0 = time.perf_counter()
+        sol = solve_on_mesh(case.problem, base, motion=motion)
+        row("solve_on_mesh", motion, 16, 16, sol, time.perf_counter() - t0)
+    head = [f"Command: `OPENBLAS_NUM_THREADS=1 python scripts/bench_docking_min_time.py --spread --motions "
+            f"{','.join(motions)}` ({(time.perf_counter() - t_all) / 60:.1f} min in all; 1-minute load average "
+            f"{load0:.1f} before). Deviation: from the cold 16 x 16 baseline (t_f = {base.tf:.6f}).", "",
+            "| start | motion | N x S | t_f | (t_f - t_f,base) / t_f,base | status | iter | min LOS margin [deg] "
+            "| final pos err [m] | final att err [deg] | wall [s] |",
+            "|---|---|---|---|---|---|---|---|---|---|---|"]
+    text = "\n".join(head + rows)
+    print(text)
+    if doc:
+        sys.path.insert(0, os.path.dirname(__file__))
+        from _benchdoc import write_section
+        write_section("dmt-spread", text)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="two rows only")
     ap.add_argument("--motions", default="", help="comma list warm-started from the 16 x 4, b = 1 baseline")
     ap.add_argument("--scaling", choices=("auto", "on", "off"), default="auto",
                     help="solve's scaling (default auto, the library's; the first table was measured with off)")
+    ap.add_argument("--spread", action="store_true", help="the spread of the baseline's local optima, then "
+                    "--motions on its 16 x 16 mesh (writes docs/benchmarks.md section dmt-spread)")
+    ap.add_argument("--no-doc", action="store_true", help="with --spread: do not write docs/benchmarks.md")
     args = ap.parse_args(argv)
+    if args.spread:
+        spread([m for m in args.motions.split(",") if m], doc=not args.no_doc)
+        return
     scaling = {"auto": "auto", "on": True, "off": False}[args.scaling]
     print("| motion | N x S | path_points | back-off [deg] | status | t_f | min LOS margin [deg] | at nodes "
           "| min cone [deg] | final pos err [m] | final att err [deg] | iter | wall [s] |")

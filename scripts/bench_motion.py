@@ -92,7 +92,8 @@ VARIANTS = [
     Variant("docking", "docking", "docking (tf = 400 s, min effort)", {}, [(12, 2), (16, 2)],
             ref_grid=(32, 2), extra={"matrix": [(16, 4)]}, quick=[(16, 2)]),
     Variant("helix", "helix-tracking", "helix-tracking (tf = 3 pi, exact answer = helix)", {},
-            [(8, 1), (16, 1), (24, 1)], quick=[(8, 1), (16, 1)]),
+            [(6, 4), (9, 4), (12, 4)], quick=[(6, 4), (9, 4)]),   # 4 segments: the grid schemes'
+    # neighbour bound (20 deg) holds on the exact helix; on 1 segment they found spurious optima
 ]
 ALIASES = {"helix-tracking": "helix", "decoupled-effort0": "decoupled-e0"}
 
