@@ -721,37 +721,37 @@ def main(argv=None):
     return 0
 
 
-NOTES = """Findings (the recorded run; the code was HEAD plus other engineers' uncommitted edits, including the
-20 deg neighbour-rotation domain of the SE(3) grid schemes from ae3aee1):
+NOTES = """Findings (the recorded run, code as committed; the default `scaling="auto"` and the helix on 4
+segments):
 
 * **The claim is not borne out in this optimal-control setting: rotation plus displacement was as accurate
   or more accurate than every motion representation on every problem and grid, except the screw scheme on the
-  coarsest helix grid, and it was the cheapest (build + solve) on every grid.** Where the solution is resolved (decoupled 2 × 12 with
-  effort, docking 2 × 16), every representation that found the right optimum agrees with the baseline to 3e-8
-  (decoupled) / 1e-11 (docking); the screw scheme (`velocity`, 2 RK4 steps
-  per interval) is 5e-7 / 1.3e-6 low (its integrator error). The NLPs are larger: dual quaternions 1.2x Jacobian
-  nonzeros and 1.6x build time, the grid schemes 2.3-3.2x nonzeros (matrix: 11-31x Hessian nonzeros), the screw scheme
-  2.5x variables; geodesic / vector builds cost 30-70x the baseline (n^2 pair functions) and their solves
-  10-1700x (vector, docking 2 × 16: 430 iterations).
+  coarsest helix grid (3.7e-4 against 4.2e-4), and it was the cheapest (build + solve) on every grid except
+  helix 4 × 12 (dual quaternion 0.55x, quaternion metric 0.73x its time) and 4 × 6 (dual quaternion 0.99x).**
+  Where the solution is resolved (decoupled 2 × 12 with effort, docking 2 × 16), every representation that found
+  the right optimum agrees with the baseline to 5e-8 (decoupled) / 3.4e-11 (docking); the screw scheme
+  (`velocity`, 2 RK4 steps per interval) is 5.3e-7 / 1.3e-6 low (its integrator error). The NLPs are larger:
+  dual quaternions 1.2x Jacobian nonzeros and build time, the grid schemes 2.3-3.1x nonzeros, the screw scheme
+  4.2x; geodesic / vector builds cost 21x the baseline (6-63x: n^2 pair functions) and their solves 11-16x.
 * **Coupling lets the discretisation error leak through slack channels.** decoupled with effort 0: the baseline
-  keeps tf = 4 - 2e-8; every coupled representation undercuts it (dual quaternion -4.5e-5, quaternion metric
-  -8e-5, geodesic -6.8e-5, vector -1.5e-4, screw -3.2e-4, matrix -5.3e-4) with 2-7x more iterations; the
-  re-integrated final position errors (0.09-1.1 mm) stay below the 1e-3 × L flag, so only the exact answer exposes them.
-* **Spurious optima, flagged by re-integration:** docking, matrix metric at 2 × 12 and 2 × 16 (cost 337 and 321
-  instead of 384.676, final position off by 6.5 m and 8.8 m; correct at 4 × 16, 124 iterations) and the quaternion
-  metric at 2 × 12 (379, 1.4 m; correct at 2 × 16). With the 20 deg domain the matrix metric's spurious optimum moved
-  from cost ~3.9 / 89 m (60 deg, before ae3aee1) to 321 / 8.8 m: bounded, not removed.
-* **helix-tracking (smooth, exact answer known): the baseline converges spectrally (0.16, 2.3e-4, 3.6e-9 at N = 8, 16,
-  24), no other representation does.** The dual quaternion converges slowly (1.0, 9.3e-2, 1.8e-2; its node positions are already 3e-3 off at
-  N = 24, checked separately); the screw scheme converges algebraically (1.6e-2, 6.6e-4, 8.0e-5, ~N^-5: its RK4 steps) and is ahead of the baseline only at N = 8.
-  The four grid schemes cannot represent the answer at all: the exact helix turns 112, 59, 40 deg (checked separately) between
-  neighbouring LGL nodes at N = 8, 16, 24, above their 20 deg SE(3) domain, so the bound is active (cost 16-24
-  instead of ~0) and tests/test_motion.py's helix convergence test for `matrix` cannot pass with that default;
-  vector at 1 × 16 hit max_iter and its dense output failed (Newton on the metric, nodes 3 rad apart).
-* Conditioning (smallest grid of each problem): on docking the baseline's Jacobian is ill conditioned (2.3e10 at 2 × 12; the grid
-  and screw schemes 3e3-2e4, the dual quaternion 7e11 without its zero rows); `jacobian_condition()` of every dual-quaternion NLP is infinite (~1e17) because its initial-pose
-  position rows act only on variables already fixed by bounds (three `0 = 0` rows); without them it is 1.1-3x the
-  baseline except docking (32x)."""
+  keeps tf = 4 - 8e-11 (2 x 12); every coupled representation undercuts it (dual quaternion -4.7e-5, geodesic
+  -6.8e-5, quaternion metric -8.0e-5, vector -1.5e-4, screw -3.2e-4, matrix -5.8e-4) in 37-93 iterations
+  against 16; the re-integrated final position errors (0.1-1.2 mm) stay below the 1e-3 × L flag, so only the
+  exact answer exposes them.
+* **Spurious optima, flagged by re-integration:** docking, matrix metric at 2 × 12 and 2 × 16 (cost 336.9 and
+  321.4 instead of 384.676, final position off by 6.5 m and 8.6 m; correct at 4 × 16, 116 iterations) and the
+  quaternion metric at 2 × 12 (379.0, 1.4 m; correct at 2 × 16).
+* **helix-tracking (smooth, exact answer known), 4 segments: the baseline converges spectrally (4.2e-4, 1.1e-6,
+  1.2e-9 at N = 6, 9, 12), the screw scheme to its RK4 error (3.7e-4, 8.7e-6, 1.3e-6), the dual quaternion
+  about 10x per 3 nodes (4.9e-3, 6.3e-4, 6.2e-5).** The four grid schemes converge more slowly (2.2e-4 to 6.7e-4
+  at N = 12) and have the *same* objective error on every grid (+5.5, +9.4e-2, +1.6e-5; attitude error 66, 9.8,
+  0.24 deg): their common 20 deg neighbour-rotation bound, not the metric, decides the coarse grids (on one
+  segment, the previous table, the bound made them miss the helix entirely).
+* Conditioning (smallest grid of each problem, unscaled Jacobian): on docking the baseline's is 1.3e10 at 2 × 12
+  (positions in metres next to unit quaternions), the dual quaternion's 4.5e12, the grid and screw schemes'
+  3.0e3-3.6e4; on the helix the grid schemes' are 2.4e3-3.1e3 times the baseline's (1.3e3), the screw scheme's
+  0.28 times.
+"""
 
 if __name__ == "__main__":
     sys.exit(main())
