@@ -181,7 +181,9 @@ def test_chaser_and_gimballed_sensor(attitude, motion):
 # ----------------------------------------------------------------------------- helix tracking
 HELIX_N = (6, 9, 12)
 HELIX_S = 4          # 4 segments: the grid schemes' 20 deg neighbour bound holds on the exact helix
-HELIX_MOTIONS = ("quaternion+position", "dualquat", "matrix", "velocity")
+#: every scheme (geodesic and vector ~20 s each for the three grids, the others 1-5 s)
+HELIX_MOTIONS = ("quaternion+position", "dualquat", "matrix", "quaternion-metric", "geodesic", "vector", "velocity")
+GRID_SCHEMES = ("matrix", "quaternion-metric", "geodesic", "vector")
 
 
 @pytest.fixture(scope="module")
@@ -205,7 +207,8 @@ def helix():
 @pytest.mark.parametrize("motion", HELIX_MOTIONS)
 def test_helix_tracking_spectral_convergence(helix, motion):
     """Position error against the exact helix falls geometrically with N (measured rates per node,
-    4 x N: baseline 2.1, screw 0.99, dual quaternion 0.74, matrix 0.68)."""
+    4 x N: baseline 2.1, screw 0.99, dual quaternion 0.74, matrix 0.68, quaternion metric 0.67,
+    geodesic 0.67, vector 0.68)."""
     e = helix[motion]
     assert np.all(np.diff(np.log(e)) < 0), e
     rate = -np.polyfit(HELIX_N, np.log(e), 1)[0]
@@ -215,7 +218,8 @@ def test_helix_tracking_spectral_convergence(helix, motion):
 @pytest.mark.slow
 def test_helix_velocity_vs_baseline(helix):
     """At equal N the screw scheme is between the baseline and the other motion schemes (measured,
-    4 x 12: baseline 1.2e-9, screw 9.9e-7, dual quaternion 5.8e-5, matrix 6.6e-4): rotation plus
-    displacement tracks the helix best, the screw scheme best among the coupled ones."""
+    4 x 12: baseline 1.2e-9, screw 9.9e-7, dual quaternion 5.8e-5, the grid schemes 2.2e-4 (geodesic)
+    to 6.7e-4 (matrix)): rotation plus displacement tracks the helix best, the screw scheme best among
+    the coupled ones, the grid schemes last."""
     e = {m: v[-1] for m, v in helix.items()}
-    assert e["quaternion+position"] < e["velocity"] < e["dualquat"] < e["matrix"], e
+    assert e["quaternion+position"] < e["velocity"] < e["dualquat"] < min(e[m] for m in GRID_SCHEMES), e
