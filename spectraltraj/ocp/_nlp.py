@@ -768,7 +768,8 @@ class Transcribed:
         once with the array of all node times when it declares ``vectorized = True`` (values
         of leading shape ``t.shape``, checked against scalar calls at three of the times, see
         :func:`_call_batched`), else node by node.  The attitudes are encoded by one batched
-        call of each body's :meth:`Representation.encode`.
+        call of each body's :meth:`Representation.encode`.  A Solution of this very NLP
+        (:meth:`same_nlp`) gives its own decision vector instead, clipped to the bounds.
 
         Returns
         -------
@@ -780,9 +781,10 @@ class Transcribed:
         b = self.blocks
         if isinstance(guess, Solution) and self.same_nlp(guess._tp):
             # the guess's own decision vector: the dense output re-encoded would renormalise
-            # quaternion states, whose norm is imposed at one node only (measured: docking-min-time
-            # LGL 16 x 4, nodes up to 1.2e-4 off, constraint violation 1e-2 at the start of the
-            # re-solve, which then left for another optimum 3e-4 longer)
+            # quaternion states, whose norm is imposed at one node only (measured, docking-min-time:
+            # LGL 16 x 4, node quaternions up to 1.2e-4 off, constraint violation 1e-2 at the start
+            # of the re-solve; LGL 16 x 16 with an effort term, the re-solve left for another
+            # optimum 3e-4 longer)
             w0 = np.asarray(guess._w, float).reshape(-1).copy()
             lb, ub = b.flat(b.lb), b.flat(b.ub)
             fixed = lb == ub
