@@ -18,7 +18,8 @@ minutes each on a shared 2-core machine).
 *baseline's own* local optima.  The baseline (quaternion + position, no back-off, IPOPT defaults,
 ``scaling="auto"``) cold from the case's guess on LGL 16 x 16, 16 x 4, 16 x 8, 24 x 8, 12 x 16;
 then warm started from the 16 x 16 optimum on 16 x 4, 16 x 8, 24 x 8, 24 x 16; then every
-representation of ``--motions`` on the 16 x 16 mesh from that optimum (``solve_on_mesh``).  One row
+representation of ``--motions`` on the 16 x 16 mesh from that optimum (``solve_on_mesh``); with
+``--fine NxS`` the baseline warm started on that mesh and every representation again there.  One row
 per solve: t_f, its deviation from the 16 x 16 baseline, status, iterations, the smallest
 line-of-sight margin on the 2001-point re-check, the re-integrated final errors, wall time.  Writes
 section "dmt-spread" of docs/benchmarks.md unless ``--no-doc``.
@@ -62,17 +63,19 @@ SPREAD_COLD = [(16, 16), (16, 4), (16, 8), (24, 8), (12, 16)]
 SPREAD_WARM = [(16, 4), (16, 8), (24, 8), (24, 16)]
 
 
-def spread(motions, doc=True):
-    """The ``--spread`` table (see the module docstring)."""
+def spread(motions, doc=True, fine=None):
+    """The ``--spread`` table (see the module docstring); ``fine = (N, S)``: also every motion on
+    that mesh, from the baseline warm started there from its 16 x 16 optimum."""
     from spectraltraj.ocp import solve_on_mesh
     case = build("docking-min-time")
     t_all, load0 = time.perf_counter(), os.getloadavg()[0]
     rows, base = [], None
 
-    def row(kind, motion, N, S, sol, wall):
+    def row(kind, motion, N, S, sol, wall, ref=None):
         m = path_margins(case, sol)
         v = sol.verify()
-        dev = "" if base is None else f"{sol.tf / base.tf - 1:+.2e}"
+        ref = base if ref is None else ref
+        dev = "" if ref is None else f"{sol.tf / ref.tf - 1:+.2e}"
         rows.append(f"| {kind} | {motion} | {N} x {S} | {sol.tf:.6f} | {dev} | {sol.status} | {sol.iterations} | "
                     f"{np.min(m['los']):+.3f} | {v['final_position_error']:.1e} | "
                     f"{v['final_attitude_error_deg']:.1e} | {wall:.0f} |")
@@ -97,6 +100,15 @@ def spread(motions, doc=True):
         t0 = time.perf_counter()
         sol = solve_on_mesh(case.problem, base, motion=motion)
         row("solve_on_mesh", motion, 16, 16, sol, time.perf_counter() - t0)
+    if fine:
+        t0 = time.perf_counter()
+        fb = solve(case.problem, lgl(*fine), guess=base, warm_start=True)
+        row("warm from 16 x 16", "quaternion+position", *fine, fb, time.perf_counter() - t0)
+        for motion in motions:
+            t0 = time.perf_counter()
+            sol = solve_on_mesh(case.problem, fb, motion=motion)
+            row(f"solve_on_mesh (deviation from the {fine[0]} x {fine[1]} baseline)", motion, *fine, sol,
+                time.perf_counter() - t0, ref=fb)
     head = [f"Command: `OPENBLAS_NUM_THREADS=1 python scripts/bench_docking_min_time.py --spread --motions "
             f"{','.join(motions)}` ({(time.perf_counter() - t_all) / 60:.1f} min in all; 1-minute load average "
             f"{load0:.1f} before). Deviation: from the cold 16 x 16 baseline (t_f = {base.tf:.6f}).", "",
@@ -120,9 +132,17 @@ def main(argv=None):
     ap.add_argument("--spread", action="store_true", help="the spread of the baseline's local optima, then "
                     "--motions on its 16 x 16 mesh (writes docs/benchmarks.md section dmt-spread)")
     ap.add_argument("--no-doc", action="store_true", help="with --spread: do not write docs/benchmarks.md")
+    ap.add_argument("--fine", metavar="NxS", help="with --spread: also every --motions on this mesh (e.g. 24x16)")
     args = ap.parse_args(argv)
     if args.spread:
-        spread([m for m in args.motions.split(",") if m], doc=not args.no_doc)
+        fine = None
+        if args.fine:
+            try:
+                fine = tuple(int(v) for v in args.fine.lower().split("x"))
+                assert len(fine) == 2 and min(fine) >= 1
+            except (ValueError, AssertionError):
+                ap.error(f"--fine: expected NxS (e.g. 24x16), got {args.fine!r}")
+        spread([m for m in args.motions.split(",") if m], doc=not args.no_doc, fine=fine)
         return
     scaling = {"auto": "auto", "on": True, "off": False}[args.scaling]
     print("| motion | N x S | path_points | back-off [deg] | status | t_f | min LOS margin [deg] | at nodes "
