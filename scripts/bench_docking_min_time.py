@@ -27,12 +27,11 @@ section "dmt-spread" of docs/benchmarks.md unless ``--no-doc``.
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 import time
 
 import numpy as np
-
-import os
-import sys
 
 from problems.motion import build
 from spectraltraj.cli.motion import path_margins
@@ -110,7 +109,8 @@ def spread(motions, doc=True, fine=None):
             row(f"solve_on_mesh (deviation from the {fine[0]} x {fine[1]} baseline)", motion, *fine, sol,
                 time.perf_counter() - t0, ref=fb)
     head = [f"Command: `OPENBLAS_NUM_THREADS=1 python scripts/bench_docking_min_time.py --spread --motions "
-            f"{','.join(motions)}` ({(time.perf_counter() - t_all) / 60:.1f} min in all; 1-minute load average "
+            f"{','.join(motions)}" + (f" --fine {fine[0]}x{fine[1]}" if fine else "")
+            + f"` ({(time.perf_counter() - t_all) / 60:.1f} min in all; 1-minute load average "
             f"{load0:.1f} before). Deviation: from the cold 16 x 16 baseline (t_f = {base.tf:.6f}).", "",
             "| start | motion | N x S | t_f | (t_f - t_f,base) / t_f,base | status | iter | min LOS margin [deg] "
             "| final pos err [m] | final att err [deg] | wall [s] |",
@@ -139,9 +139,10 @@ def main(argv=None):
         if args.fine:
             try:
                 fine = tuple(int(v) for v in args.fine.lower().split("x"))
-                assert len(fine) == 2 and min(fine) >= 1
-            except (ValueError, AssertionError):
-                ap.error(f"--fine: expected NxS (e.g. 24x16), got {args.fine!r}")
+            except ValueError:
+                fine = ()
+            if len(fine) != 2 or min(fine) < 1:
+                ap.error(f"--fine: expected NxS with positive integers (e.g. 24x16), got {args.fine!r}")
         spread([m for m in args.motions.split(",") if m], doc=not args.no_doc, fine=fine)
         return
     scaling = {"auto": "auto", "on": True, "off": False}[args.scaling]
