@@ -79,8 +79,8 @@ def test_warm_start_from_the_same_nlp_is_exact():
     """A Solution used as the guess of its own NLP (same Problem, transcription and mesh) starts
     IPOPT at its decision vector, not at its dense output re-encoded: quaternion states have their
     norm imposed at one node only, so re-encoding renormalises them (measured here: up to
-    ``quaternion_norm_error`` off; docking-min-time LGL 16 x 4: 4.3e-4, and the re-solve from the
-    renormalised start left for another optimum)."""
+    ``quaternion_norm_error`` off; docking-min-time LGL 16 x 4: 4.3e-4; on 16 x 16 with an effort
+    term the re-solve from the renormalised start left for another optimum 3e-4 longer)."""
     from problems.motion import build
     from spectraltraj.ocp._nlp import Transcribed
 
