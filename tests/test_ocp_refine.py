@@ -225,3 +225,20 @@ def test_refine_helpers_keep_the_input_solves_scaling_decision():
                  lambda: refine_switches(pr, coarse, scaling="yes")):
         with pytest.raises(ValueError, match="`scaling`"):
             call()
+
+
+@pytest.mark.parametrize("cls", [LagrangePS, BirkhoffPS])
+def test_mesh_transcription_keeps_every_setting(cls):
+    """solve_on_mesh / align_knots rebuild the source's transcription with other settings: the
+    extra path-constraint points, the velocity scheme's steps and integrator and the grid survive
+    (path_points was dropped before: a transfer from a `path_points = 4` solve imposed the line of
+    sight at the nodes only)."""
+    from spectraltraj.ocp.refine import _mesh_transcription
+
+    tr = cls(grid="lgl", nodes=10, segments=3, path_points=4, velocity_steps=3, velocity_integrator="gauss")
+    for new in (_mesh_transcription(tr, motion="dualquat"), _mesh_transcription(tr, knots=[0.4], nodes=8)):
+        assert type(new) is cls and new.grid == tr.grid
+        assert new.path_points == 4 and new.velocity_steps == 3 and new.velocity_integrator == "gauss"
+    assert _mesh_transcription(tr, path_points=0).path_points == 0
+    assert _mesh_transcription(tr, motion="dualquat").motion == "dualquat"
+    assert list(_mesh_transcription(tr, knots=[0.4], nodes=8).degrees) == [8, 8]

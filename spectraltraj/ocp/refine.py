@@ -361,7 +361,9 @@ TRANSFER_OPTIONS = {"bound_relax_factor": 0.0, "max_iter": 1000}
 
 def _mesh_transcription(tr, knots=None, free_knots=None, **overrides):
     """A new pseudo-spectral transcription of the class of ``tr`` with its grid, per-segment degrees,
-    knots and settings, except ``overrides`` (constructor arguments, e.g. ``motion``)."""
+    knots, free-knot mask (fixed knots when ``knots`` are given) and settings (representations,
+    velocity steps and integrator, ``path_points``), except ``overrides`` (constructor arguments,
+    e.g. ``motion``)."""
     if tr.kind not in ("lagrange", "birkhoff"):
         raise ValueError(f"Expected a pseudo-spectral (LagrangePS or BirkhoffPS) source transcription, "
                          f"got {tr.kind!r}")
@@ -369,8 +371,9 @@ def _mesh_transcription(tr, knots=None, free_knots=None, **overrides):
     S = k.size + 1
     params = dict(grid=tr.grid, nodes=list(tr.degrees) if knots is None else tr.degrees[0], segments=S,
                   attitude=tr._attitude_rep, velocity_steps=tr.velocity_steps,
-                  velocity_integrator=tr.velocity_integrator,
-                  free_knots=(tr.free_mask if free_knots is None else bool(free_knots)) if S > 1 else False)
+                  velocity_integrator=tr.velocity_integrator, path_points=tr.path_points,
+                  free_knots=((tr.free_mask if knots is None else False) if free_knots is None
+                              else bool(free_knots)) if S > 1 else False)
     if S > 1:
         params["knots"] = k
         params["min_segment"] = min(tr.min_segment, 0.25 * float(np.min(np.diff(np.r_[0.0, k, 1.0]))))
