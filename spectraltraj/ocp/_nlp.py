@@ -749,13 +749,14 @@ class Transcribed:
             return True
         if o is None or other.problem is not self.problem or type(o) is not type(a):
             return False
-        keys = ("velocity_steps", "velocity_integrator", "min_segment", "pure", "control_continuity")
-        if a.describe() != o.describe() or any(getattr(a, k, None) != getattr(o, k, None) for k in keys):
+        if a.describe() != o.describe():
             return False
-        for k in ("degrees", "knots"):
-            va, vo = getattr(a, k, None), getattr(o, k, None)
-            if (va is None) != (vo is None) or (va is not None and not np.array_equal(np.asarray(va, float),
-                                                                                  np.asarray(vo, float))):
+        oa = o.arguments()
+        for k, va in a.arguments().items():
+            vo = oa[k]
+            if isinstance(va, Representation):      # its settings are in describe()
+                continue
+            if (va is None) != (vo is None) or (va is not None and not np.array_equal(va, vo)):
                 return False
         bs, bo = self.blocks, other.blocks
         return list(bs.names) == list(bo.names) and all(bs.syms[n].shape == bo.syms[n].shape for n in bs.names)

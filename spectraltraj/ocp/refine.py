@@ -369,18 +369,15 @@ def _mesh_transcription(tr, knots=None, free_knots=None, **overrides):
                          f"got {tr.kind!r}")
     k = np.asarray(tr.knots if knots is None else knots, float).reshape(-1)
     S = k.size + 1
-    params = dict(grid=tr.grid, nodes=list(tr.degrees) if knots is None else tr.degrees[0], segments=S,
-                  attitude=tr._attitude_rep, velocity_steps=tr.velocity_steps,
-                  velocity_integrator=tr.velocity_integrator, path_points=tr.path_points,
+    params = tr.arguments()
+    params.pop("min_segment")
+    params.update(segments=S, knots=k if S > 1 else None,
                   free_knots=((tr.free_mask if knots is None else False) if free_knots is None
                               else bool(free_knots)) if S > 1 else False)
+    if knots is not None:
+        params["nodes"] = tr.degrees[0]
     if S > 1:
-        params["knots"] = k
         params["min_segment"] = min(tr.min_segment, 0.25 * float(np.min(np.diff(np.r_[0.0, k, 1.0]))))
-    if "motion" not in overrides:
-        params["motion"] = tr._motion_rep
-    if tr.kind == "birkhoff":
-        params["pure"] = getattr(tr, "pure", False)
     params.update(overrides)
     return type(tr)(**params)
 

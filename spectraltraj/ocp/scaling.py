@@ -167,7 +167,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-__all__ = ["NLPScaling", "automatic_scaling", "check_scaling", "settled", "AUTO_RANGE", "OBJECTIVE_GRADIENT", "MIN_SCALE", "MIN_ROW_FACTOR"]
+__all__ = ["NLPScaling", "automatic_scaling", "check_scaling", "settled", "AUTO_RANGE", "OBJECTIVE_GRADIENT",
+           "MIN_SCALE", "MIN_ROW_FACTOR"]
 
 #: bounds wider than this times the group's largest value are treated as infinite
 _RANGE_FACTOR = 1e4

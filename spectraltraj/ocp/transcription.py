@@ -204,6 +204,19 @@ class _PseudoSpectral:
     def name(self) -> str:
         return self.kind
 
+    def arguments(self) -> dict:
+        """Constructor arguments that rebuild this transcription: ``type(tr)(**tr.arguments())``
+        for :class:`LagrangePS` / :class:`BirkhoffPS` (representations as objects, per-segment
+        degrees, the free-knot mask; ``knots`` only when they were given).  The fixed-form
+        subclasses (trapezoidal, Hermite-Simpson, multiple shooting) take their own constructor
+        arguments; for them this is the list of settings their NLP depends on."""
+        return dict(grid=self.grid, nodes=list(self.degrees), segments=self.segments,
+                    free_knots=self.free_mask.copy() if self.segments > 1 else False,
+                    attitude=self._attitude_rep, min_segment=self.min_segment,
+                    velocity_steps=self.velocity_steps,
+                    knots=self.knots.copy() if self.knots_given else None, motion=self._motion_rep,
+                    velocity_integrator=self.velocity_integrator, path_points=self.path_points)
+
     def describe(self) -> dict:
         """JSON-able description (used by :meth:`Solution.to_dict`)."""
         return dict(transcription=self.kind, grid=self.grid,
@@ -321,6 +334,11 @@ class BirkhoffPS(_PseudoSpectral):
     def __init__(self, *args, pure: bool = True, **kwargs):
         super().__init__(*args, **kwargs)
         self.pure = bool(pure)
+
+    def arguments(self) -> dict:
+        d = super().arguments()
+        d["pure"] = self.pure
+        return d
 
     def describe(self) -> dict:
         d = super().describe()
