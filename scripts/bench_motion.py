@@ -60,6 +60,7 @@ from _benchdoc import write_section  # noqa: E402
 from problems.motion import build  # noqa: E402
 from spectraltraj.kinematics import log_so3  # noqa: E402
 from spectraltraj.ocp import MOTIONS, LagrangePS, solve  # noqa: E402
+from spectraltraj.ocp.solve import WARM_START_OPTIONS  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 FIGURE = ROOT / "docs" / "figures" / "bench_motion.png"
@@ -475,7 +476,7 @@ ALIGNED_NODES = {"velocity": 14}
 #: ``tol`` 1e-8 (with the library's 1e-10 dualquat stops at the iteration limit with t_f within 7e-8 of
 #: the baseline, dual infeasibility 2e-3: its NLP has redundant initial-pose rows, so the multipliers
 #: are not unique)
-PURE_TRANSFER_OPTIONS = {"mu_init": 1e-8, "mu_strategy": "monotone", "tol": 1e-8}
+PURE_TRANSFER_OPTIONS = dict(WARM_START_OPTIONS, tol=1e-8)
 
 
 def _aligned_baseline(effort, nodes):

@@ -34,13 +34,14 @@ import pytest
 
 from problems.motion import body_thrust_planar_optimum, build
 from spectraltraj.ocp import LagrangePS, MOTIONS, Problem, align_knots, solve, solve_on_mesh
+from spectraltraj.ocp.solve import WARM_START_OPTIONS
 
 BASE = "quaternion+position"
 #: IPOPT options of the transfers (as scripts/bench_motion.py's PURE_TRANSFER_OPTIONS): a warm start
 #: (see the module docstring) and IPOPT's default tol 1e-8 (dualquat's redundant initial-pose rows keep
 #: its dual infeasibility at ~2e-3 at the library's 1e-10: iteration limit, t_f within 7e-8 of the
 #: baseline)
-WARM = {"mu_init": 1e-8, "mu_strategy": "monotone", "tol": 1e-8}
+WARM = dict(WARM_START_OPTIONS, tol=1e-8)
 #: segment degree per representation (default 10; the velocity scheme at 10 is not measured here)
 NODES = {"velocity": 14}
 #: representations solved here: the whole table (all of ``MOTIONS``, 2.3 min) is in docs/benchmarks.md
@@ -143,7 +144,7 @@ def test_body_thrust_every_motion_agrees(baseline, reference, motion):
         kw = {"nodes": NODES[motion]} if motion in NODES else {}
         sol = solve_on_mesh(case.problem, base, motion=motion, ipopt_options=WARM, **kw)
         assert sol.success, sol.status
-        assert sol.iterations > 0               # its own solve, not a copy of the baseline
+        assert sol.iterations > 0 and sol.transcription.motion == motion   # its own NLP, not the baseline
         assert abs(sol.tf - base.tf) / tf < (2e-6 if motion == "velocity" else 3e-7), (sol.tf - base.tf) / tf
     assert abs(sol.tf - tf) / tf < 1e-5, (sol.tf - tf) / tf
     v = sol.verify()
