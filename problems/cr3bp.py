@@ -12,7 +12,7 @@ The unfolding parameter ``lam`` (an unknown; ``lam = 0`` on every periodic orbit
 ``C' = lam |grad C|^2``) removes the degeneracy created by imposing the Jacobi constant by an
 event; the phase is ``y(0) = 0`` (node 0 on the x-z plane).  The spatial problems declare two
 parameters, ``jacobi`` (event ``C(x(0)) - jacobi = 0``) and ``period`` (event
-``t_f - period = 0``); exactly one of them is fixed (``meta['param_values']``), the other is
+``t_f - period = 0``); exactly one of them is fixed (``orbit.param_values``), the other is
 an unknown, so a family can be continued in either.
 
 Northern / southern (Howell 1984, the JPL three-body periodic orbit database): a halo orbit
@@ -266,10 +266,11 @@ def _spatial_problem(name, mu, jacobi, period, sundman=False, jacobi_guess=3.0, 
         vals["jacobi"] = float(jacobi)
     if period is not None:
         vals["period"] = float(period)
-    pr.meta.update(param_values=vals, mu=mu, sundman=bool(sundman),
-                   # the physical period is a parameter (the transcription's period is in s when
-                   # regularised); trivial multipliers: time shift, Jacobi integral (+ the clock)
-                   period_parameter="period", trivial_multipliers=3 if sundman else 2, conservative=True)
+    pr.constants = {"mu": mu, "sundman": bool(sundman)}
+    pr.orbit.update(param_values=vals,
+                    # the physical period is a parameter (the transcription's period is in s when
+                    # regularised); trivial multipliers: time shift, Jacobi integral (+ the clock)
+                    period_parameter="period", trivial_multipliers=3 if sundman else 2, conservative=True)
     return pr
 
 
@@ -318,15 +319,15 @@ def cr3bp_lyapunov(mu: float = EARTH_MOON_MU, jacobi: float = 3.17, libration: s
         pr.event_constraint(2 * _cr3bp_potential(r0[0], r0[1], mu) - ca.sumsqr(v0) - Cj)
         pr.boundary(r, initial=[np.nan, 0.0])
         pr.periodic = True
-        pr.meta.update(param_values={"jacobi": jacobi}, mu=mu, trivial_multipliers=2, conservative=True)
-    pr.meta.update(amplitude_state=0, default_points=61, branch_measure="period",
-                   homotopy=("jacobi", cl - 1e-4), libration=libration, spatial=bool(spatial))
-    pr.meta["reference"] = {f"x_{libration}": xl, f"C_{libration}": cl}
+        pr.constants = {"mu": mu}
+        pr.orbit.update(param_values={"jacobi": jacobi}, trivial_multipliers=2, conservative=True)
+    pr.constants["libration"] = libration
+    pr.orbit.update(amplitude_state=0, default_points=61, branch_measure="period",
+                    homotopy=("jacobi", cl - 1e-4), spatial=bool(spatial), guess_state=guess, period_guess=T0)
+    pr.reference.values.update({f"x_{libration}": xl, f"C_{libration}": cl})
     if not jacobi < cl:
-        pr.meta["no_orbit"] = (f"no {libration} Lyapunov orbit with Jacobi constant {jacobi} >= "
-                               f"C({libration}) = {cl:.10f}")
-    pr.meta["guess_state"] = guess
-    pr.meta["period_guess"] = T0
+        pr.orbit.no_orbit = (f"no {libration} Lyapunov orbit with Jacobi constant {jacobi} >= "
+                             f"C({libration}) = {cl:.10f}")
     pr.set_time(tf=None, tf_bounds=(0.3 * T0, 3 * T0), tf_guess=T0)
     return pr
 
@@ -353,7 +354,7 @@ def cr3bp_halo(mu: float = EARTH_MOON_MU, libration: str = "L1", family: str = "
     Returns
     -------
     Problem
-        ``meta['guess_state']`` / ``meta['period_guess']`` evaluate lazily the
+        ``orbit.guess_state`` / ``orbit.period_guess`` evaluate lazily the
         harmonic-balance route of :func:`halo_orbit` (Lyapunov family, branch point, branch
         switch, continuation), on first use.
 
@@ -376,13 +377,14 @@ def cr3bp_halo(mu: float = EARTH_MOON_MU, libration: str = "L1", family: str = "
     xl, cl = cr3bp_libration(mu, libration)
     pr = _spatial_problem("cr3bp-halo", mu, jacobi, period, sundman=sundman,
                           jacobi_guess=cl - 0.02, period_guess=3.0)
-    seed = _LazySeed(pr.meta, pr.nx, mu, libration, family, jacobi, period, sundman)
-    pr.meta.update(amplitude_state=2, default_points=61 if not sundman else 101, branch_measure="period",
-                   libration=libration, family=family, spatial=True, guess_state=seed, period_guess=seed,
-                   reference={f"x_{libration}": xl, f"C_{libration}": cl})
+    seed = _LazySeed(pr.orbit, pr.nx, mu, libration, family, jacobi, period, sundman)
+    pr.constants.update(libration=libration, family=family)
+    pr.reference.values.update({f"x_{libration}": xl, f"C_{libration}": cl})
+    pr.orbit.update(amplitude_state=2, default_points=61 if not sundman else 101, branch_measure="period",
+                    spatial=True, guess_state=seed, period_guess=seed)
     if jacobi is not None and jacobi >= cl:
-        pr.meta["no_orbit"] = (f"no {libration} halo orbit with Jacobi constant {jacobi} >= "
-                               f"C({libration}) = {cl:.10f}")
+        pr.orbit.no_orbit = (f"no {libration} halo orbit with Jacobi constant {jacobi} >= "
+                             f"C({libration}) = {cl:.10f}")
     pr.set_time(tf=None, tf_bounds=(1e-3, 1e3), tf_guess=3.0)
     return pr
 
@@ -390,11 +392,11 @@ def cr3bp_halo(mu: float = EARTH_MOON_MU, libration: str = "L1", family: str = "
 class _LazySeed:
     """Guess of :func:`cr3bp_halo` computed on first use: ``seed(t)`` the states,
     ``float(seed)`` the (transcription) period.  When the continuation route finds no orbit,
-    ``meta['no_orbit']`` is set to its reason (the solve is then not attempted) and the guess
+    ``orbit.no_orbit`` is set to its reason (the solve is then not attempted) and the guess
     is a placeholder."""
 
-    def __init__(self, meta, nx, *key):
-        self.meta, self.nx, self.key = meta, nx, key
+    def __init__(self, orbit, nx, *key):
+        self.orbit, self.nx, self.key = orbit, nx, key
         self.sol = None
         self.failed = None
         #: the message when the request itself is invalid (e.g. a Jacobi constant above the
@@ -419,7 +421,8 @@ class _LazySeed:
                 else:
                     self.failed = sol.reason
             if self.failed is not None:
-                self.meta.setdefault("no_orbit", self.failed)
+                if self.orbit.no_orbit is None:
+                    self.orbit.no_orbit = self.failed
         return self.sol
 
     def __call__(self, t):
@@ -848,18 +851,19 @@ def shoot_halo_family(mu=EARTH_MOON_MU, libration="L1", family="northern", stop=
 # ---------------------------------------------------------------------------- harmonic-balance route
 def _halo_problem(mu, libration, family, jacobi, period, sundman, guess=None):
     """The halo problem without the lazy guess (``guess``: an :class:`OrbitGuess` or a
-    PeriodicSolution whose states, period and parameters become the meta guess)."""
+    PeriodicSolution whose states, period and parameters become the orbit guess)."""
     xl, cl = cr3bp_libration(mu, libration)
     pg = float(guess.params.get("period", 3.0)) if guess is not None else 3.0
     jg = float(guess.params.get("jacobi", cl - 0.02)) if guess is not None else cl - 0.02
     pr = _spatial_problem("cr3bp-halo", mu, jacobi, period, sundman=sundman, jacobi_guess=jg, period_guess=pg)
-    pr.meta.update(amplitude_state=2, default_points=61, branch_measure="period", libration=libration,
-                   family=family, spatial=True, reference={f"x_{libration}": xl, f"C_{libration}": cl})
+    pr.constants.update(libration=libration, family=family)
+    pr.reference.values.update({f"x_{libration}": xl, f"C_{libration}": cl})
+    pr.orbit.update(amplitude_state=2, default_points=61, branch_measure="period", spatial=True)
     T = 3.0
     if guess is not None:
         T = float(guess.period)
-        pr.meta["guess_state"] = lambda t: guess(np.asarray(t, float))
-        pr.meta["period_guess"] = T
+        pr.orbit.guess_state = lambda t: guess(np.asarray(t, float))
+        pr.orbit.period_guess = T
     pr.set_time(tf=None, tf_bounds=(1e-3, 1e3), tf_guess=T)
     return pr
 

@@ -38,7 +38,7 @@ def double_well_duffing(zeta: float = 0.3, P: float = 0.2, Omega: float = 1.2, w
     -------
     spectraltraj.ocp.Problem
         Periodic, states ``(q, v)``, parameters ``P`` and ``Omega`` (both in
-        ``meta['param_values']``).
+        ``orbit.param_values``).
     """
     if not zeta > 0:
         raise ValueError(f"Expected `zeta` > 0, got {zeta}")
@@ -61,11 +61,11 @@ def double_well_duffing(zeta: float = 0.3, P: float = 0.2, Omega: float = 1.2, w
     # linear response about the bottom of the well (q'' + zeta q' + 2 (q - well) = P cos)
     a = P / np.hypot(2.0 - Om ** 2, zeta * Om)
     phi = np.arctan2(zeta * Om, 2.0 - Om ** 2)
-    pr.meta.update(param_values={"P": P, "Omega": Om}, period_guess=T0, amplitude_state=0,
-                   constants={"zeta": zeta},
-                   guess_state=lambda t: np.stack([well + a * np.cos(Om * np.asarray(t) - phi),
-                                                   -a * Om * np.sin(Om * np.asarray(t) - phi)], -1),
-                   default_points=31)
+    pr.constants = {"zeta": zeta}
+    pr.orbit.update(param_values={"P": P, "Omega": Om}, period_guess=T0, amplitude_state=0,
+                    guess_state=lambda t: np.stack([well + a * np.cos(Om * np.asarray(t) - phi),
+                                                    -a * Om * np.sin(Om * np.asarray(t) - phi)], -1),
+                    default_points=31)
     return pr
 
 

@@ -109,8 +109,8 @@ def duffing_backbone(kappa: float = 1.0, gamma: float = 0.1, amplitude: float = 
 
     ``q' = v + lam (kappa q + gamma q^3)``,  ``v' = -kappa q - gamma q^3 + lam v``.
 
-    ``meta['reference']['frequency']`` is :func:`duffing_backbone_frequency`;
-    ``meta['amplitude_parameter'] = "A"``; ``meta['constants']`` holds ``kappa, gamma``.
+    ``reference.frequency`` is :func:`duffing_backbone_frequency`;
+    ``orbit.amplitude_parameter = "A"``; ``constants`` holds ``kappa, gamma``.
     The guess is the one-harmonic balance ``q = A cos(w t)``, ``w^2 = kappa + 3 gamma A^2 / 4``.
     """
     kappa, gamma = _check_duffing(kappa, gamma)
@@ -134,17 +134,17 @@ def duffing_backbone(kappa: float = 1.0, gamma: float = 0.1, amplitude: float = 
     w1 = np.sqrt(kappa + 0.75 * gamma * A ** 2) if kappa + 0.75 * gamma * A ** 2 > 0 else np.sqrt(kappa)
     T0 = 2 * np.pi / w1
     pr.set_time(tf=None, tf_bounds=(0.2 * T0, 5 * T0), tf_guess=T0)
-    pr.meta.update(param_values={"A": A}, amplitude_state=0, amplitude_parameter="A", period_guess=T0,
-                   constants={"kappa": kappa, "gamma": gamma},
-                   guess_state=lambda t: np.stack([A * np.cos(w1 * np.asarray(t)),
-                                                   -A * w1 * np.sin(w1 * np.asarray(t))], -1),
-                   reference={"frequency": duffing_backbone_frequency(kappa, gamma, A)},
-                   default_points=21)
+    pr.constants = {"kappa": kappa, "gamma": gamma}
+    pr.reference.frequency = duffing_backbone_frequency(kappa, gamma, A)
+    pr.orbit.update(param_values={"A": A}, amplitude_state=0, amplitude_parameter="A", period_guess=T0,
+                    guess_state=lambda t: np.stack([A * np.cos(w1 * np.asarray(t)),
+                                                    -A * w1 * np.sin(w1 * np.asarray(t))], -1),
+                    default_points=21)
     return pr
 
 
 def _duffing_of(problem, amplitude=None) -> Problem:
-    c = problem.meta["constants"]
+    c = problem.constants
     return duffing_backbone(c["kappa"], c["gamma"], 0.1 if amplitude is None else amplitude)
 
 

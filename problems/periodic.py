@@ -1,13 +1,14 @@
 """Periodic problems for harmonic balance (:mod:`spectraltraj.periodic`).
 
 Every builder returns a grid-free :class:`spectraltraj.ocp.Problem` with
-``problem.periodic = True`` and a ``problem.meta`` dict holding
+``problem.periodic = True`` and a ``problem.orbit`` (:class:`spectraltraj.ocp.OrbitSetup`) holding
 
 * ``param_values`` : fixed values of the declared problem parameters (the
   others, e.g. the unfolding parameter of the CR3BP, are unknowns);
 * ``guess_state`` : callable ``t -> (len(t), nx)`` initial guess, and
   ``period_guess``; ``guess_attitude`` (``t -> (len(t), 3, 3)``) for attitude problems;
-* ``reference`` : literature / closed-form reference values;
+* ``problem.reference`` (:class:`spectraltraj.ocp.Reference`): literature / closed-form
+  reference values (and ``problem.constants``, the model's fixed constants);
 * ``no_orbit`` : a reason string when the parameters admit no periodic orbit;
 * ``default_points`` : a grid size that resolves the orbit to ~1e-10;
 * ``homotopy`` : ``(parameter, value)`` from which the orbit can be continued when a direct
@@ -49,7 +50,7 @@ def _rhs_numeric(problem: Problem, p=None):
 
 
 def _param_vector(problem: Problem) -> np.ndarray:
-    vals = problem.meta.get("param_values", {})
+    vals = problem.orbit.param_values
     out = problem.p_guess.copy()
     for v in problem.parameters:
         if v.name in vals:
@@ -93,21 +94,21 @@ def vanderpol(mu: float = 1.0) -> Problem:
     T0 = 2 * np.pi * (1 + mu ** 2 / 16) if mu < 2 else (3 - 2 * np.log(2)) * mu + 7.014 * mu ** (-1 / 3)
     pr.set_time(tf=None, tf_bounds=(0.5 * T0, 2.0 * T0), tf_guess=T0)
     pr.periodic = True
-    pr.meta.update(param_values={"mu": mu}, reference={})
+    pr.orbit.update(param_values={"mu": mu})
     if mu == 1.0:
-        pr.meta["reference"] = {"period": VDP_MU1_PERIOD, "amplitude": VDP_MU1_MAX_X}
+        pr.reference.update(period=VDP_MU1_PERIOD, amplitude=VDP_MU1_MAX_X)
     if mu <= 2.0:
         w = 2 * np.pi / T0
-        pr.meta["guess_state"] = lambda t: np.stack([2 * np.cos(w * np.asarray(t)),
-                                                    -2 * w * np.sin(w * np.asarray(t))], -1)
-        pr.meta["period_guess"] = T0
+        pr.orbit.guess_state = lambda t: np.stack([2 * np.cos(w * np.asarray(t)),
+                                                   -2 * w * np.sin(w * np.asarray(t))], -1)
+        pr.orbit.period_guess = T0
     else:  # relaxation oscillation: a loose simulation of the attracting cycle
         rhs = _rhs_numeric(pr)
         T, g = _simulated_guess(rhs, [2.0, 0.0], 1, T0, transient_periods=1.0, rtol=1e-5)
-        pr.meta["guess_state"], pr.meta["period_guess"] = g, T
-    pr.tf_guess = pr.meta["period_guess"]
-    pr.meta["amplitude_state"] = 0
-    pr.meta["default_points"] = 61 if mu <= 2 else int(2 * round(25 * mu ** 0.75) + 1)
+        pr.orbit.guess_state, pr.orbit.period_guess = g, T
+    pr.tf_guess = pr.orbit.period_guess
+    pr.orbit.amplitude_state = 0
+    pr.orbit.default_points = 61 if mu <= 2 else int(2 * round(25 * mu ** 0.75) + 1)
     return pr
 
 
@@ -149,14 +150,14 @@ def duffing(zeta: float = 0.05, kappa: float = 1.0, gamma: float = 0.1, P: float
     amps = duffing_hb1_amplitudes(**vals)
     a = {"upper": amps[-1], "lower": amps[0], "middle": amps[len(amps) // 2]}[branch]
     if branch == "middle" and len(amps) < 3:
-        pr.meta["no_orbit"] = f"no unstable (middle) branch at Omega = {Omega}: a single response"
+        pr.orbit.no_orbit = f"no unstable (middle) branch at Omega = {Omega}: a single response"
     Om = vals["Omega"]
     phi = np.arctan2(vals["zeta"] * Om, vals["kappa"] - Om ** 2 + 0.75 * vals["gamma"] * a ** 2)
-    pr.meta.update(param_values={"Omega": Om}, period_guess=T0, amplitude_state=0,
-                   constants={k: vals[k] for k in ("zeta", "kappa", "gamma", "P")},
-                   guess_state=lambda t: np.stack([a * np.cos(Om * np.asarray(t) - phi),
-                                                   -a * Om * np.sin(Om * np.asarray(t) - phi)], -1),
-                   reference={"hb1_amplitudes": amps.tolist()}, default_points=21)
+    pr.constants = {k: vals[k] for k in ("zeta", "kappa", "gamma", "P")}
+    pr.reference.values["hb1_amplitudes"] = amps.tolist()
+    pr.orbit.update(param_values={"Omega": Om}, period_guess=T0, amplitude_state=0, default_points=21,
+                    guess_state=lambda t: np.stack([a * np.cos(Om * np.asarray(t) - phi),
+                                                    -a * Om * np.sin(Om * np.asarray(t) - phi)], -1))
     return pr
 
 
@@ -207,7 +208,7 @@ def _integrate_attitude(wfun, T, R0=np.eye(3), rtol=1e-10):
 def torque_free(inertia=(1.0, 2.0, 3.0), omega0=(1.0, 0.1, 0.5), attitude: bool = True) -> Problem:
     """Torque-free asymmetric rigid body: periodic body rates, and (``attitude=True``) the
     attitude ``R(t) = exp(nu t skew(a)) Q(t)`` with periodic ``Q`` about the fixed inertial
-    momentum direction ``a`` (``meta['attitude_axis']``), ``R(0) = I``.
+    momentum direction ``a`` (``orbit.attitude_axis``), ``R(0) = I``.
 
     The initial body rate ``omega0`` is imposed (``boundary(initial=omega0)``), which fixes the
     phase and the two integrals (energy, momentum); the degeneracy this creates is removed by
@@ -233,25 +234,25 @@ def torque_free(inertia=(1.0, 2.0, 3.0), omega0=(1.0, 0.1, 0.5), attitude: bool 
     E2, H2 = float(np.sum(I * w0 ** 2)), float(np.sum((I * w0) ** 2))
     srt = np.sort(I)
     if len(set(I.tolist())) < 3 or np.isclose(H2, E2 * srt[1], rtol=1e-9) or np.sum(np.abs(w0) > 0) < 2:
-        pr.meta["no_orbit"] = ("no isolated periodic body-rate orbit: axisymmetric body, separatrix "
-                               "or pure spin (constant rates)")
+        pr.orbit.no_orbit = ("no isolated periodic body-rate orbit: axisymmetric body, separatrix "
+                             "or pure spin (constant rates)")
         T = 2 * np.pi
     else:
         T = torque_free_period(I, w0)
-    pr.meta["reference"] = {"period": T if "no_orbit" not in pr.meta else None}
+    pr.reference.period = T if pr.orbit.no_orbit is None else None
     rhs = _rhs_numeric(pr)
     # the closed form is the reference; the guess comes from a loose simulation (first return
     # of the most varying rate component to its initial value)
     hint = 2 * np.pi / max(np.linalg.norm(w0), 1e-12)
     sec = int(np.argmax(np.abs(np.asarray(rhs(0.0, w0)))))
     T0, gs = _simulated_guess(rhs, w0, sec, 10 * hint, rtol=1e-6)
-    pr.meta.update(guess_state=gs, period_guess=T0, amplitude_state=0, default_points=51)
+    pr.orbit.update(guess_state=gs, period_guess=T0, amplitude_state=0, default_points=51)
     pr.set_time(tf=None, tf_bounds=(0.2 * T0, 5 * T0), tf_guess=T0)
     if attitude:
         pr.attitude("R", w, initial=np.eye(3))
         h = I * w0
-        pr.meta["attitude_axis"] = h / np.linalg.norm(h)
-        pr.meta["guess_attitude"] = _integrate_attitude(gs, 1.01 * T0, rtol=1e-6)
+        pr.orbit.attitude_axis = h / np.linalg.norm(h)
+        pr.orbit.guess_attitude = _integrate_attitude(gs, 1.01 * T0, rtol=1e-6)
     return pr
 
 
@@ -291,10 +292,11 @@ def gravity_gradient(e: float = 0.0, inertia=(1.0, 1.6, 2.0)) -> Problem:
         t = np.asarray(t, float)
         c, s, z, o = np.cos(t), np.sin(t), np.zeros_like(t), np.ones_like(t)
         return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
-    pr.meta.update(param_values={"e": e}, period_guess=2 * np.pi, amplitude_state=2,
-                   guess_state=lambda t: np.tile([0.0, 0.0, 1.0], (len(np.atleast_1d(t)), 1)),
-                   guess_attitude=Rz, reference={"period": 2 * np.pi}, inertia=J.tolist(),
-                   default_points=33, homotopy=("e", 0.0))
+    pr.reference.period = 2 * np.pi
+    pr.constants = {"inertia": J.tolist()}
+    pr.orbit.update(param_values={"e": e}, period_guess=2 * np.pi, amplitude_state=2,
+                    guess_state=lambda t: np.tile([0.0, 0.0, 1.0], (len(np.atleast_1d(t)), 1)),
+                    guess_attitude=Rz, default_points=33, homotopy=("e", 0.0))
     return pr
 
 
@@ -311,7 +313,7 @@ def periodic_tracking() -> Problem:
     pr.minimize_lagrange((x - ca.cos(pr.t)) ** 2 + u ** 2)
     pr.set_time(tf=2 * np.pi)
     pr.periodic = True
-    pr.meta["reference"] = {"objective": np.pi / 2}
+    pr.reference.objective = np.pi / 2
     return pr
 
 

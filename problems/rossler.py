@@ -55,7 +55,7 @@ def rossler(a: float = 0.2, b: float = 0.2, c: float = 2.5, transient: float = 6
     a, b : float
         Fixed constants (default 0.2, 0.2).
     c : float
-        The continuation parameter (a problem parameter, fixed to ``c`` in ``meta['param_values']``).
+        The continuation parameter (a problem parameter, fixed to ``c`` in ``orbit.param_values``).
     transient : float
         Time integrated before the guess is taken (the attracting orbit; below the first
         period doubling, ``c < 2.83``, it is the period-1 orbit).
@@ -63,8 +63,8 @@ def rossler(a: float = 0.2, b: float = 0.2, c: float = 2.5, transient: float = 6
     Returns
     -------
     Problem
-        ``meta``: ``param_values`` {"c": c}, ``guess_state``/``period_guess`` from a loose
-        simulation (first return to the section ``y = y0``), ``default_points`` 41,
+        ``orbit``: ``param_values`` {"c": c}, ``guess_state``/``period_guess`` from a loose
+        simulation (first return to the section ``y = y0``), ``default_points`` 41;
         ``constants`` {"a", "b"}.
     """
     a, b, c = float(a), float(b), float(c)
@@ -87,9 +87,9 @@ def rossler(a: float = 0.2, b: float = 0.2, c: float = 2.5, transient: float = 6
     T, g = _simulated_guess(rhs, x0, 1, 6.0, rtol=1e-9)
     pr.set_time(tf=None, tf_bounds=(0.3 * T, 3.0 * T), tf_guess=T)
     pr.periodic = True
-    pr.meta.update(param_values={"c": c}, guess_state=g, period_guess=T, amplitude_state=0,
-                   constants={"a": a, "b": b}, default_points=41,
-                   reference={"pd1_c_approx": 2.83, "pd2_c_approx": 3.84})
+    pr.constants = {"a": a, "b": b}
+    pr.reference.values.update(pd1_c_approx=2.83, pd2_c_approx=3.84)
+    pr.orbit.update(param_values={"c": c}, guess_state=g, period_guess=T, amplitude_state=0, default_points=41)
     return pr
 
 
@@ -163,9 +163,9 @@ def pitchfork_oscillator(mu: float = 0.5, lam: float = 1.5) -> Problem:
     w = 2 * np.pi / T0
     pr.set_time(tf=None, tf_bounds=(0.5 * T0, 2.0 * T0), tf_guess=T0)
     pr.periodic = True
-    pr.meta.update(param_values={"lam": lam}, period_guess=T0, amplitude_state=2, default_points=41,
-                   guess_state=lambda t: np.stack([2 * np.cos(w * np.asarray(t)), -2 * w * np.sin(w * np.asarray(t)),
-                                                   0 * np.asarray(t)], -1))
+    pr.orbit.update(param_values={"lam": lam}, period_guess=T0, amplitude_state=2, default_points=41,
+                    guess_state=lambda t: np.stack([2 * np.cos(w * np.asarray(t)), -2 * w * np.sin(w * np.asarray(t)),
+                                                    0 * np.asarray(t)], -1))
     return pr
 
 
@@ -201,8 +201,8 @@ def forced_vanderpol(mu: float = 0.2, P: float = 0.5, Omega: float = 1.0) -> Pro
     s = np.sort(s[(np.abs(s.imag) < 1e-9) & (s.real > 0)].real)
     a = float(np.sqrt(s[-1])) if s.size else P
     phi = np.arctan2(-mu * Om * (1 - a ** 2 / 4), 1 - Om ** 2)
-    pr.meta.update(param_values={"Omega": Om}, period_guess=T0, amplitude_state=0, default_points=31,
-                   constants={"mu": mu, "P": P},
-                   guess_state=lambda t: np.stack([a * np.cos(Om * np.asarray(t) - phi),
-                                                   -a * Om * np.sin(Om * np.asarray(t) - phi)], -1))
+    pr.constants = {"mu": mu, "P": P}
+    pr.orbit.update(param_values={"Omega": Om}, period_guess=T0, amplitude_state=0, default_points=31,
+                    guess_state=lambda t: np.stack([a * np.cos(Om * np.asarray(t) - phi),
+                                                    -a * Om * np.sin(Om * np.asarray(t) - phi)], -1))
     return pr

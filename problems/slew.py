@@ -13,8 +13,8 @@ Optional path constraints: angular-rate box bounds (``rate_max``) and sensor
 keep-out cones: a body-fixed boresight ``b`` must stay at least ``alpha`` away
 from an inertial direction ``s``, ``(R b) . s <= cos(alpha)``.
 
-The slew data (inertia, bounds, boundary attitudes, ...) are stored in
-``problem.meta["slew"]`` so that :func:`eigenaxis_guess` and
+The slew data (inertia, bounds, boundary attitudes, ...) are stored as a
+:class:`SlewData` in ``problem.data`` (:func:`slew_data`) so that :func:`eigenaxis_guess` and
 :func:`switching_functions` can be applied to any problem built here.
 
 Default guess
@@ -26,7 +26,7 @@ eigenaxis), and IPOPT started there stays on it or near it: the Betts slew
 umax=50)`` from the unperturbed guess stops after 1000 iterations at the
 eigenaxis time 34.31 s (``Maximum_Iterations_Exceeded``) instead of reaching
 the optimum 28.63 s.  So every builder stores a small deterministic
-symmetry-breaking perturbation (``meta["slew"]["perturbation"]``, used when
+symmetry-breaking perturbation (``SlewData.perturbation``, used when
 :func:`eigenaxis_guess` is called without one): :data:`DEFAULT_PERTURBATION`
 = 0.05 rad for :func:`rest_to_rest` and :func:`motion_to_rest`, 0.2 rad for
 :func:`bilimoria_wie`, 0.05 rad for the :func:`catalog` entries.  The
@@ -39,7 +39,7 @@ Examples
 --------
 >>> from problems.slew import bilimoria_wie, eigenaxis_guess
 >>> ocp = bilimoria_wie()
->>> round(ocp.meta["eigenaxis_tf"], 4), ocp.meta["reference_tf"]
+>>> round(ocp.reference.eigenaxis_tf, 4), ocp.reference.tf
 (3.5449, 3.243)
 >>> guess = eigenaxis_guess(ocp, perturbation=0.1, seed=1)
 >>> sorted(guess(0.5))
@@ -48,6 +48,7 @@ Examples
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Callable, Optional
 
 import casadi as ca
@@ -59,7 +60,7 @@ from spectraltraj.ocp import Problem
 __all__ = [
     "bilimoria_wie", "rest_to_rest", "motion_to_rest", "eigenaxis_guess",
     "eigenaxis_time", "switching_functions", "catalog", "BILIMORIA_WIE_TF", "BILIMORIA_WIE_TF_STAR",
-    "DEFAULT_PERTURBATION",
+    "DEFAULT_PERTURBATION", "SlewData", "slew_data",
 ]
 
 #: Published minimum time of the Bilimoria-Wie benchmark (J = I, |u_i| <= 1,
@@ -309,7 +310,7 @@ def eigenaxis_guess(problem: Problem, perturbation: Optional[float] = None, seed
         (zero at both ends) with a matching rate and torque perturbation.  The
         symmetric eigenaxis guess is a stationary point of the NLP and IPOPT stays
         on the (non-optimal) eigenaxis solution; a perturbation breaks the symmetry.
-        Default: ``problem.meta["slew"]["perturbation"]``, the builder's
+        Default: ``slew_data(problem).perturbation``, the builder's
         ``perturbation`` (:data:`DEFAULT_PERTURBATION` = 0.05 rad unless given;
         0.2 rad for :func:`bilimoria_wie`); 0 gives the bare eigenaxis guess.
     seed : int
@@ -323,18 +324,54 @@ def eigenaxis_guess(problem: Problem, perturbation: Optional[float] = None, seed
         ``t.shape`` for array ``t``), defined on ``[0, guess.T]`` and clamped
         outside; ``guess.T`` equals ``problem.tf_guess``.
     """
-    data = _slew_meta(problem)
+    data = slew_data(problem)
     if perturbation is None:
-        perturbation = data["perturbation"]
-    return _EigenaxisGuess(np.asarray(data["inertia"]), np.asarray(data["umax"]),
-                           np.asarray(data["R0"]), np.asarray(data["Rf"]),
-                           np.asarray(data["initial_rate"]), perturbation, seed, data["rate_max"])
+        perturbation = data.perturbation
+    return _EigenaxisGuess(data.inertia, data.umax, data.R0, data.Rf, data.initial_rate, perturbation, seed,
+                           data.rate_max)
 
 
-def _slew_meta(problem) -> dict:
-    data = getattr(problem, "meta", {}).get("slew")
-    if data is None:
-        raise ValueError("`problem` was not built by problems.slew (no meta['slew'])")
+@dataclass(frozen=True)
+class SlewData:
+    """What a slew builder of this module knows about its problem (``problem.data``).
+
+    Attributes
+    ----------
+    inertia : ndarray, shape (3, 3)
+    umax : ndarray, shape (3,)
+        Torque bounds ``|u_i| <= umax_i``.
+    R0, Rf : ndarray, shape (3, 3)
+        Boundary attitudes (body -> inertial).
+    initial_rate : ndarray, shape (3,)
+    rate_max : ndarray, shape (3,), or None
+        Rate bounds ``|w_i| <= rate_max_i``.
+    keep_out : tuple of (ndarray (3,), ndarray (3,), float)
+        Keep-out cones ``(b, s, alpha)``: ``(R b) . s <= cos(alpha)``.
+    perturbation : float
+        Default perturbation [rad] of :func:`eigenaxis_guess`.
+    """
+
+    inertia: np.ndarray
+    umax: np.ndarray
+    R0: np.ndarray
+    Rf: np.ndarray
+    initial_rate: np.ndarray
+    rate_max: Optional[np.ndarray]
+    keep_out: tuple
+    perturbation: float
+
+
+def slew_data(problem) -> SlewData:
+    """The :class:`SlewData` of a problem built by this module (``problem.data``).
+
+    Raises
+    ------
+    ValueError
+        ``problem`` was not built here.
+    """
+    data = getattr(problem, "data", None)
+    if not isinstance(data, SlewData):
+        raise ValueError("Expected `problem` built by problems.slew (its `data` is not a SlewData)")
     return data
 
 
@@ -387,14 +424,12 @@ def _slew(name, J, umax, R0, Rf, w0, rate_max, keep_out, tf_max, perturbation) -
         ocp.path_constraint(ca.dot(ca.mtimes(R, ca.DM(b)), ca.DM(s)), upper=math.cos(alpha))
     ocp.set_time(t0=0.0, tf=None, tf_bounds=(1e-3 * T, tf_max), tf_guess=min(T, 0.9 * tf_max))
     ocp.minimize_mayer(ocp.tf)
-    ocp.meta["eigenaxis_tf"] = T
-    ocp.meta["slew"] = {
-        "inertia": J.tolist(), "umax": umax.tolist(), "R0": R0.tolist(), "Rf": Rf.tolist(),
-        "initial_rate": np.asarray(w0, float).tolist(),
-        "rate_max": None if rate_max is None else rate_max.tolist(),
-        "keep_out": [(b.tolist(), s.tolist(), a) for b, s, a in cones],
-        "perturbation": float(perturbation),
-    }
+    ocp.reference.eigenaxis_tf = T
+    ocp.data = SlewData(inertia=np.array(J, float), umax=np.array(umax, float), R0=np.array(R0, float),
+                        Rf=np.array(Rf, float), initial_rate=np.array(w0, float),
+                        rate_max=None if rate_max is None else np.array(rate_max, float),
+                        keep_out=tuple((np.array(b, float), np.array(s, float), float(a)) for b, s, a in cones),
+                        perturbation=float(perturbation))
     return ocp
 
 
@@ -437,7 +472,7 @@ def rest_to_rest(inertia=(1.0, 1.0, 1.0), axis=None, angle=None, target_quaterni
     Returns
     -------
     Problem
-        With ``meta["eigenaxis_tf"]`` and ``meta["slew"]``.
+        With ``reference.eigenaxis_tf`` and its :class:`SlewData` in ``data``.
 
     Raises
     ------
@@ -483,9 +518,9 @@ def motion_to_rest(inertia=(1.0, 1.0, 1.0), initial_rate=(0.0, 0.0, 0.0), axis=N
 def bilimoria_wie(axis="z", perturbation=0.2, tf_max=None) -> Problem:
     """The Bilimoria-Wie benchmark: J = I, |u_i| <= 1, rest-to-rest 180 deg about a body axis.
 
-    Published optimum ``t_f = 3.2430`` (``meta["reference_tf"]``), 8.5 % below the
-    eigenaxis time ``2 sqrt(pi) = 3.5449`` (``meta["eigenaxis_tf"]``); accurate
-    optimum :data:`BILIMORIA_WIE_TF_STAR` = 3.2430832775 (``meta["optimal_tf"]``).
+    Published optimum ``t_f = 3.2430`` (``reference.tf``), 8.5 % below the
+    eigenaxis time ``2 sqrt(pi) = 3.5449`` (``reference.eigenaxis_tf``); accurate
+    optimum :data:`BILIMORIA_WIE_TF_STAR` = 3.2430832775 (``reference.optimal_tf``).
 
     Parameters
     ----------
@@ -503,8 +538,7 @@ def bilimoria_wie(axis="z", perturbation=0.2, tf_max=None) -> Problem:
             raise ValueError(f"`axis` must be 'x', 'y', 'z' or a vector, got {axis!r}") from None
     ocp = rest_to_rest(np.ones(3), axis=axis, angle=np.pi, umax=1.0, tf_max=tf_max,
                        perturbation=perturbation, name="bilimoria-wie")
-    ocp.meta["reference_tf"] = BILIMORIA_WIE_TF
-    ocp.meta["optimal_tf"] = BILIMORIA_WIE_TF_STAR
+    ocp.reference.update(tf=BILIMORIA_WIE_TF, optimal_tf=BILIMORIA_WIE_TF_STAR)
     return ocp
 
 
@@ -526,7 +560,7 @@ def switching_functions(problem: Problem, costates_w) -> np.ndarray:
     -------
     ndarray, shape (n, 3)
     """
-    J = np.asarray(_slew_meta(problem)["inertia"])
+    J = slew_data(problem).inertia
     lam = np.asarray(costates_w, dtype=float)
     if lam.ndim != 2 or lam.shape[1] != 3:
         raise ValueError(f"Expected `costates_w` to have shape (n, 3), got {lam.shape}")

@@ -76,12 +76,12 @@ def cr3bp_rhs(mu):
 def shoot(case, rtol):
     pr = case["problem"]
     rhs = case["rhs"]
-    x0 = np.asarray(pr.meta["guess_state"](np.array([0.0])), float)[0]
-    T0 = float(pr.meta["period_guess"])
+    x0 = np.asarray(pr.orbit.guess_state(np.array([0.0])), float)[0]
+    T0 = float(pr.orbit.period_guess)
     flow = lambda x, T: solve_ivp(rhs, (0.0, T), x, method="DOP853", rtol=rtol, atol=rtol).y[:, -1]
     kind = case["kind"]
     if kind == "forced":
-        T = 2 * np.pi / pr.meta["param_values"]["Omega"]
+        T = 2 * np.pi / pr.orbit.param_values["Omega"]
         x = fsolve(lambda x: flow(x, T) - x, x0, xtol=1e-13)
         return {"x0": x, "period": T}
     fix = case["fix"]
@@ -94,8 +94,8 @@ def shoot(case, rtol):
     if kind == "autonomous":
         zz = fsolve(lambda zz: flow(state(zz), zz[-1]) - state(zz), np.r_[x0[free], T0], xtol=1e-13)
     else:  # conservative: prescribed Jacobi constant; vy(T) = vy(0) follows from C -> square system
-        C = pr.meta["param_values"]["jacobi"]
-        mu = pr.meta["mu"]
+        C = pr.orbit.param_values["jacobi"]
+        mu = pr.constants["mu"]
 
         def res(zz):
             x = state(zz)
@@ -110,8 +110,8 @@ def shoot_symmetric(case, rtol):
     one unknown (x0; vy0 from the Jacobi constant), residual vx at the next crossing."""
     pr = case["problem"]
     rhs = case["rhs"]
-    C, mu = pr.meta["param_values"]["jacobi"], pr.meta["mu"]
-    g = np.asarray(pr.meta["guess_state"](np.array([0.0])), float)[0]
+    C, mu = pr.orbit.param_values["jacobi"], pr.constants["mu"]
+    g = np.asarray(pr.orbit.guess_state(np.array([0.0])), float)[0]
     sgn = np.sign(g[3])
 
     def start(x):
@@ -123,7 +123,7 @@ def shoot_symmetric(case, rtol):
     ev.terminal, ev.direction = True, -sgn
 
     def half(x):
-        sol = solve_ivp(rhs, (0.0, 3 * pr.meta["period_guess"]), start(x), method="DOP853", rtol=rtol,
+        sol = solve_ivp(rhs, (0.0, 3 * pr.orbit.period_guess), start(x), method="DOP853", rtol=rtol,
                         atol=rtol, events=ev)
         if not sol.t_events[0].size:
             return np.nan, np.nan

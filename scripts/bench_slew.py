@@ -28,7 +28,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))
 from _benchdoc import write_section  # noqa: E402
 
-from problems.slew import BILIMORIA_WIE_TF, bilimoria_wie, eigenaxis_guess  # noqa: E402
+from problems.slew import BILIMORIA_WIE_TF, bilimoria_wie, eigenaxis_guess, slew_data  # noqa: E402
 from spectraltraj.kinematics import matrix_to_quat, quat_conj, quat_mul, quat_to_matrix  # noqa: E402
 
 TOLS = (1e-4, 1e-6, 1e-8)
@@ -59,12 +59,12 @@ def hermite_simpson(problem, intervals, guess, ipopt_options=None):
     dict
         tf, success, status, iterations, solve_time, jac_nnz, n_vars, cond (or None).
     """
-    data = problem.meta["slew"]
-    J = np.asarray(data["inertia"])
-    umax = np.asarray(data["umax"])
-    q0 = _continuous_quats(np.asarray(data["R0"])[None])[0]
-    qt = _continuous_quats(np.asarray(data["Rf"])[None])[0]
-    w0 = np.asarray(data["initial_rate"])
+    data = slew_data(problem)
+    J = data.inertia
+    umax = data.umax
+    q0 = _continuous_quats(data.R0[None])[0]
+    qt = _continuous_quats(data.Rf[None])[0]
+    w0 = data.initial_rate
     K = int(intervals)
 
     x, u = ca.SX.sym("x", 7), ca.SX.sym("u", 3)
@@ -83,7 +83,7 @@ def hermite_simpson(problem, intervals, guess, ipopt_options=None):
     qf_rel = quat_mul(quat_conj(ca.DM(qt)), X[:4, -1])
     g = ca.vertcat(ca.vec(g_mid), ca.vec(g_col), X[:, 0] - ca.DM(np.r_[q0, w0]), X[4:, -1], qf_rel[1:])
     lbg, ubg = np.zeros(g.numel()), np.zeros(g.numel())
-    for b, sdir, alpha in data["keep_out"]:  # (R(q) b) . s <= cos(alpha) at knots and midpoints
+    for b, sdir, alpha in data.keep_out:  # (R(q) b) . s <= cos(alpha) at knots and midpoints
         qq = ca.SX.sym("qq", 4)
         cone = ca.Function("cone", [qq], [ca.dot(ca.mtimes(quat_to_matrix(qq / ca.norm_2(qq)), ca.DM(b)),
                                                   ca.DM(sdir))])
@@ -94,7 +94,7 @@ def hermite_simpson(problem, intervals, guess, ipopt_options=None):
     z = ca.vertcat(ca.vec(X), ca.vec(Xm), ca.vec(U), ca.vec(Um), tf)
 
     big = np.inf
-    wlo = -np.asarray(data["rate_max"]) if data["rate_max"] is not None else np.full(3, -big)
+    wlo = -data.rate_max if data.rate_max is not None else np.full(3, -big)
     xlo = np.r_[np.full(4, -1.5), wlo]
     xup = -xlo
     lbz = np.r_[np.tile(xlo, 2 * K + 1), np.tile(-umax, 2 * K + 1), problem.tf_bounds[0]]

@@ -55,7 +55,7 @@ sys.path.insert(0, ROOT)   # this checkout's spectraltraj and problems, before a
 sys.path.insert(0, HERE)
 from _benchdoc import write_section  # noqa: E402
 
-from problems.slew import BILIMORIA_WIE_TF_STAR, bilimoria_wie, eigenaxis_guess  # noqa: E402
+from problems.slew import BILIMORIA_WIE_TF_STAR, bilimoria_wie, eigenaxis_guess, slew_data  # noqa: E402
 from problems.smooth import G, brachistochrone, brachistochrone_time  # noqa: E402
 from spectraltraj.kinematics import matrix_to_quat  # noqa: E402
 from spectraltraj.ocp import BirkhoffPS, LagrangePS, solve  # noqa: E402
@@ -125,11 +125,11 @@ def rockit_bilimoria_wie(ocp, spec, N, numeric):
     sign-free as vect(conj(q_f) q(T)) = 0.  Initial guess: the perturbed eigenaxis guess, sampled."""
     pr = bilimoria_wie()
     g = eigenaxis_guess(pr)
-    data = pr.meta["slew"]
-    q0 = np.asarray(matrix_to_quat(np.asarray(data["R0"])), float)
-    qf = np.asarray(matrix_to_quat(np.asarray(data["Rf"])), float)
-    J = np.asarray(data["inertia"], float)
-    umax = np.asarray(data["umax"], float)
+    data = slew_data(pr)
+    q0 = np.asarray(matrix_to_quat(data.R0), float)
+    qf = np.asarray(matrix_to_quat(data.Rf), float)
+    J = data.inertia
+    umax = data.umax
     ts = np.linspace(0.0, g.T, 801)
     Gs = g(ts)
     q = np.asarray(matrix_to_quat(Gs["R"]), float)
@@ -141,7 +141,7 @@ def rockit_bilimoria_wie(ocp, spec, N, numeric):
     Jd, Ji = ca.DM(J), ca.DM(np.linalg.inv(J))
     ocp.set_der(X, ca.vertcat(0.5 * _qmul(qs, ca.vertcat(0, w)), ca.mtimes(Ji, u - ca.cross(w, ca.mtimes(Jd, w)))))
     ocp.subject_to(ca.DM(-umax) <= (u <= ca.DM(umax)))
-    ocp.subject_to(ocp.at_t0(X) == ca.DM(np.r_[q0, np.asarray(data["initial_rate"], float)]))
+    ocp.subject_to(ocp.at_t0(X) == ca.DM(np.r_[q0, data.initial_rate]))
     ocp.subject_to(ocp.at_tf(w) == 0)
     qfc = ca.DM([qf[0], -qf[1], -qf[2], -qf[3]])
     ocp.subject_to(ocp.at_tf(_qmul(qfc, qs)[1:]) == 0)

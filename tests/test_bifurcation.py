@@ -88,8 +88,8 @@ def _bautin(lam0):
     pr.set_time(tf=None, tf_bounds=(1.0, 20.0), tf_guess=2 * np.pi)
     pr.periodic = True
     r = np.sqrt(1 + np.sqrt(1 + lam0))
-    pr.meta.update(param_values={"lam": lam0}, period_guess=2 * np.pi,
-                   guess_state=lambda t: r * np.stack([np.cos(np.asarray(t)), np.sin(np.asarray(t))], -1))
+    pr.orbit.update(param_values={"lam": lam0}, period_guess=2 * np.pi,
+                    guess_state=lambda t: r * np.stack([np.cos(np.asarray(t)), np.sin(np.asarray(t))], -1))
     return pr
 
 

@@ -62,7 +62,7 @@ def test_lyapunov_hb_against_shooting(libration, C):
 def test_lyapunov_no_orbit_and_bad_input():
     _, c2 = cr3bp_libration(MU, "L2")
     pr = cr3bp_lyapunov(jacobi=c2 + 1e-3, libration="L2", spatial=True)
-    assert "C(L2)" in pr.meta["no_orbit"]
+    assert "C(L2)" in pr.orbit.no_orbit
     assert not FourierCollocation(points=21).solve(pr).success
     with pytest.raises(ValueError, match="`libration`"):
         cr3bp_lyapunov(libration="L3")
@@ -202,7 +202,7 @@ def test_halo_bad_input():
     _, c1 = cr3bp_libration(MU, "L1")
     with pytest.raises(ValueError, match="`jacobi`"):
         halo_orbit(MU, "L1", "northern", jacobi=c1 + 0.01)
-    assert "C(L1)" in cr3bp_halo(jacobi=c1 + 0.01).meta["no_orbit"]
+    assert "C(L1)" in cr3bp_halo(jacobi=c1 + 0.01).orbit.no_orbit
 
 
 def test_halo_jacobi_above_the_branch_point_has_no_orbit():

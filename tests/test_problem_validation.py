@@ -271,3 +271,50 @@ def test_unknown_blocks():
         p.state_slice("q")
     with pytest.raises(ValueError, match=exact("unknown control 'q'; valid: ['u']")):
         p.control_slice("q")
+
+
+# ----------------------------------------------------------------------------- typed records
+def test_records_reject_unknown_fields_and_run_their_example():
+    import doctest
+
+    import spectraltraj.ocp.records as mod
+    from spectraltraj.ocp import OrbitSetup, Reference
+
+    assert doctest.testmod(mod, raise_on_error=False).failed == 0
+    with pytest.raises(ValueError, match=r"^Expected the fields of `Reference` \(one of .*\), got 'tf_ref'$"):
+        Reference().update(tf_ref=1.0)
+    orbit = OrbitSetup()
+    orbit.update(period_guess=2.0, param_values={"mu": 1.0})
+    assert (orbit.period_guess, orbit.param_values, OrbitSetup().param_values) == (2.0, {"mu": 1.0}, {})
+
+
+def test_orbit_param_values_must_name_declared_parameters():
+    from problems.periodic import vanderpol
+    from spectraltraj.periodic import FourierCollocation
+
+    pr = vanderpol(1.0)
+    pr.orbit.param_values = {"mu": 1.0, "nu": 2.0}
+    with pytest.raises(ValueError, match=exact("Expected `problem.orbit.param_values` to name declared parameters "
+                                               "(['mu']), got 'nu'")):
+        FourierCollocation(points=9).solve(pr)
+
+
+def test_every_periodic_builder_fills_a_consistent_orbit_setup():
+    """The fields the periodic layer reads name what the problem declares: fixed parameters, the
+    amplitude state, the homotopy / amplitude / period parameters (a misspelt name would make a
+    parameter an unknown or report another state)."""
+    from problems.nnm import duffing_backbone
+    from problems.periodic import PROBLEMS, periodic_tracking
+
+    built = {name: f() for name, f in PROBLEMS.items() if name != "cr3bp-halo"}  # the halo guess is lazy (a solve)
+    built["duffing-backbone"], built["tracking"] = duffing_backbone(), periodic_tracking()
+    for name, pr in built.items():
+        o, names = pr.orbit, [v.name for v in pr.parameters]
+        assert pr.periodic and set(o.param_values) <= set(names), name
+        assert 0 <= o.amplitude_state < pr.nx and o.default_points >= 3, name
+        for p in (o.amplitude_parameter, o.period_parameter, (o.homotopy or (None,))[0]):
+            assert p is None or p in names, (name, p)
+        assert o.no_orbit is None and (o.guess_state is None or
+                                       np.asarray(o.guess_state(np.array([0.0, 0.5]))).shape == (2, pr.nx)), name
+    assert built["vanderpol"].reference.period == 6.66328685932313
+    assert built["tracking"].reference.objective == np.pi / 2

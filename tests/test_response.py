@@ -205,7 +205,7 @@ def test_resonance_peak_lies_on_the_backbone(fr):
     # far from the peak the response is far from the backbone (the comparison can fail)
     assert abs(fr.values[0] - bb.frequency_at(fr.amplitude[0])) > 0.15
     # the backbone problem of the forced Duffing is the same oscillator
-    assert backbone_of(duffing()).meta["constants"] == {"kappa": KAPPA, "gamma": GAMMA}
+    assert backbone_of(duffing()).constants == {"kappa": KAPPA, "gamma": GAMMA}
 
 
 # ----------------------------------------------------------------------------- bad input

@@ -14,11 +14,11 @@ def _skew_inv(A):
 
 def test_bilimoria_wie_metadata_and_structure():
     ocp = slew.bilimoria_wie()
-    assert ocp.meta["reference_tf"] == 3.2430
-    assert ocp.meta["optimal_tf"] == slew.BILIMORIA_WIE_TF_STAR == 3.2430832775
-    assert ocp.meta["eigenaxis_tf"] == pytest.approx(2 * math.sqrt(math.pi), rel=1e-14)
+    assert ocp.reference.tf == 3.2430
+    assert ocp.reference.optimal_tf == slew.BILIMORIA_WIE_TF_STAR == 3.2430832775
+    assert ocp.reference.eigenaxis_tf == pytest.approx(2 * math.sqrt(math.pi), rel=1e-14)
     # published optimum is 8.5 % below the eigenaxis time
-    assert 1 - 3.2430 / ocp.meta["eigenaxis_tf"] == pytest.approx(0.085, abs=5e-4)
+    assert 1 - 3.2430 / ocp.reference.eigenaxis_tf == pytest.approx(0.085, abs=5e-4)
     assert (ocp.nx, ocp.nu) == (3, 3)
     assert ocp.free_final_time
     np.testing.assert_array_equal(ocp.u_lower, -np.ones(3))
@@ -91,7 +91,7 @@ def test_motion_to_rest_rate_bound_violation():
 def test_rate_limited_guess_is_bang_coast_bang():
     # J = I, 90 deg about z, |u| <= 1, |w| <= 0.8: accelerate 0.8 s, coast (pi/2 - 0.64)/0.8 s, brake 0.8 s
     ocp = slew.catalog()["rest-to-rest-rate-limited"]()
-    assert ocp.meta["eigenaxis_tf"] == pytest.approx(1.6 + (math.pi / 2 - 0.64) / 0.8, rel=1e-14)
+    assert ocp.reference.eigenaxis_tf == pytest.approx(1.6 + (math.pi / 2 - 0.64) / 0.8, rel=1e-14)
     g = slew.eigenaxis_guess(ocp, perturbation=0.0)
     np.testing.assert_allclose(g(1.2)["x"], [0.0, 0.0, 0.8], atol=1e-14)
     np.testing.assert_allclose(g(1.2)["u"], 0.0, atol=1e-14)
@@ -109,13 +109,13 @@ def test_eigenaxis_time_bilimoria_wie_and_gyroscopic_bound():
 def test_eigenaxis_guess_is_an_exact_admissible_trajectory(name):
     """Unperturbed guess: boundary values, kinematics R' = R skew(w), Euler's equations, torque and rate bounds."""
     ocp = slew.catalog()[name]()
-    data = ocp.meta["slew"]
-    J, umax = np.asarray(data["inertia"]), np.asarray(data["umax"])
+    data = slew.slew_data(ocp)
+    J, umax = data.inertia, data.umax
     g = slew.eigenaxis_guess(ocp, perturbation=0.0)
     assert g.T == pytest.approx(ocp.tf_guess)
-    np.testing.assert_allclose(g(0.0)["R"], data["R0"], atol=1e-13)
-    np.testing.assert_allclose(g(0.0)["x"], data["initial_rate"], atol=1e-13)
-    np.testing.assert_allclose(g(g.T)["R"], data["Rf"], atol=1e-12)
+    np.testing.assert_allclose(g(0.0)["R"], data.R0, atol=1e-13)
+    np.testing.assert_allclose(g(0.0)["x"], data.initial_rate, atol=1e-13)
+    np.testing.assert_allclose(g(g.T)["R"], data.Rf, atol=1e-12)
     np.testing.assert_allclose(g(g.T)["x"], 0.0, atol=1e-12)
     ts = np.linspace(0.0, g.T, 41)[1:-1] + 1e-3 * g.T / 40  # away from the switch instants
     h = 1e-6
@@ -126,8 +126,8 @@ def test_eigenaxis_guess_is_an_exact_admissible_trajectory(name):
         wdot = (c["x"] - a["x"]) / (2 * h)
         np.testing.assert_allclose(J @ wdot + np.cross(b["x"], J @ b["x"]), b["u"], atol=1e-7)
         assert np.all(np.abs(b["u"]) <= umax + 1e-12)
-        if data["rate_max"] is not None:
-            assert np.all(np.abs(b["x"]) <= np.asarray(data["rate_max"]) + 1e-12)
+        if data.rate_max is not None:
+            assert np.all(np.abs(b["x"]) <= data.rate_max + 1e-12)
     # vectorised call agrees with scalar calls
     batch = g(ts[:3])
     np.testing.assert_allclose(batch["R"][1], g(ts[1])["R"])
@@ -159,7 +159,7 @@ def test_default_guess_breaks_the_eigenaxis_symmetry_deterministically(build):
     """The library default (no ``perturbation`` anywhere) is DEFAULT_PERTURBATION = 0.05 rad off the eigenaxis
     saddle, the same guess on every call; ``perturbation=`` still sets or removes it."""
     ocp = build()
-    assert slew.DEFAULT_PERTURBATION == 0.05 and ocp.meta["slew"]["perturbation"] == 0.05
+    assert slew.DEFAULT_PERTURBATION == 0.05 and slew.slew_data(ocp).perturbation == 0.05
     g, again = slew.eigenaxis_guess(ocp), slew.eigenaxis_guess(build())
     g0 = slew.eigenaxis_guess(ocp, perturbation=0.0)
     mid = 0.5 * g.T
@@ -169,7 +169,7 @@ def test_default_guess_breaks_the_eigenaxis_symmetry_deterministically(build):
             np.testing.assert_array_equal(g(t)[key], again(t)[key])
     np.testing.assert_allclose(g(g.T)["R"], g0(g.T)["R"], atol=1e-12)   # zero at the ends
     bare = build(perturbation=0.0)
-    assert bare.meta["slew"]["perturbation"] == 0.0
+    assert slew.slew_data(bare).perturbation == 0.0
     assert _deviation(g0, slew.eigenaxis_guess(bare), mid) == 0.0
     assert _deviation(g0, slew.eigenaxis_guess(build(perturbation=0.2)), mid) == pytest.approx(0.2, rel=1e-9)
 
@@ -177,7 +177,7 @@ def test_default_guess_breaks_the_eigenaxis_symmetry_deterministically(build):
 def test_every_catalogue_entry_has_a_perturbed_default_guess():
     for name, build in slew.catalog().items():
         ocp = build()
-        eps = ocp.meta["slew"]["perturbation"]
+        eps = slew.slew_data(ocp).perturbation
         assert eps == (0.2 if name == "bilimoria-wie" else 0.05), name
         g = slew.eigenaxis_guess(ocp)
         assert _deviation(slew.eigenaxis_guess(ocp, perturbation=0.0), g, 0.5 * g.T) == pytest.approx(eps, rel=1e-9)

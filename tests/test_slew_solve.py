@@ -61,7 +61,7 @@ def test_bilimoria_wie_final_time(attitude):
     problem, sol = _solve("bilimoria-wie", "birkhoff", attitude, 12, 4)
     assert sol.success, sol.status
     assert abs(sol.tf - slew.BILIMORIA_WIE_TF_STAR) < 2e-3
-    assert sol.tf < problem.meta["eigenaxis_tf"] - 0.25  # the nutating optimum, not the eigenaxis
+    assert sol.tf < problem.reference.eigenaxis_tf - 0.25  # the nutating optimum, not the eigenaxis
 
 
 def test_bilimoria_wie_lagrange_quaternion():
@@ -79,7 +79,7 @@ def test_betts_slew_default_guess_leaves_the_eigenaxis_saddle():
     CGL 16 x 20 28.630675; this 4 x 12 grid, with switches inside segments, measured 28.660745 (+1.1e-3).
     """
     problem = slew.rest_to_rest(inertia=(5621, 4547, 2364), axis=(1, 0, 0), angle=np.deg2rad(150), umax=50)
-    assert problem.meta["eigenaxis_tf"] == pytest.approx(34.3112, abs=1e-4)
+    assert problem.reference.eigenaxis_tf == pytest.approx(34.3112, abs=1e-4)
     sol = solve(problem, LagrangePS(grid="lgl", nodes=12, segments=4), guess=slew.eigenaxis_guess(problem))
     assert sol.success, sol.status
     assert sol.tf == pytest.approx(28.63067, rel=1.5e-3)
@@ -129,7 +129,7 @@ def test_rest_to_rest_principal_axis_reintegration(kind, kw):
 def _switching_check(problem, sol):
     lam = sol.costates[:, problem.state_slice("w")]
     sig = slew.switching_functions(problem, lam)
-    umax = np.asarray(problem.meta["slew"]["umax"])
+    umax = slew.slew_data(problem).umax
     checked = 0
     for i in range(3):
         sat = (np.abs(sol.u[:, i]) > 0.999 * umax[i]) & (np.abs(sig[:, i]) > 0.05 * np.abs(sig[:, i]).max())
@@ -225,10 +225,10 @@ def test_every_slew_through_every_transcription(name, kind, attitude):
     ver = sol.verify()
     assert ver["final_attitude_error_deg"] < 2e-3 and ver["max_attitude_defect_deg"] < 0.06
     assert ver["max_defect"] < 5e-4
-    data = problem.meta["slew"]
+    data = slew.slew_data(problem)
     dense = sol(np.linspace(sol.t[0], sol.t[-1], 801))
-    if data["rate_max"] is not None:
-        assert np.max(np.abs(dense["x"]) - np.asarray(data["rate_max"])) < 0.03
-    for b, s, alpha in data["keep_out"]:  # the cone is active and (nearly) respected between the nodes
+    if data.rate_max is not None:
+        assert np.max(np.abs(dense["x"]) - data.rate_max) < 0.03
+    for b, s, alpha in data.keep_out:  # the cone is active and (nearly) respected between the nodes
         sep = np.degrees(np.arccos(np.clip(np.einsum("nij,j,i->n", np.asarray(dense["R"]), b, s), -1, 1)))
         assert math.degrees(alpha) - 1e-2 < sep.min() < math.degrees(alpha) + 1e-3

@@ -125,18 +125,18 @@ def run(args) -> int:
     if cont is not None and cont[0] in valid:
         # the range must stay in the problem's domain: the builder validates STOP too
         end = _build(args, builder, dict(params, **{cont[0]: cont[2]}), what=f"--continue STOP {cont[0]}={cont[2]}")
-        if end.meta.get("no_orbit") and cont[0] == "jacobi":
+        if end.orbit.no_orbit and cont[0] == "jacobi":
             raise UsageError(f"{args.problem}: --continue STOP {cont[0]}={cont[2]} leaves the family: "
-                             f"{end.meta['no_orbit']}")
-    if problem.meta.get("no_orbit") and "jacobi" in params:  # a Jacobi constant with no orbit on the family
-        raise UsageError(f"{args.problem}: `jacobi` = {params['jacobi']}: {problem.meta['no_orbit']}")
-    seed = problem.meta.get("guess_state")
+                             f"{end.orbit.no_orbit}")
+    if problem.orbit.no_orbit and "jacobi" in params:  # a Jacobi constant with no orbit on the family
+        raise UsageError(f"{args.problem}: `jacobi` = {params['jacobi']}: {problem.orbit.no_orbit}")
+    seed = problem.orbit.guess_state
     if hasattr(seed, "resolve"):  # a guess by continuation (cr3bp-halo): bad values show here
         seed.resolve()
         if seed.invalid:
             raise UsageError(f"{args.problem}: {seed.invalid}")
     if cont is not None:
-        cnames = [v.name for v in problem.parameters if v.name in problem.meta.get("param_values", {})]
+        cnames = [v.name for v in problem.parameters if v.name in problem.orbit.param_values]
         if cont[0] not in cnames:
             raise UsageError(f"cannot continue {cont[0]!r} for {args.problem}; valid: "
                              f"{', '.join(cnames) if cnames else '(none)'}")
@@ -146,7 +146,7 @@ def run(args) -> int:
     elif args.points is not None:
         M = parse_int(args.points, "--points")
     else:
-        M = int(problem.meta.get("default_points", 33))
+        M = int(problem.orbit.default_points)
     if M < 3:
         raise UsageError(f"need at least 3 points, got {M}")
     if M > MAX_POINTS:
@@ -197,7 +197,7 @@ def _solve(args, problem, method, cont, params, M, steps, user_grid) -> int:
         record["problem"] = args.problem
         record.setdefault("floquet_multipliers", None)
         record.setdefault("stable", None)
-        if problem.meta.get("spatial"):
+        if problem.orbit.spatial:
             record.update(_cr3bp_keys(sol))
         ok = bool(sol.success)
         _print_single(record)
@@ -267,7 +267,7 @@ def _branch_record(problem_name, params, M, br) -> dict:
     recs = br.records()
     for r, p in zip(recs, br.points):
         r["problem"] = problem_name
-        if p.problem.meta.get("spatial") and p.floquet is not None:  # CR3BP: stability indices along the family
+        if p.problem.orbit.spatial and p.floquet is not None:  # CR3BP: stability indices along the family
             from problems.cr3bp import stability_indices
             r["stability_index"] = [float(v) for v in stability_indices(p.floquet)]
     return {"problem": problem_name, "params": params, "points": M, "continuation": br.parameter,
@@ -303,7 +303,7 @@ def _switch(problem, name, stop, method, steps, br, direction) -> dict:
     out = _branch_record(problem.name, {}, method.points, new)
     out.pop("params")
     out["at"] = _bifurcation_record(at)
-    if problem.meta.get("spatial") and new.points:  # which halo family the switch went onto
+    if problem.orbit.spatial and new.points:  # which halo family the switch went onto
         from problems.cr3bp import halo_class
         X = new.points[-1].x
         out["family"] = halo_class(X) if np.max(np.abs(X[:, 2])) > 1e-9 else "planar"
@@ -341,8 +341,8 @@ def _plot_branches(problem, branches, path) -> None:
     against the parameter with the bifurcations; for spatial orbits also the family in 3-D
     coloured by stability."""
     import matplotlib.pyplot as plt
-    spatial = bool(problem.meta.get("spatial"))
-    measure = problem.meta.get("branch_measure", "amplitude")
+    spatial = bool(problem.orbit.spatial)
+    measure = problem.orbit.branch_measure
     n = 3 if spatial else 2
     fig = plt.figure(figsize=(5.2 * n, 4.3))
     ax = fig.add_subplot(1, n, n - 1)

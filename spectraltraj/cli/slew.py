@@ -306,8 +306,8 @@ def result_record(problem, sol, tolerance=None) -> dict:
     refinement_fields(rec, sol, tolerance)
     rec["problem"] = problem.name
     rec["success"] = bool(sol.success)
-    rec["eigenaxis_tf"] = problem.meta.get("eigenaxis_tf")
-    ref = problem.meta.get("reference_tf")
+    rec["eigenaxis_tf"] = problem.reference.eigenaxis_tf
+    ref = problem.reference.tf
     rec["reference_tf"] = ref
     if rec["success"]:
         if rec.get("max_defect") is None or rec.get("final_attitude_error_deg") is None:
@@ -332,8 +332,8 @@ def failure_record(problem, transcription, status, tolerance=None) -> dict:
         rec.update(tolerance=tolerance, error_estimate=None, reintegration_error=None, history=[])
     rec.update(tf=None, last_iterate_tf=None, objective=None, success=False, status=status, ipopt_status=None,
                iterations=None, solve_time_s=None, build_time_s=None, max_defect=None,
-               final_attitude_error_deg=None, eigenaxis_tf=problem.meta.get("eigenaxis_tf"),
-               reference_tf=problem.meta.get("reference_tf"), tf_error=None, refined=False)
+               final_attitude_error_deg=None, eigenaxis_tf=problem.reference.eigenaxis_tf,
+               reference_tf=problem.reference.tf, tf_error=None, refined=False)
     return jsonable(rec)
 
 
@@ -382,7 +382,9 @@ def plot_slew(problem, sol, path) -> None:
     t = np.linspace(float(sol.t[0]), float(sol.t[-1]), 400)
     dense = sol(t)
     q = np.asarray(matrix_to_quat(np.asarray(dense["R"])))
-    umax = np.asarray(problem.meta["slew"]["umax"])
+    from problems.slew import slew_data
+
+    umax = slew_data(problem).umax
     fig, ax = plt.subplots(4, 1, figsize=(7, 9), sharex=True)
     ax[0].plot(t, q)
     ax[0].set_ylabel("quaternion")

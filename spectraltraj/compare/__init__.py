@@ -331,7 +331,7 @@ def compare(problem, transcriptions=None, nodes=None, attitudes=None, segments=(
         Builder keyword arguments (with several problems, each takes those its builder accepts).
     reference : float, optional
         Reference objective (one problem only); default: the problem's known optimum
-        (``meta["reference_tf"]``) or else the finest converged run, per problem.
+        (``problem.reference.tf``) or else the finest converged run, per problem.
     jobs : int
         Local worker processes (1: sequential).
     dask : str or distributed.Client, optional
@@ -405,7 +405,7 @@ def compare(problem, transcriptions=None, nodes=None, attitudes=None, segments=(
             records = [r for r, _ in results]
             trajectories = [t for _, t in results]
             kd = KINDS[target.kind]
-            known = kd.known_reference(getattr(instance, "meta", None) or {})
+            known = kd.known_reference(getattr(instance, "reference", None))
             ref, source = attach_errors(records, specs, reference, known)
             parts.append(SweepResult(records, specs, trajectories, ref, source, target.kind, kd.objective))
     finally:

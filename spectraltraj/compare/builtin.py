@@ -18,7 +18,7 @@ def double_integrator(distance: float = 1.0, amax: float = 1.0):
     """Minimum-time rest-to-rest double integrator, ``x'' = a``, ``|a| <= amax``.
 
     The optimum is bang-bang with ``t_f = 2 sqrt(distance / amax)`` (stored in
-    ``problem.meta["reference_tf"]``).  Small and fast: the harness's test problem.
+    ``problem.reference.tf``).  Small and fast: the harness's test problem.
 
     Parameters
     ----------
@@ -49,7 +49,7 @@ def double_integrator(distance: float = 1.0, amax: float = 1.0):
     ocp.boundary(x, initial=0.0, final=distance)
     ocp.boundary(v, initial=0.0, final=0.0)
     ocp.minimize_mayer(ocp.tf)
-    ocp.meta["reference_tf"] = float(tf_ref)
+    ocp.reference.tf = float(tf_ref)
     return ocp
 
 
@@ -127,21 +127,21 @@ def _periodic_entries(periodic) -> list[ProblemEntry]:
 def motion_problem(case):
     """The :class:`spectraltraj.ocp.Problem` of a ``problems.motion.MotionCase``, ready for the harness.
 
-    Sets ``problem.meta["reference_tf"]`` to the case's known minimum time (when it has
-    one: the ``"ocp"`` kind's reference) and keeps the case as ``problem.meta["motion_case"]``
+    Sets ``problem.reference.tf`` to the case's known minimum time (when it has
+    one: the ``"ocp"`` kind's reference) and keeps the case as ``problem.data``
     (its guess is used by :func:`motion_guess`).
     """
     problem = case.problem
     if case.reference_tf is not None:
-        problem.meta["reference_tf"] = float(case.reference_tf)
-    problem.meta["motion_case"] = case
+        problem.reference.tf = float(case.reference_tf)
+    problem.data = case
     return problem
 
 
 def motion_guess(problem, spec):
     """Guess hook of the motion entries: the case's own initial guess (None: the library default)."""
-    case = problem.meta.get("motion_case")
-    return None if case is None else case.guess
+    case = problem.data
+    return getattr(case, "guess", None)
 
 
 class MotionBuilder:

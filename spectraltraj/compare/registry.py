@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import inspect
 from dataclasses import dataclass, field
-from typing import Any, Callable, Optional
+from typing import Callable, Optional
 
 __all__ = ["Kind", "ProblemEntry", "KINDS", "LOCAL_METHODS", "register_problem", "get_problem", "problem_names",
            "builder_parameters"]
@@ -40,9 +40,9 @@ class Kind:
         Default ``transcriptions``, ``attitudes``, ``motions``, ``nodes`` of a sweep.
     objective : str
         Name of the objective in plots and tables.
-    reference_key : str or None
-        Key of ``problem.meta`` holding a known optimum of the objective (e.g. ``"reference_tf"``;
-        dotted for nested dicts: ``"reference.period"``).
+    reference_field : str or None
+        Field of the problem's :class:`~spectraltraj.ocp.Reference` holding a known optimum of
+        the objective (``"tf"``, ``"period"``).
     periodic_grid : str or None
         Default grid for periodic problem instances (``instance.periodic``), e.g. ``"fourier"``.
     resolution : str
@@ -59,19 +59,16 @@ class Kind:
     attitudes: tuple
     defaults: dict
     objective: str = "objective"
-    reference_key: Optional[str] = None
+    reference_field: Optional[str] = None
     periodic_grid: Optional[str] = None
     resolution: str = "N"
     motions: tuple = ()
 
-    def known_reference(self, meta: dict) -> Optional[float]:
-        """The problem's known optimum from ``meta`` (None when absent)."""
-        value: Any = meta or {}
-        for part in (self.reference_key or "").split("."):
-            if not part or not isinstance(value, dict) or value.get(part) is None:
-                return None
-            value = value[part]
-        return float(value)
+    def known_reference(self, reference) -> Optional[float]:
+        """The known optimum in a problem's ``reference`` (a :class:`~spectraltraj.ocp.Reference`;
+        None when absent)."""
+        value = getattr(reference, self.reference_field, None) if self.reference_field else None
+        return None if value is None else float(value)
 
     def get_runner(self) -> Callable:
         import importlib
@@ -97,7 +94,7 @@ KINDS: dict[str, Kind] = {
         defaults={"transcriptions": ["birkhoff:cgl", "lagrange:cgl", "lagrange:lgl"],
                   "attitudes": ["quaternion"], "motions": ["quaternion+position"], "nodes": [16, 32, 64]},
         objective="t_f",
-        reference_key="reference_tf",
+        reference_field="tf",
         resolution="N (polynomial degree per segment; intervals per segment for local methods)",
         # spectraltraj.ocp.MOTIONS (kept literal: the kind table imports nothing heavy; a test checks it)
         motions=("quaternion+position", "dualquat", "matrix", "quaternion-metric", "vector", "geodesic",
@@ -125,7 +122,7 @@ KINDS: dict[str, Kind] = {
         defaults={"transcriptions": ["differentiation", "birkhoff"], "attitudes": ["matrix"],
                   "nodes": [9, 17, 33, 65]},
         objective="period",
-        reference_key="reference.period",
+        reference_field="period",
         resolution="M (collocation points)",
     ),
 }

@@ -45,6 +45,8 @@ from typing import Optional
 import casadi as ca
 import numpy as np
 
+from .records import OrbitSetup, Reference
+
 __all__ = ["Problem", "Variable", "Body", "Attitude", "ProblemFunctions"]
 
 
@@ -228,8 +230,15 @@ class Problem:
         self._mayer = ca.SX(0)
         self._lagrange = ca.SX(0)
         self.periodic = False
-        #: free-form metadata, e.g. reference values, used by reports
-        self.meta: dict = {}
+        #: values known independently of any transcription (reports, compare, tests)
+        self.reference = Reference()
+        #: what the periodic layer reads about a periodic problem (guesses, fixed parameters, ...)
+        self.orbit = OrbitSetup()
+        #: named model constants fixed by the builder (e.g. ``{"mu": 0.0121}``), for reports
+        self.constants: dict = {}
+        #: the problem builder's own typed record (e.g. a slew's inertia and boundary attitudes)
+        #: for its helpers; never read by the library
+        self.data = None
 
     # ------------------------------------------------------------------ variables
     def _add(self, store, name, n, lower, upper, guess, default_guess=0.0):

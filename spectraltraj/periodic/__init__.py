@@ -17,7 +17,7 @@
   curve, harmonic amplitudes, refined folds, stability, backbone) and :func:`backbone`
   (unforced, undamped nonlinear normal modes continued in amplitude), see :mod:`.response`.
 
-``problem.meta`` keys read here: ``param_values`` (fixed parameter values; other parameters
+``problem.orbit`` (:class:`~spectraltraj.ocp.OrbitSetup`) fields read here: ``param_values`` (fixed parameter values; other parameters
 are unknowns), ``guess_state``, ``guess_attitude``, ``period_guess``, ``attitude_axis``,
 ``no_orbit``, ``default_points``, ``homotopy``, ``amplitude_state``, ``amplitude_parameter``
 (backbones), ``conservative`` (no Neimark-Sacker test).

@@ -23,7 +23,7 @@ Test functions (evaluated at every accepted point of :func:`~.continuation.conti
   pair nearest the unit circle.  Skipped for volume-preserving (conservative) problems — every multiplier of a
   conservative system comes with its reciprocal, the elliptic ones sit *on* the unit circle, and
   the product is identically ~0 — recognised by ``|prod mu| = 1`` (Liouville) at the first point
-  or by ``problem.meta['conservative']``.
+  or by ``problem.orbit.conservative``.
 
 Symmetry-breaking pitchforks are exact branch points only if the *discrete* equations keep the
 symmetry: ``z -> -z`` type symmetries (the CR3BP halo bifurcation) are kept on any grid, but a
@@ -309,10 +309,10 @@ def period_doubling_mode(sol: PeriodicSolution, N: Optional[int] = None):
 
 # ---------------------------------------------------------------------------- test functions
 def is_conservative(sol: PeriodicSolution) -> bool:
-    """Volume-preserving flow (``|prod mu| = 1``, Liouville) or ``meta['conservative']``."""
-    meta = sol.problem.meta
-    if "conservative" in meta:
-        return bool(meta["conservative"])
+    """Volume-preserving flow (``|prod mu| = 1``, Liouville) or ``problem.orbit.conservative``."""
+    said = sol.problem.orbit.conservative
+    if said is not None:
+        return bool(said)
     try:
         m = sol.floquet if sol.floquet is not None else hill_exponents(sol)[1]
     except ValueError:

@@ -15,7 +15,7 @@ Fourier differentiation matrix ``D^ = Fourier(M, period=2 pi).D`` and
   ``rep.rotation(a_j)``;
 * attitude, matrix metric: node rotations ``R_j``, 6 orthonormality conditions and
   ``sum_k D^_jk axial(R_j^T R_k) + c nu R_j^T a - c omega_j = 0`` (paper eq. 42);
-  ``nu`` and ``a`` are used only when ``problem.meta['attitude_axis']`` (the guess of the
+  ``nu`` and ``a`` are used only when ``problem.orbit.attitude_axis`` (the guess of the
   unit vector ``a``) is given: the attitude is then ``R(t) = exp(nu t skew(a)) Q(t)`` with
   periodic ``Q``, ``nu`` and ``a`` (with ``|a| = 1``) unknowns (torque-free body, whose
   attitude precesses about the momentum direction ``a``);
@@ -33,7 +33,7 @@ Fourier differentiation matrix ``D^ = Fourier(M, period=2 pi).D`` and
   initial=[nan, value, ...])``, which replaces it.
 
 Unknowns: node states, node attitudes, the period (if ``tf`` is free), problem
-parameters not listed in ``problem.meta['param_values']`` (e.g. an unfolding
+parameters not listed in ``problem.orbit.param_values`` (e.g. an unfolding
 parameter), ``nu``.  Square systems are solved by Newton's method with a
 backtracking line search, over/under-determined ones by Gauss-Newton (least
 squares), or with IPOPT through ``casadi.nlpsol`` (``solver="ipopt"``; then the

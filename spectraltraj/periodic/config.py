@@ -35,7 +35,7 @@ class AttitudeScheme:
         Periods covered by the M points (2: double period, where the quaternion field of a
         full revolution, ``q(T) = -q(0)``, is periodic); every state is collocated on it.
     precession : bool
-        Whether ``problem.meta['attitude_axis']`` (``R = exp(nu t skew(a)) Q``) is supported.
+        Whether ``problem.orbit.attitude_axis`` (``R = exp(nu t skew(a)) Q``) is supported.
 
     The representation's optional neighbouring-node domain bound
     (:meth:`~spectraltraj.interpolation.representation.MatrixMetric.interval_constraint`)
@@ -205,9 +205,9 @@ def solve_periodic(problem, method: Optional[FourierCollocation] = None, guess=N
         Default ``FourierCollocation(points=33)``.
     guess : PeriodicSolution, optional
         Start from a previous solution (interpolated to the new grid); default: the
-        problem's ``meta['guess_state']`` / ``meta['guess_attitude']`` / ``meta['period_guess']``.
+        problem's ``orbit.guess_state`` / ``orbit.guess_attitude`` / ``orbit.period_guess``.
     fixed : dict, optional
-        Parameter values overriding ``problem.meta['param_values']``.
+        Parameter values overriding ``problem.orbit.param_values``.
     verify : bool
         Re-integrate the orbit to check that it closes.
 

@@ -88,7 +88,7 @@ class Branch:
                 "bifurcations": [b.to_dict() for b in self.bifurcations]}
 
     def plot(self, path=None, ax=None, measure: str = "amplitude"):
-        """Branch plot: ``measure`` ("amplitude": max |x_k| with k = meta['amplitude_state'],
+        """Branch plot: ``measure`` ("amplitude": max |x_k| with k = problem.orbit.amplitude_state,
         or "period") against the parameter; stable parts solid, unstable dashed, folds and the
         other bifurcations (BP, PD, NS) marked."""
         import matplotlib.pyplot as plt
@@ -99,7 +99,7 @@ class Branch:
         if measure == "period":
             amp, ylabel = np.array([p.physical_period for p in self.points]), "period"
         else:
-            k = int(self.points[0].problem.meta.get("amplitude_state", 0)) if self.points else 0
+            k = int(self.points[0].problem.orbit.amplitude_state) if self.points else 0
             amp, ylabel = self.amplitudes, f"amplitude max |x{k + 1}|"
         first = {True: True, False: True}
         i = 0
@@ -306,7 +306,7 @@ def _switch_start(point, parameter, direction_sign, eps, stability, max_correcto
     else:  # period doubling: the 2T orbit
         if tr.has_att or tr.problem.nu:
             raise ValueError("`switch_at` of type 'period-doubling' needs a problem without attitude or controls")
-        if parameter == tr.problem.meta.get("period_parameter"):
+        if parameter == tr.problem.orbit.period_parameter:
             raise ValueError(f"`switch_at`: a period doubling of a family continued in its period {parameter!r} "
                              "cannot be followed in the same parameter (the doubled orbit has twice the period); "
                              "continue the family in another parameter (e.g. the Jacobi constant) and switch there")
@@ -605,7 +605,7 @@ def find_orbit(problem, method: Optional[FourierCollocation] = None, guess=None,
     """Solve directly; if Newton converged but the orbit does not close, refine the grid
     (M -> 2M + 1, at most ``refine`` times; also while the relative size of the highest
     harmonic exceeds ``tail_tol``); if it still fails and
-    ``problem.meta['homotopy'] = (name, value)`` is given, continue the orbit from
+    ``problem.orbit.homotopy = (name, value)`` is given, continue the orbit from
     ``name = value`` (e.g. the circular orbit) to the requested value.
 
     Returns
@@ -613,21 +613,21 @@ def find_orbit(problem, method: Optional[FourierCollocation] = None, guess=None,
     PeriodicSolution
         ``extra['homotopy']`` records the continuation used, if any.
     """
-    method = method or FourierCollocation(points=int(problem.meta.get("default_points", 33)))
+    method = method or FourierCollocation(points=int(problem.orbit.default_points))
     sol = method.solve(problem, guess=guess)
     for _ in range(refine):  # converged but not closing, or a large spectral tail: too coarse
-        if sol.status != "converged" or problem.meta.get("no_orbit"):
+        if sol.status != "converged" or problem.orbit.no_orbit:
             break
         if sol.success and sol.spectral_tail <= tail_tol:
             break
         finer = method.with_points(2 * sol.points + 1)
         sol = finer.solve(problem, guess=sol)
         method = finer
-    hom = problem.meta.get("homotopy")
-    if sol.success or not hom or problem.meta.get("no_orbit"):
+    hom = problem.orbit.homotopy
+    if sol.success or not hom or problem.orbit.no_orbit:
         return sol
     name, value = hom
-    target = problem.meta.get("param_values", {}).get(name)
+    target = problem.orbit.param_values.get(name)
     if target is None or float(target) == float(value):
         return sol
     br = continuation(problem, name, float(value), float(target), method=method, steps=steps, stability=None,

@@ -122,7 +122,7 @@ class NewtonSolver:
     def solve(self, z0, pfix=None, xref=None, verify=True) -> "PeriodicSolution":
         """Solve from ``z0`` and wrap the result (see :class:`PeriodicSolution`)."""
         t0 = time.perf_counter()
-        reason = self.problem.meta.get("no_orbit")
+        reason = self.problem.orbit.no_orbit
         if reason:
             return self.unpack(z0, pfix, residual=np.inf, iterations=0, status="not attempted",
                                success=False, reason=reason, solve_time=0.0)

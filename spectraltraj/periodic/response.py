@@ -3,17 +3,17 @@
 * :func:`frequency_response`: pseudo-arclength continuation
   (:func:`~spectraltraj.periodic.continuation.continuation`) of the periodic response of a
   forced problem in its forcing frequency over a range -- the response curve (max |q| of the
-  amplitude state ``problem.meta['amplitude_state']``), the harmonic amplitudes of that state,
+  amplitude state ``problem.orbit.amplitude_state``), the harmonic amplitudes of that state,
   stability along the curve (Hill's method by default), the folds refined by the bifurcation
   layer (``branch.bifurcations`` of type ``"fold"``) and optionally the backbone curve;
   returns a :class:`FrequencyResponse` (``to_dict()`` JSON-ready, ``plot(path)``).
 * :func:`backbone`: the backbone curve (nonlinear normal mode) of the unforced, undamped
-  system, continued in its amplitude parameter (``problem.meta['amplitude_parameter']``; see
+  system, continued in its amplitude parameter (``problem.orbit.amplitude_parameter``; see
   :mod:`problems.nnm` for the unfolding formulation that makes it a square system); returns a
   :class:`Backbone` (frequency ``2 pi / T`` against amplitude).
 
-The grid (``method``) is the caller's; this module never builds problems.  ``problem.meta``
-keys read here: ``param_values`` (the continued parameter must be fixed), ``amplitude_state``,
+The grid (``method``) is the caller's; this module never builds problems.  ``problem.orbit``
+(:class:`~spectraltraj.ocp.OrbitSetup`) fields read here: ``param_values`` (the continued parameter must be fixed), ``amplitude_state``,
 ``default_points`` (default grid), ``amplitude_parameter`` (backbone problems).
 """
 from __future__ import annotations
@@ -42,7 +42,7 @@ def harmonic_amplitudes(solution, index: Optional[int] = None, harmonics: Option
     ----------
     solution : PeriodicSolution
     index : int, optional
-        State index (default ``problem.meta['amplitude_state']``).
+        State index (default ``problem.orbit.amplitude_state``).
     harmonics : int, optional
         Number K of harmonics returned (default (M - 1) // 2 of the solution's grid; a larger
         K is padded with zeros, the grid does not carry those harmonics).
@@ -52,7 +52,7 @@ def harmonic_amplitudes(solution, index: Optional[int] = None, harmonics: Option
     ndarray, shape (K + 1,)
     """
     if index is None:
-        index = int(solution.problem.meta.get("amplitude_state", 0))
+        index = int(solution.problem.orbit.amplitude_state)
     c = solution.coefficients()[:, index]
     Kg = (solution.points - 1) // 2
     K = Kg if harmonics is None else int(harmonics)
@@ -70,8 +70,8 @@ def _parameter_variable(problem, parameter: str):
     var = problem.parameters[names.index(parameter)]
     if var.size != 1:
         raise ValueError(f"Expected `parameter` to be a scalar parameter, {parameter!r} has {var.size} entries")
-    if parameter not in problem.meta.get("param_values", {}):
-        raise ValueError(f"Expected `parameter` to be a fixed parameter (meta['param_values']); {parameter!r} is an "
+    if parameter not in problem.orbit.param_values:
+        raise ValueError(f"Expected `parameter` to be a fixed parameter (problem.orbit.param_values); {parameter!r} is an "
                          f"unknown of the problem")
     return var
 
@@ -105,7 +105,7 @@ def _check_points(points) -> int:
 
 
 def _default_method(problem) -> FourierCollocation:
-    return FourierCollocation(points=int(problem.meta.get("default_points", 33)))
+    return FourierCollocation(points=int(problem.orbit.default_points))
 
 
 def _first_guess(problem, parameter, start, method, guess, steps=4):
@@ -113,7 +113,7 @@ def _first_guess(problem, parameter, start, method, guess, steps=4):
     another value of ``parameter``, the orbit there continued to ``start``."""
     if guess is not None:
         return guess, None
-    value = float(problem.meta["param_values"][parameter])
+    value = float(problem.orbit.param_values[parameter])
     if value == start:
         return None, None
     br = continuation(problem, parameter, value, start, method=method, steps=steps, stability=None, detect=False)
@@ -137,7 +137,7 @@ class Backbone:
     frequency : ndarray, shape (n,)
         Angular frequency ``2 pi / T``.
     amplitude : ndarray, shape (n,)
-        max |x_k| (``k = meta['amplitude_state']``) over the period.
+        max |x_k| (``k = problem.orbit.amplitude_state``) over the period.
     period : ndarray, shape (n,)
     branch : Branch
     success : bool
@@ -187,12 +187,12 @@ def backbone(problem, start: float, stop: float, parameter: Optional[str] = None
     start, stop : float
         Range of the amplitude parameter.
     parameter : str, optional
-        Default ``problem.meta['amplitude_parameter']``.
+        Default ``problem.orbit.amplitude_parameter``.
     points : int
         Continuation steps: initial step ``|stop - start| / points`` (see
         :func:`~spectraltraj.periodic.continuation.continuation`, ``steps``).
     method : FourierCollocation, optional
-        Default ``FourierCollocation(points=meta['default_points'])``.
+        Default ``FourierCollocation(points=problem.orbit.default_points)``.
     guess : PeriodicSolution, optional
         Orbit at ``start``; default: the problem's guess (continued from the problem's
         amplitude to ``start`` when they differ).
@@ -206,9 +206,9 @@ def backbone(problem, start: float, stop: float, parameter: Optional[str] = None
     Backbone
     """
     if parameter is None:
-        parameter = problem.meta.get("amplitude_parameter")
+        parameter = problem.orbit.amplitude_parameter
         if parameter is None:
-            raise ValueError("Expected `parameter` (the problem has no meta['amplitude_parameter'])")
+            raise ValueError("Expected `parameter` (the problem has no orbit.amplitude_parameter)")
     var = _parameter_variable(problem, parameter)
     start, stop = _check_range(var, start, stop)
     points = _check_points(points)
@@ -239,7 +239,7 @@ class FrequencyResponse:
     values : ndarray, shape (n,)
         Parameter value of every curve point, in curve (arclength) order.
     amplitude : ndarray, shape (n,)
-        max |x_k| over the period, ``k = meta['amplitude_state']``.
+        max |x_k| over the period, ``k = problem.orbit.amplitude_state``.
     harmonics : ndarray, shape (n, K + 1)
         Harmonic amplitudes ``|c_0| ... |c_K|`` of that state (:func:`harmonic_amplitudes`;
         K of the coarsest grid along the curve).
@@ -293,7 +293,7 @@ class FrequencyResponse:
         first = pts[0] if pts else None
         return {"parameter": self.parameter, "success": bool(self.success), "reason": self.reason,
                 "problem": None if first is None else first.problem.name,
-                "amplitude_state": None if first is None else int(first.problem.meta.get("amplitude_state", 0)),
+                "amplitude_state": None if first is None else int(first.problem.orbit.amplitude_state),
                 "grid_points": None if first is None else int(first.points),
                 "harmonics": int(self.harmonics.shape[1] - 1), "points": records, "folds": [b.to_dict() for b in self.folds],
                 "bifurcations": [b.to_dict() for b in self.bifurcations],
@@ -342,7 +342,7 @@ class FrequencyResponse:
             ax.plot(w, a, "-", color="0.4", lw=1.0, label="backbone")
         k = 0
         if self.branch is not None and self.branch.points:
-            k = int(self.branch.points[0].problem.meta.get("amplitude_state", 0))
+            k = int(self.branch.points[0].problem.orbit.amplitude_state)
         ax.set_xlabel(self.parameter)
         ax.set_ylabel(f"amplitude max |x{k + 1}|")
         ax.grid(True, alpha=0.3)
@@ -375,7 +375,7 @@ def frequency_response(problem, parameter: str = "Omega", start: Optional[float]
         arclength of :func:`~spectraltraj.periodic.continuation.continuation`, at most 4x that
         (``ds_max``); the curve gets more points where it is long (resonance, folds).
     method : FourierCollocation, optional
-        Default ``FourierCollocation(points=meta['default_points'])``.
+        Default ``FourierCollocation(points=problem.orbit.default_points)``.
     guess : PeriodicSolution, optional
         Orbit at ``start``; default: the problem's guess (continued from the problem's own
         parameter value to ``start`` when they differ).
@@ -406,11 +406,11 @@ def frequency_response(problem, parameter: str = "Omega", start: Optional[float]
     if backbone is not None and not isinstance(backbone, Backbone):
         if not hasattr(backbone, "parameters"):
             raise ValueError(f"Expected `backbone` to be a Backbone, a backbone Problem or None, got {backbone!r}")
-        name = backbone.meta.get("amplitude_parameter")
+        name = backbone.orbit.amplitude_parameter
         try:
             bvar = _parameter_variable(backbone, name)
         except ValueError as exc:
-            raise ValueError(f"Expected `backbone` with meta['amplitude_parameter'] naming a fixed scalar "
+            raise ValueError(f"Expected `backbone` with orbit.amplitude_parameter naming a fixed scalar "
                              f"parameter, got {name!r} ({exc})") from None
     method = method or _default_method(problem)
     g, why = _first_guess(problem, parameter, start, method, guess)
@@ -435,7 +435,7 @@ def frequency_response(problem, parameter: str = "Omega", start: Optional[float]
         if isinstance(backbone, Backbone):
             bb = backbone
         elif amp.size:
-            a0 = float(backbone.meta["param_values"][bvar.name])
+            a0 = float(backbone.orbit.param_values[bvar.name])
             top = min(1.1 * amp.max(), float(bvar.upper[0]))  # inside its domain (e.g. below a separatrix)
             bb = _compute_backbone(backbone, min(a0, 0.25 * amp.max()), top, method=method,
                                    points=backbone_points or max(10, points // 4))

@@ -92,10 +92,10 @@ class PeriodicSolution:
 
     @property
     def physical_period(self) -> float:
-        """The period in the problem's own time: the parameter ``meta['period_parameter']`` when
+        """The period in the problem's own time: the parameter ``problem.orbit.period_parameter`` when
         the problem declares one (a time-regularised problem, whose transcription period is in
         the new independent variable), else :attr:`orbit_period`."""
-        name = self.problem.meta.get("period_parameter")
+        name = self.problem.orbit.period_parameter
         if name is not None and name in self.params:
             return float(self.params[name])
         return self.orbit_period
@@ -151,7 +151,7 @@ class PeriodicSolution:
     def amplitude(self, index: Optional[int] = None, samples: int = 2001) -> float:
         """max |x_index| over the grid's span (``span`` periods; dense trigonometric interpolant)."""
         if index is None:
-            index = int(self.problem.meta.get("amplitude_state", 0))
+            index = int(self.problem.orbit.amplitude_state)
         from scipy.optimize import minimize_scalar
         tt = self.problem.t0_value + np.linspace(0, self.span, samples, endpoint=False)
         vals = np.abs(self(tt)[:, index])
@@ -292,7 +292,7 @@ class PeriodicSolution:
             "params": self.params,
             "points": self.points,
             "period": self.physical_period,
-            "amplitude": self.amplitude() if np.all(np.isfinite(self.x)) else None,  # meta['amplitude_state']
+            "amplitude": self.amplitude() if np.all(np.isfinite(self.x)) else None,  # problem.orbit.amplitude_state
             "residual": self.residual,
             "success": bool(self.success),
             "reason": self.reason,

@@ -202,11 +202,11 @@ def _node_states(solution):
 
 
 def trivial_multipliers(solution) -> int:
-    """How many Floquet multipliers of a solution are trivially 1: ``problem.meta
-    ['trivial_multipliers']`` when the problem says (a conservative family: the time shift and
+    """How many Floquet multipliers of a solution are trivially 1: ``problem.orbit
+    .trivial_multipliers`` when the problem says (a conservative family: the time shift and
     each integral, e.g. 2 for the CR3BP, 3 with a Sundman clock), else 1 for an autonomous
     problem (the time shift) and 0 for a forced one."""
-    n = solution.problem.meta.get("trivial_multipliers")
+    n = solution.problem.orbit.trivial_multipliers
     if n is not None:
         return int(n)
     return 1 if solution.transcription.autonomous else 0

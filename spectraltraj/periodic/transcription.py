@@ -62,13 +62,13 @@ class Transcription(NewtonSolver):
             raise ValueError("`problem` is not marked periodic (set problem.periodic = True)")
         if problem.nu and method.solver != "ipopt":
             raise ValueError("controls (periodic optimal control) need solver='ipopt'")
-        if problem.nu and problem.meta.get("attitude_axis") is not None:
+        if problem.nu and problem.orbit.attitude_axis is not None:
             raise ValueError("controls with a precessing attitude are not supported")
         self.problem = problem
         self.method = method
         M = self.M = method.points
         self.fns = problem.functions()
-        meta = problem.meta
+        orbit = problem.orbit
         nx = self.nx = problem.nx
         att = problem.attitude_state
         self.has_att = att is not None
@@ -82,14 +82,19 @@ class Transcription(NewtonSolver):
         # periods T of the problem in the period of the orbit: the grid span of a state-only
         # problem (the attitude schemes' double span is a representation device, the orbit has period T)
         self.orbit_span = 1 if self.has_att else span
-        axis = meta.get("attitude_axis") if self.has_att else None
+        axis = orbit.attitude_axis if self.has_att else None
         self.axis = None if axis is None else np.asarray(axis, float) / np.linalg.norm(axis)
         if self.axis is not None and not method.scheme.precession:
             ok = " or ".join(f"attitude={k!r}" for k, v in ATTITUDE_SCHEMES.items() if v.precession)
-            raise ValueError(f"a precessing attitude (meta['attitude_axis']) needs {ok}")
+            raise ValueError(f"a precessing attitude (problem.orbit.attitude_axis) needs {ok}")
 
         # parameters: fixed (values) or unknown
-        vals = dict(meta.get("param_values", {}))
+        vals = dict(orbit.param_values)
+        declared = [v.name for v in problem.parameters]
+        for k in vals:
+            if k not in declared:
+                raise ValueError(f"Expected `problem.orbit.param_values` to name declared parameters "
+                                 f"({declared}), got {k!r}")
         if fixed:
             for k in fixed:
                 if k not in [v.name for v in problem.parameters]:
@@ -448,8 +453,8 @@ class Transcription(NewtonSolver):
     def initial_guess(self, guess=None) -> np.ndarray:
         """Unknown vector from a previous :class:`PeriodicSolution` (sampled at the grid's
         ``span * guess.period * j / M``; a guess of orbit span ``k`` needs ``k`` to divide this
-        grid's ``orbit_span``) or the problem's meta guess, shape (nz,)."""
-        pr, M, meta = self.problem, self.M, self.problem.meta
+        grid's ``orbit_span``) or the problem's guess (``problem.orbit``), shape (nz,)."""
+        pr, M, orbit = self.problem, self.M, self.problem.orbit
         z = np.zeros(self.nz)
         if guess is not None:
             g_span = getattr(getattr(guess, "transcription", None), "orbit_span", 1)
@@ -464,23 +469,24 @@ class Transcription(NewtonSolver):
             nu = guess.nu
             pf = guess.params
         else:
-            T = float(meta.get("period_guess", pr.tf_guess if self.free_T else pr.tf_value))
+            T = float(orbit.period_guess if orbit.period_guess is not None else
+                      (pr.tf_guess if self.free_T else pr.tf_value))
             if not self.free_T:
                 T = pr.tf_value - pr.t0_value
             tt = pr.t0_value + self.span * T * np.arange(M) / M
-            if "guess_state" in meta:
-                X = np.asarray(meta["guess_state"](tt), float).reshape(M, self.nx)
+            if orbit.guess_state is not None:
+                X = np.asarray(orbit.guess_state(tt), float).reshape(M, self.nx)
             else:
                 X = np.tile(pr.x_guess, (M, 1))
             Ratt = None
             if self.has_att:
-                if "guess_attitude" in meta:
-                    Ratt = np.asarray(meta["guess_attitude"](tt), float).reshape(M, 3, 3)
+                if orbit.guess_attitude is not None:
+                    Ratt = np.asarray(orbit.guess_attitude(tt), float).reshape(M, 3, 3)
                 else:
                     Ratt = np.tile(np.eye(3), (M, 1, 1))
             nu = 0.0
-            if self.axis is not None and "guess_attitude" in meta:
-                RT = np.asarray(meta["guess_attitude"](np.array([pr.t0_value + T])), float).reshape(3, 3)
+            if self.axis is not None and orbit.guess_attitude is not None:
+                RT = np.asarray(orbit.guess_attitude(np.array([pr.t0_value + T])), float).reshape(3, 3)
                 phi = np.asarray(log_so3(RT @ Ratt[0].T, orthogonalize=True))
                 nu = float(phi @ self.axis) / T
             pf = {v.name: v.guess for v in self.free_params}
