@@ -23,6 +23,12 @@ representation of ``--motions`` on the 16 x 16 mesh from that optimum (``solve_o
 per solve: t_f, its deviation from the 16 x 16 baseline, status, iterations, the smallest
 line-of-sight margin on the 2001-point re-check, the re-integrated final errors, wall time.  Writes
 section "dmt-spread" of docs/benchmarks.md unless ``--no-doc``.
+
+``--hp``: the library's hp refinement to a requested accuracy on the baseline,
+``solve(problem, LagrangePS(grid="lgl", nodes=12, segments=8), tolerance=TOL, max_passes=8,
+ipopt_options=dict(max_iter=1500))`` with ``los_backoff_deg = B`` (``--tolerance`` 1e-6, ``--backoff``
+0.5 by default): one row per solve of its history (mesh, action, status, t_f, error estimate,
+re-integration error); writes section "dmt-hp" unless ``--no-doc``.
 """
 from __future__ import annotations
 
@@ -56,6 +62,15 @@ def run(N, S, k, b, motion="quaternion+position", guess=None, scaling="auto"):
            f"{m['los_nodes']:+.1e} | {np.min(m['cone']):.2f} | {v['final_position_error']:.1e} | "
            f"{v['final_attitude_error_deg']:.1e} | {sol.iterations} | {wall:.0f} |")
     return sol, row
+
+
+def _publish(section, text, doc):
+    """Print a table and, with ``doc``, write it into its section of docs/benchmarks.md."""
+    print(text)
+    if doc:
+        sys.path.insert(0, os.path.dirname(__file__))
+        from _benchdoc import write_section
+        write_section(section, text)
 
 
 SPREAD_COLD = [(16, 16), (16, 4), (16, 8), (24, 8), (12, 16)]
@@ -115,12 +130,28 @@ def spread(motions, doc=True, fine=None):
             "| start | motion | N x S | t_f | (t_f - t_f,base) / t_f,base | status | iter | min LOS margin [deg] "
             "| final pos err [m] | final att err [deg] | wall [s] |",
             "|---|---|---|---|---|---|---|---|---|---|---|"]
-    text = "\n".join(head + rows)
-    print(text)
-    if doc:
-        sys.path.insert(0, os.path.dirname(__file__))
-        from _benchdoc import write_section
-        write_section("dmt-spread", text)
+    _publish("dmt-spread", "\n".join(head + rows), doc)
+
+
+def hp(tolerance, backoff, doc=True):
+    """The ``--hp`` table (module docstring)."""
+    case = build("docking-min-time", los_backoff_deg=backoff)
+    t_all, load0 = time.perf_counter(), os.getloadavg()[0]
+    sol = solve(case.problem, LagrangePS(grid="lgl", nodes=12, segments=8), guess=case.guess, tolerance=tolerance,
+                max_passes=8, ipopt_options=dict(max_iter=1500))
+    total = time.perf_counter() - t_all
+
+    def num(v, spec):
+        return "—" if v is None else format(v, spec)
+    rows = [f"| {h['pass']} | {h['segments']} | {sum(h['degrees'])} | {h['action']} | {h['status']} | "
+            f"{h['tf']:.6f} | {num(h['error_estimate'], '.2e')} | {num(h['reintegration_error'], '.2e')} | "
+            f"{'yes' if h['accepted'] else 'no'} | {h['iterations']} |" for h in sol.history]
+    head = [f"Command: `OPENBLAS_NUM_THREADS=1 python scripts/bench_docking_min_time.py --hp --tolerance {tolerance:g} "
+            f"--backoff {backoff:g}` ({total / 60:.1f} min; 1-minute load average {load0:.1f} before). "
+            f"Result: success {sol.success}, {sol.message}; returned t_f = {sol.tf:.6f}.", "",
+            "| pass | segments | nodes | action | status | t_f | error estimate | re-integration | accepted | iter |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
+    _publish("dmt-hp", "\n".join(head + rows), doc)
 
 
 def main(argv=None):
@@ -131,9 +162,16 @@ def main(argv=None):
                     help="solve's scaling (default auto, the library's; the first table was measured with off)")
     ap.add_argument("--spread", action="store_true", help="the spread of the baseline's local optima, then "
                     "--motions on its 16 x 16 mesh (writes docs/benchmarks.md section dmt-spread)")
-    ap.add_argument("--no-doc", action="store_true", help="with --spread: do not write docs/benchmarks.md")
+    ap.add_argument("--no-doc", action="store_true", help="with --spread / --hp: do not write docs/benchmarks.md")
     ap.add_argument("--fine", metavar="NxS", help="with --spread: also every --motions on this mesh (e.g. 24x16)")
+    ap.add_argument("--hp", action="store_true", help="hp refinement of the baseline to --tolerance "
+                    "(writes docs/benchmarks.md section dmt-hp)")
+    ap.add_argument("--tolerance", type=float, default=1e-6, help="with --hp (default 1e-6)")
+    ap.add_argument("--backoff", type=float, default=0.5, help="with --hp: los_backoff_deg (default 0.5)")
     args = ap.parse_args(argv)
+    if args.hp:
+        hp(args.tolerance, args.backoff, doc=not args.no_doc)
+        return
     if args.spread:
         fine = None
         if args.fine:

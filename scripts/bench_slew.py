@@ -29,7 +29,8 @@ sys.path.insert(0, os.path.dirname(__file__))
 from _benchdoc import write_section  # noqa: E402
 
 from problems.slew import BILIMORIA_WIE_TF, bilimoria_wie, eigenaxis_guess, slew_data  # noqa: E402
-from spectraltraj.kinematics import matrix_to_quat, quat_conj, quat_mul, quat_to_matrix  # noqa: E402
+from spectraltraj.kinematics import (matrix_to_quat, quat_conj, quat_mul, quat_sign_continuous,  # noqa: E402
+                                     quat_to_matrix)
 
 TOLS = (1e-4, 1e-6, 1e-8)
 COND_MAX_VARS = 2500  # dense SVD only below this many decision variables
@@ -39,11 +40,8 @@ DRIFT = 1e-5  # a switch-pipeline run this far above t_f* ended in a different l
 
 # ----------------------------------------------------------------------------- baseline
 def _continuous_quats(Rs):
-    q = np.asarray(matrix_to_quat(np.asarray(Rs)))
-    for k in range(1, len(q)):
-        if q[k] @ q[k - 1] < 0:
-            q[k] = -q[k]
-    return q
+    """Unit quaternions (n, 4) of rotations (n, 3, 3), neighbours sign-continuous."""
+    return np.asarray(quat_sign_continuous(matrix_to_quat(np.asarray(Rs, float))), float)
 
 
 def hermite_simpson(problem, intervals, guess, ipopt_options=None):
