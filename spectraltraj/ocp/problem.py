@@ -237,7 +237,7 @@ class Problem:
         #: named model constants fixed by the builder (e.g. ``{"mu": 0.0121}``), for reports
         self.constants: dict = {}
         #: the problem builder's own typed record (e.g. a slew's inertia and boundary attitudes)
-        #: for its helpers; never read by the library
+        #: for its helpers; never read by the ocp and periodic layers
         self.data = None
 
     # ------------------------------------------------------------------ variables

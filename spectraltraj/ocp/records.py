@@ -7,9 +7,11 @@
   state, attitude and period, the state whose amplitude a branch reports, ...
 
 Both reject unknown field names (:meth:`OrbitSetup.update`), so that a misspelt key fails
-where it is written instead of being ignored where it is read.  What a problem *builder*
-keeps for its own helpers (a slew's inertia and boundary attitudes, the CR3BP's mass
-ratio) is its own record in :attr:`Problem.data`, which the library never reads.
+where it is written instead of being ignored where it is read.  The model's named constants
+(the CR3BP's mass ratio) are in :attr:`Problem.constants`; what a problem *builder* keeps for
+its own helpers (a slew's inertia and boundary attitudes) is its own record in
+:attr:`Problem.data`: the ocp and periodic layers never read it, only the builder's helpers
+(e.g. ``problems.slew.slew_data``) and the command-line / compare entries that use them.
 
 Examples
 --------
