@@ -43,8 +43,8 @@ Examples
 --------
 >>> from problems.motion import build
 >>> case = build("decoupled", distance=4.0)
->>> case.reference_tf
-4.0
+>>> case.reference_tf, case.problem.reference.tf, case.problem.data is case
+(4.0, 4.0, True)
 >>> [b.name for b in case.problem.bodies]
 ['body']
 """
@@ -90,7 +90,8 @@ class MotionCase:
     length_scale : float
         Length used to make position errors relative [m].
     reference_tf : float or None
-        Known minimum time (``decoupled``).
+        Known minimum time (``decoupled``); also ``problem.reference.tf``, and the case is
+        ``problem.data``.
     cone_half_angle_deg, los_half_angle_deg : float or None
         Approach-cone and line-of-sight half angles (docking problems).
     guess : callable or None
@@ -110,6 +111,11 @@ class MotionCase:
     los_half_angle_deg: Optional[float] = None
     guess: Optional[Callable] = None
     exact: Optional[Callable] = None
+
+    def __post_init__(self):
+        # the problem carries what is known of it and the case it belongs to (typed records)
+        self.problem.reference.tf = None if self.reference_tf is None else float(self.reference_tf)
+        self.problem.data = self
 
 
 def _euler(J, w, tau):

@@ -223,3 +223,13 @@ def test_helix_velocity_vs_baseline(helix):
     the coupled ones, the grid schemes last."""
     e = {m: v[-1] for m, v in helix.items()}
     assert e["quaternion+position"] < e["velocity"] < e["dualquat"] < min(e[m] for m in GRID_SCHEMES), e
+
+
+def test_motion_case_fills_the_problem_records():
+    """A case's known minimum time is its problem's ``reference.tf`` (what ``spectraltraj compare``
+    reads) and the case is the problem's ``data``: decoupled max(2 sqrt(d), Bilimoria-Wie)."""
+    for d, ref in ((2.0, BILIMORIA_WIE_TF_STAR), (4.0, 4.0), (16.0, 8.0)):
+        case = build("decoupled", distance=d)
+        assert case.problem.reference.tf == case.reference_tf == ref and case.problem.data is case
+    case = build("docking")
+    assert case.problem.reference.tf is None and case.problem.data is case

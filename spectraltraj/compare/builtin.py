@@ -127,15 +127,11 @@ def _periodic_entries(periodic) -> list[ProblemEntry]:
 def motion_problem(case):
     """The :class:`spectraltraj.ocp.Problem` of a ``problems.motion.MotionCase``, ready for the harness.
 
-    Sets ``problem.reference.tf`` to the case's known minimum time (when it has
-    one: the ``"ocp"`` kind's reference) and keeps the case as ``problem.data``
-    (its guess is used by :func:`motion_guess`).
+    A ``MotionCase`` sets ``problem.reference.tf`` to its known minimum time (when it has
+    one: the ``"ocp"`` kind's reference) and keeps itself as ``problem.data`` (its guess is
+    used by :func:`motion_guess`).
     """
-    problem = case.problem
-    if case.reference_tf is not None:
-        problem.reference.tf = float(case.reference_tf)
-    problem.data = case
-    return problem
+    return case.problem
 
 
 def motion_guess(problem, spec):
