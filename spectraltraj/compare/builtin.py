@@ -11,7 +11,7 @@ import numpy as np
 
 from .registry import ProblemEntry
 
-__all__ = ["double_integrator", "eigenaxis_guess", "entries", "MotionBuilder", "motion_problem", "motion_guess"]
+__all__ = ["double_integrator", "eigenaxis_guess", "entries", "MotionBuilder", "motion_guess"]
 
 
 def double_integrator(distance: float = 1.0, amax: float = 1.0):
@@ -124,18 +124,9 @@ def _periodic_entries(periodic) -> list[ProblemEntry]:
 
 
 # ----------------------------------------------------------------------------- 6-DOF motion problems
-def motion_problem(case):
-    """The :class:`spectraltraj.ocp.Problem` of a ``problems.motion.MotionCase``, ready for the harness.
-
-    A ``MotionCase`` sets ``problem.reference.tf`` to its known minimum time (when it has
-    one: the ``"ocp"`` kind's reference) and keeps itself as ``problem.data`` (its guess is
-    used by :func:`motion_guess`).
-    """
-    return case.problem
-
-
 def motion_guess(problem, spec):
-    """Guess hook of the motion entries: the case's own initial guess (None: the library default)."""
+    """Guess hook of the motion entries: the initial guess of the ``MotionCase`` kept as
+    ``problem.data`` (None: the library default)."""
     case = problem.data
     return getattr(case, "guess", None)
 
@@ -154,7 +145,7 @@ class MotionBuilder:
 
     def __call__(self, **params):
         from problems.motion import build
-        return motion_problem(build(self.name, **params))
+        return build(self.name, **params).problem  # the case is its problem.data
 
     def __repr__(self) -> str:
         return f"MotionBuilder({self.name!r})"

@@ -97,10 +97,9 @@ class Transcription(NewtonSolver):
                                  f"({declared}), got {k!r}")
         if fixed:
             for k in fixed:
-                if k not in [v.name for v in problem.parameters]:
-                    raise ValueError(f"unknown parameter {k!r}; valid: {[v.name for v in problem.parameters]}")
+                if k not in declared:
+                    raise ValueError(f"unknown parameter {k!r}; valid: {declared}")
             vals.update(fixed)
-        self.param_names = [v.name for v in problem.parameters]
         self.fixed_params = [v for v in problem.parameters if v.name in vals]
         self.free_params = [v for v in problem.parameters if v.name not in vals]
         self.pfix_value = np.concatenate([np.broadcast_to(np.asarray(vals[v.name], float).reshape(-1), (v.size,))
